@@ -1,0 +1,16 @@
+// Subcommands of the `seedsim` program. Each Add*Command registers one CLI11
+// subcommand whose callback does the work and sets the process exit code via
+// seedsim::app::SetExitCode (see exit_codes.h). Rules for every subcommand:
+//  - with --json, standard output carries exactly one JSON object and nothing
+//    else; logs and progress go to standard error;
+//  - bad arguments throw seedsim::app::UsageError (exit code kUsage).
+#pragma once
+
+#include <CLI/CLI.hpp>
+
+namespace seedsim::app {
+
+void AddChainCommand(CLI::App& app);   // apps/seedsim/cmd_chain.cc: one chain transient
+void AddForceCommand(CLI::App& app);   // apps/seedsim/cmd_force.cc: DEM / reduced force waveform
+
+}  // namespace seedsim::app

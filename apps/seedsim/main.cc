@@ -1,0 +1,48 @@
+// seedsim: command-line entry point. Dispatches to one subcommand; maps
+// exceptions to the documented exit codes (apps/seedsim/exit_codes.h).
+#include <cstdio>
+#include <exception>
+
+#include <CLI/CLI.hpp>
+
+#include "seedsim/commands.h"
+#include "seedsim/exit_codes.h"
+#include "spice/engine.h"
+
+namespace seedsim::app {
+namespace {
+int g_exit_code = kOk;
+}
+void SetExitCode(int code) { g_exit_code = code; }
+int ExitCodeSet() { return g_exit_code; }
+}  // namespace seedsim::app
+
+int main(int argc, char** argv) {
+  using namespace seedsim::app;
+  CLI::App app{"seedsim: design and verification of a seed-mass monitor's analog chain"};
+  app.require_subcommand(1);
+  app.set_version_flag("--version", "seedsim 0.1.0");
+  AddChainCommand(app);
+#if SEEDSIM_HAVE_FORCE
+  AddForceCommand(app);
+#endif
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    const int rc = app.exit(e);  // prints help or the parse error to the right stream
+    return rc == 0 ? kOk : kUsage;
+  } catch (const UsageError& e) {
+    std::fprintf(stderr, "seedsim: error: %s\n", e.what());
+    return kUsage;
+  } catch (const InputError& e) {
+    std::fprintf(stderr, "seedsim: input error: %s\n", e.what());
+    return kInputError;
+  } catch (const seedsim::spice::SpiceError& e) {
+    std::fprintf(stderr, "seedsim: simulation error: %s\n", e.what());
+    return kSimulationError;
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "seedsim: internal error: %s\n", e.what());
+    return kFailure;
+  }
+  return ExitCodeSet();
+}

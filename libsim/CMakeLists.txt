@@ -1,0 +1,7 @@
+# libsim: one library target per concept. Data flow:
+#   dem/ (forces) -> sensors/ -> spice/ (circuit) -> measurement -> calibration
+add_subdirectory(spice)
+add_subdirectory(circuit)
+if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/dem/CMakeLists.txt)
+  add_subdirectory(dem)
+endif()

@@ -1,0 +1,53 @@
+#include "circuit/chain.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cstdio>
+
+#include "circuit/data_dir.h"
+
+namespace seedsim::circuit {
+
+namespace {
+spice::Engine::Options EngineOptions(const Chain::Options& o) {
+  spice::Engine::Options e;
+  e.external_step_rel_tol = o.external_step_rel_tol;
+  return e;
+}
+}  // namespace
+
+Chain::Chain() : Chain(Options{}) {}
+
+Chain::Chain(Options options) : options_(std::move(options)), engine_(EngineOptions(options_)) {
+  std::vector<std::string> extra = options_.extra_netlist_lines;
+  char buf[128];
+  std::snprintf(buf, sizeof buf, ".options reltol=%.6g", options_.reltol);
+  extra.insert(extra.begin(), buf);
+  engine_.LoadCircuitFile(DataPath(options_.bench_netlist), extra);
+}
+
+Chain::Result Chain::Run(const spice::Waveform& s1, const spice::Waveform& s2, double t_stop_s,
+                         double average_s, const std::vector<std::string>& extra_vectors) {
+  if (!(average_s > 0.0) || average_s > t_stop_s)
+    throw spice::SpiceError(spice::ErrorKind::kUsage, "averaging window must be in (0, t_stop]", "", {});
+  engine_.SetExternalSource(options_.sensor1_source, s1);
+  engine_.SetExternalSource(options_.sensor2_source, s2);
+  std::vector<std::string> save = {options_.output_vector};
+  save.insert(save.end(), extra_vectors.begin(), extra_vectors.end());
+  spice::TranSpec spec;
+  spec.tstop_s = t_stop_s;
+  spec.tstep_s = std::min(1e-4, t_stop_s / 100.0);
+  spec.tmax_s = options_.max_step_s;
+  const auto start = std::chrono::steady_clock::now();
+  Result r;
+  r.tran = engine_.Tran(spec, save);
+  r.wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  const auto& t = r.tran.at("time").real;
+  r.time_points = long(t.size());
+  r.window_from_s = t_stop_s - average_s;
+  r.window_to_s = t_stop_s;
+  r.reading_v = spice::TimeAverage(t, r.tran.at(options_.output_vector).real, r.window_from_s, t_stop_s);
+  return r;
+}
+
+}  // namespace seedsim::circuit

@@ -1,0 +1,56 @@
+// seedsim::circuit::Chain — the five-stage signal chain (netlists/chain_bench.cir)
+// driven by two sensor waveforms through EXTERNAL sources.
+//
+// Ownership: a Chain owns its Engine (one private copy of libngspice), so a
+// Chain is not thread-safe but different Chains may run in different threads.
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include "spice/engine.h"
+
+namespace seedsim::circuit {
+
+class Chain {
+ public:
+  struct Options {
+    // Test bench netlist, relative to the data dir (see data_dir.h).
+    std::string bench_netlist = "netlists/chain_bench.cir";
+    std::string sensor1_source = "vsens1";  // EXTERNAL source of sensor 1
+    std::string sensor2_source = "vsens2";  // EXTERNAL source of sensor 2
+    std::string output_vector = "v(out)";   // the chain's DC output
+    // Simulator accuracy: relative tolerance of ngspice (reltol) and the
+    // engine's EXTERNAL-source step limiter tolerance.
+    double reltol = 1e-4;
+    double external_step_rel_tol = 2e-4;
+    double max_step_s = 2e-3;  // ngspice tmax
+    std::vector<std::string> extra_netlist_lines;  // e.g. ".options method=gear"
+  };
+
+  struct Result {
+    double reading_v = 0.0;           // mean of the output over the averaging window, V
+    double window_from_s = 0.0, window_to_s = 0.0;
+    spice::AnalysisResult tran;       // saved vectors (time first)
+    long time_points = 0;             // accepted time points
+    double wall_s = 0.0;              // wall time of the transient, s
+  };
+
+  Chain();
+  explicit Chain(Options options);
+
+  // Runs a transient of t_stop_s with the given sensor voltages and returns
+  // the mean output over [t_stop_s - average_s, t_stop_s]. `average_s` should
+  // be a whole number of vibration periods. `extra_vectors` are saved too.
+  Result Run(const spice::Waveform& sensor1_v, const spice::Waveform& sensor2_v, double t_stop_s,
+             double average_s, const std::vector<std::string>& extra_vectors = {});
+
+  spice::Engine& engine() { return engine_; }
+  const Options& options() const { return options_; }
+
+ private:
+  Options options_;
+  spice::Engine engine_;
+};
+
+}  // namespace seedsim::circuit

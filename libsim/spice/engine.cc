@@ -1,0 +1,916 @@
+// Implementation of seedsim::spice::Engine over libngspice (loaded with dlopen).
+//
+// Why dlopen and private copies: libngspice keeps the whole simulator in
+// process globals and has no instance handle, and after a fatal error
+// (ControlledExit) it is wedged until unloaded. Loading a renamed copy of the
+// .so gives each engine its own globals and lets us throw a wedged copy away.
+#include "spice/engine.h"
+
+#include <dlfcn.h>
+#include <locale.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <atomic>
+#include <cctype>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
+#include <filesystem>
+#include <fstream>
+#include <mutex>
+#include <sstream>
+
+#include <ngspice/sharedspice.h>
+
+#ifndef SEEDSIM_NGSPICE_SHARED_OBJECT
+#define SEEDSIM_NGSPICE_SHARED_OBJECT "libngspice.so.0"
+#endif
+
+namespace seedsim::spice {
+
+namespace fs = std::filesystem;
+
+// ---------------------------------------------------------------------------
+// Small helpers
+// ---------------------------------------------------------------------------
+const char* ErrorKindName(ErrorKind kind) {
+  switch (kind) {
+    case ErrorKind::kParse: return "parse";
+    case ErrorKind::kUnknownModel: return "unknown-model";
+    case ErrorKind::kConvergence: return "convergence";
+    case ErrorKind::kFatal: return "fatal";
+    case ErrorKind::kCommandTooLong: return "command-too-long";
+    case ErrorKind::kTimeout: return "timeout";
+    case ErrorKind::kUsage: return "usage";
+    case ErrorKind::kLoad: return "load";
+  }
+  return "unknown";
+}
+
+namespace {
+
+std::string Join(const std::vector<std::string>& lines, const char* sep) {
+  std::string out;
+  for (std::size_t i = 0; i < lines.size(); ++i) {
+    if (i) out += sep;
+    out += lines[i];
+  }
+  return out;
+}
+
+std::string BuildMessage(ErrorKind kind, const std::string& message, const std::string& context,
+                         const std::vector<std::string>& log) {
+  std::string out = std::string("ngspice ") + ErrorKindName(kind) + " error: " + message;
+  if (!context.empty()) out += "\n  at: " + context;
+  for (const auto& line : log) out += "\n  ngspice: " + line;
+  return out;
+}
+
+std::string Lower(std::string s) {
+  for (char& c : s) c = char(std::tolower(static_cast<unsigned char>(c)));
+  return s;
+}
+
+bool Contains(const std::string& haystack_lower, const char* needle) {
+  return haystack_lower.find(needle) != std::string::npos;
+}
+
+// Formats a double with full precision independent of the global locale.
+std::string Num(double v) {
+  char buf[64];
+  std::snprintf(buf, sizeof buf, "%.17g", v);
+  // snprintf obeys LC_NUMERIC; repair a comma decimal separator just in case.
+  for (char* p = buf; *p; ++p)
+    if (*p == ',') *p = '.';
+  return buf;
+}
+
+// Normalises a vector name for lookup: lower case, "v(x)" -> "x",
+// "i(vx)" -> "vx#branch".
+std::string NormaliseVectorName(const std::string& name) {
+  std::string n = Lower(name);
+  n.erase(std::remove_if(n.begin(), n.end(), [](unsigned char c) { return std::isspace(c); }),
+          n.end());
+  if (n.size() > 3 && n[0] == 'v' && n[1] == '(' && n.back() == ')' &&
+      n.find(',') == std::string::npos)
+    return n.substr(2, n.size() - 3);
+  if (n.size() > 3 && n[0] == 'i' && n[1] == '(' && n.back() == ')')
+    return n.substr(2, n.size() - 3) + "#branch";
+  return n;
+}
+
+// Forces the "C" numeric locale on this thread for the lifetime of the guard,
+// so ngspice's number parsing and printing never see a comma decimal mark.
+class CNumericLocale {
+ public:
+  CNumericLocale() {
+    static locale_t c_locale = newlocale(LC_ALL_MASK, "C", static_cast<locale_t>(0));
+    previous_ = uselocale(c_locale);
+  }
+  ~CNumericLocale() { uselocale(previous_); }
+
+ private:
+  locale_t previous_;
+};
+
+std::atomic<int> g_copy_counter{0};
+std::mutex g_shared_library_mutex;
+bool g_shared_library_in_use = false;
+
+}  // namespace
+
+SpiceError::SpiceError(ErrorKind kind, std::string message, std::string context,
+                       std::vector<std::string> log)
+    : std::runtime_error(BuildMessage(kind, message, context, log)),
+      kind_(kind),
+      context_(std::move(context)),
+      log_(std::move(log)) {}
+
+double Waveform::At(double t_s) const {
+  if (values.empty()) return 0.0;
+  if (values.size() == 1 || dt_s <= 0.0) return values.front();
+  const double x = (t_s - t0_s) / dt_s;
+  if (x <= 0.0) return values.front();
+  const std::size_t last = values.size() - 1;
+  if (x >= double(last)) return values.back();
+  const std::size_t i = static_cast<std::size_t>(x);
+  const double frac = x - double(i);
+  return values[i] + frac * (values[i + 1] - values[i]);
+}
+
+const Vector& AnalysisResult::at(const std::string& name) const {
+  const std::string key = NormaliseVectorName(name);
+  for (const auto& v : vectors)
+    if (NormaliseVectorName(v.name) == key) return v;
+  std::vector<std::string> names;
+  for (const auto& v : vectors) names.push_back(v.name);
+  throw SpiceError(ErrorKind::kUsage, "no vector '" + name + "' in plot " + plot,
+                   "available: " + Join(names, ", "), {});
+}
+
+bool AnalysisResult::has(const std::string& name) const {
+  const std::string key = NormaliseVectorName(name);
+  for (const auto& v : vectors)
+    if (NormaliseVectorName(v.name) == key) return true;
+  return false;
+}
+
+double TimeAverage(const std::vector<double>& t, const std::vector<double>& y, double t0,
+                   double t1) {
+  if (t.size() != y.size() || t.size() < 2 || !(t1 > t0))
+    throw SpiceError(ErrorKind::kUsage, "TimeAverage needs matching vectors and t1 > t0", "", {});
+  auto value_at = [&](double tq) {
+    auto it = std::lower_bound(t.begin(), t.end(), tq);
+    if (it == t.begin()) return y.front();
+    if (it == t.end()) return y.back();
+    const std::size_t j = std::size_t(it - t.begin());
+    const double w = (tq - t[j - 1]) / (t[j] - t[j - 1]);
+    return y[j - 1] + w * (y[j] - y[j - 1]);
+  };
+  double integral = 0.0;
+  double t_prev = t0, y_prev = value_at(t0);
+  auto it = std::upper_bound(t.begin(), t.end(), t0);
+  for (; it != t.end() && *it < t1; ++it) {
+    const std::size_t j = std::size_t(it - t.begin());
+    integral += 0.5 * (y_prev + y[j]) * (t[j] - t_prev);
+    t_prev = t[j];
+    y_prev = y[j];
+  }
+  integral += 0.5 * (y_prev + value_at(t1)) * (t1 - t_prev);
+  return integral / (t1 - t0);
+}
+
+// ---------------------------------------------------------------------------
+// An external source: samples plus the data its step limiter needs.
+// ---------------------------------------------------------------------------
+struct ExternalSource {
+  std::string name;  // lower case
+  Waveform waveform;
+  std::vector<double> kink;  // |slope change| at sample i (V/s), 0 at the ends
+  double tolerance_v = 0.0;  // allowed deviation of ngspice's straight line across one step
+
+  void Prepare(double rel_tol) {
+    const auto& v = waveform.values;
+    const std::size_t n = v.size();
+    kink.assign(n, 0.0);
+    if (n >= 3 && waveform.dt_s > 0.0) {
+      for (std::size_t i = 1; i + 1 < n; ++i) {
+        const double s0 = (v[i] - v[i - 1]) / waveform.dt_s;
+        const double s1 = (v[i + 1] - v[i]) / waveform.dt_s;
+        kink[i] = std::fabs(s1 - s0);
+      }
+    }
+    double lo = 0.0, hi = 0.0;
+    if (n) {
+      auto [mn, mx] = std::minmax_element(v.begin(), v.end());
+      lo = *mn;
+      hi = *mx;
+    }
+    const double range = hi - lo;
+    tolerance_v = rel_tol * (range > 0.0 ? range : 1.0);
+  }
+
+  // Largest step from t_s such that linear interpolation across the step
+  // deviates from the sampled (piecewise-linear) waveform by at most
+  // tolerance_v. A kink k inside a step of length d adds at most k*d/4.
+  // Never returns less than `proposed` would require walking beyond: the
+  // walk stops once the step reaches `proposed_s`.
+  double MaxStep(double t_s, double proposed_s) const {
+    const std::size_t n = waveform.values.size();
+    if (n < 3 || waveform.dt_s <= 0.0) return proposed_s;
+    const double h = waveform.dt_s;
+    const double x = (t_s - waveform.t0_s) / h;
+    if (x >= double(n - 1)) return proposed_s;
+    std::size_t j = x < 0.0 ? 0 : std::size_t(std::floor(x)) + 1;  // first knot strictly after t
+    const double budget = 4.0 * tolerance_v;
+    double kink_sum = 0.0;
+    for (; j + 1 < n; ++j) {
+      const double tj = waveform.t0_s + double(j) * h;
+      const double dist = tj - t_s;
+      if (dist >= proposed_s) return proposed_s;
+      if (kink_sum > 0.0 && budget / kink_sum < dist) return budget / kink_sum;
+      kink_sum += kink[j];
+    }
+    if (kink_sum > 0.0) return std::min(proposed_s, budget / kink_sum);
+    return proposed_s;
+  }
+};
+
+// ---------------------------------------------------------------------------
+// Engine::Impl
+// ---------------------------------------------------------------------------
+class Engine::Impl {
+ public:
+  explicit Impl(Options options) : options_(std::move(options)) {
+    if (options_.library_path.empty()) {
+      const char* env = std::getenv("SEEDSIM_NGSPICE_LIB");
+      options_.library_path = env && *env ? env : SEEDSIM_NGSPICE_SHARED_OBJECT;
+    }
+    if (!options_.private_copy) {
+      std::lock_guard<std::mutex> lock(g_shared_library_mutex);
+      if (g_shared_library_in_use)
+        throw SpiceError(ErrorKind::kUsage,
+                         "another Engine already uses the shared libngspice; use private_copy",
+                         options_.library_path, {});
+      g_shared_library_in_use = true;
+    }
+    try {
+      Load();
+    } catch (...) {
+      ReleaseSharedClaim();
+      throw;
+    }
+  }
+
+  ~Impl() {
+    Unload();
+    ReleaseSharedClaim();
+  }
+
+  // --- library lifetime ----------------------------------------------------
+  void Load() {
+    std::string path = options_.library_path;
+    fs::path temp_dir;
+    if (options_.private_copy) {
+      std::error_code ec;
+      fs::path base = fs::temp_directory_path(ec);
+      if (ec) base = "/tmp";
+      temp_dir = base / ("seedsim-ngspice-" + std::to_string(::getpid()) + "-" +
+                         std::to_string(g_copy_counter.fetch_add(1)));
+      fs::create_directories(temp_dir, ec);
+      fs::path copy = temp_dir / "libngspice-copy.so";
+      fs::copy_file(path, copy, fs::copy_options::overwrite_existing, ec);
+      if (ec)
+        throw SpiceError(ErrorKind::kLoad, "cannot copy libngspice: " + ec.message(), path, {});
+      path = copy.string();
+    }
+    dlerror();
+    handle_ = dlopen(path.c_str(), RTLD_NOW | RTLD_LOCAL);
+    if (!temp_dir.empty()) {
+      std::error_code ec;
+      fs::remove_all(temp_dir, ec);  // the mapping stays valid after unlink
+    }
+    if (!handle_) {
+      const char* why = dlerror();
+      throw SpiceError(ErrorKind::kLoad, std::string("dlopen failed: ") + (why ? why : "?"),
+                       options_.library_path, {});
+    }
+    Resolve(init_, "ngSpice_Init");
+    Resolve(init_sync_, "ngSpice_Init_Sync");
+    Resolve(command_, "ngSpice_Command");
+    Resolve(circ_, "ngSpice_Circ");
+    Resolve(cur_plot_, "ngSpice_CurPlot");
+    Resolve(all_vecs_, "ngSpice_AllVecs");
+    Resolve(get_vec_info_, "ngGet_Vec_Info");
+    CNumericLocale c_locale;
+    BeginCall();
+    init_(&OnSendChar, &OnSendStat, &OnControlledExit, nullptr, nullptr, &OnBgThreadRunning, this);
+    int ident = 0;
+    init_sync_(&OnGetVsrcData, &OnGetIsrcData, &OnGetSyncData, &ident, this);
+    if (fatal_) {
+      auto log = errors_;
+      Unload();
+      throw SpiceError(ErrorKind::kLoad, "ngspice failed to initialise", options_.library_path,
+                       log);
+    }
+    loaded_path_ = options_.library_path;
+    circuit_loaded_ = false;
+  }
+
+  void Unload() {
+    if (handle_) dlclose(handle_);
+    handle_ = nullptr;
+    circuit_loaded_ = false;
+  }
+
+  void Reload() {
+    Unload();
+    ++reload_count_;
+    Load();
+  }
+
+  template <typename F>
+  void Resolve(F*& fn, const char* symbol) {
+    fn = reinterpret_cast<F*>(dlsym(handle_, symbol));
+    if (!fn) {
+      Unload();
+      throw SpiceError(ErrorKind::kLoad, std::string("symbol missing: ") + symbol,
+                       options_.library_path, {});
+    }
+  }
+
+  void ReleaseSharedClaim() {
+    if (!options_.private_copy) {
+      std::lock_guard<std::mutex> lock(g_shared_library_mutex);
+      g_shared_library_in_use = false;
+    }
+  }
+
+  // --- calls into ngspice ----------------------------------------------------
+  void BeginCall() {
+    log_.clear();
+    errors_.clear();
+    fatal_ = false;
+  }
+
+  // Runs one command; returns false if ngspice reported a fatal error.
+  // Error lines are left in errors_ for the caller to classify.
+  bool RawCommand(const std::string& cmd) {
+    if (cmd.size() > kMaxCommandLength)
+      throw SpiceError(ErrorKind::kCommandTooLong,
+                       "command of " + std::to_string(cmd.size()) + " characters exceeds " +
+                           std::to_string(kMaxCommandLength),
+                       cmd.substr(0, 120) + "...", {});
+    std::vector<char> buf(cmd.begin(), cmd.end());
+    buf.push_back('\0');
+    CNumericLocale c_locale;
+    command_(buf.data());
+    return !fatal_;
+  }
+
+  // After a fatal error: reload, reload the circuit if we had one, then throw.
+  [[noreturn]] void HandleFatal(const std::string& context) {
+    auto log = errors_;
+    if (log.empty()) log = TailOfLog();
+    const bool had_circuit = !netlist_.empty();
+    Reload();
+    if (had_circuit) {
+      try {
+        LoadCircuitLines(netlist_);
+      } catch (const SpiceError&) {
+        netlist_.clear();  // keep the engine usable even if the old netlist no longer loads
+      }
+    }
+    throw SpiceError(ErrorKind::kFatal, "ngspice aborted (ControlledExit); library reloaded",
+                     context, log);
+  }
+
+  std::vector<std::string> TailOfLog() const {
+    std::vector<std::string> tail;
+    const std::size_t from = log_.size() > 8 ? log_.size() - 8 : 0;
+    for (std::size_t i = from; i < log_.size(); ++i) tail.push_back(log_[i]);
+    return tail;
+  }
+
+  // Classifies ngspice's stderr lines seen during a call. Returns the error
+  // kind, or nullopt-like false when nothing is wrong.
+  bool Classify(ErrorKind* kind, std::string* first_line) const {
+    bool found = false;
+    ErrorKind best = ErrorKind::kParse;
+    int best_rank = -1;
+    for (const auto& line : errors_) {
+      const std::string l = Lower(line);
+      int rank = -1;
+      ErrorKind k = ErrorKind::kParse;
+      if (Contains(l, "no data saved")) {
+        k = ErrorKind::kUsage;  // a `save` list naming nothing that exists
+        rank = 4;
+      } else if (Contains(l, "timestep too small") || Contains(l, "time step too small") ||
+          Contains(l, "no convergence") || Contains(l, "iteration limit") ||
+          Contains(l, "gmin stepping failed") || Contains(l, "source stepping failed") ||
+          Contains(l, "singular matrix") || Contains(l, "transient op failed") ||
+          Contains(l, "dc solution failed") || Contains(l, "op failed")) {
+        k = ErrorKind::kConvergence;
+        rank = 3;
+      } else if (Contains(l, "unable to find definition of model") ||
+                 Contains(l, "could not find a valid modelname") ||
+                 Contains(l, "unknown model") || Contains(l, "unknown subckt") ||
+                 (Contains(l, "model") && Contains(l, "not found")) ||
+                 (Contains(l, "subcircuit") && Contains(l, "not found"))) {
+        k = ErrorKind::kUnknownModel;
+        rank = 2;
+      } else if (Contains(l, "error") || Contains(l, "unknown") || Contains(l, "illegal") ||
+                 Contains(l, "cannot") || Contains(l, "can't") || Contains(l, "not parsed") ||
+                 Contains(l, "aborted") || Contains(l, "no such")) {
+        k = ErrorKind::kParse;
+        rank = 1;
+      }
+      if (rank > best_rank) {
+        best_rank = rank;
+        best = k;
+        *first_line = line;
+        found = rank >= 0;
+      }
+    }
+    *kind = best;
+    return found;
+  }
+
+  // Sends a command and throws a typed error on any reported problem.
+  void CheckedCommand(const std::string& cmd, ErrorKind default_kind = ErrorKind::kParse) {
+    BeginCall();
+    if (!RawCommand(cmd)) HandleFatal(cmd);
+    ErrorKind kind;
+    std::string line;
+    if (Classify(&kind, &line)) {
+      if (kind == ErrorKind::kParse) kind = default_kind;
+      throw SpiceError(kind, line, cmd, errors_);
+    }
+  }
+
+  // --- circuits --------------------------------------------------------------
+  void RemoveCircuit() {
+    if (!circuit_loaded_) return;
+    BeginCall();
+    if (!RawCommand("destroy all")) HandleFatal("destroy all");
+    if (!RawCommand("remcirc")) HandleFatal("remcirc");
+    circuit_loaded_ = false;
+  }
+
+  void LoadCircuitLines(const std::vector<std::string>& lines_in) {
+    RemoveCircuit();
+    std::vector<std::string> lines = lines_in;
+    if (lines.empty()) throw SpiceError(ErrorKind::kUsage, "empty netlist", "", {});
+    bool has_end = false;
+    for (auto it = lines.rbegin(); it != lines.rend(); ++it) {
+      std::string l = Lower(*it);
+      l.erase(0, l.find_first_not_of(" \t"));
+      if (l.empty()) continue;
+      has_end = l.rfind(".end", 0) == 0 && (l.size() == 4 || std::isspace((unsigned char)l[4]));
+      break;
+    }
+    if (!has_end) lines.push_back(".end");
+    for (std::size_t i = 0; i < lines.size(); ++i) {
+      const std::string& l = lines[i];
+      if (l.size() > kMaxCommandLength)
+        throw SpiceError(ErrorKind::kCommandTooLong,
+                         "netlist line of " + std::to_string(l.size()) + " characters",
+                         "line " + std::to_string(i + 1) + ": " + l.substr(0, 120), {});
+      if (i > 0 && IsExternalWithDcValue(l))
+        throw SpiceError(ErrorKind::kParse,
+                         "an EXTERNAL voltage source must not have a dc value "
+                         "(libngspice 39.3 crashes on it); write `Vname n+ n- external`",
+                         "line " + std::to_string(i + 1) + ": " + l, {});
+    }
+    std::vector<char*> ptrs;
+    std::vector<std::vector<char>> storage(lines.size());
+    for (std::size_t i = 0; i < lines.size(); ++i) {
+      storage[i].assign(lines[i].begin(), lines[i].end());
+      storage[i].push_back('\0');
+      ptrs.push_back(storage[i].data());
+    }
+    ptrs.push_back(nullptr);
+    BeginCall();
+    {
+      CNumericLocale c_locale;
+      circ_(ptrs.data());
+    }
+    if (fatal_) {
+      netlist_.clear();
+      HandleFatal(FindOffendingLine(lines));
+    }
+    ErrorKind kind;
+    std::string line;
+    const bool bad = Classify(&kind, &line);
+    // ngspice may accept a broken netlist without saying "error" but then has
+    // no circuit: ask for the circuit list.
+    circuit_loaded_ = true;
+    if (bad) {
+      auto errors = errors_;
+      RemoveCircuitQuietly();
+      std::string where;
+      for (const auto& e : errors)
+        if (Lower(e).find("line ") != std::string::npos && (where = FindOffendingLine(lines, e), !where.empty()))
+          break;
+      if (where.empty()) where = FindOffendingLine(lines, line);
+      throw SpiceError(kind, line, where, errors);
+    }
+    netlist_ = lines_in;
+  }
+
+  void RemoveCircuitQuietly() {
+    try {
+      RemoveCircuit();
+    } catch (const SpiceError&) {
+    }
+    circuit_loaded_ = false;
+  }
+
+  // True for a voltage-source line like "Vx a b dc 1 external".
+  static bool IsExternalWithDcValue(const std::string& line) {
+    std::istringstream tokens(Lower(line));
+    std::string tok;
+    if (!(tokens >> tok) || tok.empty() || tok[0] != 'v') return false;
+    bool external = false, dc = false;
+    while (tokens >> tok) {
+      if (tok == "external") external = true;
+      if (tok == "dc" || tok.rfind("dc=", 0) == 0) dc = true;
+    }
+    return external && dc;
+  }
+
+  // Finds the netlist line an error message refers to: ngspice quotes the
+  // line or names a token of it; fall back to "line N" when it gives one.
+  static std::string FindOffendingLine(const std::vector<std::string>& lines,
+                                       const std::string& message = {}) {
+    const std::string msg = Lower(message);
+    // "line 3" style references
+    auto pos = msg.find("line ");
+    if (pos != std::string::npos) {
+      int n = std::atoi(msg.c_str() + pos + 5);
+      if (n >= 1 && std::size_t(n) <= lines.size())
+        return "line " + std::to_string(n) + ": " + lines[std::size_t(n) - 1];
+    }
+    // a quoted or named token: pick the longest token of a line found in the message
+    std::size_t best_len = 0;
+    std::string best;
+    for (std::size_t i = 1; i < lines.size(); ++i) {
+      const std::string l = Lower(lines[i]);
+      std::istringstream tokens(l);
+      std::string tok;
+      while (tokens >> tok) {
+        if (tok.size() < 2 || tok.size() <= best_len) continue;
+        if (msg.find(tok) != std::string::npos) {
+          best_len = tok.size();
+          best = "line " + std::to_string(i + 1) + ": " + lines[i];
+        }
+      }
+    }
+    return best;
+  }
+
+  // --- analyses --------------------------------------------------------------
+  AnalysisResult Analyse(const std::string& analysis_cmd, const std::vector<std::string>& save) {
+    if (!circuit_loaded_) throw SpiceError(ErrorKind::kUsage, "no circuit loaded", analysis_cmd, {});
+    // Saves: clear old ones, then add the wanted ones in commands under the limit.
+    BeginCall();
+    if (!RawCommand("destroy all")) HandleFatal("destroy all");
+    if (!RawCommand("delete all")) HandleFatal("delete all");
+    if (!save.empty()) {
+      std::string cmd = "save";
+      for (const auto& s : save) {
+        if (cmd.size() + 1 + s.size() > kMaxCommandLength) {
+          CheckedCommand(cmd);
+          cmd = "save";
+        }
+        cmd += " " + s;
+      }
+      CheckedCommand(cmd);
+    }
+    // Run, with the wall-clock watchdog armed.
+    BeginCall();
+    run_started_ = std::chrono::steady_clock::now();
+    in_analysis_ = true;
+    timed_out_ = false;
+    sync_calls_ = 0;
+    const bool ok = RawCommand(analysis_cmd);
+    in_analysis_ = false;
+    if (!ok) HandleFatal(analysis_cmd);
+    if (timed_out_)
+      throw SpiceError(ErrorKind::kTimeout,
+                       "analysis exceeded " + Num(options_.max_wall_s) + " s of wall time",
+                       analysis_cmd, errors_);
+    ErrorKind kind;
+    std::string line;
+    if (Classify(&kind, &line)) {
+      if (kind == ErrorKind::kParse) {
+        // An error during the run that is not a convergence message is still
+        // a failed run; report what ngspice said.
+      }
+      throw SpiceError(kind, line, analysis_cmd, errors_);
+    }
+    AnalysisResult result = CopyCurrentPlot();
+    result.log = log_;
+    if (result.vectors.empty())
+      throw SpiceError(ErrorKind::kConvergence, "analysis produced no data", analysis_cmd, log_);
+    // Check that each requested vector arrived (ngspice silently ignores
+    // unknown names in `save`).
+    for (const auto& s : save)
+      if (!result.has(s))
+        throw SpiceError(ErrorKind::kUsage, "requested vector '" + s + "' was not produced",
+                         analysis_cmd, log_);
+    // Free ngspice's copy now: plots left behind make memory and run time grow.
+    BeginCall();
+    if (!RawCommand("destroy all")) HandleFatal("destroy all");
+    return result;
+  }
+
+  AnalysisResult CopyCurrentPlot() {
+    AnalysisResult result;
+    CNumericLocale c_locale;
+    const char* plot = cur_plot_();
+    if (!plot) return result;
+    result.plot = plot;
+    std::vector<char> plot_name(result.plot.begin(), result.plot.end());
+    plot_name.push_back('\0');
+    char** names = all_vecs_(plot_name.data());
+    if (!names) return result;
+    std::vector<std::string> list;
+    for (char** p = names; *p; ++p) list.emplace_back(*p);
+    for (const auto& name : list) {
+      std::string full = result.plot + "." + name;
+      std::vector<char> buf(full.begin(), full.end());
+      buf.push_back('\0');
+      pvector_info info = get_vec_info_(buf.data());
+      if (!info) continue;
+      Vector v;
+      v.name = name;
+      switch (info->v_type) {
+        case 1: v.unit = "s"; break;
+        case 2: v.unit = "Hz"; break;
+        case 3: v.unit = "V"; break;
+        case 4: v.unit = "A"; break;
+        default: v.unit = ""; break;
+      }
+      const int n = info->v_length;
+      if (info->v_realdata) {
+        v.real.assign(info->v_realdata, info->v_realdata + n);
+      } else if (info->v_compdata) {
+        v.is_complex = true;
+        v.complex.resize(std::size_t(n));
+        for (int i = 0; i < n; ++i)
+          v.complex[std::size_t(i)] = {info->v_compdata[i].cx_real, info->v_compdata[i].cx_imag};
+      }
+      // ngspice stores the AC frequency scale as complex numbers with zero
+      // imaginary part; hand it out as the real axis it is.
+      if (v.is_complex && Lower(v.name) == "frequency") {
+        v.real.reserve(v.complex.size());
+        for (const auto& c : v.complex) v.real.push_back(c.real());
+        v.complex.clear();
+        v.is_complex = false;
+      }
+      result.vectors.push_back(std::move(v));
+    }
+    // Scale first: ngspice lists it among the others.
+    auto is_scale = [](const Vector& v) {
+      const std::string n = Lower(v.name);
+      return n == "time" || n == "frequency" || n == "v-sweep" || n == "i-sweep" ||
+             n == "temp-sweep" || n == "res-sweep";
+    };
+    std::stable_partition(result.vectors.begin(), result.vectors.end(), is_scale);
+    return result;
+  }
+
+  // --- callbacks (called by ngspice on the calling thread) -------------------
+  static int OnSendChar(char* text, int, void* user) {
+    auto* self = static_cast<Impl*>(user);
+    std::string line = text ? text : "";
+    if (self->options_.echo) std::fprintf(stderr, "[ngspice] %s\n", line.c_str());
+    if (line.rfind("stderr ", 0) == 0) {
+      std::string msg = line.substr(7);
+      self->log_.push_back(msg);
+      // Some ngspice notes go to stderr without being errors.
+      const std::string l = Lower(msg);
+      const bool benign = Contains(l, "warning") || Contains(l, "note:") ||
+                          Contains(l, "using spinit") || l.find_first_not_of(" \t") == std::string::npos;
+      if (!benign) self->errors_.push_back(msg);
+    } else if (line.rfind("stdout ", 0) == 0) {
+      self->log_.push_back(line.substr(7));
+    } else {
+      self->log_.push_back(line);
+    }
+    if (self->log_.size() > 10000) self->log_.erase(self->log_.begin(), self->log_.begin() + 5000);
+    return 0;
+  }
+  static int OnSendStat(char*, int, void*) { return 0; }
+  static int OnControlledExit(int status, NG_BOOL immediate, NG_BOOL quit, int, void* user) {
+    auto* self = static_cast<Impl*>(user);
+    self->fatal_ = true;
+    self->errors_.push_back("ControlledExit(status=" + std::to_string(status) +
+                            (quit ? ", quit" : "") + (immediate ? ", immediate" : "") + ")");
+    return 0;
+  }
+  static int OnBgThreadRunning(NG_BOOL, int, void*) { return 0; }
+
+  static int OnGetVsrcData(double* value, double t_s, char* name, int, void* user) {
+    auto* self = static_cast<Impl*>(user);
+    const std::string key = Lower(name ? name : "");
+    for (const auto& src : self->sources_) {
+      if (src.name == key) {
+        if (self->timed_out_) {
+          // Watchdog fired: alternate wildly so Newton cannot converge and
+          // ngspice ends the run with "timestep too small".
+          self->poison_sign_ = -self->poison_sign_;
+          *value = 1e9 * self->poison_sign_;
+          return 0;
+        }
+        *value = src.waveform.At(t_s);
+        return 0;
+      }
+    }
+    // Unknown source: hold it at zero and record the problem as an error so
+    // the analysis fails with a clear message instead of a silent zero.
+    self->errors_.push_back(std::string("no waveform set for EXTERNAL source ") + (name ? name : "?"));
+    *value = 0.0;
+    return 0;
+  }
+  static int OnGetIsrcData(double* value, double, char* name, int, void* user) {
+    auto* self = static_cast<Impl*>(user);
+    self->errors_.push_back(std::string("EXTERNAL current sources are not supported: ") +
+                            (name ? name : "?"));
+    *value = 0.0;
+    return 0;
+  }
+  static int OnGetSyncData(double t_s, double* delta_s, double, int redostep, int, int location,
+                           void* user) {
+    auto* self = static_cast<Impl*>(user);
+    if (self->in_analysis_ && (++self->sync_calls_ & 255) == 0 && !self->timed_out_) {
+      const double wall =
+          std::chrono::duration<double>(std::chrono::steady_clock::now() - self->run_started_).count();
+      if (wall > self->options_.max_wall_s) self->timed_out_ = true;
+    }
+    if (self->timed_out_) {
+      *delta_s = std::min(*delta_s, 1e-18);
+      return redostep ? 1 : 0;
+    }
+    if (self->options_.external_step_rel_tol > 0.0) {
+      double limit = *delta_s;
+      for (const auto& src : self->sources_) limit = std::min(limit, src.MaxStep(t_s, limit));
+      if (limit < *delta_s && limit > 0.0) *delta_s = limit;
+    }
+    (void)location;
+    return 0;
+  }
+
+  // --- state -----------------------------------------------------------------
+  Options options_;
+  void* handle_ = nullptr;
+  std::string loaded_path_;
+  int reload_count_ = 0;
+
+  decltype(&ngSpice_Init) init_ = nullptr;
+  decltype(&ngSpice_Init_Sync) init_sync_ = nullptr;
+  decltype(&ngSpice_Command) command_ = nullptr;
+  decltype(&ngSpice_Circ) circ_ = nullptr;
+  decltype(&ngSpice_CurPlot) cur_plot_ = nullptr;
+  decltype(&ngSpice_AllVecs) all_vecs_ = nullptr;
+  decltype(&ngGet_Vec_Info) get_vec_info_ = nullptr;
+
+  std::vector<std::string> netlist_;
+  bool circuit_loaded_ = false;
+  std::vector<ExternalSource> sources_;
+
+  std::vector<std::string> log_;
+  std::vector<std::string> errors_;
+  bool fatal_ = false;
+
+  bool in_analysis_ = false;
+  bool timed_out_ = false;
+  double poison_sign_ = 1.0;
+  unsigned long sync_calls_ = 0;
+  std::chrono::steady_clock::time_point run_started_;
+  long accepted_steps_ = 0;
+};
+
+// ---------------------------------------------------------------------------
+// Engine
+// ---------------------------------------------------------------------------
+Engine::Engine() : Engine(Options{}) {}
+Engine::Engine(Options options) : impl_(std::make_unique<Impl>(std::move(options))) {}
+Engine::~Engine() = default;
+
+void Engine::LoadCircuit(const std::vector<std::string>& lines) { impl_->LoadCircuitLines(lines); }
+
+void Engine::LoadCircuitFile(const std::string& path, const std::vector<std::string>& extra_lines) {
+  std::ifstream in(path);
+  if (!in) throw SpiceError(ErrorKind::kUsage, "cannot open netlist file", path, {});
+  const fs::path folder = fs::absolute(fs::path(path)).parent_path();
+  std::vector<std::string> lines;
+  std::string line;
+  while (std::getline(in, line)) {
+    if (!line.empty() && line.back() == '\r') line.pop_back();
+    // Make relative .include/.lib paths relative to the netlist's folder.
+    std::string l = Lower(line);
+    std::size_t lead = l.find_first_not_of(" \t");
+    if (lead != std::string::npos &&
+        (l.compare(lead, 8, ".include") == 0 || l.compare(lead, 4, ".lib") == 0 ||
+         l.compare(lead, 4, ".inc") == 0)) {
+      std::istringstream ss(line);
+      std::string directive, file, rest;
+      ss >> directive >> file;
+      std::getline(ss, rest);
+      bool quoted = file.size() >= 2 && file.front() == '"' && file.back() == '"';
+      std::string bare = quoted ? file.substr(1, file.size() - 2) : file;
+      if (!bare.empty() && fs::path(bare).is_relative())
+        line = directive + " " + (folder / bare).lexically_normal().string() + rest;
+    }
+    lines.push_back(line);
+  }
+  // Extra lines go before the final .end.
+  if (!extra_lines.empty()) {
+    auto end_it = lines.end();
+    for (auto it = lines.begin(); it != lines.end(); ++it) {
+      std::string l = Lower(*it);
+      l.erase(0, l.find_first_not_of(" \t"));
+      if (l == ".end" || l.rfind(".end ", 0) == 0) {
+        end_it = it;
+        break;
+      }
+    }
+    lines.insert(end_it, extra_lines.begin(), extra_lines.end());
+  }
+  impl_->LoadCircuitLines(lines);
+}
+
+void Engine::SetExternalSource(const std::string& name, Waveform waveform) {
+  ExternalSource src;
+  src.name = Lower(name);
+  src.waveform = std::move(waveform);
+  src.Prepare(impl_->options_.external_step_rel_tol);
+  for (auto& s : impl_->sources_)
+    if (s.name == src.name) {
+      s = std::move(src);
+      return;
+    }
+  impl_->sources_.push_back(std::move(src));
+}
+
+void Engine::ClearExternalSources() { impl_->sources_.clear(); }
+
+void Engine::Alter(const std::string& device, const std::string& param, double value) {
+  impl_->CheckedCommand("alter " + device + " " + param + " = " + Num(value), ErrorKind::kUsage);
+}
+void Engine::Alter(const std::string& device, double value) {
+  impl_->CheckedCommand("alter " + device + " = " + Num(value), ErrorKind::kUsage);
+}
+void Engine::AlterModel(const std::string& model, const std::string& param, double value) {
+  impl_->CheckedCommand("altermod " + model + " " + param + " = " + Num(value), ErrorKind::kUsage);
+}
+void Engine::AlterParam(const std::string& name, double value) {
+  impl_->CheckedCommand("alterparam " + name + " = " + Num(value), ErrorKind::kUsage);
+  impl_->CheckedCommand("reset", ErrorKind::kUsage);
+}
+
+AnalysisResult Engine::Op(const std::vector<std::string>& save) { return impl_->Analyse("op", save); }
+
+AnalysisResult Engine::Dc(const DcSpec& s, const std::vector<std::string>& save) {
+  if (s.source.empty() || s.step == 0.0)
+    throw SpiceError(ErrorKind::kUsage, "dc sweep needs a source and a non-zero step", "", {});
+  return impl_->Analyse("dc " + s.source + " " + Num(s.start) + " " + Num(s.stop) + " " + Num(s.step),
+                        save);
+}
+
+AnalysisResult Engine::Ac(const AcSpec& s, const std::vector<std::string>& save) {
+  const std::string sweep = Lower(s.sweep);
+  if ((sweep != "dec" && sweep != "oct" && sweep != "lin") || s.points < 1 || !(s.fstart_hz > 0.0) ||
+      !(s.fstop_hz > s.fstart_hz))
+    throw SpiceError(ErrorKind::kUsage, "bad ac sweep (dec|oct|lin, points >= 1, 0 < fstart < fstop)",
+                     sweep, {});
+  return impl_->Analyse("ac " + sweep + " " + std::to_string(s.points) + " " + Num(s.fstart_hz) + " " +
+                            Num(s.fstop_hz),
+                        save);
+}
+
+AnalysisResult Engine::Tran(const TranSpec& s, const std::vector<std::string>& save) {
+  if (!(s.tstep_s > 0.0) || !(s.tstop_s > s.tstart_s) || s.tstart_s < 0.0 || s.tmax_s < 0.0)
+    throw SpiceError(ErrorKind::kUsage, "bad tran spec (tstep > 0, 0 <= tstart < tstop, tmax >= 0)",
+                     "", {});
+  std::string cmd = "tran " + Num(s.tstep_s) + " " + Num(s.tstop_s) + " " + Num(s.tstart_s);
+  if (s.tmax_s > 0.0) cmd += " " + Num(s.tmax_s);
+  if (s.uic) cmd += " uic";
+  AnalysisResult r = impl_->Analyse(cmd, save);
+  impl_->accepted_steps_ = r.vectors.empty() ? 0 : long(r.vectors.front().size());
+  return r;
+}
+
+void Engine::Command(const std::string& command) { impl_->CheckedCommand(command); }
+
+const std::vector<std::string>& Engine::last_log() const { return impl_->log_; }
+int Engine::reload_count() const { return impl_->reload_count_; }
+long Engine::accepted_steps() const { return impl_->accepted_steps_; }
+const std::string& Engine::loaded_library() const { return impl_->loaded_path_; }
+
+}  // namespace seedsim::spice
