@@ -2,6 +2,7 @@
 #   dem/ (forces) -> sensors/ -> spice/ (circuit) -> measurement -> calibration
 add_subdirectory(spice)
 add_subdirectory(circuit)
+add_subdirectory(sensors)
 if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/dem/CMakeLists.txt)
   add_subdirectory(dem)
 endif()

@@ -1,0 +1,81 @@
+// seedsim::sensors — the two cantilever force sensors under the tray.
+//
+// Reading of the differential scheme (paper: "two cantilever force sensors
+// back-to-back fixed at the bottom of the seed tray"): both cantilevers are
+// clamped to the same vibrating frame, so both feel the same base
+// acceleration a(t) = d²z/dt². Sensor 1 carries the tray with the seeds: the
+// force on it is m_1 (g + a) + F_n, where F_n is the seeds' normal force on
+// the tray. Sensor 2, mounted back to back, carries a matched dummy mass m_2
+// and no seeds: m_2 (g + a). With matched sensitivities, masses and
+// dynamics, S (m_1 − m_2)(g + a) = 0 and the difference is S F_n: the
+// inertia force, several newtons at 13 Hz / 5 mm, cancels, while F_n, which
+// is shifted in phase by ψ against the inertia force (the bed lands at a
+// phase set by Γ), survives whole. Any mismatch δS, δm, δf_n or phase leaves
+// a residue ≈ (δS/S + δm/m) m a + (dynamic terms) that scales with A ω².
+//
+// Each sensor: force → second-order mechanical response (natural frequency
+// f_n, damping ζ; unit gain at DC) → bridge + front-end (sensitivity S in
+// V/N at the chain input, output bias, output impedance) → noise, which is
+// band-limited before it reaches ngspice (adaptive stepping chokes on white
+// noise).
+//
+// Thread-safety: plain functions of their inputs; safe to call concurrently.
+#pragma once
+
+#include <cstdint>
+#include <vector>
+
+#include "spice/engine.h"  // spice::Waveform: uniformly sampled signal
+
+namespace seedsim::sensors {
+
+struct SensorParams {
+  double sensitivity_v_per_n = 0.05;   // at the chain input (bridge × front-end gain), V/N
+  double carried_mass_kg = 0.10;       // tray (sensor 1) or dummy (sensor 2) mass, kg
+  double natural_freq_hz = 800.0;      // cantilever + mass first mode, Hz
+  double damping_ratio = 0.05;         // ζ of the first mode
+  double delay_s = 0.0;                // extra phase delay (e.g. from mounting), s
+  double output_bias_v = 2.5;          // front-end output at zero force, V
+  double output_impedance_ohm = 1000;  // modelled in the bench netlist as a series R, Ω
+  double noise_v_per_sqrt_hz = 0.0;    // output noise density, V/√Hz (white before band-limit)
+};
+
+struct SensorPairOptions {
+  SensorParams sensor1;                // tray + seeds
+  SensorParams sensor2;                // matched reference (dummy mass, no seeds)
+  double noise_bandwidth_hz = 2000.0;  // noise is low-passed (2nd-order Butterworth) here, Hz
+  bool include_gravity = true;         // static load m g on both sensors
+  std::uint64_t noise_seed = 1;        // seed of the noise draws (sensor 2 uses a derived stream)
+};
+
+// Applies `mismatch` (relative, e.g. 0.01 = 1 %) to sensor 2 relative to
+// sensor 1: sensitivity, carried mass, natural frequency, and a phase delay
+// of `phase_deg` at `freq_hz`.
+SensorPairOptions MismatchedPair(const SensorParams& nominal, double sensitivity_rel, double mass_rel,
+                                 double natural_freq_rel, double phase_deg, double freq_hz);
+
+struct Vibration {
+  double freq_hz = 11.0;
+  double amp_m = 4e-3;  // floor z = amp sin(2π f t) (along the sensing axis)
+};
+
+struct SensorSignals {
+  spice::Waveform sensor1_v;     // voltage at the chain input, V
+  spice::Waveform sensor2_v;
+  spice::Waveform inertia_n;     // m_1 a(t): the inertia force on sensor 1, N
+  // The inertia residue in (sensor1 − sensor2) without seeds or noise, V:
+  // what a perfect difference amplifier would pass of the inertia force.
+  spice::Waveform residual_inertia_v;
+};
+
+// Turns the seeds' normal force F_n(t) (N, sampled uniformly; t = 0 is the
+// floor phase origin, z = A sin(2πft)) into the two sensor voltages.
+SensorSignals SimulateSensors(const spice::Waveform& seed_force_n, const Vibration& vibration,
+                              const SensorPairOptions& options);
+
+// Second-order low-pass of unit DC gain (bilinear transform, pre-warped at
+// f0), applied in place to samples at interval dt_s. Used for the cantilever
+// response and the noise band-limit.
+void SecondOrderLowPass(std::vector<double>& x, double dt_s, double f0_hz, double zeta);
+
+}  // namespace seedsim::sensors
