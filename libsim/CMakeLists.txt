@@ -3,6 +3,7 @@
 add_subdirectory(spice)
 add_subdirectory(circuit)
 add_subdirectory(sensors)
+add_subdirectory(scene)
 if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/dem/CMakeLists.txt)
   add_subdirectory(dem)
 endif()

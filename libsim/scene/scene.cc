@@ -1,0 +1,314 @@
+#include "scene/scene.h"
+
+#include <cmath>
+#include <filesystem>
+#include <functional>
+#include <set>
+#include <sstream>
+
+#include <toml++/toml.h>
+
+namespace seedsim::scene {
+
+namespace {
+
+std::string Where(const std::string& file, int line) {
+  return line > 0 ? file + ":" + std::to_string(line) : file;
+}
+
+}  // namespace
+
+SceneError::SceneError(const std::string& file, int line, const std::string& key, const std::string& message)
+    : std::runtime_error(Where(file, line) + ": " + (key.empty() ? "" : "key '" + key + "': ") + message),
+      file_(file),
+      line_(line),
+      key_(key) {}
+
+namespace {
+
+// The schema: one entry per key, with its documentation.
+const std::map<std::string, std::string> kKeys = {
+    {"scene.name", "string; default: the file name"},
+    {"seed.type", "integer; 1 or 2; default 1"},
+    {"vibration.freq_hz", "number, Hz; 5..20; default 11"},
+    {"vibration.amp_mm", "number, mm; 0..10; default 4"},
+    {"vibration.direction", "array of 3 numbers (unit vector, normalised); default [0, 0, 1]"},
+    {"bed.sma_g_cm2", "number or array of numbers, g/cm²; 0..3; default 1.0"},
+    {"bed.patch_mm", "number, mm; 5..200; default 20"},
+    {"bed.sensor_area_cm2", "number, cm²; 1..2000; default 100"},
+    {"force.model", "string; \"full\", \"reduced\" or \"cached\"; default \"reduced\""},
+    {"force.duration_s", "number, s; 0 (auto) or 0.05..60; default 0"},
+    {"force.sample_hz", "number, Hz; 5000..200000; default 50000"},
+    {"force.seed", "integer >= 0; default 1"},
+    {"force.spheres_per_seed", "integer; 1..20; default 5"},
+    {"force.threads", "integer; 1..2; default 1"},
+    {"sensors.sensitivity_v_per_n", "number, V/N; 1e-4..10; default 0.05"},
+    {"sensors.tray_mass_kg", "number, kg; 0..10; default 0.1"},
+    {"sensors.natural_freq_hz", "number, Hz; 50..20000; default 800"},
+    {"sensors.damping_ratio", "number; 0.001..2; default 0.05"},
+    {"sensors.output_bias_v", "number, V; -10..10; default 2.5"},
+    {"sensors.output_impedance_ohm", "number, Ω; 0..1e6; default 1000"},
+    {"sensors.noise_v_per_sqrt_hz", "number, V/√Hz; 0..1e-3; default 0"},
+    {"sensors.noise_bandwidth_hz", "number, Hz; 10..20000; default 2000"},
+    {"sensors.noise_seed", "integer >= 0; default 1"},
+    {"sensors.mismatch.sensitivity_rel", "number; -0.5..0.5; default 0"},
+    {"sensors.mismatch.mass_rel", "number; -0.5..0.5; default 0"},
+    {"sensors.mismatch.natural_freq_rel", "number; -0.5..0.5; default 0"},
+    {"sensors.mismatch.phase_deg", "number, degrees; -45..45; default 0"},
+    {"circuit.bench_netlist", "string, path relative to the data dir; default \"netlists/chain_bench.cir\""},
+    {"circuit.reltol", "number; 1e-8..1e-2; default 1e-4"},
+    {"circuit.step_rel_tol", "number; 1e-8..1e-1; default 2e-4"},
+    {"circuit.warm_start", "boolean; default true"},
+    {"circuit.settle_max_cycles", "integer; 3..1000; default 60"},
+    {"circuit.settle_tol_v", "number, V; 1e-9..1; default 2e-5"},
+    {"circuit.params", "table of name = number (SI): `alter` overrides, e.g. \"r.xchain.xdiff.r1\" = 10e3"},
+    {"outputs.reading", "boolean; default true"},
+    {"outputs.force_csv", "boolean; default false"},
+    {"outputs.sensor_csv", "boolean; default false"},
+    {"outputs.spectra", "boolean; default false"},
+    {"outputs.node_waveforms", "array of strings (ngspice vectors, e.g. \"v(out)\"); default []"},
+};
+
+class Reader {
+ public:
+  Reader(std::string file, toml::table& root) : file_(std::move(file)), root_(root) {}
+
+  int LineOf(const toml::node* n) const { return n ? int(n->source().begin.line) : 0; }
+
+  [[noreturn]] void Fail(const toml::node* n, const std::string& key, const std::string& msg) const {
+    throw SceneError(file_, LineOf(n), key, msg);
+  }
+
+  const toml::node* Get(const std::string& dotted) {
+    used_.insert(dotted);
+    return root_.at_path(dotted).node();
+  }
+
+  std::string Doc(const std::string& key) const {
+    auto it = kKeys.find(key);
+    return it == kKeys.end() ? "" : " (expected " + it->second + ")";
+  }
+
+  double Number(const std::string& key, double def, double lo, double hi) {
+    const toml::node* n = Get(key);
+    if (!n) return def;
+    double v;
+    if (auto f = n->value_exact<double>()) v = *f;
+    else if (auto i = n->value_exact<int64_t>()) v = double(*i);
+    else Fail(n, key, std::string("wrong type ") + TypeName(*n) + Doc(key));
+    CheckRange(n, key, v, lo, hi);
+    return v;
+  }
+
+  void CheckRange(const toml::node* n, const std::string& key, double v, double lo, double hi) {
+    if (!std::isfinite(v) || v < lo || v > hi) {
+      std::ostringstream s;
+      s << "value " << v << " out of range [" << lo << ", " << hi << "]" << Doc(key);
+      Fail(n, key, s.str());
+    }
+  }
+
+  int64_t Integer(const std::string& key, int64_t def, int64_t lo, int64_t hi) {
+    const toml::node* n = Get(key);
+    if (!n) return def;
+    auto i = n->value_exact<int64_t>();
+    if (!i) Fail(n, key, std::string("wrong type ") + TypeName(*n) + Doc(key));
+    if (*i < lo || *i > hi)
+      Fail(n, key, "value " + std::to_string(*i) + " out of range [" + std::to_string(lo) + ", " +
+                       std::to_string(hi) + "]" + Doc(key));
+    return *i;
+  }
+
+  bool Bool(const std::string& key, bool def) {
+    const toml::node* n = Get(key);
+    if (!n) return def;
+    auto b = n->value_exact<bool>();
+    if (!b) Fail(n, key, std::string("wrong type ") + TypeName(*n) + Doc(key));
+    return *b;
+  }
+
+  std::string String(const std::string& key, const std::string& def, const std::vector<std::string>& allowed = {}) {
+    const toml::node* n = Get(key);
+    if (!n) return def;
+    auto s = n->value_exact<std::string>();
+    if (!s) Fail(n, key, std::string("wrong type ") + TypeName(*n) + Doc(key));
+    if (!allowed.empty() && std::find(allowed.begin(), allowed.end(), *s) == allowed.end()) {
+      std::string list;
+      for (const auto& a : allowed) list += (list.empty() ? "" : ", ") + ("\"" + a + "\"");
+      Fail(n, key, "value \"" + *s + "\" not allowed; allowed values: " + list);
+    }
+    return *s;
+  }
+
+  std::vector<double> Numbers(const std::string& key, std::vector<double> def, double lo, double hi,
+                              bool scalar_ok) {
+    const toml::node* n = Get(key);
+    if (!n) return def;
+    if (scalar_ok && (n->is_floating_point() || n->is_integer())) {
+      used_.erase(key);
+      return {Number(key, 0, lo, hi)};
+    }
+    const toml::array* a = n->as_array();
+    if (!a || a->empty()) Fail(n, key, "expected a non-empty array of numbers" + Doc(key));
+    std::vector<double> out;
+    for (const toml::node& e : *a) {
+      double v;
+      if (auto f = e.value_exact<double>()) v = *f;
+      else if (auto i = e.value_exact<int64_t>()) v = double(*i);
+      else Fail(&e, key, std::string("array element of wrong type ") + TypeName(e) + Doc(key));
+      CheckRange(&e, key, v, lo, hi);
+      out.push_back(v);
+    }
+    return out;
+  }
+
+  std::vector<std::string> Strings(const std::string& key) {
+    const toml::node* n = Get(key);
+    if (!n) return {};
+    const toml::array* a = n->as_array();
+    if (!a) Fail(n, key, "expected an array of strings" + Doc(key));
+    std::vector<std::string> out;
+    for (const toml::node& e : *a) {
+      auto s = e.value_exact<std::string>();
+      if (!s) Fail(&e, key, std::string("array element of wrong type ") + TypeName(e) + Doc(key));
+      out.push_back(*s);
+    }
+    return out;
+  }
+
+  std::map<std::string, double> NumberTable(const std::string& key) {
+    const toml::node* n = Get(key);
+    std::map<std::string, double> out;
+    if (!n) return out;
+    const toml::table* t = n->as_table();
+    if (!t) Fail(n, key, "expected a table" + Doc(key));
+    for (const auto& [k, v] : *t) {
+      double x;
+      if (auto f = v.value_exact<double>()) x = *f;
+      else if (auto i = v.value_exact<int64_t>()) x = double(*i);
+      else Fail(&v, key + "." + std::string(k.str()), std::string("wrong type ") + TypeName(v) + ", expected a number");
+      out[std::string(k.str())] = x;
+    }
+    return out;
+  }
+
+  // Every key in the file must be one the schema knows.
+  void RejectUnknown() {
+    std::function<void(const toml::table&, const std::string&)> walk = [&](const toml::table& t,
+                                                                          const std::string& prefix) {
+      for (const auto& [k, v] : t) {
+        const std::string key = prefix.empty() ? std::string(k.str()) : prefix + "." + std::string(k.str());
+        if (kKeys.count(key)) continue;  // a known leaf (or a free-form table like circuit.params)
+        if (const toml::table* sub = v.as_table()) {
+          bool is_prefix = false;
+          for (const auto& [known, doc] : kKeys)
+            if (known.rfind(key + ".", 0) == 0) is_prefix = true;
+          if (is_prefix) {
+            walk(*sub, key);
+            continue;
+          }
+        }
+        std::string allowed;
+        const std::string table = prefix;
+        for (const auto& [known, doc] : kKeys) {
+          const auto dot = known.rfind('.');
+          if (known.substr(0, dot == std::string::npos ? 0 : dot) == table)
+            allowed += (allowed.empty() ? "" : ", ") + known.substr(dot == std::string::npos ? 0 : dot + 1);
+        }
+        if (allowed.empty()) {
+          std::set<std::string> tables;
+          for (const auto& [known, doc] : kKeys) tables.insert(known.substr(0, known.find('.')));
+          for (const auto& s : tables) allowed += (allowed.empty() ? "" : ", ") + s;
+        }
+        Fail(&v, key, "unknown key; allowed here: " + allowed);
+      }
+    };
+    walk(root_, "");
+  }
+
+  static const char* TypeName(const toml::node& n) {
+    switch (n.type()) {
+      case toml::node_type::string: return "string";
+      case toml::node_type::integer: return "integer";
+      case toml::node_type::floating_point: return "float";
+      case toml::node_type::boolean: return "boolean";
+      case toml::node_type::array: return "array";
+      case toml::node_type::table: return "table";
+      default: return "date/time";
+    }
+  }
+
+ private:
+  std::string file_;
+  toml::table& root_;
+  std::set<std::string> used_;
+};
+
+}  // namespace
+
+const std::map<std::string, std::string>& SceneKeys() { return kKeys; }
+
+Scene LoadScene(const std::string& path) {
+  if (!std::filesystem::exists(path)) throw SceneError(path, 0, "", "scene file not found");
+  toml::table root;
+  try {
+    root = toml::parse_file(path);
+  } catch (const toml::parse_error& e) {
+    throw SceneError(path, int(e.source().begin.line), "", std::string("TOML syntax error: ") + std::string(e.description()));
+  }
+  Reader r(path, root);
+  r.RejectUnknown();
+  Scene s;
+  s.path = path;
+  s.name = r.String("scene.name", std::filesystem::path(path).stem().string());
+  s.seed_type = int(r.Integer("seed.type", 1, 1, 2));
+  s.freq_hz = r.Number("vibration.freq_hz", 11.0, 5.0, 20.0);
+  s.amp_mm = r.Number("vibration.amp_mm", 4.0, 0.0, 10.0);
+  {
+    std::vector<double> d = r.Numbers("vibration.direction", {0, 0, 1}, -1e9, 1e9, false);
+    const toml::node* n = root.at_path("vibration.direction").node();
+    if (d.size() != 3) r.Fail(n, "vibration.direction", "expected 3 components, got " + std::to_string(d.size()));
+    const double norm = std::sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2]);
+    if (!(norm > 0)) r.Fail(n, "vibration.direction", "must not be the zero vector");
+    s.direction = {d[0] / norm, d[1] / norm, d[2] / norm};
+  }
+  s.sma_g_cm2 = r.Numbers("bed.sma_g_cm2", {1.0}, 0.0, 3.0, true);
+  s.patch_mm = r.Number("bed.patch_mm", 20.0, 5.0, 200.0);
+  s.sensor_area_cm2 = r.Number("bed.sensor_area_cm2", 100.0, 1.0, 2000.0);
+  s.force_model = r.String("force.model", "reduced", {"full", "reduced", "cached"});
+  s.duration_s = r.Number("force.duration_s", 0.0, 0.0, 60.0);
+  if (s.duration_s != 0.0 && s.duration_s < 0.05)
+    r.Fail(root.at_path("force.duration_s").node(), "force.duration_s", "must be 0 (auto) or >= 0.05 s");
+  s.sample_hz = r.Number("force.sample_hz", 50'000.0, 5'000.0, 200'000.0);
+  s.force_seed = std::uint64_t(r.Integer("force.seed", 1, 0, INT64_MAX));
+  s.spheres_per_seed = int(r.Integer("force.spheres_per_seed", 5, 1, 20));
+  s.dem_threads = int(r.Integer("force.threads", 1, 1, 2));
+  s.sensor.sensitivity_v_per_n = r.Number("sensors.sensitivity_v_per_n", s.sensor.sensitivity_v_per_n, 1e-4, 10);
+  s.sensor.carried_mass_kg = r.Number("sensors.tray_mass_kg", s.sensor.carried_mass_kg, 0.0, 10.0);
+  s.sensor.natural_freq_hz = r.Number("sensors.natural_freq_hz", s.sensor.natural_freq_hz, 50, 20000);
+  s.sensor.damping_ratio = r.Number("sensors.damping_ratio", s.sensor.damping_ratio, 0.001, 2);
+  s.sensor.output_bias_v = r.Number("sensors.output_bias_v", s.sensor.output_bias_v, -10, 10);
+  s.sensor.output_impedance_ohm = r.Number("sensors.output_impedance_ohm", s.sensor.output_impedance_ohm, 0, 1e6);
+  s.sensor.noise_v_per_sqrt_hz = r.Number("sensors.noise_v_per_sqrt_hz", 0.0, 0.0, 1e-3);
+  s.noise_bandwidth_hz = r.Number("sensors.noise_bandwidth_hz", 2000.0, 10, 20000);
+  s.noise_seed = std::uint64_t(r.Integer("sensors.noise_seed", 1, 0, INT64_MAX));
+  s.mismatch_sensitivity_rel = r.Number("sensors.mismatch.sensitivity_rel", 0, -0.5, 0.5);
+  s.mismatch_mass_rel = r.Number("sensors.mismatch.mass_rel", 0, -0.5, 0.5);
+  s.mismatch_natural_freq_rel = r.Number("sensors.mismatch.natural_freq_rel", 0, -0.5, 0.5);
+  s.mismatch_phase_deg = r.Number("sensors.mismatch.phase_deg", 0, -45, 45);
+  s.bench_netlist = r.String("circuit.bench_netlist", s.bench_netlist);
+  s.reltol = r.Number("circuit.reltol", 1e-4, 1e-8, 1e-2);
+  s.step_rel_tol = r.Number("circuit.step_rel_tol", 2e-4, 1e-8, 1e-1);
+  s.warm_start = r.Bool("circuit.warm_start", true);
+  s.settle_max_cycles = int(r.Integer("circuit.settle_max_cycles", 60, 3, 1000));
+  s.settle_tol_v = r.Number("circuit.settle_tol_v", 2e-5, 1e-9, 1.0);
+  s.params = r.NumberTable("circuit.params");
+  s.want_reading = r.Bool("outputs.reading", true);
+  s.want_force_csv = r.Bool("outputs.force_csv", false);
+  s.want_sensor_csv = r.Bool("outputs.sensor_csv", false);
+  s.want_spectra = r.Bool("outputs.spectra", false);
+  s.node_waveforms = r.Strings("outputs.node_waveforms");
+  return s;
+}
+
+}  // namespace seedsim::scene

@@ -1,0 +1,86 @@
+// seedsim::scene — one declared job: what to simulate and what to output.
+//
+// A scene is a TOML file. Every key, its unit and default are documented in
+// scenes/README.md; LoadScene checks types, ranges and unknown keys and
+// throws SceneError naming the file, line, key and the allowed values.
+#pragma once
+
+#include <array>
+#include <cstdint>
+#include <map>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+#include "sensors/sensor_pair.h"
+
+namespace seedsim::scene {
+
+class SceneError : public std::runtime_error {
+ public:
+  SceneError(const std::string& file, int line, const std::string& key, const std::string& message);
+  const std::string& file() const { return file_; }
+  int line() const { return line_; }
+  const std::string& key() const { return key_; }
+
+ private:
+  std::string file_;
+  int line_;
+  std::string key_;
+};
+
+struct Scene {
+  std::string path;  // the file it was read from
+  std::string name;
+
+  // [seed] / [vibration] / [bed]
+  int seed_type = 1;                           // 1 or 2 (Table 1 of the seed paper)
+  double freq_hz = 11.0;                       // vibration frequency, Hz
+  double amp_mm = 4.0;                         // single amplitude, mm
+  std::array<double, 3> direction{0, 0, 1};    // unit vector of tray motion
+  std::vector<double> sma_g_cm2 = {1.0};       // κ values (one run each), g/cm²
+  double patch_mm = 20.0;                      // DEM patch side, mm
+  double sensor_area_cm2 = 100.0;              // tray area carried by sensor 1, cm²
+
+  // [force]
+  std::string force_model = "reduced";         // "full", "reduced" or "cached" (cache only)
+  double duration_s = 0.0;                     // vibrated time; 0 = chosen from the circuit needs
+  double sample_hz = 50'000.0;                 // force sample rate, Hz
+  std::uint64_t force_seed = 1;
+  int spheres_per_seed = 5;
+  int dem_threads = 1;
+
+  // [sensors], [sensors.mismatch]
+  sensors::SensorParams sensor;                // nominal; sensor 2 = nominal with mismatch
+  double mismatch_sensitivity_rel = 0.0;
+  double mismatch_mass_rel = 0.0;
+  double mismatch_natural_freq_rel = 0.0;
+  double mismatch_phase_deg = 0.0;
+  double noise_bandwidth_hz = 2000.0;
+  std::uint64_t noise_seed = 1;
+
+  // [circuit]
+  std::string bench_netlist = "netlists/chain_bench.cir";
+  double reltol = 1e-4;
+  double step_rel_tol = 2e-4;
+  bool warm_start = true;
+  int settle_max_cycles = 60;                  // give up detecting settling after this many cycles
+  double settle_tol_v = 2e-5;                  // settled when successive cycle means differ less, V
+  std::map<std::string, double> params;        // instance/model parameter overrides (alter)
+
+  // [outputs]
+  bool want_reading = true;
+  bool want_force_csv = false;
+  bool want_sensor_csv = false;
+  bool want_spectra = false;
+  std::vector<std::string> node_waveforms;     // e.g. ["v(out)"]: written to nodes.csv
+};
+
+// Parses and validates a scene file. Throws SceneError.
+Scene LoadScene(const std::string& path);
+
+// The documented keys (table.key -> "type, unit, default, range"): used for
+// error messages and checked against scenes/README.md by a test.
+const std::map<std::string, std::string>& SceneKeys();
+
+}  // namespace seedsim::scene

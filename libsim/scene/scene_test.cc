@@ -1,0 +1,101 @@
+// Scene parsing: defaults, values, and each kind of bad scene with its message.
+#include "scene/scene.h"
+
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <fstream>
+
+namespace seedsim::scene {
+namespace {
+
+std::string Write(const std::string& name, const std::string& text) {
+  const auto dir = std::filesystem::temp_directory_path() / "seedsim_scene_test";
+  std::filesystem::create_directories(dir);
+  const auto path = dir / name;
+  std::ofstream(path) << text;
+  return path.string();
+}
+
+// Expects LoadScene to fail with a message containing every fragment.
+void ExpectError(const std::string& text, int line, const std::string& key,
+                 const std::vector<std::string>& fragments) {
+  const std::string path = Write("bad.toml", text);
+  try {
+    LoadScene(path);
+    ADD_FAILURE() << "no error for:\n" << text;
+  } catch (const SceneError& e) {
+    EXPECT_EQ(e.file(), path);
+    EXPECT_EQ(e.line(), line) << e.what();
+    EXPECT_EQ(e.key(), key) << e.what();
+    const std::string msg = e.what();
+    EXPECT_NE(msg.find(path + ":" + std::to_string(line)), std::string::npos) << msg;
+    for (const auto& f : fragments) EXPECT_NE(msg.find(f), std::string::npos) << "missing '" << f << "' in: " << msg;
+  }
+}
+
+TEST(Scene, DefaultsAndValues) {
+  Scene s = LoadScene(Write("ok.toml", R"TOML(
+[scene]
+name = "demo"
+[vibration]
+freq_hz = 13
+amp_mm = 5.0
+direction = [0, 0.6, 0.8]
+[bed]
+sma_g_cm2 = [0.2, 1.0, 1.8]
+[sensors.mismatch]
+sensitivity_rel = 0.01
+[circuit.params]
+"r.xchain.xdiff.r1" = 10.1e3
+[outputs]
+node_waveforms = ["v(out)"]
+)TOML"));
+  EXPECT_EQ(s.name, "demo");
+  EXPECT_EQ(s.freq_hz, 13.0);
+  EXPECT_EQ(s.amp_mm, 5.0);
+  EXPECT_NEAR(s.direction[1], 0.6, 1e-15);
+  EXPECT_EQ(s.sma_g_cm2, (std::vector<double>{0.2, 1.0, 1.8}));
+  EXPECT_EQ(s.mismatch_sensitivity_rel, 0.01);
+  EXPECT_EQ(s.params.at("r.xchain.xdiff.r1"), 10.1e3);
+  EXPECT_EQ(s.node_waveforms, (std::vector<std::string>{"v(out)"}));
+  EXPECT_EQ(s.force_model, "reduced");  // default
+  EXPECT_EQ(s.seed_type, 1);
+  Scene single = LoadScene(Write("one.toml", "[bed]\nsma_g_cm2 = 0.6\n"));
+  EXPECT_EQ(single.sma_g_cm2, (std::vector<double>{0.6}));
+}
+
+TEST(Scene, UnknownKeyNamesAllowedKeys) {
+  ExpectError("[vibration]\nfreq_hz = 11\nfrequency = 12\n", 3, "vibration.frequency",
+              {"unknown key", "freq_hz", "amp_mm", "direction"});
+  ExpectError("[vibrations]\nfreq_hz = 11\n", 1, "vibrations", {"unknown key", "vibration", "bed"});
+}
+
+TEST(Scene, WrongType) {
+  ExpectError("[vibration]\nfreq_hz = \"eleven\"\n", 2, "vibration.freq_hz", {"wrong type string", "Hz"});
+  ExpectError("[circuit]\nwarm_start = 1\n", 2, "circuit.warm_start", {"wrong type integer", "boolean"});
+}
+
+TEST(Scene, OutOfRange) {
+  ExpectError("[vibration]\namp_mm = 40\n", 2, "vibration.amp_mm", {"out of range [0, 10]", "mm"});
+  ExpectError("[bed]\nsma_g_cm2 = [0.2,\n 9.0]\n", 3, "bed.sma_g_cm2", {"out of range [0, 3]"});
+  ExpectError("[seed]\ntype = 3\n", 2, "seed.type", {"out of range [1, 2]"});
+}
+
+TEST(Scene, DisallowedValueListsAllowedOnes) {
+  ExpectError("[force]\nmodel = \"edem\"\n", 2, "force.model", {"\"full\"", "\"reduced\"", "\"cached\""});
+}
+
+TEST(Scene, SyntaxErrorAndMissingFile) {
+  ExpectError("[vibration\nfreq_hz = 11\n", 1, "", {"TOML syntax error"});
+  try {
+    LoadScene("/nonexistent/scene.toml");
+    ADD_FAILURE();
+  } catch (const SceneError& e) {
+    EXPECT_NE(std::string(e.what()).find("/nonexistent/scene.toml"), std::string::npos);
+    EXPECT_NE(std::string(e.what()).find("not found"), std::string::npos);
+  }
+}
+
+}  // namespace
+}  // namespace seedsim::scene
