@@ -50,8 +50,8 @@ SensorPair MakeInputs(double duration_s, double sample_hz) {
   for (std::size_t i = 0; i < f.values.size(); ++i) {
     const double t = double(i) * f.dt_s;
     const double inertia = inertia_n * std::sin(omega * t + 0.6);
-    p.s1.values[i] = 2.5 + 0.05 * (inertia + f.values[i]);
-    p.s2.values[i] = 2.5 + 0.05 * inertia;
+    p.s1.values[i] = 0.02 * (inertia + f.values[i]);
+    p.s2.values[i] = 0.02 * inertia;
   }
   return p;
 }

@@ -30,8 +30,8 @@ struct ChainArgs {
   std::vector<double> weights_n = {0.0, 0.2, 0.6, 1.0, 1.4, 1.8};
   double duration_s = 2.0;
   double average_s = 0.0;  // 0: the last whole cycles covering half the run
-  double sensitivity_v_per_n = 0.05;
-  double sensor_bias_v = 2.5;
+  double sensitivity_v_per_n = 0.02;
+  double sensor_bias_v = 0.0;  // the bench netlist adds the 2.5 V front-end bias
   double tray_mass_kg = 0.1;
   double inertia_phase_rad = 0.6;
   std::string out_dir;

@@ -18,22 +18,49 @@ spice::Engine::Options EngineOptions(const Chain::Options& o) {
 
 Chain::Chain() : Chain(Options{}) {}
 
-Chain::Chain(Options options) : options_(std::move(options)), engine_(EngineOptions(options_)) {
+Chain::Chain(Options options) : options_(std::move(options)), engine_(EngineOptions(options_)) { LoadBench(); }
+
+void Chain::LoadBench() {
   std::vector<std::string> extra = options_.extra_netlist_lines;
-  char buf[128];
+  char buf[160];
   std::snprintf(buf, sizeof buf, ".options reltol=%.6g", options_.reltol);
   extra.insert(extra.begin(), buf);
+  for (const auto& [node, v] : initial_conditions_) {
+    std::snprintf(buf, sizeof buf, ".ic v(%s)=%.12g", node.c_str(), v);
+    extra.push_back(buf);
+  }
   engine_.LoadCircuitFile(DataPath(options_.bench_netlist), extra);
+  for (const auto& [name, value] : params_) engine_.Alter(name, value);
+}
+
+void Chain::SetInitialConditions(const std::map<std::string, double>& node_v) {
+  if (node_v == initial_conditions_) return;
+  initial_conditions_ = node_v;
+  LoadBench();
+}
+
+void Chain::SetParams(const std::map<std::string, double>& params) {
+  const bool removed_any = std::any_of(params_.begin(), params_.end(),
+                                       [&](const auto& kv) { return !params.count(kv.first); });
+  params_ = params;
+  if (removed_any) {
+    LoadBench();  // parameters no longer overridden go back to the netlist values
+  } else {
+    for (const auto& [name, value] : params_) engine_.Alter(name, value);
+  }
 }
 
 Chain::Result Chain::Run(const spice::Waveform& s1, const spice::Waveform& s2, double t_stop_s,
                          double average_s, const std::vector<std::string>& extra_vectors) {
+  if (s1.end_s() + s1.dt_s < t_stop_s || s2.end_s() + s2.dt_s < t_stop_s)
+    throw spice::SpiceError(spice::ErrorKind::kUsage, "sensor waveforms end before the transient does", "", {});
   if (!(average_s > 0.0) || average_s > t_stop_s)
     throw spice::SpiceError(spice::ErrorKind::kUsage, "averaging window must be in (0, t_stop]", "", {});
   engine_.SetExternalSource(options_.sensor1_source, s1);
   engine_.SetExternalSource(options_.sensor2_source, s2);
   std::vector<std::string> save = {options_.output_vector};
   save.insert(save.end(), extra_vectors.begin(), extra_vectors.end());
+  if (std::find(extra_vectors.begin(), extra_vectors.end(), "all") != extra_vectors.end()) save.clear();
   spice::TranSpec spec;
   spec.tstop_s = t_stop_s;
   spec.tstep_s = std::min(1e-4, t_stop_s / 100.0);

@@ -5,6 +5,7 @@
 // Chain is not thread-safe but different Chains may run in different threads.
 #pragma once
 
+#include <map>
 #include <string>
 #include <vector>
 
@@ -41,16 +42,28 @@ class Chain {
 
   // Runs a transient of t_stop_s with the given sensor voltages and returns
   // the mean output over [t_stop_s - average_s, t_stop_s]. `average_s` should
-  // be a whole number of vibration periods. `extra_vectors` are saved too.
+  // be a whole number of vibration periods. `extra_vectors` are saved too;
+  // "all" saves every vector.
   Result Run(const spice::Waveform& sensor1_v, const spice::Waveform& sensor2_v, double t_stop_s,
              double average_s, const std::vector<std::string>& extra_vectors = {});
+
+  // Reloads the bench with `.ic` lines for the given nodes (node -> volts;
+  // empty clears them) and re-applies the parameter overrides.
+  void SetInitialConditions(const std::map<std::string, double>& node_v);
+  // Instance/model parameter overrides applied with `alter` (e.g.
+  // {"r.xchain.xdiff.r1", 10.1e3}); kept across reloads.
+  void SetParams(const std::map<std::string, double>& params);
 
   spice::Engine& engine() { return engine_; }
   const Options& options() const { return options_; }
 
  private:
+  void LoadBench();
+
   Options options_;
   spice::Engine engine_;
+  std::map<std::string, double> initial_conditions_;
+  std::map<std::string, double> params_;
 };
 
 }  // namespace seedsim::circuit

@@ -7,6 +7,7 @@
 #include <filesystem>
 
 #include "circuit/data_dir.h"
+#include "circuit/reading.h"
 #include "circuit/test_signals.h"
 
 namespace seedsim::circuit {
@@ -46,6 +47,71 @@ TEST(TestSignals, ImpulseTrainHasNarrowPeaks) {
   const double expected = 0.8 / 11.0 * M_PI / (2 * 0.5e-3) + 0.2 * 2.0;
   EXPECT_GT(peak, 0.9 * (expected - 0.4));
   EXPECT_LT(peak, expected);
+}
+
+}  // namespace
+}  // namespace seedsim::circuit
+
+namespace seedsim::circuit {
+namespace {
+
+struct Drive {
+  spice::Waveform s1, s2;
+};
+
+// Sensor voltages (force-proportional parts; the bench adds the bias) for a
+// synthetic impulse train of the given weight plus a common inertia force.
+Drive MakeDrive(double weight_n, double freq_hz, double duration_s, double inertia_n = 1.5) {
+  ImpulseTrainOptions o;
+  o.weight_n = weight_n;
+  o.freq_hz = freq_hz;
+  o.duration_s = duration_s;
+  o.sample_hz = 5000.0 * freq_hz;  // a whole number of samples per period: an exactly periodic input
+  spice::Waveform f = ImpulseTrainForce(o);
+  Drive d{f, f};
+  for (std::size_t i = 0; i < f.values.size(); ++i) {
+    const double t = double(i) * f.dt_s;
+    const double inertia = inertia_n * std::sin(2 * M_PI * freq_hz * t + 0.6);
+    d.s1.values[i] = 0.02 * (inertia + f.values[i]);
+    d.s2.values[i] = 0.02 * inertia;
+  }
+  return d;
+}
+
+TEST(Reading, WarmStartAgreesWithLongRunFromRest) {
+  const double f = 11.0;
+  const double long_cycles = 40.0;
+  Drive d = MakeDrive(1.0, f, long_cycles / f);
+  Chain chain;
+  ReadingOptions warm;
+  warm.freq_hz = f;
+  ReadingResult w = MeasureReading(chain, d.s1, d.s2, warm);
+  ASSERT_TRUE(w.settled);
+  // From rest: one long run of 40 cycles (RC time constant 0.22 s = 2.4 cycles:
+  // 40 cycles leave e^-16 of the initial error).
+  chain.SetInitialConditions({});
+  Chain::Result rest = chain.Run(d.s1, d.s2, long_cycles / f, 4.0 / f);
+  // The long run's own cycle means wander by about 1e-4 V (simulator noise at
+  // reltol 1e-4); the settle tolerance is 1e-4 V.
+  EXPECT_NEAR(w.reading_v, rest.reading_v, 1.5e-4) << "warm " << w.reading_v << " rest " << rest.reading_v;
+  EXPECT_LT(w.cycles_simulated, 40);
+  std::fprintf(stderr, "warm: %.6f V in %d cycles (%d runs, %.3f s); rest: %.6f V (%.3f s)\n", w.reading_v,
+               w.cycles_simulated, w.runs, w.wall_s, rest.reading_v, rest.wall_s);
+}
+
+TEST(Reading, RisesMonotonicallyWithWeight) {
+  const double f = 11.0;
+  Chain chain;
+  ReadingOptions o;
+  o.freq_hz = f;
+  double previous = -1e9;
+  for (double w : {0.0, 0.2, 0.6, 1.0, 1.4, 1.8}) {
+    Drive d = MakeDrive(w, f, 8.0 / f);
+    ReadingResult r = MeasureReading(chain, d.s1, d.s2, o);
+    EXPECT_TRUE(r.settled);
+    EXPECT_GT(r.reading_v, previous) << "weight " << w;
+    previous = r.reading_v;
+  }
 }
 
 }  // namespace

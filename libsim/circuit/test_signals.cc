@@ -25,7 +25,7 @@ spice::Waveform ImpulseTrainForce(const ImpulseTrainOptions& o) {
   }
   spice::Waveform w;
   w.dt_s = 1.0 / o.sample_hz;
-  const std::size_t n = std::size_t(std::llround(o.duration_s * o.sample_hz)) + 1;
+  const std::size_t n = std::size_t(std::ceil(o.duration_s * o.sample_hz - 1e-9)) + 1;
   w.values.resize(n);
   // A half-sine of width tw and peak P has area 2 P tw / pi; one per cycle
   // carrying impact_share * W * period.

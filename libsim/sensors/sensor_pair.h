@@ -30,7 +30,7 @@
 namespace seedsim::sensors {
 
 struct SensorParams {
-  double sensitivity_v_per_n = 0.05;   // at the chain input (bridge × front-end gain), V/N
+  double sensitivity_v_per_n = 0.02;   // at the chain input (bridge × front-end gain), V/N
   double carried_mass_kg = 0.10;       // tray (sensor 1) or dummy (sensor 2) mass, kg
   double natural_freq_hz = 800.0;      // cantilever + mass first mode, Hz
   double damping_ratio = 0.05;         // ζ of the first mode

@@ -1,0 +1,131 @@
+#include "circuit/reading.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <map>
+
+namespace seedsim::circuit {
+
+std::vector<double> CycleMeans(const std::vector<double>& t, const std::vector<double>& y, double freq_hz) {
+  const double period = 1.0 / freq_hz;
+  const int cycles = int(std::floor(t.back() / period + 1e-9));
+  std::vector<double> means;
+  for (int k = 0; k < cycles; ++k) means.push_back(spice::TimeAverage(t, y, k * period, (k + 1) * period));
+  return means;
+}
+
+ReadingResult MeasureReading(Chain& chain, const spice::Waveform& s1, const spice::Waveform& s2,
+                             const ReadingOptions& o, const std::vector<std::string>& extra_vectors) {
+  if (!(o.freq_hz > 0) || o.block_cycles < 2 || o.average_cycles < 1 || o.average_cycles > o.block_cycles ||
+      o.warm_cycles < 1 || o.warm_passes < 1)
+    throw spice::SpiceError(spice::ErrorKind::kUsage, "bad reading options", "", {});
+  const auto start = std::chrono::steady_clock::now();
+  const double period = 1.0 / o.freq_hz;
+  const std::string out = chain.options().output_vector;
+  const bool debug = std::getenv("SEEDSIM_DEBUG_READING") != nullptr;
+  auto v = [](const std::string& node) { return "v(" + node + ")"; };
+
+  const bool coupling = !o.coupling_node.empty();
+  // Blocks save every node: their final voltages are the circuit's complete
+  // state (capacitor charges follow from node voltages), handed to the next
+  // block as `.ic`, so a block continues the previous one exactly instead of
+  // restarting the fast stages from a DC operating point.
+  const std::vector<std::string> save = {"all"};
+  ReadingResult r;
+  // Initial conditions for the next run from a run's last cycle. `jump` sets
+  // the RC output to the mean of its input (its steady state) instead of where
+  // it ended, and the coupling capacitor to hold mean(input) - ref: the warm
+  // start's shortcut past their slow settling.
+  auto next_state = [&](const spice::AnalysisResult& tran, double t_end, bool jump) {
+    std::map<std::string, double> ic;
+    for (const auto& vec : tran.vectors) {
+      if (vec.unit != "V" || vec.is_complex || vec.real.empty()) continue;
+      ic[vec.name] = vec.real.back();
+    }
+    if (!jump) return ic;
+    const auto& t = tran.at("time").real;
+    ic[o.slow_node] = spice::TimeAverage(t, tran.at(o.envelope_vector).real, t_end - period, t_end);
+    if (coupling) {
+      const auto& in = tran.at(v(o.coupling_input)).real;
+      // In steady state no DC flows through the coupling capacitor's load, so
+      // the coupling node's mean equals the mean of `coupling_ref` (the
+      // amplifier's virtual ground, which settles within a cycle).
+      const double cap_v = spice::TimeAverage(t, in, t_end - period, t_end) -
+                           spice::TimeAverage(t, tran.at(v(o.coupling_ref)).real, t_end - period, t_end);
+      ic[o.coupling_node] = in.back() - cap_v;
+    }
+    if (!o.envelope_hold_node.empty()) {
+      // A peak detector left holding a stale, higher peak (from the first
+      // cycles' transient) would take its 1 s discharge time to come down:
+      // lower it by how much its peak over the last cycle exceeds the input's.
+      auto last_cycle_max = [&](const std::vector<double>& y) {
+        double m = -1e300;
+        for (std::size_t i = 0; i < t.size(); ++i)
+          if (t[i] >= t_end - period) m = std::max(m, y[i]);
+        return m;
+      };
+      const double stale = last_cycle_max(tran.at(v(o.envelope_hold_node)).real) -
+                           last_cycle_max(tran.at(v(o.envelope_input)).real);
+      if (stale > 0) ic[o.envelope_hold_node] -= stale;
+    }
+    return ic;
+  };
+  auto account = [&](const Chain::Result& run, int cycles) {
+    ++r.runs;
+    r.cycles_simulated += cycles;
+    r.time_points += run.time_points;
+  };
+
+  chain.SetInitialConditions({});
+  if (o.warm_start) {
+    for (int pass = 0; pass < o.warm_passes; ++pass) {
+      Chain::Result warm = chain.Run(s1, s2, o.warm_cycles * period, period, save);
+      account(warm, o.warm_cycles);
+      chain.SetInitialConditions(next_state(warm.tran, o.warm_cycles * period, true));
+    }
+  }
+  std::vector<double> readings;
+  while (true) {
+    Chain::Result block = chain.Run(s1, s2, o.block_cycles * period, o.average_cycles * period, save);
+    account(block, o.block_cycles);
+    readings.push_back(block.reading_v);
+    if (debug) {
+      std::fprintf(stderr, "reading block %zu: %.7f V\n  out:", readings.size(), block.reading_v);
+      for (const char* vec : {"v(out)", "v(out_env)", "v(out_bias)", "v(xchain.xenv.h)", "v(xchain.xbias.n1)", "v(out_lpf)"}) {
+        std::fprintf(stderr, "\n  %s:", vec);
+        for (double m : CycleMeans(block.tran.at("time").real, block.tran.at(vec).real, o.freq_hz)) std::fprintf(stderr, " %.5f", m);
+      }
+      std::fprintf(stderr, "\n");
+    }
+    r.cycle_means_v = CycleMeans(block.tran.at("time").real, block.tran.at(out).real, o.freq_hz);
+    r.reading_v = block.reading_v;
+    r.last_tran = std::move(block.tran);
+    // Every block replays the same input from phase 0 and starts from the
+    // previous block's final state, so the readings converge geometrically
+    // to the periodic steady state whatever the cycle-to-cycle scatter of the
+    // input. The remaining error after block k is about d_k q / (1 - q), with
+    // d_k the last change and q the ratio of successive changes.
+    const std::size_t n = readings.size();
+    if (n >= 2) {
+      const double d = readings[n - 1] - readings[n - 2];
+      double q = 0.5;  // conservative until a ratio can be measured
+      if (n >= 3 && readings[n - 2] != readings[n - 3])
+        q = std::clamp(std::fabs(d / (readings[n - 2] - readings[n - 3])), 0.0, 0.5);
+      const double remaining = d * q / (1.0 - q);
+      if (std::fabs(d) < o.settle_tol_v && std::fabs(remaining) < o.settle_tol_v) {
+        r.reading_v += remaining;
+        r.settled = true;
+        break;
+      }
+    }
+    if (r.cycles_simulated + o.block_cycles > o.max_cycles) break;
+    chain.SetInitialConditions(next_state(r.last_tran, o.block_cycles * period, false));
+  }
+  r.wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  return r;
+}
+
+}  // namespace seedsim::circuit

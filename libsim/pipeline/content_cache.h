@@ -1,0 +1,57 @@
+// seedsim::pipeline::ContentCache — results on disk under content hashes.
+//
+// An entry is a named set of arrays and scalars stored in one file
+// <dir>/<stage>/<key>.bin, written to a temporary file and renamed, with a
+// header holding a magic string, the payload length and an FNV-1a checksum.
+// A corrupt or partial entry is detected on read, removed, and reported as a
+// miss, never used.
+//
+// Thread-safety: distinct keys may be written concurrently; writers of the
+// same key race harmlessly (last rename wins, both complete).
+#pragma once
+
+#include <cstdint>
+#include <map>
+#include <optional>
+#include <string>
+#include <vector>
+
+namespace seedsim::pipeline {
+
+struct Blob {
+  std::map<std::string, std::vector<double>> arrays;
+  std::map<std::string, double> scalars;
+  std::map<std::string, std::string> strings;
+};
+
+// Builds a content key: feed every input, then Hex().
+class KeyBuilder {
+ public:
+  KeyBuilder& Add(const std::string& name, double v);
+  KeyBuilder& Add(const std::string& name, const std::string& v);
+  KeyBuilder& Add(const std::string& name, const std::vector<double>& v);
+  std::string Hex() const;
+
+ private:
+  std::uint64_t h_ = 1469598103934665603ull;
+  void Mix(const void* data, std::size_t n);
+};
+
+std::uint64_t Fnv1a(const void* data, std::size_t n, std::uint64_t seed = 1469598103934665603ull);
+
+class ContentCache {
+ public:
+  // An empty dir disables the cache (every Get misses, Put does nothing).
+  explicit ContentCache(std::string dir);
+  std::optional<Blob> Get(const std::string& stage, const std::string& key) const;
+  void Put(const std::string& stage, const std::string& key, const Blob& blob) const;
+  std::string PathOf(const std::string& stage, const std::string& key) const;
+  bool enabled() const { return !dir_.empty(); }
+  int corrupt_entries_seen() const { return corrupt_; }
+
+ private:
+  std::string dir_;
+  mutable int corrupt_ = 0;
+};
+
+}  // namespace seedsim::pipeline
