@@ -12,5 +12,6 @@ namespace seedsim::app {
 
 void AddChainCommand(CLI::App& app);   // apps/seedsim/cmd_chain.cc: one chain transient
 void AddForceCommand(CLI::App& app);   // apps/seedsim/cmd_force.cc: DEM / reduced force waveform
+void AddRunCommand(CLI::App& app);     // apps/seedsim/cmd_run.cc: one scene through the pipeline
 
 }  // namespace seedsim::app

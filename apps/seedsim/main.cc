@@ -25,6 +25,7 @@ int main(int argc, char** argv) {
   AddChainCommand(app);
 #if SEEDSIM_HAVE_FORCE
   AddForceCommand(app);
+  AddRunCommand(app);
 #endif
   try {
     app.parse(argc, argv);

@@ -25,7 +25,7 @@ class Chain {
     // engine's EXTERNAL-source step limiter tolerance.
     double reltol = 1e-4;
     double external_step_rel_tol = 2e-4;
-    double max_step_s = 2e-3;  // ngspice tmax
+    double max_step_s = 0.5e-3;  // ngspice tmax: the held crest is resolved to < 0.1 mV (netlists/README.md)
     std::vector<std::string> extra_netlist_lines;  // e.g. ".options method=gear"
   };
 

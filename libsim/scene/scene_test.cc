@@ -4,6 +4,7 @@
 #include <gtest/gtest.h>
 
 #include <filesystem>
+#include <cstdlib>
 #include <fstream>
 
 namespace seedsim::scene {
@@ -95,6 +96,28 @@ TEST(Scene, SyntaxErrorAndMissingFile) {
     EXPECT_NE(std::string(e.what()).find("/nonexistent/scene.toml"), std::string::npos);
     EXPECT_NE(std::string(e.what()).find("not found"), std::string::npos);
   }
+}
+
+std::string DataDir() {
+  const char* d = std::getenv("SEEDSIM_DATA_DIR");
+  return d ? d : ".";
+}
+
+TEST(Scene, EveryKeyIsDocumentedInScenesReadme) {
+  std::ifstream in(DataDir() + "/scenes/README.md");
+  ASSERT_TRUE(in) << "scenes/README.md not found under " << DataDir();
+  const std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  for (const auto& [key, doc] : SceneKeys()) EXPECT_NE(text.find("`" + key + "`"), std::string::npos) << key;
+}
+
+TEST(Scene, ExampleScenesLoad) {
+  int n = 0;
+  for (const auto& e : std::filesystem::directory_iterator(DataDir() + "/scenes")) {
+    if (e.path().extension() != ".toml") continue;
+    EXPECT_NO_THROW(LoadScene(e.path().string())) << e.path();
+    ++n;
+  }
+  EXPECT_GE(n, 3);
 }
 
 }  // namespace

@@ -1,0 +1,99 @@
+// `seedsim run SCENE.toml [--out DIR] [--cache DIR] [--json]`: runs one scene
+// through the pipeline (only the stages its outputs need; cached results reused).
+#include <unistd.h>
+
+#include <cstdio>
+#include <filesystem>
+
+#include <nlohmann/json.hpp>
+
+#include "pipeline/pipeline.h"
+#include "scene/scene.h"
+#include "seedsim/commands.h"
+#include "seedsim/exit_codes.h"
+
+namespace seedsim::app {
+namespace {
+
+struct RunArgs {
+  std::string scene_path;
+  std::string out_dir = "reports/run";
+  std::string cache_dir = ".seedsim-cache";
+  bool no_cache = false;
+  bool json = false;
+};
+
+nlohmann::json Summary(const scene::Scene& s, const pipeline::RunResult& r) {
+  nlohmann::json run = nlohmann::json::array(), reused = nlohmann::json::array(), skipped = nlohmann::json::array();
+  nlohmann::json points = nlohmann::json::array(), readings = nlohmann::json::array();
+  const bool many = r.points.size() > 1;
+  for (const auto& p : r.points) {
+    nlohmann::json stages = nlohmann::json::object();
+    for (const auto& st : p.stages) {
+      const std::string name = many ? st.stage + "[sma=" + nlohmann::json(p.sma_g_cm2).dump() + "]" : st.stage;
+      (st.status == "computed" ? run : st.status == "reused" ? reused : skipped).push_back(name);
+      stages[st.stage] = {{"status", st.status}, {"wall_s", st.wall_s}};
+    }
+    nlohmann::json pj = {{"sma_g_cm2", p.sma_g_cm2}, {"weight_n", p.weight_n}, {"mean_force_n", p.mean_force_n},
+                         {"seed_count", p.seed_count}, {"stages", stages}, {"files", p.files},
+                         {"in_validated_range", p.in_validated_range}};
+    if (!p.range_note.empty()) pj["range_note"] = p.range_note;
+    if (p.has_reading) {
+      pj["reading_v"] = p.reading_v;
+      pj["settled"] = p.settled;
+      pj["cycles_simulated"] = p.cycles_simulated;
+      readings.push_back(p.reading_v);
+    }
+    if (p.has_spectra) {
+      pj["psi_deg"] = p.psi_deg;
+      pj["residual_inertia_v"] = p.residual_inertia_v;
+      pj["seed_signal_v"] = p.seed_signal_v;
+      pj["residual_inertia_rel"] = p.residual_inertia_rel;
+    }
+    points.push_back(pj);
+  }
+  nlohmann::json j = {{"scene", s.name},          {"scene_file", s.path},     {"stages_run", run},
+                      {"stages_reused", reused},  {"stages_skipped", skipped}, {"wall_s", r.wall_s},
+                      {"stage_wall_s", r.stage_wall_s}, {"points", points}};
+  if (!readings.empty()) j["reading_v"] = many ? readings : readings[0];
+  return j;
+}
+
+void RunScene(const RunArgs& a) {
+  scene::Scene s;
+  try {
+    s = scene::LoadScene(a.scene_path);
+  } catch (const scene::SceneError& e) {
+    throw InputError(e.what());
+  }
+  pipeline::Pipeline::Options o;
+  o.out_dir = a.out_dir;
+  o.cache_dir = a.no_cache ? "" : a.cache_dir;
+  o.progress = ::isatty(2);
+  pipeline::RunResult r;
+  try {
+    r = pipeline::Pipeline(o).Run(s);
+  } catch (const scene::SceneError& e) {
+    throw InputError(e.what());
+  }
+  nlohmann::json j = Summary(s, r);
+  const std::string summary_path = (std::filesystem::path(a.out_dir) / s.name / "summary.json").string();
+  pipeline::WriteFileAtomically(summary_path, j.dump(2) + "\n");
+  std::fprintf(stderr, "seedsim: %s done in %.3f s; summary in %s\n", s.name.c_str(), r.wall_s, summary_path.c_str());
+  if (a.json) std::printf("%s\n", j.dump().c_str());
+}
+
+}  // namespace
+
+void AddRunCommand(CLI::App& app) {
+  auto args = std::make_shared<RunArgs>();
+  CLI::App* cmd = app.add_subcommand("run", "Run one scene (a TOML job file) through the pipeline");
+  cmd->add_option("scene", args->scene_path, "scene file (TOML)")->required();
+  cmd->add_option("--out", args->out_dir, "output folder; files go to DIR/<scene name>/")->capture_default_str();
+  cmd->add_option("--cache", args->cache_dir, "cache folder for force and circuit results")->capture_default_str();
+  cmd->add_flag("--no-cache", args->no_cache, "compute everything afresh");
+  cmd->add_flag("--json", args->json, "print one JSON summary on standard output");
+  cmd->callback([args] { RunScene(*args); });
+}
+
+}  // namespace seedsim::app
