@@ -13,5 +13,6 @@ namespace seedsim::app {
 void AddChainCommand(CLI::App& app);   // apps/seedsim/cmd_chain.cc: one chain transient
 void AddForceCommand(CLI::App& app);   // apps/seedsim/cmd_force.cc: DEM / reduced force waveform
 void AddRunCommand(CLI::App& app);     // apps/seedsim/cmd_run.cc: one scene through the pipeline
+void AddCalibrateCommand(CLI::App& app);  // apps/seedsim/cmd_calibrate.cc: `calibrate` and `measure`
 
 }  // namespace seedsim::app

@@ -26,6 +26,7 @@ int main(int argc, char** argv) {
 #if SEEDSIM_HAVE_FORCE
   AddForceCommand(app);
   AddRunCommand(app);
+  AddCalibrateCommand(app);
 #endif
   try {
     app.parse(argc, argv);

@@ -67,6 +67,14 @@ const std::map<std::string, std::string> kKeys = {
     {"outputs.sensor_csv", "boolean; default false"},
     {"outputs.spectra", "boolean; default false"},
     {"outputs.node_waveforms", "array of strings (ngspice vectors, e.g. \"v(out)\"); default []"},
+    {"calibration.seed_types", "array of integers 1 or 2; default [1, 2]"},
+    {"calibration.freqs_hz", "array of numbers, Hz; 5..20; default [9, 10, 11, 12, 13]"},
+    {"calibration.amps_mm", "array of numbers, mm; 0.5..10; default [3, 4, 5]"},
+    {"calibration.repeats", "integer; 2..20; default 3 (independent force and noise seeds per point)"},
+    {"calibration.fit_repeats", "integer; 1..repeats-1; default 2 (the other repeats are held out for the errors)"},
+    {"calibration.master_seed", "integer >= 0; default 20261212 (every reading's seeds derive from it)"},
+    {"calibration.offgrid_freqs_hz", "array of numbers, Hz; default [9.5, 12.5] (paired with offgrid_amps_mm)"},
+    {"calibration.offgrid_amps_mm", "array of numbers, mm; default [3.5, 4.5]"},
 };
 
 class Reader {
@@ -308,6 +316,26 @@ Scene LoadScene(const std::string& path) {
   s.want_sensor_csv = r.Bool("outputs.sensor_csv", false);
   s.want_spectra = r.Bool("outputs.spectra", false);
   s.node_waveforms = r.Strings("outputs.node_waveforms");
+  s.has_calibration = root.contains("calibration");
+  {
+    const std::vector<double> types = r.Numbers("calibration.seed_types", {1, 2}, 1, 2, false);
+    s.cal_seed_types.clear();
+    for (double t : types) {
+      if (t != std::floor(t))
+        r.Fail(root.at_path("calibration.seed_types").node(), "calibration.seed_types", "seed types are 1 or 2");
+      s.cal_seed_types.push_back(int(t));
+    }
+  }
+  s.cal_freqs_hz = r.Numbers("calibration.freqs_hz", s.cal_freqs_hz, 5, 20, false);
+  s.cal_amps_mm = r.Numbers("calibration.amps_mm", s.cal_amps_mm, 0.5, 10, false);
+  s.cal_repeats = int(r.Integer("calibration.repeats", 3, 2, 20));
+  s.cal_fit_repeats = int(r.Integer("calibration.fit_repeats", 2, 1, s.cal_repeats - 1));
+  s.cal_master_seed = std::uint64_t(r.Integer("calibration.master_seed", 20261212, 0, INT64_MAX));
+  s.cal_offgrid_freqs_hz = r.Numbers("calibration.offgrid_freqs_hz", s.cal_offgrid_freqs_hz, 5, 20, false);
+  s.cal_offgrid_amps_mm = r.Numbers("calibration.offgrid_amps_mm", s.cal_offgrid_amps_mm, 0.5, 10, false);
+  if (s.cal_offgrid_freqs_hz.size() != s.cal_offgrid_amps_mm.size())
+    r.Fail(root.at_path("calibration.offgrid_amps_mm").node(), "calibration.offgrid_amps_mm",
+           "must have as many entries as calibration.offgrid_freqs_hz");
   return s;
 }
 

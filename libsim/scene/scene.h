@@ -74,6 +74,17 @@ struct Scene {
   bool want_sensor_csv = false;
   bool want_spectra = false;
   std::vector<std::string> node_waveforms;     // e.g. ["v(out)"]: written to nodes.csv
+
+  // [calibration] (used by `seedsim calibrate`; ignored by `seedsim run`)
+  bool has_calibration = false;
+  std::vector<int> cal_seed_types = {1, 2};
+  std::vector<double> cal_freqs_hz = {9, 10, 11, 12, 13};
+  std::vector<double> cal_amps_mm = {3, 4, 5};
+  int cal_repeats = 3;
+  int cal_fit_repeats = 2;
+  std::uint64_t cal_master_seed = 20261212;
+  std::vector<double> cal_offgrid_freqs_hz = {9.5, 12.5};
+  std::vector<double> cal_offgrid_amps_mm = {3.5, 4.5};
 };
 
 // Parses and validates a scene file. Throws SceneError.

@@ -1,0 +1,162 @@
+// `seedsim calibrate SCENE.toml --out DIR [--tables DIR] [--max-error PCT] [--jobs N] [--json]`
+// and `seedsim measure ...`: the calibration job and one simulated reading
+// inverted with the committed calibration.
+#include <unistd.h>
+
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <thread>
+
+#include <nlohmann/json.hpp>
+
+#include "calibration/calibrate.h"
+#include "circuit/data_dir.h"
+#include "pipeline/pipeline.h"
+#include "scene/scene.h"
+#include "seedsim/commands.h"
+#include "seedsim/exit_codes.h"
+
+namespace seedsim::app {
+namespace {
+
+namespace fs = std::filesystem;
+
+struct CalibrateArgs {
+  std::string scene_path;
+  std::string out_dir;
+  std::string tables_dir;
+  double max_error_pct = -1.0;
+  int jobs = 0;
+  std::string cache_dir = ".seedsim-cache";
+  bool json = false;
+};
+
+void RunCalibrate(const CalibrateArgs& a) {
+  calibration::CalibrationPlan plan;
+  try {
+    plan = calibration::LoadCalibrationPlan(a.scene_path);
+  } catch (const scene::SceneError& e) {
+    throw InputError(e.what());
+  }
+  calibration::CalibrateOptions o;
+  o.jobs = a.jobs > 0 ? a.jobs : int(std::max(1u, std::thread::hardware_concurrency()));
+  o.cache_dir = a.cache_dir;
+  o.progress = ::isatty(2);
+  std::fprintf(stderr, "seedsim calibrate: %s, %d workers\n", a.scene_path.c_str(), o.jobs);
+  calibration::CalibrationResult r;
+  try {
+    r = calibration::Calibrate(plan, o);
+  } catch (const scene::SceneError& e) {
+    throw InputError(e.what());
+  }
+  calibration::WriteCalibrationOutputs(plan, r, a.out_dir);
+  if (!a.tables_dir.empty()) {
+    fs::create_directories(a.tables_dir);
+    for (const char* f : {"calibration.csv", "global.csv", "errors.csv", "readings.csv"})
+      fs::copy_file(fs::path(a.out_dir) / f, fs::path(a.tables_dir) / f, fs::copy_options::overwrite_existing);
+  }
+  std::fprintf(stderr, "seedsim calibrate: headline error %.3f %% of reading (max), RMS %.3f %%; %zu readings in %.2f s; report %s\n",
+               r.max_error_pct, r.rms_error_pct, r.readings.size(), r.wall_s, (fs::path(a.out_dir) / "report.md").c_str());
+  const bool gate = a.max_error_pct >= 0.0;
+  const bool failed = gate && !(r.max_error_pct <= a.max_error_pct);
+  if (a.json) {
+    std::ifstream in(fs::path(a.out_dir) / "summary.json");
+    nlohmann::json j = nlohmann::json::parse(in);
+    if (gate) j["gate"] = {{"max_error_pct", a.max_error_pct}, {"passed", !failed}};
+    std::printf("%s\n", j.dump().c_str());
+  }
+  if (failed) {
+    std::fprintf(stderr, "seedsim calibrate: GATE FAILED: headline error %.3f %% > %.3f %%\n", r.max_error_pct, a.max_error_pct);
+    SetExitCode(kGateFailed);
+  } else if (gate) {
+    std::fprintf(stderr, "seedsim calibrate: gate passed: %.3f %% <= %.3f %%\n", r.max_error_pct, a.max_error_pct);
+  }
+}
+
+struct MeasureArgs {
+  int seed_type = 1;
+  double freq_hz = 11, amp_mm = 4, sma = 1.0;
+  std::uint64_t seed = 1;
+  std::string calibration_dir;
+  std::string scene_path;
+  std::string cache_dir = ".seedsim-cache";
+  bool json = false;
+};
+
+void RunMeasure(const MeasureArgs& a) {
+  if (a.seed_type != 1 && a.seed_type != 2) throw UsageError("--seed-type must be 1 or 2");
+  if (!(a.freq_hz > 0) || !(a.amp_mm > 0) || !(a.sma > 0)) throw UsageError("--freq-hz, --amp-mm and --sma-g-cm2 must be > 0");
+  const std::string dir = a.calibration_dir.empty() ? circuit::DataPath("calibration") : a.calibration_dir;
+  const std::string scene_path = a.scene_path.empty() ? dir + "/default.toml" : a.scene_path;
+  calibration::CommittedCalibration cal = calibration::LoadCommittedCalibration(dir);
+  scene::Scene s;
+  try {
+    s = scene::LoadScene(scene_path);
+  } catch (const scene::SceneError& e) {
+    throw InputError(e.what());
+  }
+  s.name = "measure";
+  s.seed_type = a.seed_type;
+  s.freq_hz = a.freq_hz;
+  s.amp_mm = a.amp_mm;
+  s.sma_g_cm2 = {a.sma};
+  s.force_seed = a.seed;
+  s.noise_seed = a.seed + 1000003;
+  s.want_reading = true;
+  pipeline::Pipeline pipe({"", a.cache_dir, false});
+  const pipeline::PointResult p = pipe.Run(s).points.at(0);
+  std::string model;
+  std::vector<std::string> notes;
+  if (a.freq_hz < cal.f_min || a.freq_hz > cal.f_max || a.amp_mm < cal.a_min || a.amp_mm > cal.a_max)
+    notes.push_back("vibration setting outside the calibrated range (f " + std::to_string(cal.f_min) + "-" +
+                    std::to_string(cal.f_max) + " Hz, A " + std::to_string(cal.a_min) + "-" + std::to_string(cal.a_max) + " mm)");
+  if (a.sma < cal.kappa_min || a.sma > cal.kappa_max) notes.push_back("sma outside the calibrated range 0.2-1.8 g/cm2");
+  if (!p.in_validated_range) notes.push_back("force model: " + p.range_note);
+  double estimate = NAN;
+  try {
+    estimate = cal.Estimate(a.seed_type, a.freq_hz, a.amp_mm, p.reading_v, &model);
+  } catch (const std::domain_error& e) {
+    notes.push_back(std::string("reading cannot be inverted: ") + e.what());
+  }
+  const double error_pct = (estimate - a.sma) / a.sma * 100.0;
+  for (const auto& n : notes) std::fprintf(stderr, "seedsim measure: note: %s\n", n.c_str());
+  std::fprintf(stderr, "seedsim measure: reading %.6f V -> sma %.4f g/cm2 (true %.4f, error %.3f %%, %s model)\n", p.reading_v,
+               estimate, a.sma, error_pct, model.c_str());
+  if (a.json) {
+    nlohmann::json j = {{"reading_v", p.reading_v}, {"sma_estimate_g_cm2", estimate}, {"sma_true_g_cm2", a.sma},
+                        {"error_pct", error_pct}, {"calibration_model", model}, {"in_calibrated_range", notes.empty()},
+                        {"notes", notes}, {"seed", a.seed}, {"settled", p.settled}};
+    std::printf("%s\n", j.dump().c_str());
+  }
+}
+
+}  // namespace
+
+void AddCalibrateCommand(CLI::App& app) {
+  auto args = std::make_shared<CalibrateArgs>();
+  CLI::App* cmd = app.add_subcommand("calibrate", "Sweep f, A, kappa; fit calibration curves; error tables and report");
+  cmd->add_option("scene", args->scene_path, "calibration scene (TOML with a [calibration] table)")->required();
+  cmd->add_option("--out", args->out_dir, "report folder")->required();
+  cmd->add_option("--tables", args->tables_dir, "also copy the CSV tables here (e.g. calibration/)");
+  cmd->add_option("--max-error", args->max_error_pct, "gate: exit 5 if the headline error exceeds PCT (%)");
+  cmd->add_option("--jobs", args->jobs, "worker threads (default: all cores)");
+  cmd->add_option("--cache", args->cache_dir, "cache folder")->capture_default_str();
+  cmd->add_flag("--json", args->json, "print summary.json on standard output");
+  cmd->callback([args] { RunCalibrate(*args); });
+
+  auto m = std::make_shared<MeasureArgs>();
+  CLI::App* mc = app.add_subcommand("measure", "Simulate one reading and estimate kappa from the committed calibration");
+  mc->add_option("--seed-type", m->seed_type, "seed type 1 or 2")->capture_default_str();
+  mc->add_option("--freq-hz", m->freq_hz, "vibration frequency, Hz")->required();
+  mc->add_option("--amp-mm", m->amp_mm, "vibration amplitude, mm")->required();
+  mc->add_option("--sma-g-cm2", m->sma, "true seed mass per unit area, g/cm2")->required();
+  mc->add_option("--seed", m->seed, "force and noise seed")->capture_default_str();
+  mc->add_option("--calibration", m->calibration_dir, "folder of the calibration tables (default: calibration/)");
+  mc->add_option("--scene", m->scene_path, "scene giving sensors and circuit (default: the calibration scene)");
+  mc->add_option("--cache", m->cache_dir, "cache folder")->capture_default_str();
+  mc->add_flag("--json", m->json, "print one JSON object on standard output");
+  mc->callback([m] { RunMeasure(*m); });
+}
+
+}  // namespace seedsim::app

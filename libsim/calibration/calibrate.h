@@ -1,0 +1,109 @@
+// seedsim::calibration::Calibrate — the calibration job: a sweep over seed
+// type × f × A × κ with repeats, fitted curves per setting and a global model,
+// errors on held-out repeats, and the files of a calibration report.
+//
+// Randomness: every reading's force and noise seeds are drawn from
+// (master_seed, point index), so results do not depend on the number of
+// workers or their order. Each worker thread owns its own pipeline and
+// ngspice engine (a private copy of libngspice).
+#pragma once
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "calibration/fit.h"
+#include "scene/scene.h"
+
+namespace seedsim::calibration {
+
+struct CalibrationPlan {
+  scene::Scene base;                         // sensors, circuit, force model, ... (κ list = the κ grid)
+  std::vector<int> seed_types = {1, 2};
+  std::vector<double> freqs_hz = {9, 10, 11, 12, 13};
+  std::vector<double> amps_mm = {3, 4, 5};
+  int repeats = 3;                           // independent force/noise seeds per point
+  int fit_repeats = 2;                       // repeats 0..fit_repeats-1 fit; the rest are held out
+  std::uint64_t master_seed = 20261212;
+  // Off-grid settings (f, A) evaluated with the global model, one pair per index.
+  std::vector<double> offgrid_freqs_hz = {9.5, 12.5};
+  std::vector<double> offgrid_amps_mm = {3.5, 4.5};
+  double band_level = 0.95;
+};
+
+// Reads a calibration scene: a scene file with an extra [calibration] table
+// (keys documented in scenes/README.md). Throws scene::SceneError.
+CalibrationPlan LoadCalibrationPlan(const std::string& path);
+
+struct Reading {
+  int seed_type;
+  double f_hz, amp_mm, kappa;
+  int repeat;
+  bool offgrid;
+  std::uint64_t force_seed, noise_seed;
+  double reading_v = 0.0;
+  bool settled = false;
+};
+
+struct SettingFit {
+  int seed_type;
+  double f_hz, amp_mm;
+  ModelChoice model;
+  double max_error_pct = 0.0, rms_error_pct = 0.0;  // % of reading, held-out repeats
+  double max_error_fs_pct = 0.0;                    // % of full scale (κ_max)
+};
+
+struct PointError {
+  Reading reading;
+  double kappa_hat = 0.0;        // from the setting's curve (on grid) or the global model (off grid)
+  double error_pct = 0.0;        // (κ̂ − κ)/κ × 100, % of reading
+  double error_fs_pct = 0.0;     // (κ̂ − κ)/κ_max × 100, % of full scale
+  std::string model;             // "setting" or "global"
+};
+
+struct CalibrationResult {
+  std::vector<Reading> readings;
+  std::vector<SettingFit> fits;
+  std::vector<GlobalModel> global;       // one per seed type, in plan order
+  std::vector<PointError> errors;        // held-out repeats on grid + off-grid points
+  double max_error_pct = 0.0, rms_error_pct = 0.0;      // on-grid held-out, % of reading (the headline)
+  double max_error_fs_pct = 0.0, rms_error_fs_pct = 0.0;
+  double offgrid_max_error_pct = 0.0, offgrid_rms_error_pct = 0.0;
+  double global_max_error_pct = 0.0;     // global model on the on-grid held-out repeats
+  double wall_s = 0.0;
+  int jobs = 1;
+};
+
+struct CalibrateOptions {
+  int jobs = 2;                    // worker threads
+  std::string cache_dir = ".seedsim-cache";
+  bool progress = false;
+};
+
+CalibrationResult Calibrate(const CalibrationPlan& plan, const CalibrateOptions& options);
+
+// The headline measurement error's definition, as written into the report.
+extern const char* const kErrorDefinition;
+
+// Writes calibration.csv, errors.csv, readings.csv, global.csv,
+// summary.json, report.md and SVG plots into dir.
+void WriteCalibrationOutputs(const CalibrationPlan& plan, const CalibrationResult& result, const std::string& dir);
+
+// The committed calibration (calibration/calibration.csv and global.csv),
+// for `seedsim measure`.
+struct CommittedCalibration {
+  struct Curve {
+    int seed_type;
+    double f_hz, amp_mm;
+    int degree;
+    std::vector<double> coef;
+  };
+  std::vector<Curve> curves;
+  std::vector<std::pair<int, GlobalModel>> global;  // per seed type
+  double kappa_min = 0.2, kappa_max = 1.8, f_min = 9, f_max = 13, a_min = 3, a_max = 5;
+  // κ̂ for a reading: the setting's own curve on a grid point, else the global model.
+  double Estimate(int seed_type, double f_hz, double amp_mm, double reading_v, std::string* model_used) const;
+};
+CommittedCalibration LoadCommittedCalibration(const std::string& dir);
+
+}  // namespace seedsim::calibration
