@@ -189,7 +189,7 @@ int main(int argc, char** argv) {
     const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     // Same-length EXTERNAL run for its DC error reference.
     Chain ext_ref(ref_opt);
-    const double avg = std::floor(pwl_s * 0.5 * 11.0) / 11.0;
+    const double avg = std::max(1.0, std::floor(pwl_s * 0.5 * 11.0)) / 11.0;  // whole cycles, at least one
     Chain::Result rs = ext_ref.Run(shortin.s1, shortin.s2, pwl_s, avg);
     const double reading = seedsim::spice::TimeAverage(res.at("time").real, res.at(o.output_vector).real,
                                                        pwl_s - avg, pwl_s);

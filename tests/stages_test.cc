@@ -110,6 +110,63 @@ double ValueAt(const std::vector<double>& t, const std::vector<double>& y, doubl
 }
 
 // ---------------------------------------------------------------------------
+// The op-amp macro-model itself against its data-sheet figures (models/opamp.lib).
+// ---------------------------------------------------------------------------
+constexpr double kOpGbw = 1e6, kOpSr = 0.6e6, kOpRo = 60.0, kOpIlim = 23e-3, kOpVhr = 0.010;
+
+std::vector<std::string> OpAmpBench(const std::vector<std::string>& body) {
+  std::vector<std::string> lines = {"opamp test", Include("models/opamp.lib"), "vdd vdd 0 dc 5"};
+  lines.insert(lines.end(), body.begin(), body.end());
+  return lines;
+}
+
+TEST(OpAmp, OpenLoopGainAndSingleDominantPole) {
+  // Open loop, DC-biased at mid-supply by a feedback RC of 1e9 s (open at
+  // AC: the loop gain through it is aol/(2 pi f RC) <= 6e-4 at 0.1 Hz).
+  Engine e;
+  e.LoadCircuit(OpAmpBench({"vp p 0 dc 2.5 ac 1", "x1 p n vdd 0 out opamp", "rf out n 1meg", "cf n 0 1k"}));
+  // A(f) = aol / (1 + j f aol/gbw): pole at gbw/aol = 2.5 Hz.
+  for (double f : {0.1, 100.0, 10e3, kOpGbw}) {
+    const cd expected = kOpAol / cd(1.0, f * kOpAol / kOpGbw);
+    const cd h = AcAt(e, f, "v(out)");
+    // 5e-3: the feedback path above, ro against the 1 Mohm load (6e-5) and,
+    // at 1 MHz, the 10 pF at the output through ro (4e-3 rad).
+    EXPECT_LT(std::abs(h - expected), 5e-3 * std::abs(expected)) << "f=" << f << " " << h << " vs " << expected;
+  }
+}
+
+TEST(OpAmp, SlewRateSwingAndShortCircuitCurrent) {
+  Engine e;
+  e.LoadCircuit(OpAmpBench({"vin in 0 dc 1 pulse(1 4 10u 1n 1n 50u 100u)", "x1 in out vdd 0 out opamp",
+                            "vhi hi 0 dc 5", "x2 hi o2 vdd 0 o2 opamp", "vlo lo 0 dc 0", "x3 lo o3 vdd 0 o3 opamp",
+                            "x4 hi o4 vdd 0 o4 opamp", "rl4 o4 m 10k", "vm m 0 dc 2.5",
+                            "x5 vdd 0 vdd 0 o5 opamp", "vsc o5 0 dc 0"}));
+  // Follower at the rails, unloaded: the output stops vhr from each rail
+  // (clamp level +-3 mV with the clamp current, documented in the model).
+  EXPECT_NEAR(OpValue(e, "v(o2)"), kVdd - kOpVhr, 3e-3);
+  EXPECT_NEAR(OpValue(e, "v(o3)"), kOpVhr, 3e-3);
+  // 10 kOhm to VDD/2: ro drops another (swing/10k) * ro; data sheet: within 25 mV.
+  const double v4 = OpValue(e, "v(o4)");
+  EXPECT_NEAR(v4, kVdd - kOpVhr - kOpRo * (kVdd - kOpVhr - 2.5) / 10e3, 3e-3);
+  EXPECT_GT(v4, kVdd - 25e-3);
+  // Output shorted to ground with the + input at VDD: the current limit.
+  EXPECT_NEAR(e.Op({"i(vsc)"}).at("i(vsc)").real.at(0), kOpIlim, 0.03 * kOpIlim);
+  // 1 V -> 4 V step into the follower: the output ramps at the slew rate
+  // (+-3 % over the 1.5-3.5 V part, where the overdrive is 5-26 x sr/(2 pi gbw)),
+  // then settles to the input (CMRR error (4 - 2.5)/CMRR).
+  AnalysisResult r = e.Tran({10e-9, 40e-6, 0.0, 10e-9}, {"v(out)"});
+  const auto& t = r.at("time").real;
+  const auto& v = r.at("v(out)").real;
+  auto crossing = [&](double level) {
+    for (std::size_t i = 1; i < t.size(); ++i)
+      if (v[i - 1] < level && v[i] >= level) return t[i - 1] + (level - v[i - 1]) / (v[i] - v[i - 1]) * (t[i] - t[i - 1]);
+    return std::nan("");
+  };
+  EXPECT_NEAR(2.0 / (crossing(3.5) - crossing(1.5)), kOpSr, 0.03 * kOpSr);
+  EXPECT_NEAR(ValueAt(t, v, 40e-6), 4.0 + 1.5 / (kOpCmrr - 0.5), 20e-6);
+}
+
+// ---------------------------------------------------------------------------
 // Difference amplifier theory: four impedances, op-amp with finite gain and
 // the macro-model's common-mode error (v+ + v- - VDD)/(2 CMRR) added to the
 // differential input. R4 is r4a (to VDD) || r4b (to ground).
@@ -448,9 +505,15 @@ TEST(RcLowPass, CornerIsOneOverTwoPiRc) {
 // ---------------------------------------------------------------------------
 // The whole chain through the real test bench (EXTERNAL sensor sources).
 // ---------------------------------------------------------------------------
+// Simulated at reltol = 1e-4, the setting of the production runs
+// (circuit::Chain::Options): at ngspice's default 1e-3 the step sequences of
+// two runs with slightly different inputs decorrelate and the held crest
+// differs by up to ~50 uV between them (time-step error, not the circuit:
+// at reltol 1e-3 the CMRR shift below converges to the prediction within
+// 1 uV for tmax <= 0.2 ms).
 class ChainBench {
  public:
-  ChainBench() { e_.LoadCircuitFile((DataDir() / "netlists/chain_bench.cir").string()); }
+  ChainBench() { e_.LoadCircuitFile((DataDir() / "netlists/chain_bench.cir").string(), {".options reltol=1e-4"}); }
   Engine& engine() { return e_; }
 
   struct Result {
@@ -547,7 +610,7 @@ TEST(Chain, CommonModeSineMovesOutputOnlyByTheCmrrResidue) {
     const double expected_shift = (without.out_mean - without.vref) * (ratio - 1.0);
     const double shift = (with_cm.out_mean - with_cm.vref) - (without.out_mean - without.vref);
     // Allowance: 3 % plus 20 uV for the time-step error between two runs
-    // (about 10 uV at tmax = 0.5 ms; 1 uV at 0.2 ms).
+    // (a few uV at tmax = 0.5 ms and reltol 1e-4; 1 uV at 0.2 ms).
     EXPECT_NEAR(shift, expected_shift, 0.03 * std::abs(expected_shift) + 20e-6)
         << "shift " << shift << " V, expected " << expected_shift << " V";
     // And it is small: below 1.2 % of the signal even with a 1 % resistor error.

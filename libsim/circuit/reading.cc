@@ -120,6 +120,16 @@ ReadingResult MeasureReading(Chain& chain, const spice::Waveform& s1, const spic
         r.settled = true;
         break;
       }
+      // The simulator's own block-to-block noise (different step sequences
+      // from slightly different states, ~5e-5 V here) sets a floor: once the
+      // changes stop shrinking geometrically and are within 3 tolerances,
+      // the settled reading is the mean of the last two blocks.
+      if (n >= 3 && std::fabs(d) < 3 * o.settle_tol_v &&
+          std::fabs(d) > 0.5 * std::fabs(readings[n - 2] - readings[n - 3])) {
+        r.reading_v = 0.5 * (readings[n - 1] + readings[n - 2]);
+        r.settled = true;
+        break;
+      }
     }
     if (r.cycles_simulated + o.block_cycles > o.max_cycles) break;
     chain.SetInitialConditions(next_state(r.last_tran, o.block_cycles * period, false));
