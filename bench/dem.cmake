@@ -1,0 +1,5 @@
+# DEM benchmark and reduced-model fit (included by bench/CMakeLists.txt).
+add_executable(dem_bench ${CMAKE_CURRENT_LIST_DIR}/dem_bench.cc)
+target_link_libraries(dem_bench PRIVATE seedsim_dem)
+add_executable(seedsim_dem_fit ${CMAKE_CURRENT_LIST_DIR}/dem_fit.cc)
+target_link_libraries(seedsim_dem_fit PRIVATE seedsim_dem CLI11::CLI11)

@@ -1,0 +1,304 @@
+// seedsim_dem_fit — fits the reduced-order force model to full-DEM runs and
+// writes models/reduced/params.json (+ fit_points.csv). See models/reduced/README.md.
+//
+// Training grid: seed types 1, 2 × f ∈ {9, 11, 13} Hz × A ∈ {3, 5} mm ×
+// κ ∈ {0.2, 1.0, 1.8} g/cm². Held-out validation points (libsim/dem/
+// reduced_test.cc) are deliberately off this grid.
+#include <CLI/CLI.hpp>
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <complex>
+#include <cstdio>
+#include <string>
+#include <vector>
+
+
+#include "dem/force_cache.h"
+#include "dem/force_model.h"
+#include "dem/reduced_model.h"
+
+using namespace seedsim::dem;
+
+namespace {
+
+// Complex relative errors of H1..H3 (amplitude and phase: the timing of the
+// impact matters to the circuit) and the relative error of the low-passed
+// peak; a harmonic below 5 % of the weight in the DEM counts relative to 5 %.
+double Cost(const ForceFeatures& m, const ForceFeatures& d) {
+  double c = 0;
+  for (int k = 1; k <= 3; ++k) {
+    const std::complex<double> hm = std::polar(m.h[k], m.phase[k]), hd = std::polar(d.h[k], d.phase[k]);
+    c += std::norm(hm - hd) / std::pow(std::max(d.h[k], 0.05), 2);
+  }
+  c += std::pow(m.lp_peak / d.lp_peak - 1, 2);
+  return c;
+}
+
+// Least squares for 5 coefficients (normal equations, Gaussian elimination).
+// Weighted: points the model cannot represent (large per-point cost) weigh less.
+void Solve(const std::vector<std::array<double, 5>>& X, const std::vector<double>& y, const std::vector<double>& wt,
+           double out[5]) {
+  double A[5][6] = {};
+  for (size_t i = 0; i < X.size(); ++i)
+    for (int r = 0; r < 5; ++r) {
+      for (int c = 0; c < 5; ++c) A[r][c] += wt[i] * X[i][r] * X[i][c];
+      A[r][5] += wt[i] * X[i][r] * y[i];
+    }
+  for (int r = 0; r < 5; ++r) A[r][r] += 1e-12;
+  for (int p = 0; p < 5; ++p) {
+    int best = p;
+    for (int r = p + 1; r < 5; ++r)
+      if (std::fabs(A[r][p]) > std::fabs(A[best][p])) best = r;
+    for (int c = 0; c < 6; ++c) std::swap(A[p][c], A[best][c]);
+    for (int r = 0; r < 5; ++r) {
+      if (r == p) continue;
+      const double f = A[r][p] / A[p][p];
+      for (int c = p; c < 6; ++c) A[r][c] -= f * A[p][c];
+    }
+  }
+  for (int r = 0; r < 5; ++r) out[r] = A[r][5] / A[r][r];
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{"Fit the reduced-order force model to full-DEM runs"};
+  std::string out = "models/reduced/params.json", points = "models/reduced/fit_points.csv";
+  std::string cache_dir = "build/dem_cache";
+  double patch_mm = 20;
+  int cycles = 8;
+  uint64_t seed = 2024;
+  app.add_option("--out", out, "parameter file to write");
+  app.add_option("--points", points, "per-point fit table to write");
+  app.add_option("--cache", cache_dir, "force cache directory (DEM runs are reused)");
+  app.add_option("--patch-mm", patch_mm, "patch side of the DEM runs");
+  app.add_option("--cycles", cycles, "written cycles per DEM run (after 2 warm-up cycles)");
+  app.add_option("--seed", seed, "insertion seed of the DEM runs");
+  int free_params = 2;
+  double gamma_max = 2.2, width_max = 1.5;
+  app.add_option("--width-max-ms", width_max, "largest impact-pulse width allowed in the fit");
+  app.add_option("--free", free_params, "fitted shape parameters per point: 2 (delay, width) or 4 (+ dip, recovery)")
+      ->check(CLI::IsMember({2, 4}));
+  app.add_option("--gamma-max", gamma_max, "points with a larger Gamma are not fitted; the model is validated up to it");
+  CLI11_PARSE(app, argc, argv);
+
+  ForceCache cache(cache_dir);
+  const std::string full_id = "full-v" + std::to_string(kFullModelVersion);
+  struct Point {
+    int type;
+    double f, a, k, gamma;
+    ForceFeatures dem;
+    double delay, width, dip, recover, cost, scatter;
+  };
+  std::vector<Point> pts;
+  for (int type : {1, 2})
+    for (double f : {9.0, 11.0, 13.0})
+      for (double a : {3.0, 5.0})
+        for (double k : {0.2, 1.0, 1.8}) pts.push_back({type, f, a, k, Gamma(f, a * 1e-3), {}, 0, 0, 0, 0, 0, 0});
+
+  std::FILE* tab = std::fopen(points.c_str(), "w");
+  if (!tab) {
+    std::fprintf(stderr, "cannot write %s\n", points.c_str());
+    return 1;
+  }
+  std::fprintf(tab, "seed_type,f_hz,amp_mm,sma_g_cm2,gamma,dem_h1_w,dem_h2_w,dem_h3_w,dem_lp_peak_w,"
+                    "delay_ms,width_ms,dip,recover_ms,cost,peak_scatter_rel,fit_h1_err,fit_h2_err,fit_h3_err,fit_lp_err\n");
+  for (auto& p : pts) {
+    ForceRequest r;
+    r.seed_type = p.type;
+    r.freq_hz = p.f;
+    r.amp_m = p.a * 1e-3;
+    r.sma_g_cm2 = p.k;
+    r.patch_m = patch_mm * 1e-3;
+    r.duration_s = cycles / p.f;
+    r.seed = seed;
+    bool hit = false;
+    const ForceWaveform w = cache.GetOrCompute(ForceCache::KeyFor(r, "full", full_id), [&] { return RunFullDem(r); }, &hit);
+    p.dem = Features(w, p.f, 1);
+    // Cycle-to-cycle scatter of the sampled peak.
+    {
+      const int n = w.whole_cycles;
+      std::vector<double> mx(n, 0);
+      for (size_t s = 0; s < w.force_n.size(); ++s) {
+        const int c = static_cast<int>((s + 0.5) / w.sample_hz * p.f);
+        if (c < n) mx[c] = std::max(mx[c], w.force_n[s]);
+      }
+      double m = 0, v = 0;
+      for (double x : mx) m += x / n;
+      for (double x : mx) v += (x - m) * (x - m) / std::max(1, n - 1);
+      p.scatter = m > 0 ? std::sqrt(v) / m : 0;
+    }
+    if (p.gamma <= 1.0) {
+      // The bed never leaves the tray: no impact, delay and width do not enter.
+      p.delay = p.width = p.dip = p.recover = 0;
+      p.cost = Cost(Features(RunReducedShape(r, ReducedShape{}), p.f, 1), p.dem);
+      std::fprintf(stderr, "type %d f %4.1f A %.1f k %.1f G %.2f: %s DEM h1 %.3f lp %.3f (no flight) cost %.2e\n", p.type,
+                   p.f, p.a, p.k, p.gamma, hit ? "(cached)" : "(new)   ", p.dem.h[1], p.dem.lp_peak, p.cost);
+      continue;
+    }
+    // Coarse grid over (delay, width) with no dip, then Nelder–Mead over
+    // (delay, width, dip, recovery) from the best grid point.
+    auto shape_of = [&](const double x[4]) {
+      ReducedShape s;
+      s.delay_s = std::clamp(x[0], -3.0, 3.0) * 1e-3;
+      s.width_s = std::clamp(x[1], 0.1, width_max) * 1e-3;
+      s.dip = std::clamp(x[2], 0.0, 0.95);
+      s.recover_s = std::clamp(x[3], 0.2, 30.0) * 1e-3;
+      return s;
+    };
+    auto cost_of = [&](const double x[4]) {
+      double pen = 0;  // keep the simplex inside the box
+      if (x[1] < 0.1) pen += (0.1 - x[1]) * 10;
+      if (x[2] < 0) pen -= x[2] * 10;
+      if (x[2] > 0.95) pen += (x[2] - 0.95) * 10;
+      if (x[3] < 0.2) pen += (0.2 - x[3]) * 10;
+      if (x[3] > 30) pen += (x[3] - 30);
+      if (x[0] < -3) pen += (-3 - x[0]) * 10;
+      if (x[0] > 3) pen += (x[0] - 3) * 10;
+      if (x[1] > width_max) pen += (x[1] - width_max) * 10;
+      return Cost(Features(RunReducedShape(r, shape_of(x)), p.f, 1), p.dem) + pen;
+    };
+    double best = 1e300, bx[4] = {0, 0.5, 0, 1};
+    for (double d = -3; d <= 3 + 1e-9; d += 0.5)
+      for (double wd : {0.2, 0.5, 1.0, 2.0, 4.0})
+        if (wd <= width_max)
+        for (double dip : free_params == 4 ? std::vector<double>{0.0, 0.4, 0.8} : std::vector<double>{0.0})
+          for (double tau : free_params == 4 ? std::vector<double>{3.0, 8.0, 15.0} : std::vector<double>{1.0}) {
+          const double x[4] = {d, wd, dip, tau};
+          const double c = cost_of(x);
+          if (c < best) {
+            best = c;
+            std::copy(x, x + 4, bx);
+          }
+        }
+    {
+      // Nelder–Mead over the first `nd` coordinates (the others stay fixed).
+      const int nd = free_params;
+      double sim[5][4], val[5];
+      const double step[4] = {0.3, 0.3, 0.15, 2.0};
+      for (int v = 0; v <= nd; ++v) {
+        std::copy(bx, bx + 4, sim[v]);
+        if (v > 0) sim[v][v - 1] += step[v - 1];
+        val[v] = cost_of(sim[v]);
+      }
+      for (int it = 0; it < 400; ++it) {
+        int order[5] = {0, 1, 2, 3, 4};
+        for (int i = 1; i <= nd; ++i)  // insertion sort of the simplex by cost
+          for (int j = i; j > 0 && val[order[j]] < val[order[j - 1]]; --j) std::swap(order[j], order[j - 1]);
+        const int hi = order[nd], lo = order[0];
+        if (val[hi] - val[lo] < 1e-10) break;
+        double cen[4];
+        std::copy(sim[lo], sim[lo] + 4, cen);
+        for (int k = 0; k < nd; ++k) {
+          cen[k] = 0;
+          for (int v = 0; v <= nd; ++v)
+            if (v != hi) cen[k] += sim[v][k] / nd;
+        }
+        auto at = [&](double t, double out[4]) {
+          std::copy(sim[hi], sim[hi] + 4, out);
+          for (int k = 0; k < nd; ++k) out[k] = cen[k] + t * (sim[hi][k] - cen[k]);
+        };
+        double xr[4], xe[4], xc[4];
+        at(-1, xr);
+        const double fr = cost_of(xr);
+        if (fr < val[lo]) {
+          at(-2, xe);
+          const double fe = cost_of(xe);
+          if (fe < fr) {
+            std::copy(xe, xe + 4, sim[hi]);
+            val[hi] = fe;
+          } else {
+            std::copy(xr, xr + 4, sim[hi]);
+            val[hi] = fr;
+          }
+        } else if (fr < val[order[nd - 1]]) {
+          std::copy(xr, xr + 4, sim[hi]);
+          val[hi] = fr;
+        } else {
+          at(0.5, xc);
+          const double fc = cost_of(xc);
+          if (fc < val[hi]) {
+            std::copy(xc, xc + 4, sim[hi]);
+            val[hi] = fc;
+          } else {
+            for (int v = 0; v <= nd; ++v)
+              if (v != lo) {
+                for (int k = 0; k < nd; ++k) sim[v][k] = sim[lo][k] + 0.5 * (sim[v][k] - sim[lo][k]);
+                val[v] = cost_of(sim[v]);
+              }
+          }
+        }
+      }
+      int b = 0;
+      for (int v = 1; v <= nd; ++v)
+        if (val[v] < val[b]) b = v;
+      if (val[b] < best) {
+        best = val[b];
+        std::copy(sim[b], sim[b] + 4, bx);
+      }
+    }
+    const ReducedShape bs = shape_of(bx);
+    const double bd = bs.delay_s, bw = bs.width_s;
+    p.delay = bd;
+    p.width = bw;
+    p.dip = bs.dip;
+    p.recover = bs.recover_s;
+    p.cost = best;
+    std::fprintf(stderr, "type %d f %4.1f A %.1f k %.1f G %.2f: %s DEM h1 %.3f h2 %.3f h3 %.3f lp %.3f -> delay %.3f ms width %.3f ms dip %.3f recover %.3f ms cost %.2e\n",
+                 p.type, p.f, p.a, p.k, p.gamma, hit ? "(cached)" : "(new)   ", p.dem.h[1], p.dem.h[2], p.dem.h[3],
+                 p.dem.lp_peak, bd * 1e3, bw * 1e3, p.dip, p.recover * 1e3, best);
+  }
+  ReducedParams params;
+  params.model_version = 3;
+  params.gamma_max = gamma_max;
+  for (int s = 0; s < 2; ++s) {
+    std::vector<std::array<double, 5>> X;
+    std::vector<double> yd, yw, yp, yr, wt;
+    double sc = 0;
+    int n = 0;
+    for (const auto& p : pts) {
+      if (p.type != s + 1 || p.gamma <= 1.0 || p.gamma > gamma_max) continue;
+      const double x = p.gamma - 2, y = p.k - 1;
+      X.push_back({1, x, y, x * x, x * y});
+      yd.push_back(p.delay);
+      wt.push_back(1.0 / (p.cost + 1e-3));  // cost 1e-3 ≈ 3 % rms feature error
+      yw.push_back(p.width);
+      yp.push_back(p.dip);
+      yr.push_back(p.recover);
+      sc += p.scatter;
+      ++n;
+    }
+    Solve(X, yd, wt, params.delay_coef[s]);
+    Solve(X, yw, wt, params.width_coef[s]);
+    Solve(X, yp, wt, params.dip_coef[s]);
+    Solve(X, yr, wt, params.recover_coef[s]);
+    params.scatter[s] = sc / n;
+  }
+  SaveReducedParams(params, out);
+  // Errors of the regressed model on the training points.
+  double worst = 0;
+  for (const auto& p : pts) {
+    ForceRequest r;
+    r.seed_type = p.type;
+    r.freq_hz = p.f;
+    r.amp_m = p.a * 1e-3;
+    r.sma_g_cm2 = p.k;
+    r.patch_m = patch_mm * 1e-3;
+    r.duration_s = cycles / p.f;
+    ReducedShape s = params.Shape(p.type, p.gamma, p.k);
+    s.scatter = 0;
+    const ForceFeatures m = Features(RunReducedShape(r, s), p.f, 1);
+    double e[4];
+    for (int k = 1; k <= 3; ++k) e[k - 1] = (m.h[k] - p.dem.h[k]) / std::max(p.dem.h[k], 0.05);
+    e[3] = m.lp_peak / p.dem.lp_peak - 1;
+    for (double x : e) worst = std::max(worst, std::fabs(x));
+    std::fprintf(tab, "%d,%.3f,%.3f,%.3f,%.4f,%.5f,%.5f,%.5f,%.5f,%.4f,%.4f,%.4f,%.4f,%.3e,%.4f,%.4f,%.4f,%.4f,%.4f\n", p.type, p.f,
+                 p.a, p.k, p.gamma, p.dem.h[1], p.dem.h[2], p.dem.h[3], p.dem.lp_peak, p.delay * 1e3, p.width * 1e3,
+                 p.dip, p.recover * 1e3, p.cost, p.scatter, e[0], e[1], e[2], e[3]);
+  }
+  std::fclose(tab);
+  std::fprintf(stderr, "wrote %s and %s; worst training error of the regressed model %.2f %%\n", out.c_str(),
+               points.c_str(), worst * 100);
+  return 0;
+}

@@ -1,0 +1,151 @@
+// Whole-bed physics of the full DEM: static and vibrated momentum balance,
+// energy conservation in the elastic frictionless limit, reproducibility.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdio>
+
+#include "dem/clump.h"
+#include "dem/dem_world.h"
+#include "dem/force_model.h"
+#include "dem/rng.h"
+
+namespace seedsim::dem {
+namespace {
+
+TEST(Bed, StaticBedCarriesItsWeight) {
+  ForceRequest r;
+  r.seed_type = 1;
+  r.sma_g_cm2 = 1.0;
+  r.patch_m = 0.012;
+  r.amp_m = 0;          // still tray
+  r.freq_hz = 50;       // only sets the averaging window: 1 "cycle" of 20 ms
+  r.duration_s = 0.02;
+  r.warmup_cycles = 1;
+  r.seed = 11;
+  const ForceWaveform w = RunFullDem(r);
+  ASSERT_GE(w.seed_count, 40);
+  std::printf("static bed: %d seeds, mean/weight = %.5f, bed height %.1f mm\n", w.seed_count,
+              w.mean_force_n / w.weight_n, w.bed_height_m * 1e3);
+  EXPECT_NEAR(w.mean_force_n / w.weight_n, 1.0, 0.005);
+}
+
+TEST(Bed, VibratedBedMeanForceEqualsWeight) {
+  ForceRequest r;
+  r.seed_type = 1;
+  r.freq_hz = 11;
+  r.amp_m = 0.004;
+  r.sma_g_cm2 = 1.0;
+  r.patch_m = 0.012;
+  r.duration_s = 4 / 11.0;
+  r.warmup_cycles = 2;
+  r.seed = 5;
+  const ForceWaveform w = RunFullDem(r);
+  ASSERT_EQ(w.whole_cycles, 4);
+  double peak = 0, mn = 1e9;
+  for (double f : w.force_n) {
+    peak = std::max(peak, f);
+    mn = std::min(mn, f);
+  }
+  std::printf("vibrated bed (11 Hz, 4 mm): mean/W = %.4f, peak/W = %.1f, min/W = %.3f\n",
+              w.mean_force_n / w.weight_n, peak / w.weight_n, mn / w.weight_n);
+  EXPECT_NEAR(w.mean_force_n / w.weight_n, 1.0, 0.02);
+  // Γ = 1.95: the bed takes off, so the force drops to ~0 and impacts exceed the weight by far.
+  EXPECT_LT(mn / w.weight_n, 0.1);
+  EXPECT_GT(peak / w.weight_n, 10);
+}
+
+// Elastic (e = 1), frictionless bodies bouncing on a still tray under gravity.
+double EnergyDrift(int spheres_per_seed, double seconds, double* worst_overlap, long* samples) {
+  *samples = 0;
+  WorldConfig cfg;
+  cfg.patch_x = cfg.patch_y = 0.016;
+  cfg.seed_seed = MakePairLaw(SeedMaterial(), SeedMaterial(), 0.0, 1.0);
+  cfg.seed_tray = MakePairLaw(SeedMaterial(), TrayMaterial(), 0.0, 1.0);
+  cfg.dt_fraction = 0.1;
+  World w(cfg);
+  const ClumpTemplate t = MakeClump(SeedType(2), spheres_per_seed);
+  Rng rng(42);
+  // A loose lattice 2 × 2 × 3 with random orientation and velocities.
+  for (int k = 0; k < 12; ++k) {
+    const double p[3] = {0.004 + 0.008 * (k % 2), 0.004 + 0.008 * ((k / 2) % 2), 0.004 + 0.0065 * (k / 4)};
+    double q[4];
+    rng.Quaternion(q);
+    const double v[3] = {0.2 * (rng.Uniform() - 0.5), 0.2 * (rng.Uniform() - 0.5), -0.3 * rng.Uniform()};
+    const double om[3] = {50 * (rng.Uniform() - 0.5), 50 * (rng.Uniform() - 0.5), 50 * (rng.Uniform() - 0.5)};
+    w.AddBody(t, p, q, v, om);
+  }
+  w.dt();  // fixes the step and builds the contact list
+  auto energy = [&] { return w.KineticEnergy(true) + w.GravityEnergy() + w.ElasticEnergy(); };
+  const double e0 = w.KineticEnergy(false) + w.GravityEnergy() + w.ElasticEnergy();  // initial v is a full-step value
+  const long n = static_cast<long>(seconds / w.dt());
+  double worst = 0;
+  *worst_overlap = 0;
+  for (long k = 0; k < n; ++k) {
+    w.Step();
+    *worst_overlap = std::max(*worst_overlap, w.MaxOverlapRatio());
+    // Leapfrog velocities live at half steps; in a contact-free instant the
+    // full-step velocity is exactly v(n+½) − g dt/2, so compare energies there.
+    if (w.ElasticEnergy() == 0) {
+      worst = std::max(worst, std::fabs(energy() - e0) / e0);
+      ++*samples;
+    }
+  }
+  return worst;
+}
+
+TEST(Bed, ElasticFrictionlessEnergyConserved) {
+  // Stated tolerances (relative to the total energy, tray at z = 0, over 0.15 s
+  // with thousands of contacts): 2e-4 for single spheres, 5e-4 for 5-sphere
+  // clumps (explicit Euler equations for the rotation of the anisotropic clumps).
+  double ov = 0;
+  long n = 0;
+  const double d1 = EnergyDrift(1, 0.15, &ov, &n);
+  std::printf("energy drift, spheres: %.2e (max overlap/r %.3f, %ld contact-free samples)\n", d1, ov, n);
+  EXPECT_GT(n, 100);
+  EXPECT_LT(d1, 2e-4);
+  const double d5 = EnergyDrift(5, 0.15, &ov, &n);
+  std::printf("energy drift, 5-sphere clumps: %.2e (max overlap/r %.3f, %ld contact-free samples)\n", d5, ov, n);
+  EXPECT_GT(n, 100);
+  EXPECT_LT(d5, 5e-4);
+}
+
+ForceRequest SmallVibrated(uint64_t seed, int threads) {
+  ForceRequest r;
+  r.seed_type = 2;
+  r.freq_hz = 11;
+  r.amp_m = 0.003;
+  r.sma_g_cm2 = 0.5;
+  r.patch_m = 0.012;
+  r.duration_s = 1 / 11.0;
+  r.warmup_cycles = 0;
+  r.seed = seed;
+  r.threads = threads;
+  return r;
+}
+
+TEST(Bed, SameSeedSameNumbersAndThreadCountIrrelevant) {
+  const ForceWaveform a = RunFullDem(SmallVibrated(3, 1));
+  const ForceWaveform b = RunFullDem(SmallVibrated(3, 1));
+  const ForceWaveform c = RunFullDem(SmallVibrated(3, 2));
+  const ForceWaveform d = RunFullDem(SmallVibrated(4, 1));
+  ASSERT_EQ(a.force_n.size(), b.force_n.size());
+  ASSERT_EQ(a.force_n.size(), c.force_n.size());
+  size_t diff_ab = 0, diff_ac = 0, diff_ad = 0, loaded = 0;
+  for (size_t k = 0; k < a.force_n.size(); ++k) {
+    diff_ab += a.force_n[k] != b.force_n[k];
+    diff_ac += a.force_n[k] != c.force_n[k];
+    if (k < d.force_n.size() && (a.force_n[k] != 0 || d.force_n[k] != 0)) {
+      ++loaded;  // samples with the bed on the tray in either run (in flight both are exactly 0)
+      diff_ad += a.force_n[k] != d.force_n[k];
+    }
+  }
+  EXPECT_EQ(diff_ab, 0u);
+  EXPECT_EQ(diff_ac, 0u) << "1 vs 2 threads differ";
+  EXPECT_EQ(a.steps, c.steps);
+  ASSERT_GT(loaded, 100u);
+  EXPECT_GT(diff_ad, loaded * 9 / 10) << "a different seed should give a different bed";
+}
+
+}  // namespace
+}  // namespace seedsim::dem

@@ -1,0 +1,52 @@
+// seedsim::dem::ForceCache — force waveforms cached on disk.
+//
+// Key: a canonical text of every input of the request (all fields that can
+// change the numbers, printed with 17 significant digits), the model name and
+// the model identity (kFullModelVersion, or the reduced model's version plus
+// a hash of its parameter file). The thread count is left out on purpose: the
+// full DEM is bit-identical for 1 and 2 threads. File name: 64-bit FNV-1a of
+// the key, in hex, ".wf".
+//
+// File layout (little-endian):
+//   "SEEDSIMWF" + format byte | u64 header bytes | header (JSON: key text +
+//   scalar results) | u64 sample count | u32 channel count | doubles |
+//   u64 FNV-1a checksum of everything before it.
+// Written to a unique temporary file in the same directory, flushed, then
+// renamed over the final name (atomic on POSIX), so readers never see a
+// partial entry. On load, magic, lengths (against the file size), checksum
+// and the full key text are verified; any mismatch counts as a miss, the bad
+// file is removed and the waveform is recomputed.
+#pragma once
+
+#include <functional>
+#include <optional>
+#include <string>
+
+#include "force_model.h"
+
+namespace seedsim::dem {
+
+constexpr int kFullModelVersion = 1;
+
+uint64_t Fnv1a64(const void* data, size_t n, uint64_t h = 1469598103934665603ull);
+
+class ForceCache {
+ public:
+  explicit ForceCache(std::string dir);
+  static std::string KeyFor(const ForceRequest& req, const std::string& model, const std::string& model_id);
+  std::string PathFor(const std::string& key) const;
+  std::optional<ForceWaveform> Load(const std::string& key) const;
+  void Store(const std::string& key, const ForceWaveform& w) const;
+  // Returns the cached waveform, or runs `compute`, stores and returns it.
+  ForceWaveform GetOrCompute(const std::string& key, const std::function<ForceWaveform()>& compute,
+                             bool* hit = nullptr) const;
+  const std::string& dir() const { return dir_; }
+
+ private:
+  std::string dir_;
+};
+
+// Identity string of a reduced-parameter file: version + FNV-1a of its bytes.
+std::string ReducedModelId(const std::string& params_path, int model_version);
+
+}  // namespace seedsim::dem

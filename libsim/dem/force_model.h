@@ -1,0 +1,82 @@
+// seedsim::dem — the force generators' common request and result types, the
+// full-DEM generator, and waveform analysis helpers.
+#pragma once
+
+#include <complex>
+#include <cstdint>
+#include <string>
+#include <vector>
+
+namespace seedsim::dem {
+
+struct ForceRequest {
+  int seed_type = 1;         // 1 or 2
+  double freq_hz = 11;       // f
+  double amp_m = 0.004;      // A (single amplitude)
+  double sma_g_cm2 = 1.0;    // κ, seeds mass per unit area
+  double duration_s = 0.5;   // vibrated time written out (after settling and warm-up)
+  uint64_t seed = 1;         // random insertion / reduced-model scatter
+  double patch_m = 0.02;     // side of the square periodic patch
+  double sample_hz = 20000;  // output rate; each sample is the interval average
+  // Full model only.
+  int spheres_per_seed = 5;  // sub-spheres per clump (1: single sphere)
+  int threads = 1;           // 1 or 2; results do not depend on it
+  double dt_fraction = 0.2;  // of the Rayleigh time of the smallest sub-sphere
+  int warmup_cycles = 2;     // vibrated but not written (lets the bed reach steady state)
+  double direction[3] = {0, 0, 1};  // unit vector of the tray motion
+  // Optional sensor footprint (fractions of the patch side, [x0,x1)×[y0,y1)).
+  bool sensor = false;
+  double sensor_box[4] = {0.25, 0.75, 0.25, 0.75};
+};
+
+struct ForceWaveform {
+  std::string model;                 // "full" or "reduced"
+  double sample_hz = 0;
+  std::vector<double> t_s;           // sample interval centres, from the start of the written window
+  std::vector<double> floor_z_m;     // tray position at t_s
+  std::vector<double> force_n;       // interval-averaged normal force of the seeds on the tray
+  std::vector<double> sensor_n;      // same, sensor footprint only (empty if not requested)
+  int seed_count = 0;
+  double seed_mass_kg = 0;           // total
+  double patch_area_m2 = 0;
+  double weight_n = 0;
+  double mean_force_n = 0;           // over the whole cycles of the written window (exact impulse)
+  int whole_cycles = 0;
+  double wall_s = 0;
+  // Full model.
+  int sphere_count = 0;
+  long steps = 0;
+  double dt_s = 0;
+  double settle_s = 0;               // simulated settling time (not written)
+  double sphere_steps_per_s = 0;    // over the whole run (settling included)
+  double settle_wall_s = 0;          // wall time of insertion + settling
+  double vibrate_wall_s = 0;         // wall time of the vibrated part (warm-up + written)
+  double vibrate_sim_s = 0;          // simulated vibrated time
+  double vibrate_sphere_steps_per_s = 0;
+  double bed_height_m = 0;           // settled: mean body z × 2 (rough)
+  // Reduced model.
+  bool in_validated_range = true;
+  double balance_factor = 1;        // common impulse factor enforcing mean = weight
+  std::string range_note;
+};
+
+// Full multi-sphere DEM (dem_world.h). Throws std::invalid_argument for bad
+// requests and std::runtime_error if the DEM fails.
+ForceWaveform RunFullDem(const ForceRequest& req);
+
+// Number of seeds for κ on the patch: round(κ · L² / m_seed), at least 1.
+int SeedCount(int seed_type, double sma_g_cm2, double patch_m);
+
+// --- analysis ---------------------------------------------------------------
+// Complex amplitude of harmonic k of f over the first `cycles` whole cycles
+// (cycles ≤ 0: all whole cycles): c_k = (2/N) Σ F(t) e^{−i 2π k f t}; k = 0
+// gives the mean (not doubled).
+std::complex<double> Harmonic(const ForceWaveform& w, double f, int k, int first_cycle = 0,
+                              int cycles = 0);
+// Output of a 2nd-order Butterworth low-pass (fc Hz, bilinear transform)
+// driven by the force; returns the maximum over cycles [first_cycle, end).
+double LowPassPeak(const ForceWaveform& w, double f, double fc, int first_cycle);
+// CSV: header "t_s,floor_z_m,force_n[,sensor_force_n]".
+void WriteCsv(const ForceWaveform& w, const std::string& path);
+
+}  // namespace seedsim::dem

@@ -1,0 +1,150 @@
+// Reduced-order model: exact momentum balance, range reporting, the Γ < 1
+// limit, and agreement with the full DEM on held-out (f, A, κ) points.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdio>
+#include <thread>
+#include <vector>
+
+#include "dem/force_model.h"
+#include "dem/reduced_model.h"
+
+namespace seedsim::dem {
+namespace {
+
+ForceRequest Req(int type, double f, double a_mm, double k, double cycles, uint64_t seed = 1) {
+  ForceRequest r;
+  r.seed_type = type;
+  r.freq_hz = f;
+  r.amp_m = a_mm * 1e-3;
+  r.sma_g_cm2 = k;
+  r.duration_s = cycles / f;
+  r.seed = seed;
+  r.patch_m = 0.02;
+  return r;
+}
+
+TEST(Reduced, MeanForceIsExactlyTheWeight) {
+  // Period 1 and period 2 (Γ = 3.4 at 12.5 Hz / 5.4 mm; Γ = 4.4 at 7 mm), with
+  // and without scatter, whole and fractional cycle counts. 12.5 Hz puts cycle
+  // boundaries on 20 kHz sample edges, so the mean recomputed from the samples
+  // is exact too.
+  for (double a : {3.0, 4.0, 5.4, 7.0}) {
+    for (double sc : {0.0, 0.3}) {
+      for (double cycles : {2.0, 5.0, 7.5}) {
+        ReducedShape s;
+        s.delay_s = 0.4e-3;
+        s.width_s = 0.9e-3;
+        s.scatter = sc;
+        const ForceRequest r = Req(1, 12.5, a, 1.0, cycles, 17);
+        const ForceWaveform w = RunReducedShape(r, s);
+        const double m = std::real(Harmonic(w, 12.5, 0, 0, w.whole_cycles));
+        EXPECT_NEAR(m / w.weight_n, 1.0, 1e-12) << "A=" << a << " scatter=" << sc << " cycles=" << cycles;
+        EXPECT_NEAR(w.mean_force_n / w.weight_n, 1.0, 1e-12);
+        std::printf("A %.1f mm (G %.2f) scatter %.1f cycles %.1f: balance factor %.4f\n", a, Gamma(12.5, a * 1e-3), sc,
+                    cycles, w.balance_factor);
+        if (Gamma(12.5, a * 1e-3) < 3.3) {
+          EXPECT_NEAR(w.balance_factor, 1.0, 0.05);
+        }
+      }
+    }
+  }
+}
+
+TEST(Reduced, BelowTakeOffIsAPureSinusoid) {
+  // Γ = 0.98 (9 Hz, 3 mm): F = W (1 − Γ sin ωt), between 0.02 W and 1.98 W.
+  const ForceWaveform w = RunReducedShape(Req(1, 9, 3, 1.0, 3), ReducedShape{});
+  double lo = 1e9, hi = -1e9;
+  for (double f : w.force_n) {
+    lo = std::min(lo, f / w.weight_n);
+    hi = std::max(hi, f / w.weight_n);
+  }
+  EXPECT_NEAR(lo, 1 - Gamma(9, 3e-3), 1e-3);
+  EXPECT_NEAR(hi, 1 + Gamma(9, 3e-3), 1e-3);
+  EXPECT_NEAR(std::abs(Harmonic(w, 9, 1)) / w.weight_n, Gamma(9, 3e-3), 1e-4);
+}
+
+TEST(Reduced, HighGammaPeriodDoubles) {
+  // Γ ≈ 3.9 > 3.3: successive impulses alternate.
+  ReducedShape s;
+  const ForceWaveform w = RunReducedShape(Req(1, 13, 5.7, 1.0, 8), s);
+  const ForceFeatures F = Features(w, 13, 0);
+  // A period-2 signal has a sub-harmonic at f/2: check via the 2-cycle structure.
+  const std::complex<double> half = Harmonic(w, 6.5, 1, 0, 4);
+  EXPECT_GT(std::abs(half) / w.weight_n, 0.05);
+  EXPECT_GT(F.h[1], 0.5);
+}
+
+TEST(Reduced, ReportsRequestsOutsideTheValidatedRange) {
+  const ReducedParams p = LoadReducedParams(DefaultReducedParamsPath());
+  const ForceWaveform in = RunReducedModel(Req(1, 11, 4, 1.0, 2), p);
+  EXPECT_TRUE(in.in_validated_range) << in.range_note;
+  const ForceWaveform f_out = RunReducedModel(Req(1, 20, 4, 1.0, 2), p);
+  EXPECT_FALSE(f_out.in_validated_range);
+  EXPECT_NE(f_out.range_note.find("f = 20"), std::string::npos) << f_out.range_note;
+  const ForceWaveform k_out = RunReducedModel(Req(2, 11, 4, 2.5, 2), p);
+  EXPECT_FALSE(k_out.in_validated_range);
+  EXPECT_NE(k_out.range_note.find("SMA"), std::string::npos);
+  const ForceWaveform a_out = RunReducedModel(Req(2, 11, 2, 1.0, 2), p);
+  EXPECT_FALSE(a_out.in_validated_range);
+  EXPECT_NEAR(a_out.mean_force_n / a_out.weight_n, 1.0, 1e-12);  // still balanced
+}
+
+// Held-out points: NOT on the fitting grid (f ∈ {9,11,13}, A ∈ {3,5}, κ ∈ {0.2,1,1.8})
+// and a different insertion seed than the fit (2024).
+struct HeldOut {
+  int type;
+  double f, a_mm, k;
+};
+
+class ReducedVsFull : public ::testing::TestWithParam<HeldOut> {};
+
+TEST_P(ReducedVsFull, HarmonicsAndLowPassPeakWithinTwoPercent) {
+  // The reduced model stands for the ensemble of beds: compare it with the
+  // average features of three DEM beds (insertion seeds 99, 100, 101; 8 cycles
+  // each after 2 warm-up cycles). One 8-cycle DEM run scatters by ~1–2 % from
+  // seed to seed, which is as large as the tolerance.
+  const HeldOut h = GetParam();
+  const ReducedParams p = LoadReducedParams(DefaultReducedParamsPath());
+  const uint64_t seeds[3] = {99, 100, 101};
+  ForceWaveform full[3];
+  {
+    std::vector<std::thread> pool;
+    for (int k = 0; k < 3; ++k)
+      pool.emplace_back([&, k] {
+        ForceRequest r = Req(h.type, h.f, h.a_mm, h.k, 8, seeds[k]);
+        r.warmup_cycles = 2;
+        full[k] = RunFullDem(r);
+      });
+    for (auto& t : pool) t.join();
+  }
+  const ForceWaveform red = RunReducedModel(Req(h.type, h.f, h.a_mm, h.k, 8, 99), p);
+  ASSERT_TRUE(red.in_validated_range) << red.range_note;
+  EXPECT_NEAR(red.mean_force_n / red.weight_n, 1.0, 1e-12);  // exact by construction
+  ForceFeatures a;
+  for (int k = 0; k < 3; ++k) {
+    EXPECT_EQ(red.seed_count, full[k].seed_count);
+    EXPECT_NEAR(full[k].mean_force_n / full[k].weight_n, 1.0, 0.02);
+    const ForceFeatures f = Features(full[k], h.f, 1);
+    std::printf("  DEM seed %d: |H1..3|/W %.4f %.4f %.4f  LP40 peak/W %.4f\n", static_cast<int>(seeds[k]), f.h[1], f.h[2],
+                f.h[3], f.lp_peak);
+    for (int j = 1; j <= 3; ++j) a.h[j] += f.h[j] / 3;
+    a.lp_peak += f.lp_peak / 3;
+  }
+  const ForceFeatures b = Features(red, h.f, 1);
+  std::printf("held-out type %d f %.1f A %.1f k %.2f (G %.2f):\n", h.type, h.f, h.a_mm, h.k, Gamma(h.f, h.a_mm * 1e-3));
+  for (int k = 1; k <= 3; ++k) {
+    std::printf("  |H%d|/W DEM mean %.4f reduced %.4f  err %+.2f %%\n", k, a.h[k], b.h[k], 100 * (b.h[k] / a.h[k] - 1));
+    EXPECT_NEAR(b.h[k] / a.h[k], 1.0, 0.02) << "harmonic " << k;
+  }
+  std::printf("  LP40 peak/W DEM mean %.4f reduced %.4f  err %+.2f %%\n", a.lp_peak, b.lp_peak,
+              100 * (b.lp_peak / a.lp_peak - 1));
+  EXPECT_NEAR(b.lp_peak / a.lp_peak, 1.0, 0.02);
+}
+
+INSTANTIATE_TEST_SUITE_P(HeldOutPoints, ReducedVsFull,
+                         ::testing::Values(HeldOut{1, 10.0, 4.0, 0.6}, HeldOut{2, 12.0, 3.5, 1.4}));
+
+}  // namespace
+}  // namespace seedsim::dem

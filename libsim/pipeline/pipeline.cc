@@ -1,0 +1,543 @@
+#include "pipeline/pipeline.h"
+
+#include <unistd.h>
+
+#include <chrono>
+#include <cmath>
+#include <complex>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <numbers>
+#include <sstream>
+
+#include "analysis/spectrum.h"
+#include "circuit/chain.h"
+#include "circuit/data_dir.h"
+#include "circuit/reading.h"
+#include "dem/force_cache.h"
+#include "dem/force_model.h"
+#include "dem/reduced_model.h"
+#include "pipeline/content_cache.h"
+#include "sensors/sensor_pair.h"
+
+namespace seedsim::pipeline {
+
+namespace fs = std::filesystem;
+
+namespace {
+
+// Version of the circuit-stage cache layout and of the reading procedure:
+// bump when MeasureReading or the stored fields change.
+constexpr int kCircuitStageVersion = 1;
+// The bench netlist adds the sensors' 2.5 V front-end bias itself; the
+// EXTERNAL sources carry the rest of each sensor's output.
+constexpr double kBenchSensorBiasV = 2.5;
+
+using Clock = std::chrono::steady_clock;
+double Seconds(Clock::time_point since) { return std::chrono::duration<double>(Clock::now() - since).count(); }
+
+std::string Fmt(const char* fmt, double v) {
+  char buf[64];
+  std::snprintf(buf, sizeof buf, fmt, v);
+  return buf;
+}
+
+// Hash of every file under netlists/ and models/ (names and bytes): a change
+// to any stage or model invalidates cached circuit results.
+std::string CircuitFilesHash(const std::string& bench_netlist) {
+  KeyBuilder k;
+  std::vector<fs::path> files;
+  for (const char* dir : {"netlists", "models"}) {
+    const fs::path d = circuit::DataPath(dir);
+    if (!fs::exists(d)) continue;
+    for (const auto& e : fs::recursive_directory_iterator(d))
+      if (e.is_regular_file() && (e.path().extension() == ".cir" || e.path().extension() == ".lib"))
+        files.push_back(e.path());
+  }
+  files.push_back(circuit::DataPath(bench_netlist));
+  std::sort(files.begin(), files.end());
+  for (const auto& f : files) {
+    std::ifstream in(f, std::ios::binary);
+    std::string bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+    k.Add(f.filename().string(), bytes);
+  }
+  return k.Hex();
+}
+
+std::string CsvHeaderAndRows(const std::vector<std::string>& header, const std::vector<const std::vector<double>*>& cols) {
+  std::ostringstream out;
+  for (std::size_t i = 0; i < header.size(); ++i) out << (i ? "," : "") << header[i];
+  out << "\n";
+  const std::size_t n = cols.empty() ? 0 : cols.front()->size();
+  char buf[40];
+  for (std::size_t r = 0; r < n; ++r) {
+    for (std::size_t c = 0; c < cols.size(); ++c) {
+      std::snprintf(buf, sizeof buf, "%.10g", r < cols[c]->size() ? (*cols[c])[r] : NAN);
+      out << (c ? "," : "") << buf;
+    }
+    out << "\n";
+  }
+  return out.str();
+}
+
+}  // namespace
+
+void WriteFileAtomically(const std::string& path, const std::string& text) {
+  const fs::path p(path);
+  if (p.has_parent_path()) fs::create_directories(p.parent_path());
+  const fs::path tmp = p.string() + ".tmp" + std::to_string(::getpid());
+  {
+    std::ofstream out(tmp, std::ios::binary);
+    if (!out) throw std::runtime_error("cannot write " + tmp.string());
+    out << text;
+    out.flush();
+    if (!out) throw std::runtime_error("write failed: " + tmp.string());
+  }
+  fs::rename(tmp, p);
+}
+
+class Pipeline::Impl {
+ public:
+  explicit Impl(Options o)
+      : options_(std::move(o)),
+        force_cache_((fs::path(CacheDir(options_)) / "force").string()),
+        circuit_cache_(CacheDir(options_)) {}
+
+  // An empty cache_dir means "do not reuse": a fresh private folder per run.
+  static std::string CacheDir(Options& o) {
+    if (o.cache_dir.empty())
+      o.cache_dir = (fs::temp_directory_path() / ("seedsim-nocache-" + std::to_string(::getpid()) + "-" +
+                                                  std::to_string(Clock::now().time_since_epoch().count())))
+                        .string();
+    return o.cache_dir;
+  }
+
+  void Progress(const std::string& msg) {
+    if (options_.progress) std::fprintf(stderr, "seedsim: %s\n", msg.c_str());
+  }
+
+  RunResult Run(const scene::Scene& s) {
+    const auto start = Clock::now();
+    Validate(s);
+    RunResult result;
+    const std::size_t n = s.sma_g_cm2.size();
+    for (std::size_t i = 0; i < n; ++i) {
+      Progress("[" + std::to_string(i + 1) + "/" + std::to_string(n) + "] " + s.name +
+               ": sma " + Fmt("%.3g", s.sma_g_cm2[i]) + " g/cm2");
+      PointResult p = RunPoint(s, s.sma_g_cm2[i], n > 1 ? "_sma" + Fmt("%.3g", s.sma_g_cm2[i]) : "");
+      for (const auto& st : p.stages) result.stage_wall_s[st.stage] += st.wall_s;
+      result.points.push_back(std::move(p));
+    }
+    result.wall_s = Seconds(start);
+    result.engine_started = chain_ != nullptr;
+    return result;
+  }
+
+ private:
+  // Problems a scene can only show at run time (missing files) are reported
+  // like parse errors: file, key, and what is wrong.
+  void Validate(const scene::Scene& s) {
+    const std::string bench = circuit::DataPath(s.bench_netlist);
+    if (NeedsCircuit(s) && !fs::exists(bench))
+      throw scene::SceneError(s.path, 0, "circuit.bench_netlist", "netlist file not found: " + bench);
+  }
+
+  static bool NeedsCircuit(const scene::Scene& s) {
+    return s.want_reading || s.want_spectra || !s.node_waveforms.empty();
+  }
+
+  dem::ForceRequest ForceRequestFor(const scene::Scene& s, double sma) const {
+    dem::ForceRequest r;
+    r.seed_type = s.seed_type;
+    r.freq_hz = s.freq_hz;
+    r.amp_m = s.amp_mm * 1e-3;
+    r.sma_g_cm2 = sma;
+    r.duration_s = s.duration_s > 0 ? s.duration_s : CircuitCycles() / s.freq_hz;
+    r.seed = s.force_seed;
+    r.patch_m = s.patch_mm * 1e-3;
+    r.sample_hz = s.sample_hz;
+    r.spheres_per_seed = s.spheres_per_seed;
+    r.threads = s.dem_threads;
+    for (int k = 0; k < 3; ++k) r.direction[k] = s.direction[std::size_t(k)];
+    return r;
+  }
+
+  // Cycles of force the circuit stage replays from t = 0 (see reading.h).
+  static int CircuitCycles() {
+    circuit::ReadingOptions ro;
+    return std::max(ro.warm_cycles, ro.block_cycles);
+  }
+
+  std::string ForceModelId(const std::string& model) const {
+    if (model == "full") return "full-v" + std::to_string(dem::kFullModelVersion);
+    const std::string path = dem::DefaultReducedParamsPath();
+    return dem::ReducedModelId(path, dem::LoadReducedParams(path).model_version);
+  }
+
+  PointResult RunPoint(const scene::Scene& s, double sma, const std::string& suffix) {
+    PointResult p;
+    p.sma_g_cm2 = sma;
+    const fs::path out_dir = fs::path(options_.out_dir) / s.name;
+    const bool need_circuit = NeedsCircuit(s);
+
+    // --- keys (cheap: no stage has to run to know them) ---------------------
+    const dem::ForceRequest req = ForceRequestFor(s, sma);
+    const std::string model = s.force_model == "cached" ? "reduced" : s.force_model;
+    std::string force_key = dem::ForceCache::KeyFor(req, model, ForceModelId(model));
+    if (s.force_model == "cached") {
+      // "cached": whichever model already computed this request.
+      const std::string full_key = dem::ForceCache::KeyFor(req, "full", ForceModelId("full"));
+      if (force_cache_.Load(full_key)) force_key = full_key;
+    }
+    KeyBuilder ck;
+    ck.Add("version", kCircuitStageVersion)
+        .Add("force", force_key)
+        .Add("files", CircuitFilesHash(s.bench_netlist))
+        .Add("bench", s.bench_netlist)
+        .Add("sensor_area_cm2", s.sensor_area_cm2)
+        .Add("reltol", s.reltol)
+        .Add("step_rel_tol", s.step_rel_tol)
+        .Add("warm_start", s.warm_start ? 1.0 : 0.0)
+        .Add("settle_max_cycles", s.settle_max_cycles)
+        .Add("settle_tol_v", s.settle_tol_v);
+    AddSensorKey(ck, s);
+    for (const auto& [name, v] : s.params) ck.Add("param:" + name, v);
+    for (const auto& v : s.node_waveforms) ck.Add("node", v);
+    ck.Add("spectra", s.want_spectra ? 1.0 : 0.0);
+    const std::string circuit_key = ck.Hex();
+
+    // --- circuit result from the cache? --------------------------------------
+    std::optional<Blob> circuit_blob;
+    if (need_circuit) circuit_blob = circuit_cache_.Get("circuit", circuit_key);
+    const bool need_sensors = (need_circuit && !circuit_blob) || s.want_sensor_csv;
+    const bool need_force = need_sensors || s.want_force_csv;
+
+    // --- force ----------------------------------------------------------------
+    dem::ForceWaveform force;
+    if (need_force) {
+      const auto t0 = Clock::now();
+      bool hit = false;
+      if (s.force_model == "cached") {
+        auto cached = force_cache_.Load(force_key);
+        if (!cached)
+          throw scene::SceneError(s.path, 0, "force.model",
+                                  "\"cached\" but no cached force waveform matches this scene (key " + force_key +
+                                      "); run it once with model = \"full\" or \"reduced\"");
+        force = std::move(*cached);
+        hit = true;
+      } else if (sma == 0.0) {
+        force = EmptyTray(req);  // κ = 0: the empty-tray baseline, no seeds to simulate
+      } else {
+        force = force_cache_.GetOrCompute(
+            force_key,
+            [&] {
+              Progress("  force: running the " + model + " model");
+              return model == "full" ? dem::RunFullDem(req) : dem::RunReducedModel(req, Reduced());
+            },
+            &hit);
+      }
+      p.stages.push_back({"force", hit ? "reused" : "computed", Seconds(t0), force_key});
+      p.seed_count = force.seed_count;
+      p.in_validated_range = force.in_validated_range;
+      p.range_note = force.range_note;
+    } else {
+      p.stages.push_back({"force", "skipped", 0.0, force_key});
+    }
+
+    // The sensor model puts the floor at z = A sin(2πft) with t from the
+    // start of the written window: check the force generator agrees.
+    if (need_force && !force.floor_z_m.empty()) {
+      const double w = 2 * std::numbers::pi * s.freq_hz;
+      for (std::size_t i : {std::size_t(0), force.floor_z_m.size() / 3}) {
+        const double expected = req.amp_m * req.direction[2] * std::sin(w * force.t_s[i]);
+        if (std::fabs(force.floor_z_m[i] - expected) > 1e-6 * req.amp_m)
+          throw std::runtime_error("force waveform's floor phase does not start at z = 0 rising (t = " +
+                                   Fmt("%.9g", force.t_s[i]) + " s)");
+      }
+    }
+    // Scale the patch force to the tray area carried by sensor 1.
+    const double area_scale = (s.sensor_area_cm2 * 1e-4) / (s.patch_mm * s.patch_mm * 1e-6);
+    spice::Waveform seed_force;
+    if (need_force) {
+      seed_force.dt_s = 1.0 / force.sample_hz;
+      seed_force.t0_s = force.t_s.empty() ? 0.0 : force.t_s.front();
+      seed_force.values.resize(force.force_n.size());
+      for (std::size_t i = 0; i < force.force_n.size(); ++i) seed_force.values[i] = force.force_n[i] * area_scale;
+      p.weight_n = force.weight_n * area_scale;
+      p.mean_force_n = force.mean_force_n * area_scale;
+    }
+
+    // --- sensors --------------------------------------------------------------
+    sensors::SensorSignals sig;
+    const sensors::Vibration vib{s.freq_hz, s.amp_mm * 1e-3 * s.direction[2]};
+    if (need_sensors) {
+      const auto t0 = Clock::now();
+      sig = sensors::SimulateSensors(seed_force, vib, SensorOptions(s));
+      p.stages.push_back({"sensors", "computed", Seconds(t0), ""});
+    } else {
+      p.stages.push_back({"sensors", "skipped", 0.0, ""});
+    }
+
+    // --- circuit ----------------------------------------------------------------
+    if (need_circuit) {
+      const auto t0 = Clock::now();
+      if (circuit_blob) {
+        p.stages.push_back({"circuit", "reused", Seconds(t0), circuit_key});
+      } else {
+        circuit_blob = RunCircuit(s, sig, seed_force, vib);
+        circuit_cache_.Put("circuit", circuit_key, *circuit_blob);
+        p.stages.push_back({"circuit", "computed", Seconds(t0), circuit_key});
+      }
+      const Blob& b = *circuit_blob;
+      p.weight_n = b.scalars.count("weight_n") ? b.scalars.at("weight_n") : p.weight_n;
+      if (s.want_spectra) {
+        p.has_spectra = true;
+        p.psi_deg = b.scalars.at("psi_deg");
+        p.residual_inertia_v = b.scalars.at("residual_inertia_v");
+        p.seed_signal_v = b.scalars.at("seed_signal_v");
+        p.residual_inertia_rel = p.residual_inertia_v / p.seed_signal_v;
+      }
+      p.settled = b.scalars.at("settled") != 0.0;
+      p.cycles_simulated = int(b.scalars.at("cycles_simulated"));
+    } else {
+      p.stages.push_back({"circuit", "skipped", 0.0, circuit_key});
+    }
+
+    // --- measurement -------------------------------------------------------------
+    if (s.want_reading) {
+      const auto t0 = Clock::now();
+      p.has_reading = true;
+      p.reading_v = circuit_blob->scalars.at("reading_v");
+      if (!p.settled)
+        std::fprintf(stderr, "seedsim: warning: %s sma %.3g: the chain output did not settle within %d cycles\n",
+                     s.name.c_str(), sma, s.settle_max_cycles);
+      p.stages.push_back({"measurement", "computed", Seconds(t0), ""});
+    } else {
+      p.stages.push_back({"measurement", "skipped", 0.0, ""});
+    }
+
+    // --- outputs -------------------------------------------------------------------
+    const auto t0 = Clock::now();
+    bool wrote = false;
+    if (s.want_force_csv) {
+      const std::string path = (out_dir / ("force" + suffix + ".csv")).string();
+      std::vector<double> sensor_force(force.force_n.size());
+      for (std::size_t i = 0; i < sensor_force.size(); ++i) sensor_force[i] = force.force_n[i] * area_scale;
+      WriteFileAtomically(path, CsvHeaderAndRows({"t_s", "floor_z_m", "force_n", "sensor_force_n"},
+                                                 {&force.t_s, &force.floor_z_m, &force.force_n, &sensor_force}));
+      p.files.push_back(path);
+      wrote = true;
+    }
+    if (s.want_sensor_csv) {
+      const std::string path = (out_dir / ("sensors" + suffix + ".csv")).string();
+      std::vector<double> t(sig.sensor1_v.values.size());
+      for (std::size_t i = 0; i < t.size(); ++i) t[i] = sig.sensor1_v.t0_s + double(i) * sig.sensor1_v.dt_s;
+      WriteFileAtomically(path, CsvHeaderAndRows({"t_s", "sensor1_v", "sensor2_v", "inertia_n", "residual_inertia_v"},
+                                                 {&t, &sig.sensor1_v.values, &sig.sensor2_v.values,
+                                                  &sig.inertia_n.values, &sig.residual_inertia_v.values}));
+      p.files.push_back(path);
+      wrote = true;
+    }
+    if (!s.node_waveforms.empty()) {
+      const std::string path = (out_dir / ("nodes" + suffix + ".csv")).string();
+      std::vector<std::string> header = {"t_s"};
+      std::vector<const std::vector<double>*> cols = {&circuit_blob->arrays.at("time")};
+      for (const auto& v : s.node_waveforms) {
+        header.push_back(v + "_v");
+        cols.push_back(&circuit_blob->arrays.at("node:" + v));
+      }
+      WriteFileAtomically(path, CsvHeaderAndRows(header, cols));
+      p.files.push_back(path);
+      wrote = true;
+    }
+    if (s.want_spectra) {
+      const std::string path = (out_dir / ("spectra" + suffix + ".csv")).string();
+      const Blob& b = *circuit_blob;
+      std::vector<std::string> header = {"freq_hz"};
+      std::vector<const std::vector<double>*> cols = {&b.arrays.at("spectrum:freq_hz")};
+      for (const auto& [name, v] : b.arrays)
+        if (name.rfind("spectrum:", 0) == 0 && name != "spectrum:freq_hz") {
+          header.push_back(name.substr(9));
+          cols.push_back(&v);
+        }
+      WriteFileAtomically(path, CsvHeaderAndRows(header, cols));
+      p.files.push_back(path);
+      wrote = true;
+    }
+    p.stages.push_back({"outputs", wrote ? "computed" : "skipped", Seconds(t0), ""});
+    return p;
+  }
+
+  // The force of an empty tray: zero at every sample of the requested window.
+  static dem::ForceWaveform EmptyTray(const dem::ForceRequest& req) {
+    dem::ForceWaveform w;
+    w.model = "empty";
+    w.sample_hz = req.sample_hz;
+    const std::size_t n = std::size_t(std::llround(req.duration_s * req.sample_hz));
+    w.t_s.resize(n);
+    w.floor_z_m.resize(n);
+    w.force_n.assign(n, 0.0);
+    for (std::size_t i = 0; i < n; ++i) {
+      w.t_s[i] = (double(i) + 0.5) / req.sample_hz;
+      w.floor_z_m[i] = req.amp_m * std::sin(2 * std::numbers::pi * req.freq_hz * w.t_s[i]);
+    }
+    w.patch_area_m2 = req.patch_m * req.patch_m;
+    w.whole_cycles = int(std::floor(req.duration_s * req.freq_hz));
+    return w;
+  }
+
+  const dem::ReducedParams& Reduced() {
+    if (!reduced_params_) reduced_params_ = std::make_unique<dem::ReducedParams>(
+                              dem::LoadReducedParams(dem::DefaultReducedParamsPath()));
+    return *reduced_params_;
+  }
+
+  static void AddSensorKey(KeyBuilder& k, const scene::Scene& s) {
+    const auto& p = s.sensor;
+    k.Add("S", p.sensitivity_v_per_n).Add("m", p.carried_mass_kg).Add("fn", p.natural_freq_hz)
+        .Add("zeta", p.damping_ratio).Add("bias", p.output_bias_v).Add("zout", p.output_impedance_ohm)
+        .Add("noise", p.noise_v_per_sqrt_hz).Add("noise_bw", s.noise_bandwidth_hz)
+        .Add("noise_seed", double(s.noise_seed)).Add("mm_S", s.mismatch_sensitivity_rel)
+        .Add("mm_m", s.mismatch_mass_rel).Add("mm_fn", s.mismatch_natural_freq_rel)
+        .Add("mm_phase", s.mismatch_phase_deg).Add("dir_z", s.direction[2]).Add("amp_mm", s.amp_mm)
+        .Add("freq_hz", s.freq_hz);
+  }
+
+  static sensors::SensorPairOptions SensorOptions(const scene::Scene& s) {
+    sensors::SensorPairOptions o = sensors::MismatchedPair(s.sensor, s.mismatch_sensitivity_rel, s.mismatch_mass_rel,
+                                                           s.mismatch_natural_freq_rel, s.mismatch_phase_deg, s.freq_hz);
+    o.noise_bandwidth_hz = s.noise_bandwidth_hz;
+    o.noise_seed = s.noise_seed;
+    o.sensor2.noise_v_per_sqrt_hz = s.sensor.noise_v_per_sqrt_hz;
+    return o;
+  }
+
+  circuit::Chain& ChainFor(const scene::Scene& s) {
+    const std::string id = s.bench_netlist + Fmt("|%.9g", s.reltol) + Fmt("|%.9g", s.step_rel_tol);
+    if (!chain_ || chain_id_ != id) {
+      circuit::Chain::Options o;
+      o.bench_netlist = s.bench_netlist;
+      o.reltol = s.reltol;
+      o.external_step_rel_tol = s.step_rel_tol;
+      chain_ = std::make_unique<circuit::Chain>(o);
+      chain_id_ = id;
+    }
+    return *chain_;
+  }
+
+  Blob RunCircuit(const scene::Scene& s, const sensors::SensorSignals& sig, const spice::Waveform& seed_force,
+                  const sensors::Vibration& vib) {
+    circuit::Chain& chain = ChainFor(s);
+    std::map<std::string, double> params = s.params;
+    params.emplace("rsens1", s.sensor.output_impedance_ohm);
+    params.emplace("rsens2", s.sensor.output_impedance_ohm);
+    chain.SetParams(params);
+    auto debias = [](const spice::Waveform& w) {
+      spice::Waveform d = w;
+      for (double& v : d.values) v -= kBenchSensorBiasV;
+      return d;
+    };
+    const spice::Waveform s1 = debias(sig.sensor1_v), s2 = debias(sig.sensor2_v);
+    circuit::ReadingOptions ro;
+    ro.freq_hz = s.freq_hz;
+    ro.warm_start = s.warm_start;
+    ro.max_cycles = s.settle_max_cycles;
+    ro.settle_tol_v = s.settle_tol_v;
+    Progress("  circuit: ngspice transient");
+    circuit::ReadingResult rr = circuit::MeasureReading(chain, s1, s2, ro);
+    Blob b;
+    b.scalars["reading_v"] = rr.reading_v;
+    b.scalars["settled"] = rr.settled ? 1.0 : 0.0;
+    b.scalars["cycles_simulated"] = rr.cycles_simulated;
+    b.scalars["time_points"] = double(rr.time_points);
+    b.scalars["circuit_wall_s"] = rr.wall_s;
+    const auto& time = rr.last_tran.at("time").real;
+    if (!s.node_waveforms.empty()) {
+      b.arrays["time"] = time;
+      for (const auto& v : s.node_waveforms) {
+        if (!rr.last_tran.has(v))
+          throw scene::SceneError(s.path, 0, "outputs.node_waveforms", "no vector '" + v + "' in the chain's results");
+        b.arrays["node:" + v] = rr.last_tran.at(v).real;
+      }
+    }
+    if (s.want_spectra) AddSpectra(s, sig, seed_force, vib, chain, rr, b);
+    return b;
+  }
+
+  // Spectra of the force, each sensor and each stage output over the last
+  // whole cycles, and the inertia residue after the difference amplifier:
+  // the diff-amp output at f for an inertia-only drive (no seeds, no noise)
+  // against the seeds' part in the full run.
+  void AddSpectra(const scene::Scene& s, const sensors::SensorSignals& sig, const spice::Waveform& seed_force,
+                  const sensors::Vibration& vib, circuit::Chain& chain, const circuit::ReadingResult& rr, Blob& b) {
+    const double f = s.freq_hz;
+    const int cycles = 4;
+    const double dt = seed_force.dt_s;
+    auto spectrum = [&](const std::vector<double>& x) {
+      return analysis::AmplitudeSpectrum(analysis::LastWholeCycles(x, dt, f, cycles), dt);
+    };
+    auto put = [&](const std::string& name, const analysis::Spectrum& sp) {
+      if (!b.arrays.count("spectrum:freq_hz")) b.arrays["spectrum:freq_hz"] = sp.freq_hz;
+      std::vector<double> mag(sp.amplitude.size());
+      for (std::size_t i = 0; i < mag.size(); ++i) mag[i] = std::abs(sp.amplitude[i]);
+      b.arrays["spectrum:" + name] = std::move(mag);
+    };
+    const analysis::Spectrum sf = spectrum(seed_force.values), si = spectrum(sig.inertia_n.values);
+    put("force_n", sf);
+    put("inertia_n", si);
+    put("sensor1_v", spectrum(sig.sensor1_v.values));
+    put("sensor2_v", spectrum(sig.sensor2_v.values));
+    // Stage outputs: resample ngspice's non-uniform points on the force grid.
+    const auto& t = rr.last_tran.at("time").real;
+    const double t_end = t.back();
+    const std::size_t n = std::size_t(std::llround(cycles / f / dt));
+    const double t_from = t_end - double(n) * dt;
+    for (const char* node : {"out_diff", "out_lpf", "out_bias", "out_env", "out"}) {
+      const auto y = analysis::Resample(t, rr.last_tran.at(node).real, t_from, dt, n);
+      auto sp = analysis::AmplitudeSpectrum(y, dt);
+      if (!b.arrays.count("spectrum:freq_hz")) b.arrays["spectrum:freq_hz"] = sp.freq_hz;
+      std::vector<double> mag(sp.amplitude.size());
+      for (std::size_t i = 0; i < mag.size(); ++i) mag[i] = std::abs(sp.amplitude[i]);
+      b.arrays["spectrum:" + std::string(node) + "_v"] = std::move(mag);
+    }
+    // ψ: phase of the seed force's fundamental relative to the inertia force's.
+    double psi = std::arg(sf.At(f) / si.At(f)) * 180.0 / std::numbers::pi;
+    b.scalars["psi_deg"] = psi;
+    // Inertia-only drive: same sensors, zero seed force, no noise.
+    spice::Waveform zero = seed_force;
+    std::fill(zero.values.begin(), zero.values.end(), 0.0);
+    sensors::SensorPairOptions so = SensorOptions(s);
+    so.sensor1.noise_v_per_sqrt_hz = so.sensor2.noise_v_per_sqrt_hz = 0.0;
+    sensors::SensorSignals inertia_only = sensors::SimulateSensors(zero, vib, so);
+    for (double& v : inertia_only.sensor1_v.values) v -= kBenchSensorBiasV;
+    for (double& v : inertia_only.sensor2_v.values) v -= kBenchSensorBiasV;
+    chain.SetInitialConditions({});
+    const int diff_cycles = 3;  // the difference amplifier settles within milliseconds
+    circuit::Chain::Result io =
+        chain.Run(inertia_only.sensor1_v, inertia_only.sensor2_v, diff_cycles / f, 1.0 / f, {"v(out_diff)"});
+    const std::size_t m = std::size_t(std::llround(2 / f / dt));
+    auto diff_component = [&](const spice::AnalysisResult& tran) {
+      const auto& tt = tran.at("time").real;
+      const auto y = analysis::Resample(tt, tran.at("v(out_diff)").real, tt.back() - double(m) * dt, dt, m);
+      return analysis::AmplitudeSpectrum(y, dt).At(f);
+    };
+    const std::complex<double> residual = diff_component(io.tran);
+    const std::complex<double> total = diff_component(rr.last_tran);
+    b.scalars["residual_inertia_v"] = std::abs(residual);
+    b.scalars["seed_signal_v"] = std::abs(total - residual);
+  }
+
+  Options options_;
+  dem::ForceCache force_cache_;
+  ContentCache circuit_cache_;
+  std::unique_ptr<circuit::Chain> chain_;
+  std::string chain_id_;
+  std::unique_ptr<dem::ReducedParams> reduced_params_;
+};
+
+Pipeline::Pipeline(Options options) : impl_(std::make_unique<Impl>(std::move(options))) {}
+Pipeline::~Pipeline() = default;
+RunResult Pipeline::Run(const scene::Scene& scene) { return impl_->Run(scene); }
+
+}  // namespace seedsim::pipeline

@@ -1,0 +1,186 @@
+// The pipeline end to end on the real reduced force model, sensors and
+// libngspice: what it runs, reuses and skips, and the physics of the reading.
+#include "pipeline/pipeline.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <numbers>
+
+#include "circuit/chain.h"
+#include "circuit/reading.h"
+#include "pipeline/content_cache.h"
+
+namespace seedsim::pipeline {
+namespace {
+
+namespace fs = std::filesystem;
+
+fs::path TempDir(const std::string& name) {
+  const fs::path d = fs::temp_directory_path() / ("seedsim_pipeline_test_" + name);
+  fs::remove_all(d);
+  fs::create_directories(d);
+  return d;
+}
+
+scene::Scene ReadingScene(double f, double a_mm, std::vector<double> sma) {
+  scene::Scene s;
+  s.name = "t";
+  s.path = "(test)";
+  s.freq_hz = f;
+  s.amp_mm = a_mm;
+  s.sma_g_cm2 = std::move(sma);
+  return s;
+}
+
+std::map<std::string, std::string> Statuses(const PointResult& p) {
+  std::map<std::string, std::string> m;
+  for (const auto& st : p.stages) m[st.stage] = st.status;
+  return m;
+}
+
+TEST(Pipeline, ForceOnlySceneNeverStartsNgspice) {
+  const fs::path dir = TempDir("force_only");
+  scene::Scene s = ReadingScene(13.0, 5.0, {0.6});
+  s.want_reading = false;
+  s.want_force_csv = true;
+  s.duration_s = 0.2;
+  Pipeline pipe({(dir / "out").string(), (dir / "cache").string(), false});
+  RunResult r = pipe.Run(s);
+  ASSERT_EQ(r.points.size(), 1u);
+  auto st = Statuses(r.points[0]);
+  EXPECT_EQ(st["force"], "computed");
+  EXPECT_EQ(st["sensors"], "skipped");
+  EXPECT_EQ(st["circuit"], "skipped");
+  EXPECT_EQ(st["measurement"], "skipped");
+  EXPECT_FALSE(r.engine_started);
+  ASSERT_EQ(r.points[0].files.size(), 1u);
+  std::ifstream csv(r.points[0].files[0]);
+  std::string header;
+  std::getline(csv, header);
+  EXPECT_EQ(header, "t_s,floor_z_m,force_n,sensor_force_n");
+}
+
+TEST(Pipeline, ReusesWhatItComputedAndWritesOnlyWhatWasAsked) {
+  const fs::path dir = TempDir("reuse");
+  scene::Scene s = ReadingScene(11.0, 4.0, {1.0});
+  Pipeline::Options o{(dir / "out").string(), (dir / "cache").string(), false};
+  RunResult first = Pipeline(o).Run(s);
+  auto st = Statuses(first.points[0]);
+  EXPECT_EQ(st["force"], "computed");
+  EXPECT_EQ(st["sensors"], "computed");
+  EXPECT_EQ(st["circuit"], "computed");
+  EXPECT_EQ(st["measurement"], "computed");
+  EXPECT_EQ(st["outputs"], "skipped");          // a reading only: no waveform files
+  EXPECT_TRUE(first.points[0].files.empty());
+  ASSERT_TRUE(first.points[0].has_reading);
+  EXPECT_TRUE(first.points[0].settled);
+
+  // Same scene again: the circuit result is reused, so neither the force nor
+  // the sensors are needed.
+  RunResult second = Pipeline(o).Run(s);
+  st = Statuses(second.points[0]);
+  EXPECT_EQ(st["circuit"], "reused");
+  EXPECT_EQ(st["force"], "skipped");
+  EXPECT_EQ(st["sensors"], "skipped");
+  EXPECT_FALSE(second.engine_started);
+  EXPECT_EQ(second.points[0].reading_v, first.points[0].reading_v);  // bit-identical
+
+  // A sensor change: the force is reused from its cache, the circuit reruns.
+  s.mismatch_sensitivity_rel = 0.01;
+  RunResult third = Pipeline(o).Run(s);
+  st = Statuses(third.points[0]);
+  EXPECT_EQ(st["force"], "reused");
+  EXPECT_EQ(st["sensors"], "computed");
+  EXPECT_EQ(st["circuit"], "computed");
+  EXPECT_NE(third.points[0].reading_v, first.points[0].reading_v);
+}
+
+TEST(Pipeline, CorruptCacheEntryIsRecomputedNotUsed) {
+  const fs::path dir = TempDir("corrupt");
+  scene::Scene s = ReadingScene(11.0, 4.0, {0.6});
+  Pipeline::Options o{(dir / "out").string(), (dir / "cache").string(), false};
+  RunResult first = Pipeline(o).Run(s);
+  // Truncate every circuit entry.
+  int truncated = 0;
+  for (const auto& e : fs::recursive_directory_iterator(dir / "cache" / "circuit")) {
+    fs::resize_file(e.path(), fs::file_size(e.path()) / 2);
+    ++truncated;
+  }
+  ASSERT_EQ(truncated, 1);
+  RunResult second = Pipeline(o).Run(s);
+  EXPECT_EQ(Statuses(second.points[0])["circuit"], "computed");
+  EXPECT_NEAR(second.points[0].reading_v, first.points[0].reading_v, 1e-12);
+}
+
+TEST(Pipeline, ReadingRisesWithSmaAtEveryCornerAndZeroIsTheEmptyTray) {
+  const fs::path dir = TempDir("corners");
+  Pipeline pipe({(dir / "out").string(), (dir / "cache").string(), false});
+  for (double f : {9.0, 13.0}) {
+    for (double a : {3.0, 5.0}) {
+      scene::Scene s = ReadingScene(f, a, {0.0, 0.2, 1.0, 1.8});
+      RunResult r = pipe.Run(s);
+      double previous = -1e9;
+      for (const auto& p : r.points) {
+        ASSERT_TRUE(p.has_reading);
+        EXPECT_TRUE(p.settled) << "f=" << f << " A=" << a << " sma=" << p.sma_g_cm2;
+        EXPECT_GT(p.reading_v, previous + 1e-3) << "f=" << f << " A=" << a << " sma=" << p.sma_g_cm2;
+        previous = p.reading_v;
+      }
+      // κ = 0: matched sensors cancel the inertia force, so the reading is the
+      // chain's output for no input at all.
+      circuit::Chain chain;
+      circuit::ReadingOptions ro;
+      ro.freq_hz = f;
+      spice::Waveform zero{0.0, 1.0 / s.sample_hz, std::vector<double>(std::size_t(7 * s.sample_hz / f), 0.0)};
+      const double baseline = circuit::MeasureReading(chain, zero, zero, ro).reading_v;
+      EXPECT_NEAR(r.points[0].reading_v, baseline, 2e-4) << "f=" << f << " A=" << a;
+    }
+  }
+}
+
+TEST(Pipeline, ResidualInertiaFollowsSensorMismatch) {
+  const fs::path dir = TempDir("residual");
+  Pipeline pipe({(dir / "out").string(), (dir / "cache").string(), false});
+  const double f = 11.0, a_mm = 4.0;
+  auto run = [&](double mismatch) {
+    scene::Scene s = ReadingScene(f, a_mm, {1.0});
+    s.want_spectra = true;
+    s.mismatch_sensitivity_rel = mismatch;
+    return pipe.Run(s).points.at(0);
+  };
+  const PointResult matched = run(0.0), one = run(0.01), two = run(0.02);
+  // Matched: only the amplifier's own common-mode leakage remains.
+  EXPECT_LT(matched.residual_inertia_rel, 0.01);
+  // A sensitivity mismatch ε on sensor 2 leaves ε S m A ω² at the chain
+  // input (the inertia force is far below the cantilever resonance), times the
+  // difference amplifier's gain G (2, netlists/diffamp.cir: r2/r1).
+  const double w = 2 * std::numbers::pi * f;
+  const sensors::SensorParams p;
+  const double expected = 2.0 * 0.01 * p.sensitivity_v_per_n * p.carried_mass_kg * a_mm * 1e-3 * w * w;
+  EXPECT_NEAR(one.residual_inertia_v, expected, 0.1 * expected);
+  EXPECT_NEAR(two.residual_inertia_v / one.residual_inertia_v, 2.0, 0.1);
+  EXPECT_GT(one.residual_inertia_rel, 3 * matched.residual_inertia_rel);
+  // The seed signal does not depend on the mismatch of the other sensor.
+  EXPECT_NEAR(one.seed_signal_v, matched.seed_signal_v, 0.01 * matched.seed_signal_v);
+  EXPECT_GT(matched.psi_deg, -180.0);
+  EXPECT_LT(matched.psi_deg, 180.0);
+}
+
+TEST(Pipeline, MissingNetlistIsASceneError) {
+  scene::Scene s = ReadingScene(11.0, 4.0, {1.0});
+  s.bench_netlist = "netlists/no_such_bench.cir";
+  const fs::path dir = TempDir("missing");
+  try {
+    Pipeline({(dir / "out").string(), (dir / "cache").string(), false}).Run(s);
+    ADD_FAILURE() << "no error";
+  } catch (const scene::SceneError& e) {
+    EXPECT_EQ(e.key(), "circuit.bench_netlist");
+    EXPECT_NE(std::string(e.what()).find("no_such_bench.cir"), std::string::npos);
+  }
+}
+
+}  // namespace
+}  // namespace seedsim::pipeline
