@@ -156,6 +156,9 @@ CalibrationResult Calibrate(const CalibrationPlan& plan, const CalibrateOptions&
           if (!SameSetting(r, type, f, a) || r.repeat < plan.fit_repeats) continue;
           PointError e{r, 0, 0, 0, "setting"};
           e.kappa_hat = sf.model.chosen().Invert(r.reading_v, kmin, kmax);
+          if (std::fabs(e.kappa_hat - r.kappa) > 0.1 * r.kappa)
+            std::fprintf(stderr, "seedsim calibrate: outlier: seed #%d f %.4g Hz A %.4g mm kappa %.3g repeat %d: reading %.6f V -> %.4f%s\n",
+                         type, f, a, r.kappa, r.repeat, r.reading_v, e.kappa_hat, r.settled ? "" : " (unsettled)");
           e.error_pct = (e.kappa_hat - r.kappa) / r.kappa * 100.0;
           e.error_fs_pct = (e.kappa_hat - r.kappa) / kmax * 100.0;
           sf.max_error_pct = std::max(sf.max_error_pct, std::fabs(e.error_pct));

@@ -89,7 +89,15 @@ double PolyFit::Invert(double y, double lo, double hi) const {
     b = hi;
     fa = Eval(a) - y;
     fb = Eval(b) - y;
-    if (fa * fb > 0) throw std::domain_error("reading outside the calibration curve's range");
+    if (fa * fb > 0) {
+      // No crossing in the range (a reading beyond the curve's reach, or a
+      // quadratic that turns over): extrapolate along the tangent at the
+      // nearer end of the range, so the error is reported, not hidden.
+      const double x_end = std::fabs(fa) < std::fabs(fb) ? lo : hi;
+      const double slope = Slope(x_end);
+      if (slope == 0.0) throw std::domain_error("reading outside the calibration curve's range");
+      return x_end + (y - Eval(x_end)) / slope;
+    }
   }
   for (int i = 0; i < 200 && b - a > 1e-14 * span; ++i) {
     const double m = 0.5 * (a + b), fm = Eval(m) - y;

@@ -26,8 +26,9 @@ struct PolyFit {
   // confidence band of the fitted mean, and prediction band of a new reading.
   double ConfidenceHalfWidth(double x, double level = 0.95) const;
   double PredictionHalfWidth(double x, double level = 0.95) const;
-  // x such that Eval(x) = y within [lo, hi] (the monotone branch); throws
-  // std::domain_error if there is none.
+  // x such that Eval(x) = y, searched in [lo, hi] widened by half its span;
+  // with no crossing there, the tangent at the nearer end is extrapolated
+  // (std::domain_error only for a flat curve).
   double Invert(double y, double lo, double hi) const;
 };
 

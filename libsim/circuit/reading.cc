@@ -35,10 +35,17 @@ ReadingResult MeasureReading(Chain& chain, const spice::Waveform& s1, const spic
   // restarting the fast stages from a DC operating point.
   const std::vector<std::string> save = {"all"};
   ReadingResult r;
-  // Initial conditions for the next run from a run's last cycle. `jump` sets
-  // the RC output to the mean of its input (its steady state) instead of where
-  // it ended, and the coupling capacitor to hold mean(input) - ref: the warm
-  // start's shortcut past their slow settling.
+  // Initial conditions for the next run: the run's final state (every node
+  // voltage), with the slow modes pushed to where their steady state says
+  // they belong (`jump`):
+  //  - the RC output: in steady state its mean equals its input's mean (no DC
+  //    load), so it is shifted by mean(env) - mean(out) over the last cycle;
+  //  - the coupling capacitor: no DC flows into the virtual ground, so the
+  //    coupling node is shifted by mean(ref) - mean(node);
+  //  - the peak detector's hold capacitor, if it holds a stale higher peak,
+  //    is lowered by how much its last-cycle maximum exceeds its input's.
+  // Each shift removes the slow mode's remaining error at once instead of
+  // waiting for its time constant (0.2 s, 0.2 s and 1 s).
   auto next_state = [&](const spice::AnalysisResult& tran, double t_end, bool jump) {
     std::map<std::string, double> ic;
     for (const auto& vec : tran.vectors) {
@@ -47,20 +54,12 @@ ReadingResult MeasureReading(Chain& chain, const spice::Waveform& s1, const spic
     }
     if (!jump) return ic;
     const auto& t = tran.at("time").real;
-    ic[o.slow_node] = spice::TimeAverage(t, tran.at(o.envelope_vector).real, t_end - period, t_end);
-    if (coupling) {
-      const auto& in = tran.at(v(o.coupling_input)).real;
-      // In steady state no DC flows through the coupling capacitor's load, so
-      // the coupling node's mean equals the mean of `coupling_ref` (the
-      // amplifier's virtual ground, which settles within a cycle).
-      const double cap_v = spice::TimeAverage(t, in, t_end - period, t_end) -
-                           spice::TimeAverage(t, tran.at(v(o.coupling_ref)).real, t_end - period, t_end);
-      ic[o.coupling_node] = in.back() - cap_v;
-    }
+    auto last_mean = [&](const std::string& vec) {
+      return spice::TimeAverage(t, tran.at(vec).real, t_end - period, t_end);
+    };
+    ic[o.slow_node] += last_mean(o.envelope_vector) - last_mean(v(o.slow_node));
+    if (coupling) ic[o.coupling_node] += last_mean(v(o.coupling_ref)) - last_mean(v(o.coupling_node));
     if (!o.envelope_hold_node.empty()) {
-      // A peak detector left holding a stale, higher peak (from the first
-      // cycles' transient) would take its 1 s discharge time to come down:
-      // lower it by how much its peak over the last cycle exceeds the input's.
       auto last_cycle_max = [&](const std::vector<double>& y) {
         double m = -1e300;
         for (std::size_t i = 0; i < t.size(); ++i)
@@ -93,7 +92,7 @@ ReadingResult MeasureReading(Chain& chain, const spice::Waveform& s1, const spic
     account(block, o.block_cycles);
     readings.push_back(block.reading_v);
     if (debug) {
-      std::fprintf(stderr, "reading block %zu: %.7f V\n  out:", readings.size(), block.reading_v);
+      std::fprintf(stderr, "reading block %zu: %.7f V (%ld points, %.4f s)\n  out:", readings.size(), block.reading_v, block.time_points, block.wall_s);
       for (const char* vec : {"v(out)", "v(out_env)", "v(out_bias)", "v(xchain.xenv.h)", "v(xchain.xbias.n1)", "v(out_lpf)"}) {
         std::fprintf(stderr, "\n  %s:", vec);
         for (double m : CycleMeans(block.tran.at("time").real, block.tran.at(vec).real, o.freq_hz)) std::fprintf(stderr, " %.5f", m);
@@ -132,7 +131,7 @@ ReadingResult MeasureReading(Chain& chain, const spice::Waveform& s1, const spic
       }
     }
     if (r.cycles_simulated + o.block_cycles > o.max_cycles) break;
-    chain.SetInitialConditions(next_state(r.last_tran, o.block_cycles * period, false));
+    chain.SetInitialConditions(next_state(r.last_tran, o.block_cycles * period, o.warm_start));
   }
   r.wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   return r;

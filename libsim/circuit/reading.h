@@ -28,8 +28,8 @@ struct ReadingOptions {
   double freq_hz = 11.0;
   bool warm_start = true;
   int warm_cycles = 2;        // cycles per warm-start pass
-  int warm_passes = 2;        // passes: the first settles the coupling capacitor
-  int block_cycles = 6;
+  int warm_passes = 2;        // warm-start passes: the first settles the coupling capacitor
+  int block_cycles = 4;
   int average_cycles = 4;     // reading = mean over the last this many cycles
   int max_cycles = 60;        // total simulated cycles before giving up
   double settle_tol_v = 1e-4;  // above the simulator's own block-to-block noise at reltol 1e-4

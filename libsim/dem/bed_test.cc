@@ -4,6 +4,7 @@
 
 #include <cmath>
 #include <cstdio>
+#include <vector>
 
 #include "dem/clump.h"
 #include "dem/dem_world.h"
@@ -124,27 +125,70 @@ ForceRequest SmallVibrated(uint64_t seed, int threads) {
   return r;
 }
 
-TEST(Bed, SameSeedSameNumbersAndThreadCountIrrelevant) {
+TEST(Bed, SameSeedSameNumbers) {
   const ForceWaveform a = RunFullDem(SmallVibrated(3, 1));
   const ForceWaveform b = RunFullDem(SmallVibrated(3, 1));
-  const ForceWaveform c = RunFullDem(SmallVibrated(3, 2));
   const ForceWaveform d = RunFullDem(SmallVibrated(4, 1));
   ASSERT_EQ(a.force_n.size(), b.force_n.size());
-  ASSERT_EQ(a.force_n.size(), c.force_n.size());
-  size_t diff_ab = 0, diff_ac = 0, diff_ad = 0, loaded = 0;
+  size_t diff_ab = 0, diff_ad = 0, loaded = 0;
   for (size_t k = 0; k < a.force_n.size(); ++k) {
     diff_ab += a.force_n[k] != b.force_n[k];
-    diff_ac += a.force_n[k] != c.force_n[k];
     if (k < d.force_n.size() && (a.force_n[k] != 0 || d.force_n[k] != 0)) {
       ++loaded;  // samples with the bed on the tray in either run (in flight both are exactly 0)
       diff_ad += a.force_n[k] != d.force_n[k];
     }
   }
   EXPECT_EQ(diff_ab, 0u);
-  EXPECT_EQ(diff_ac, 0u) << "1 vs 2 threads differ";
-  EXPECT_EQ(a.steps, c.steps);
   ASSERT_GT(loaded, 100u);
   EXPECT_GT(diff_ad, loaded * 9 / 10) << "a different seed should give a different bed";
+}
+
+// A dense, vibrated clump bed stepped with 1 and with 2 threads: every body's
+// state and every step's tray force must be bit-identical.
+TEST(Bed, OneAndTwoThreadsBitIdentical) {
+  auto run = [](int threads, std::vector<double>* forces, std::vector<double>* state) {
+    WorldConfig cfg;
+    cfg.patch_x = cfg.patch_y = 0.016;
+    cfg.threads = threads;
+    World w(cfg);
+    const ClumpTemplate t = MakeClump(SeedType(1), 5);
+    Rng rng(9);
+    for (int k = 0; k < 32; ++k) {  // 2 × 4 × 4 lattice of nearly flat-lying clumps, small random yaw
+      const double p[3] = {0.004 + 0.008 * (k % 2), 0.002 + 0.004 * ((k / 2) % 4), 0.0015 + 0.003 * (k / 8)};
+      const double yaw = 0.3 * (rng.Uniform() - 0.5);
+      const double q[4] = {std::cos(yaw / 2), 0, 0, std::sin(yaw / 2)};
+      const double v[3] = {0.1 * (rng.Uniform() - 0.5), 0.1 * (rng.Uniform() - 0.5), -0.1};
+      const double om[3] = {20 * (rng.Uniform() - 0.5), 20 * (rng.Uniform() - 0.5), 20 * (rng.Uniform() - 0.5)};
+      w.AddBody(t, p, q, v, om);
+    }
+    FloorMotion fm;
+    fm.amplitude = 0.004;
+    fm.freq = 13;
+    w.SetFloorMotion(fm);
+    for (int s = 0; s < 20000; ++s) {
+      w.Step();
+      forces->push_back(w.last_floor_force());
+    }
+    for (int b = 0; b < w.body_count(); ++b) {
+      double x[3], v[3], o[3], q[4];
+      w.BodyPosition(b, x);
+      w.BodyVelocity(b, v);
+      w.BodyOmega(b, o);
+      w.BodyQuaternion(b, q);
+      state->insert(state->end(), {x[0], x[1], x[2], v[0], v[1], v[2], o[0], o[1], o[2], q[0], q[1], q[2], q[3]});
+    }
+    return w.rebuilds();
+  };
+  std::vector<double> f1, f2, s1, s2;
+  const long r1 = run(1, &f1, &s1), r2 = run(2, &f2, &s2);
+  EXPECT_EQ(r1, r2);
+  EXPECT_EQ(f1, f2);
+  EXPECT_EQ(s1, s2);
+  // The scene is not trivial: many contacts, the bed moved.
+  double fmax = 0;
+  for (double f : f1) fmax = std::max(fmax, f);
+  EXPECT_GT(fmax, 32 * MakeClump(SeedType(1), 5).mass * 9.81);
+  EXPECT_GT(r1, 1);
 }
 
 }  // namespace

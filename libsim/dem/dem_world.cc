@@ -19,13 +19,15 @@ struct World::Barrier {
       if (sleepers.load(std::memory_order_seq_cst) > 0) generation.notify_all();
       return;
     }
-    // Plain spinning (no PAUSE: on virtual machines PAUSE loops trigger
-    // pause-loop exits that cost far more than the wait), then yield, then sleep.
-    for (int k = 0; k < 100000; ++k)
+    // A very short spin, then sleep on the futex. Measured on the 2-vCPU
+    // VM this project runs on: long spins (with or without PAUSE) made the
+    // step 1.5–7× slower (pause-loop exits / shared core); short spin + futex
+    // is the least bad and is robust when the machine is oversubscribed.
+    for (int k = 0; k < 40; ++k) {
       if (generation.load(std::memory_order_acquire) != gen) return;
-    for (int k = 0; k < 1000; ++k) {
-      if (generation.load(std::memory_order_acquire) != gen) return;
-      std::this_thread::yield();
+#if defined(__x86_64__) || defined(__i386__)
+      __builtin_ia32_pause();
+#endif
     }
     sleepers.fetch_add(1, std::memory_order_seq_cst);
     while (generation.load(std::memory_order_seq_cst) == gen) generation.wait(gen);

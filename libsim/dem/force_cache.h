@@ -26,7 +26,7 @@
 
 namespace seedsim::dem {
 
-constexpr int kFullModelVersion = 1;
+constexpr int kFullModelVersion = 2;  // 2: bodies numbered bottom to top at insertion
 
 uint64_t Fnv1a64(const void* data, size_t n, uint64_t h = 1469598103934665603ull);
 

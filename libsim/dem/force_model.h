@@ -40,7 +40,8 @@ struct ForceWaveform {
   double seed_mass_kg = 0;           // total
   double patch_area_m2 = 0;
   double weight_n = 0;
-  double mean_force_n = 0;           // over the whole cycles of the written window (exact impulse)
+  double mean_force_n = 0;           // over the whole cycles of the written window (exact impulse;
+                                     // over the window itself if it is shorter than a cycle)
   int whole_cycles = 0;
   double wall_s = 0;
   // Full model.

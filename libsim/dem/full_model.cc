@@ -160,7 +160,7 @@ ForceWaveform RunFullDem(const ForceRequest& req) {
     world.Step();
     const double f[2] = {world.last_floor_force(), world.last_sensor_force()};
     rec.Add(t0, dt, f);
-    const double a = std::max(t0, t_rec), b = std::min(t0 + dt, t_cyc_end);
+    const double a = std::max(t0, t_rec), b = std::min(t0 + dt, whole > 0 ? t_cyc_end : t_end);
     if (b > a) impulse += f[0] * (b - a);
   }
   const auto wall1 = std::chrono::steady_clock::now();
@@ -181,7 +181,8 @@ ForceWaveform RunFullDem(const ForceRequest& req) {
   out.patch_area_m2 = L * L;
   out.weight_n = out.seed_mass_kg * kGravity;
   out.whole_cycles = whole;
-  out.mean_force_n = whole > 0 ? impulse / (whole / req.freq_hz) : 0.0;
+  // Over the whole cycles; if the window is shorter than one cycle, over the window.
+  out.mean_force_n = impulse / (whole > 0 ? whole / req.freq_hz : t_end - t_rec);
   out.wall_s = std::chrono::duration<double>(wall1 - wall0).count();
   out.settle_wall_s = std::chrono::duration<double>(wall_settled - wall0).count();
   out.vibrate_wall_s = std::chrono::duration<double>(wall1 - wall_settled).count();

@@ -92,9 +92,15 @@ void AddSegment(std::vector<double>& bins, double t0, double R, double a, double
   const double ua = (a - t0) * R, ub = (b - t0) * R;
   long k0 = std::max<long>(0, static_cast<long>(std::floor(ua)));
   const long k1 = std::min<long>(static_cast<long>(bins.size()) - 1, static_cast<long>(std::floor(ub)));
+  double prev_t = std::max(a, t0 + k0 / R), prev = F(prev_t);  // each boundary evaluated once
   for (long k = k0; k <= k1; ++k) {
-    const double lo = std::max(a, t0 + k / R), hi = std::min(b, t0 + (k + 1) / R);
-    if (hi > lo) bins[k] += F(hi) - F(lo);
+    const double hi = std::min(b, t0 + (k + 1) / R);
+    if (hi > prev_t) {
+      const double v = F(hi);
+      bins[k] += v - prev;
+      prev = v;
+      prev_t = hi;
+    }
   }
 }
 
@@ -220,17 +226,35 @@ ForceWaveform RunReducedShape(const ForceRequest& req, const ReducedShape& shape
   out.force_n.resize(nsamp);
   out.t_s.resize(nsamp);
   out.floor_z_m.resize(nsamp);
+  // Tray position by a rotation recurrence, re-synchronised every 1024 samples.
+  const double cs = std::cos(omega / R), sn = std::sin(omega / R);
+  double zs = 0, zc = 1;
   for (long k = 0; k < nsamp; ++k) {
     out.force_n[k] = (contact[k] + pulses[k]) * R;
     out.t_s[k] = (k + 0.5) / R;
-    out.floor_z_m[k] = A * std::sin(omega * (out.t_s[k] + t0));
+    if ((k & 1023) == 0) {
+      zs = std::sin(omega * (out.t_s[k] + t0));
+      zc = std::cos(omega * (out.t_s[k] + t0));
+    } else {
+      const double ns = zs * cs + zc * sn;
+      zc = zc * cs - zs * sn;
+      zs = ns;
+    }
+    out.floor_z_m[k] = A * zs;
   }
   out.seed_count = n;
   out.seed_mass_kg = M;
   out.patch_area_m2 = req.patch_m * req.patch_m;
   out.weight_n = W;
   out.whole_cycles = whole;
-  out.mean_force_n = whole > 0 ? (C + P * factor) / (t_whole - t0) : W;
+  // Whole cycles: exact by construction. Shorter window: its own mean.
+  if (whole > 0) {
+    out.mean_force_n = (C + P * factor) / (t_whole - t0);
+  } else {
+    double s = 0;
+    for (long k = 0; k < nsamp; ++k) s += out.force_n[k];
+    out.mean_force_n = nsamp > 0 ? s / nsamp : W;
+  }
   out.balance_factor = factor;
   out.wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
   return out;
@@ -243,7 +267,7 @@ ForceWaveform RunReducedModel(const ForceRequest& req, const ReducedParams& p) {
   std::ostringstream note;
   auto out_of = [&](const char* what, double v, double lo, double hi, const char* unit) {
     if (v < lo - 1e-12 || v > hi + 1e-12)
-      note << (note.tellp() > 0 ? "; " : "") << what << " = " << v << " " << unit
+      note << (note.tellp() > 0 ? "; " : "") << what << " = " << v << (*unit ? " " : "") << unit
            << " outside the validated range [" << lo << ", " << hi << "]";
   };
   out_of("f", req.freq_hz, p.f_min, p.f_max, "Hz");

@@ -37,6 +37,8 @@ TEST(Reduced, MeanForceIsExactlyTheWeight) {
         s.delay_s = 0.4e-3;
         s.width_s = 0.9e-3;
         s.scatter = sc;
+        s.dip = sc > 0 ? 0.8 : 0.0;  // the two-stage arrival path too
+        s.recover_s = 12e-3;
         const ForceRequest r = Req(1, 12.5, a, 1.0, cycles, 17);
         const ForceWaveform w = RunReducedShape(r, s);
         const double m = std::real(Harmonic(w, 12.5, 0, 0, w.whole_cycles));
@@ -44,7 +46,7 @@ TEST(Reduced, MeanForceIsExactlyTheWeight) {
         EXPECT_NEAR(w.mean_force_n / w.weight_n, 1.0, 1e-12);
         std::printf("A %.1f mm (G %.2f) scatter %.1f cycles %.1f: balance factor %.4f\n", a, Gamma(12.5, a * 1e-3), sc,
                     cycles, w.balance_factor);
-        if (Gamma(12.5, a * 1e-3) < 3.3) {
+        if (Gamma(12.5, a * 1e-3) < 3.3 && s.dip == 0) {  // the dip moves momentum into the impulse on purpose
           EXPECT_NEAR(w.balance_factor, 1.0, 0.05);
         }
       }

@@ -65,7 +65,7 @@ struct Scene {
   double step_rel_tol = 2e-4;
   bool warm_start = true;
   int settle_max_cycles = 60;                  // give up detecting settling after this many cycles
-  double settle_tol_v = 2e-5;                  // settled when successive cycle means differ less, V
+  double settle_tol_v = 1e-4;                  // settled when successive blocks' readings differ less, V
   std::map<std::string, double> params;        // instance/model parameter overrides (alter)
 
   // [outputs]
