@@ -3,6 +3,7 @@
 #include <gsl/gsl_cdf.h>
 #include <gsl/gsl_multifit.h>
 
+#include <algorithm>
 #include <cmath>
 #include <stdexcept>
 
@@ -190,20 +191,37 @@ double GlobalModel::Invert(double reading_v, double f_hz, double amp_mm, double 
 }
 
 GlobalModel FitGlobal(const std::vector<Sample>& samples) {
-  const std::size_t p = 18;
+  // Only the terms the grid can identify: u² needs 3 distinct frequencies,
+  // v² 3 distinct amplitudes (with two levels, v² is the constant again and
+  // a least-squares split between them would be arbitrary off the grid).
+  std::vector<double> fs, as;
+  for (const Sample& s : samples) {
+    if (std::find(fs.begin(), fs.end(), s.f_hz) == fs.end()) fs.push_back(s.f_hz);
+    if (std::find(as.begin(), as.end(), s.amp_mm) == as.end()) as.push_back(s.amp_mm);
+  }
+  const bool use[6] = {true, fs.size() >= 2, as.size() >= 2, fs.size() >= 3, fs.size() >= 2 && as.size() >= 2,
+                       as.size() >= 3};
+  std::vector<int> columns;  // indices j*6 + i of the fitted coefficients
+  for (int j = 0; j < 3; ++j)
+    for (int i = 0; i < 6; ++i)
+      if (use[i]) columns.push_back(j * 6 + i);
+  const std::size_t p = columns.size();
   std::vector<double> X(samples.size() * p), y(samples.size());
   for (std::size_t r = 0; r < samples.size(); ++r) {
     double phi[6];
     GlobalBasis(samples[r].f_hz, samples[r].amp_mm, phi);
-    double kp = 1.0;
-    for (int j = 0; j < 3; ++j, kp *= samples[r].kappa)
-      for (int i = 0; i < 6; ++i) X[r * p + std::size_t(j * 6 + i)] = phi[i] * kp;
+    for (std::size_t c = 0; c < p; ++c) {
+      const int j = columns[c] / 6, i = columns[c] % 6;
+      X[r * p + c] = phi[i] * std::pow(samples[r].kappa, j);
+    }
     y[r] = samples[r].reading_v;
   }
   GlobalModel g;
-  std::vector<double> cov;
+  std::vector<double> coef, cov;
   double chisq = 0.0;
-  LeastSquares(X, y, p, &g.coef, &cov, &chisq);
+  LeastSquares(X, y, p, &coef, &cov, &chisq);
+  g.coef.assign(18, 0.0);
+  for (std::size_t c = 0; c < p; ++c) g.coef[std::size_t(columns[c])] = coef[c];
   g.n = int(samples.size());
   g.residual_sd = std::sqrt(chisq / double(g.n - int(p)));
   return g;

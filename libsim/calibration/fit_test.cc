@@ -73,5 +73,18 @@ TEST(GlobalModel, RecoversASmoothSurface) {
   EXPECT_NEAR(g.Invert(truth(12.3, 4.6, 1.1), 12.3, 4.6, 0.2, 1.8), 1.1, 1e-9);
 }
 
+TEST(GlobalModel, TwoAmplitudeLevelsDoNotInventCurvature) {
+  // With A in {3, 5} only, v² equals the constant on the grid; the model must
+  // still interpolate a surface linear in A correctly at A = 3.5 mm.
+  std::vector<Sample> s;
+  auto truth = [](double f, double a, double k) { return 3.0 + 0.01 * (a - 4) + (0.35 + 0.02 * (f - 11)) * k; };
+  for (double f : {9.0, 11.0, 13.0})
+    for (double a : {3.0, 5.0})
+      for (int i = 1; i <= 9; ++i) s.push_back({f, a, 0.2 * i, truth(f, a, 0.2 * i)});
+  GlobalModel g = FitGlobal(s);
+  EXPECT_NEAR(g.Eval(10.5, 3.5, 0.7), truth(10.5, 3.5, 0.7), 1e-10);
+  EXPECT_NEAR(g.Invert(truth(10.5, 3.5, 0.2), 10.5, 3.5, 0.2, 1.8), 0.2, 1e-9);
+}
+
 }  // namespace
 }  // namespace seedsim::calibration
