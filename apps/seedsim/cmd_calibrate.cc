@@ -96,16 +96,9 @@ void RunMeasure(const MeasureArgs& a) {
   } catch (const scene::SceneError& e) {
     throw InputError(e.what());
   }
-  s.name = "measure";
-  s.seed_type = a.seed_type;
-  s.freq_hz = a.freq_hz;
-  s.amp_mm = a.amp_mm;
-  s.sma_g_cm2 = {a.sma};
-  s.force_seed = a.seed;
-  s.noise_seed = a.seed + 1000003;
-  s.want_reading = true;
+  const calibration::Reading wanted{a.seed_type, a.freq_hz, a.amp_mm, a.sma, 0, false, a.seed, a.seed + 1000003};
   pipeline::Pipeline pipe({"", a.cache_dir, false});
-  const pipeline::PointResult p = pipe.Run(s).points.at(0);
+  const pipeline::PointResult p = pipe.Run(calibration::ReadingScene(s, wanted)).points.at(0);
   std::string model;
   std::vector<std::string> notes;
   if (a.freq_hz < cal.f_min || a.freq_hz > cal.f_max || a.amp_mm < cal.a_min || a.amp_mm > cal.a_max)

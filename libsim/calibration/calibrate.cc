@@ -66,6 +66,21 @@ CalibrationPlan LoadCalibrationPlan(const std::string& path) {
   return p;
 }
 
+scene::Scene ReadingScene(const scene::Scene& base, const Reading& r) {
+  scene::Scene s = base;
+  s.name = "reading";
+  s.seed_type = r.seed_type;
+  s.freq_hz = r.f_hz;
+  s.amp_mm = r.amp_mm;
+  s.sma_g_cm2 = {r.kappa};
+  s.force_seed = r.force_seed;
+  s.noise_seed = r.noise_seed;
+  s.want_reading = true;
+  s.want_force_csv = s.want_sensor_csv = s.want_spectra = false;
+  s.node_waveforms.clear();
+  return s;
+}
+
 CalibrationResult Calibrate(const CalibrationPlan& plan, const CalibrateOptions& options) {
   const auto start = std::chrono::steady_clock::now();
   CalibrationResult res;
@@ -103,17 +118,7 @@ CalibrationResult Calibrate(const CalibrationPlan& plan, const CalibrateOptions&
         if (failure) return;
       }
       Reading& r = res.readings[i];
-      scene::Scene s = plan.base;
-      s.name = "calibration";
-      s.seed_type = r.seed_type;
-      s.freq_hz = r.f_hz;
-      s.amp_mm = r.amp_mm;
-      s.sma_g_cm2 = {r.kappa};
-      s.force_seed = r.force_seed;
-      s.noise_seed = r.noise_seed;
-      s.want_reading = true;
-      s.want_force_csv = s.want_sensor_csv = s.want_spectra = false;
-      s.node_waveforms.clear();
+      const scene::Scene s = ReadingScene(plan.base, r);
       try {
         const pipeline::PointResult p = pipe.Run(s).points.at(0);
         r.reading_v = p.reading_v;

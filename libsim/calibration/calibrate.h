@@ -45,6 +45,10 @@ struct Reading {
   bool settled = false;
 };
 
+// The scene of one reading: `base` (sensors, circuit, force model) at the
+// reading's setting and seeds, with the reading as its only output.
+scene::Scene ReadingScene(const scene::Scene& base, const Reading& r);
+
 struct SettingFit {
   int seed_type;
   double f_hz, amp_mm;

@@ -153,7 +153,7 @@ class Pipeline::Impl {
     r.freq_hz = s.freq_hz;
     r.amp_m = s.amp_mm * 1e-3;
     r.sma_g_cm2 = sma;
-    r.duration_s = s.duration_s > 0 ? s.duration_s : CircuitCycles() / s.freq_hz;
+    r.duration_s = s.duration_s > 0 ? s.duration_s : CircuitCycles(s) / s.freq_hz;
     r.seed = s.force_seed;
     r.patch_m = s.patch_mm * 1e-3;
     r.sample_hz = s.sample_hz;
@@ -164,9 +164,9 @@ class Pipeline::Impl {
   }
 
   // Cycles of force the circuit stage replays from t = 0 (see reading.h).
-  static int CircuitCycles() {
+  static int CircuitCycles(const scene::Scene& s) {
     circuit::ReadingOptions ro;
-    return std::max(ro.warm_cycles, ro.block_cycles);
+    return std::max(ro.warm_cycles, s.average_cycles);
   }
 
   std::string ForceModelId(const std::string& model) const {
@@ -200,6 +200,7 @@ class Pipeline::Impl {
         .Add("step_rel_tol", s.step_rel_tol)
         .Add("warm_start", s.warm_start ? 1.0 : 0.0)
         .Add("settle_max_cycles", s.settle_max_cycles)
+        .Add("average_cycles", s.average_cycles)
         .Add("settle_tol_v", s.settle_tol_v);
     AddSensorKey(ck, s);
     for (const auto& [name, v] : s.params) ck.Add("param:" + name, v);
@@ -443,6 +444,7 @@ class Pipeline::Impl {
     ro.freq_hz = s.freq_hz;
     ro.warm_start = s.warm_start;
     ro.max_cycles = s.settle_max_cycles;
+    ro.block_cycles = ro.average_cycles = s.average_cycles;
     ro.settle_tol_v = s.settle_tol_v;
     Progress("  circuit: ngspice transient");
     circuit::ReadingResult rr = circuit::MeasureReading(chain, s1, s2, ro);

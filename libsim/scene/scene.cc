@@ -59,6 +59,7 @@ const std::map<std::string, std::string> kKeys = {
     {"circuit.reltol", "number; 1e-8..1e-2; default 1e-4"},
     {"circuit.step_rel_tol", "number; 1e-8..1e-1; default 2e-4"},
     {"circuit.warm_start", "boolean; default true"},
+    {"circuit.average_cycles", "integer; 2..64; default 4 (cycles per settling block; the reading is a block's mean)"},
     {"circuit.settle_max_cycles", "integer; 3..1000; default 60"},
     {"circuit.settle_tol_v", "number, V; 1e-9..1; default 1e-4"},
     {"circuit.params", "table of name = number (SI): `alter` overrides, e.g. \"r.xchain.xdiff.r1\" = 10e3"},
@@ -308,6 +309,7 @@ Scene LoadScene(const std::string& path) {
   s.reltol = r.Number("circuit.reltol", 1e-4, 1e-8, 1e-2);
   s.step_rel_tol = r.Number("circuit.step_rel_tol", 2e-4, 1e-8, 1e-1);
   s.warm_start = r.Bool("circuit.warm_start", true);
+  s.average_cycles = int(r.Integer("circuit.average_cycles", 4, 2, 64));
   s.settle_max_cycles = int(r.Integer("circuit.settle_max_cycles", 60, 3, 1000));
   s.settle_tol_v = r.Number("circuit.settle_tol_v", 1e-4, 1e-9, 1.0);
   s.params = r.NumberTable("circuit.params");

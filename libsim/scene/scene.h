@@ -64,6 +64,7 @@ struct Scene {
   double reltol = 1e-4;
   double step_rel_tol = 2e-4;
   bool warm_start = true;
+  int average_cycles = 4;                      // cycles per block; the reading averages a block
   int settle_max_cycles = 60;                  // give up detecting settling after this many cycles
   double settle_tol_v = 1e-4;                  // settled when successive blocks' readings differ less, V
   std::map<std::string, double> params;        // instance/model parameter overrides (alter)
