@@ -33,9 +33,9 @@ int main(int argc, char** argv) {
   r.sma_g_cm2 = 1.0;
   r.patch_m = 0.0292;
   r.duration_s = cycles / r.freq_hz;
-  r.warmup_cycles = 1;
+  r.warmup_cycles = 2;
   r.seed = 1;
-  std::printf("scene: seed #1, 5-sphere clumps, kappa 1 g/cm^2, patch 29.2 mm, f 11 Hz, A 4 mm, %d+1 cycles\n", cycles);
+  std::printf("scene: seed #1, 5-sphere clumps, kappa 1 g/cm^2, patch 29.2 mm, f 11 Hz, A 4 mm, %d+2 cycles\n", cycles);
   std::printf("%-8s %8s %8s %10s %14s %14s %12s %10s\n", "threads", "seeds", "spheres", "dt_us", "Msphere-steps/s",
               "sim_s/wall_s", "settle_wall", "mean/W");
   ForceWaveform w[2];

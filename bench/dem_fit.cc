@@ -75,7 +75,7 @@ int main(int argc, char** argv) {
   app.add_option("--patch-mm", patch_mm, "patch side of the DEM runs");
   app.add_option("--cycles", cycles, "written cycles per DEM run (after 2 warm-up cycles)");
   app.add_option("--seed", seed, "insertion seed of the DEM runs");
-  int free_params = 2;
+  int free_params = 4;
   double gamma_max = 2.2, width_max = 1.5;
   app.add_option("--width-max-ms", width_max, "largest impact-pulse width allowed in the fit");
   app.add_option("--free", free_params, "fitted shape parameters per point: 2 (delay, width) or 4 (+ dip, recovery)")
@@ -292,13 +292,14 @@ int main(int argc, char** argv) {
     double e[4];
     for (int k = 1; k <= 3; ++k) e[k - 1] = (m.h[k] - p.dem.h[k]) / std::max(p.dem.h[k], 0.05);
     e[3] = m.lp_peak / p.dem.lp_peak - 1;
-    for (double x : e) worst = std::max(worst, std::fabs(x));
+    if (p.gamma > 1.0 && p.gamma <= gamma_max)
+      for (double x : e) worst = std::max(worst, std::fabs(x));
     std::fprintf(tab, "%d,%.3f,%.3f,%.3f,%.4f,%.5f,%.5f,%.5f,%.5f,%.4f,%.4f,%.4f,%.4f,%.3e,%.4f,%.4f,%.4f,%.4f,%.4f\n", p.type, p.f,
                  p.a, p.k, p.gamma, p.dem.h[1], p.dem.h[2], p.dem.h[3], p.dem.lp_peak, p.delay * 1e3, p.width * 1e3,
                  p.dip, p.recover * 1e3, p.cost, p.scatter, e[0], e[1], e[2], e[3]);
   }
   std::fclose(tab);
-  std::fprintf(stderr, "wrote %s and %s; worst training error of the regressed model %.2f %%\n", out.c_str(),
-               points.c_str(), worst * 100);
+  std::fprintf(stderr, "wrote %s and %s; worst training error of the regressed model for 1 < Gamma <= %.2f: %.2f %%\n", out.c_str(),
+               points.c_str(), gamma_max, worst * 100);
   return 0;
 }

@@ -20,6 +20,11 @@
 //   number of chunks (kChunks = 2, independent of the thread count); each chunk
 //   accumulates into its own per-body buffer, and the buffers are added in
 //   chunk order. Results are therefore bit-identical for 1 and 2 threads.
+//   Three barriers per step. Measured on the project's 2-vCPU VM (bench/
+//   dem_bench.cc): 2 threads run at 0.7–0.8× the 1-thread speed (the vCPUs
+//   behave like a shared core for FP-heavy code, and barrier wake-ups are
+//   slow there), so 1 thread is the default; run independent beds in
+//   parallel processes instead (≈1.7× aggregate measured).
 #pragma once
 
 #include <atomic>
