@@ -123,6 +123,7 @@ CalibrationResult Calibrate(const CalibrationPlan& plan, const CalibrateOptions&
         const pipeline::PointResult p = pipe.Run(s).points.at(0);
         r.reading_v = p.reading_v;
         r.settled = p.settled;
+        r.force_in_validated_range = p.in_validated_range;
       } catch (...) {
         std::lock_guard<std::mutex> lock(failure_mutex);
         if (!failure) failure = std::current_exception();
@@ -338,8 +339,11 @@ void WriteCalibrationOutputs(const CalibrationPlan& plan, const CalibrationResul
     per_setting.push_back({{"seed_type", f.seed_type}, {"freq_hz", f.f_hz}, {"amp_mm", f.amp_mm},
                            {"model_degree", f.model.chosen_degree}, {"max_error_pct", f.max_error_pct},
                            {"rms_error_pct", f.rms_error_pct}, {"max_error_fs_pct", f.max_error_fs_pct}});
-  int unsettled = 0;
-  for (const Reading& r : res.readings) unsettled += !r.settled;
+  int unsettled = 0, outside = 0;
+  for (const Reading& r : res.readings) {
+    unsettled += !r.settled;
+    outside += !r.force_in_validated_range;
+  }
   nlohmann::json summary = {
       {"max_error_pct", res.max_error_pct},
       {"rms_error_pct", res.rms_error_pct},
@@ -361,6 +365,7 @@ void WriteCalibrationOutputs(const CalibrationPlan& plan, const CalibrationResul
       {"force_model", plan.base.force_model},
       {"readings", res.readings.size()},
       {"unsettled_readings", unsettled},
+      {"readings_outside_force_model_validated_range", outside},
       {"wall_s", res.wall_s},
       {"jobs", res.jobs}};
   WriteFileAtomically((d / "summary.json").string(), summary.dump(2) + "\n");
@@ -382,7 +387,9 @@ void WriteCalibrationOutputs(const CalibrationPlan& plan, const CalibrationResul
   if (worst)
     md << "| worst setting | seed #" << worst->seed_type << ", " << G(worst->f_hz) << " Hz, " << G(worst->amp_mm)
        << " mm: " << G(worst->max_error_pct) << " % |\n";
-  md << "| unsettled readings | " << unsettled << " |\n\n";
+  md << "| unsettled readings | " << unsettled << " |\n"
+     << "| readings outside the force model's validated range | " << outside << " of " << res.readings.size()
+     << " |\n\n";
   md << "## Calibration curves\n\nReading (V) against κ (g/cm²): held-out readings as points, the chosen fit as a "
         "line and its 95 % prediction band dashed. Chosen model per setting in `calibration.csv`.\n\n";
   double vmin = 1e9, vmax = -1e9;

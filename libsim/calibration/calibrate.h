@@ -43,6 +43,7 @@ struct Reading {
   std::uint64_t force_seed, noise_seed;
   double reading_v = 0.0;
   bool settled = false;
+  bool force_in_validated_range = true;  // the force model's own validity flag
 };
 
 // The scene of one reading: `base` (sensors, circuit, force model) at the

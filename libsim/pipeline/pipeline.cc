@@ -287,10 +287,16 @@ class Pipeline::Impl {
         p.stages.push_back({"circuit", "reused", Seconds(t0), circuit_key});
       } else {
         circuit_blob = RunCircuit(s, sig, seed_force, vib);
+        circuit_blob->scalars["force_in_validated_range"] = p.in_validated_range ? 1.0 : 0.0;
+        circuit_blob->strings["force_range_note"] = p.range_note;
         circuit_cache_.Put("circuit", circuit_key, *circuit_blob);
         p.stages.push_back({"circuit", "computed", Seconds(t0), circuit_key});
       }
       const Blob& b = *circuit_blob;
+      if (b.scalars.count("force_in_validated_range")) {
+        p.in_validated_range = b.scalars.at("force_in_validated_range") != 0.0;
+        p.range_note = b.strings.count("force_range_note") ? b.strings.at("force_range_note") : "";
+      }
       p.weight_n = b.scalars.count("weight_n") ? b.scalars.at("weight_n") : p.weight_n;
       if (s.want_spectra) {
         p.has_spectra = true;
