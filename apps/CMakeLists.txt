@@ -1,15 +1,7 @@
-# The `seedsim` command-line program: one source file per subcommand.
-set(SEEDSIM_APP_SOURCES seedsim/main.cc seedsim/cmd_chain.cc)
-set(SEEDSIM_APP_LIBS seedsim_spice seedsim_circuit CLI11::CLI11 nlohmann_json::nlohmann_json)
-if(TARGET seedsim_dem AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/seedsim/cmd_force.cc)
-  list(APPEND SEEDSIM_APP_SOURCES seedsim/cmd_force.cc seedsim/cmd_run.cc seedsim/cmd_calibrate.cc)
-  list(APPEND SEEDSIM_APP_LIBS seedsim_dem seedsim_pipeline seedsim_calibration)
-  set(SEEDSIM_HAVE_FORCE 1)
-else()
-  set(SEEDSIM_HAVE_FORCE 0)
-endif()
-add_executable(seedsim ${SEEDSIM_APP_SOURCES})
-target_compile_definitions(seedsim PRIVATE SEEDSIM_HAVE_FORCE=${SEEDSIM_HAVE_FORCE}
-                           SEEDSIM_DEFAULT_DATA_DIR="${SEEDSIM_DATA_DIR}")
+# The `seedsim` program: one source file per subcommand.
+add_executable(seedsim seedsim/main.cc seedsim/cmd_chain.cc seedsim/cmd_force.cc seedsim/cmd_run.cc
+               seedsim/cmd_calibrate.cc)
+target_compile_definitions(seedsim PRIVATE SEEDSIM_DEFAULT_DATA_DIR="${SEEDSIM_DATA_DIR}")
 target_include_directories(seedsim PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
-target_link_libraries(seedsim PRIVATE ${SEEDSIM_APP_LIBS})
+target_link_libraries(seedsim PRIVATE seedsim_spice seedsim_circuit seedsim_dem seedsim_pipeline seedsim_calibration
+                      CLI11::CLI11 nlohmann_json::nlohmann_json)

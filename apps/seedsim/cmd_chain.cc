@@ -16,6 +16,7 @@
 
 #include "circuit/chain.h"
 #include "circuit/test_signals.h"
+#include "pipeline/pipeline.h"
 #include "seedsim/commands.h"
 #include "seedsim/exit_codes.h"
 
@@ -37,20 +38,6 @@ struct ChainArgs {
   std::string out_dir;
   bool json = false;
 };
-
-// Writes `text` to `path` atomically: a temporary file, then rename.
-void WriteAtomically(const fs::path& path, const std::string& text) {
-  fs::create_directories(path.parent_path());
-  fs::path tmp = path;
-  tmp += ".tmp";
-  {
-    std::ofstream out(tmp, std::ios::binary);
-    if (!out) throw InputError("cannot write " + tmp.string());
-    out << text;
-    if (!out) throw InputError("write failed: " + tmp.string());
-  }
-  fs::rename(tmp, path);
-}
 
 void RunChain(const ChainArgs& a) {
   if (!(a.freq_hz > 0) || !(a.duration_s > 0) || a.weights_n.empty())
@@ -108,8 +95,8 @@ void RunChain(const ChainArgs& a) {
        << a.sensitivity_v_per_n << " V/N. Reading = mean chain output over the last " << average_s
        << " s of a " << a.duration_s << " s transient (libngspice, EXTERNAL sources).\n\n"
        << table.str() << "\nTotal wall time: " << wall << " s.\n";
-    WriteAtomically(fs::path(a.out_dir) / "report.md", md.str());
-    WriteAtomically(fs::path(a.out_dir) / "summary.json", summary.dump(2) + "\n");
+    pipeline::WriteFileAtomically((fs::path(a.out_dir) / "report.md").string(), md.str());
+    pipeline::WriteFileAtomically((fs::path(a.out_dir) / "summary.json").string(), summary.dump(2) + "\n");
     std::fprintf(stderr, "chain: report written to %s\n", (fs::path(a.out_dir) / "report.md").c_str());
   }
   if (a.json) std::printf("%s\n", summary.dump().c_str());

@@ -23,11 +23,9 @@ int main(int argc, char** argv) {
   app.require_subcommand(1);
   app.set_version_flag("--version", "seedsim 0.1.0");
   AddChainCommand(app);
-#if SEEDSIM_HAVE_FORCE
   AddForceCommand(app);
   AddRunCommand(app);
   AddCalibrateCommand(app);
-#endif
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

@@ -1,5 +1,7 @@
 #include "pipeline/content_cache.h"
 
+#include "dem/force_cache.h"  // dem::Fnv1a64
+
 #include <cstdio>
 #include <cstring>
 #include <filesystem>
@@ -41,16 +43,7 @@ struct ReadCursor {
 };
 }  // namespace
 
-std::uint64_t Fnv1a(const void* data, std::size_t n, std::uint64_t h) {
-  const auto* p = static_cast<const unsigned char*>(data);
-  for (std::size_t i = 0; i < n; ++i) {
-    h ^= p[i];
-    h *= 1099511628211ull;
-  }
-  return h;
-}
-
-void KeyBuilder::Mix(const void* data, std::size_t n) { h_ = Fnv1a(data, n, h_); }
+void KeyBuilder::Mix(const void* data, std::size_t n) { h_ = dem::Fnv1a64(data, n, h_); }
 
 KeyBuilder& KeyBuilder::Add(const std::string& name, double v) {
   char buf[64];
@@ -103,7 +96,7 @@ std::optional<Blob> ContentCache::Get(const std::string& stage, const std::strin
   std::memcpy(&length, data.data() + 8, 8);
   std::memcpy(&checksum, data.data() + 16, 8);
   if (length != data.size() - 24) return corrupt();
-  if (Fnv1a(data.data() + 24, length) != checksum) return corrupt();
+  if (dem::Fnv1a64(data.data() + 24, length) != checksum) return corrupt();
   const std::string payload = data.substr(24);
   ReadCursor c{payload};
   Blob b;
@@ -155,7 +148,7 @@ void ContentCache::Put(const std::string& stage, const std::string& key, const B
   }
   std::string file(kMagic, 8);
   PutU64(file, payload.size());
-  PutU64(file, Fnv1a(payload.data(), payload.size()));
+  PutU64(file, dem::Fnv1a64(payload.data(), payload.size()));
   file += payload;
   const fs::path path = PathOf(stage, key);
   fs::create_directories(path.parent_path());

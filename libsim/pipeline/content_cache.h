@@ -37,8 +37,6 @@ class KeyBuilder {
   void Mix(const void* data, std::size_t n);
 };
 
-std::uint64_t Fnv1a(const void* data, std::size_t n, std::uint64_t seed = 1469598103934665603ull);
-
 class ContentCache {
  public:
   // An empty dir disables the cache (every Get misses, Put does nothing).
