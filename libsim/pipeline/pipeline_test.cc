@@ -5,6 +5,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <numbers>
@@ -167,6 +168,26 @@ TEST(Pipeline, ResidualInertiaFollowsSensorMismatch) {
   EXPECT_NEAR(one.seed_signal_v, matched.seed_signal_v, 0.01 * matched.seed_signal_v);
   EXPECT_GT(matched.psi_deg, -180.0);
   EXPECT_LT(matched.psi_deg, 180.0);
+}
+
+TEST(Pipeline, EveryExampleSceneRuns) {
+  const char* data = std::getenv("SEEDSIM_DATA_DIR");
+  const fs::path scenes = fs::path(data ? data : ".") / "scenes";
+  const fs::path dir = TempDir("examples");
+  int n = 0;
+  for (const auto& e : fs::directory_iterator(scenes)) {
+    if (e.path().extension() != ".toml") continue;
+    const scene::Scene s = scene::LoadScene(e.path().string());
+    RunResult r = Pipeline({(dir / "out").string(), (dir / "cache").string(), false}).Run(s);
+    ASSERT_EQ(r.points.size(), s.sma_g_cm2.size()) << e.path();
+    for (const auto& p : r.points) {
+      EXPECT_EQ(p.has_reading, s.want_reading) << e.path();
+      if (p.has_reading) EXPECT_TRUE(p.settled) << e.path() << " sma " << p.sma_g_cm2;
+      for (const auto& f : p.files) EXPECT_TRUE(fs::exists(f)) << f;
+    }
+    ++n;
+  }
+  EXPECT_GE(n, 4);
 }
 
 TEST(Pipeline, MissingNetlistIsASceneError) {
