@@ -96,6 +96,17 @@ int main(int argc, char** argv) {
     for (double f : {9.0, 11.0, 13.0})
       for (double a : {3.0, 5.0})
         for (double k : {0.2, 1.0, 1.8}) pts.push_back({type, f, a, k, Gamma(f, a * 1e-3), {}, 0, 0, 0, 0, 0, 0});
+  // The force request of one fit point (the DEM runs and the model checks share it).
+  auto RequestFor = [&](const Point& p) {
+    ForceRequest r;
+    r.seed_type = p.type;
+    r.freq_hz = p.f;
+    r.amp_m = p.a * 1e-3;
+    r.sma_g_cm2 = p.k;
+    r.patch_m = patch_mm * 1e-3;
+    r.duration_s = cycles / p.f;
+    return r;
+  };
 
   std::FILE* tab = std::fopen(points.c_str(), "w");
   if (!tab) {
@@ -105,13 +116,7 @@ int main(int argc, char** argv) {
   std::fprintf(tab, "seed_type,f_hz,amp_mm,sma_g_cm2,gamma,dem_h1_w,dem_h2_w,dem_h3_w,dem_lp_peak_w,"
                     "delay_ms,width_ms,dip,recover_ms,cost,peak_scatter_rel,fit_h1_err,fit_h2_err,fit_h3_err,fit_lp_err\n");
   for (auto& p : pts) {
-    ForceRequest r;
-    r.seed_type = p.type;
-    r.freq_hz = p.f;
-    r.amp_m = p.a * 1e-3;
-    r.sma_g_cm2 = p.k;
-    r.patch_m = patch_mm * 1e-3;
-    r.duration_s = cycles / p.f;
+    ForceRequest r = RequestFor(p);
     r.seed = seed;
     bool hit = false;
     const ForceWaveform w = cache.GetOrCompute(ForceCache::KeyFor(r, "full", full_id), [&] { return RunFullDem(r); }, &hit);
@@ -279,13 +284,7 @@ int main(int argc, char** argv) {
   // Errors of the regressed model on the training points.
   double worst = 0;
   for (const auto& p : pts) {
-    ForceRequest r;
-    r.seed_type = p.type;
-    r.freq_hz = p.f;
-    r.amp_m = p.a * 1e-3;
-    r.sma_g_cm2 = p.k;
-    r.patch_m = patch_mm * 1e-3;
-    r.duration_s = cycles / p.f;
+    ForceRequest r = RequestFor(p);
     ReducedShape s = params.Shape(p.type, p.gamma, p.k);
     s.scatter = 0;
     const ForceFeatures m = Features(RunReducedShape(r, s), p.f, 1);

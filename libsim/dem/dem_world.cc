@@ -558,17 +558,22 @@ double World::GravityEnergy() const {
   return e;
 }
 
+double World::PairOverlap(std::size_t p) const {
+  const int i = pi_[p], j = pj_[p];
+  const double Lx = cfg_.patch_x, Ly = cfg_.patch_y;
+  double dx = px_[i] - px_[j], dy = py_[i] - py_[j];
+  const double dz = pz_[i] - pz_[j];
+  if (dx > 0.5 * Lx) dx -= Lx; else if (dx < -0.5 * Lx) dx += Lx;
+  if (dy > 0.5 * Ly) dy -= Ly; else if (dy < -0.5 * Ly) dy += Ly;
+  return sr_[i] + sr_[j] - std::sqrt(dx * dx + dy * dy + dz * dz);
+}
+
 double World::ElasticEnergy() const {
   if (!prepared_) throw std::logic_error("World::ElasticEnergy before dt()/Step()");
   double e = 0;
-  const double Lx = cfg_.patch_x, Ly = cfg_.patch_y;
   for (size_t p = 0; p < pi_.size(); ++p) {
     const int i = pi_[p], j = pj_[p];
-    double dx = px_[i] - px_[j], dy = py_[i] - py_[j];
-    const double dz = pz_[i] - pz_[j];
-    if (dx > 0.5 * Lx) dx -= Lx; else if (dx < -0.5 * Lx) dx += Lx;
-    if (dy > 0.5 * Ly) dy -= Ly; else if (dy < -0.5 * Ly) dy += Ly;
-    const double delta = sr_[i] + sr_[j] - std::sqrt(dx * dx + dy * dy + dz * dz);
+    const double delta = PairOverlap(p);
     if (delta > 0) {
       const double rs = sr_[i] * sr_[j] / (sr_[i] + sr_[j]);
       e += 8.0 / 15.0 * cfg_.seed_seed.e_star * std::sqrt(rs) * std::pow(delta, 2.5);
@@ -587,15 +592,9 @@ double World::MaxOverlapRatio() const {
   double m = 0;
   const double zf = FloorZ(time_);
   for (int s = 0; s < sphere_count(); ++s) m = std::max(m, (sr_[s] - (pz_[s] - zf)) / sr_[s]);
-  const double Lx = cfg_.patch_x, Ly = cfg_.patch_y;
   for (size_t p = 0; p < pi_.size(); ++p) {
     const int i = pi_[p], j = pj_[p];
-    double dx = px_[i] - px_[j], dy = py_[i] - py_[j];
-    const double dz = pz_[i] - pz_[j];
-    if (dx > 0.5 * Lx) dx -= Lx; else if (dx < -0.5 * Lx) dx += Lx;
-    if (dy > 0.5 * Ly) dy -= Ly; else if (dy < -0.5 * Ly) dy += Ly;
-    const double delta = sr_[i] + sr_[j] - std::sqrt(dx * dx + dy * dy + dz * dz);
-    m = std::max(m, delta / std::min(sr_[i], sr_[j]));
+    m = std::max(m, PairOverlap(p) / std::min(sr_[i], sr_[j]));
   }
   return m;
 }

@@ -126,6 +126,8 @@ class World {
   double MeanZ() const;
 
  private:
+  // Overlap of the sub-spheres of candidate pair p (periodic minimum image), m.
+  double PairOverlap(std::size_t p) const;
   void Prepare();
   void Rebuild();
   void ChunkForces(int chunk);
