@@ -1,5 +1,5 @@
 # The ngspice engine: libngspice loaded with dlopen, behind spice/engine.h.
-add_library(seedsim_spice engine.cc)
+add_library(seedsim_spice engine.cc step_limiter.cc)
 target_include_directories(seedsim_spice PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/..)
 # sharedspice.h stays private to engine.cc.
 target_include_directories(seedsim_spice PRIVATE ${NGSPICE_INCLUDE_DIR})
@@ -7,3 +7,4 @@ target_compile_definitions(seedsim_spice PRIVATE SEEDSIM_NGSPICE_SHARED_OBJECT="
 target_link_libraries(seedsim_spice PUBLIC ${CMAKE_DL_LIBS} Threads::Threads)
 
 seedsim_test(engine_test SOURCES engine_test.cc LIBS seedsim_spice LABELS circuit)
+seedsim_test(step_limiter_test SOURCES step_limiter_test.cc LIBS seedsim_spice LABELS "circuit;numerics")

@@ -5,6 +5,7 @@
 // (ControlledExit) it is wedged until unloaded. Loading a renamed copy of the
 // .so gives each engine its own globals and lets us throw a wedged copy away.
 #include "spice/engine.h"
+#include "spice/step_limiter.h"
 
 #include <dlfcn.h>
 #include <locale.h>
@@ -184,59 +185,12 @@ double TimeAverage(const std::vector<double>& t, const std::vector<double>& y, d
 }
 
 // ---------------------------------------------------------------------------
-// An external source: samples plus the data its step limiter needs.
+// An external source: its samples and their step limiter (step_limiter.h).
 // ---------------------------------------------------------------------------
 struct ExternalSource {
   std::string name;  // lower case
-  Waveform waveform;
-  std::vector<double> kink;  // |slope change| at sample i (V/s), 0 at the ends
-  double tolerance_v = 0.0;  // allowed deviation of ngspice's straight line across one step
-
-  void Prepare(double rel_tol) {
-    const auto& v = waveform.values;
-    const std::size_t n = v.size();
-    kink.assign(n, 0.0);
-    if (n >= 3 && waveform.dt_s > 0.0) {
-      for (std::size_t i = 1; i + 1 < n; ++i) {
-        const double s0 = (v[i] - v[i - 1]) / waveform.dt_s;
-        const double s1 = (v[i + 1] - v[i]) / waveform.dt_s;
-        kink[i] = std::fabs(s1 - s0);
-      }
-    }
-    double lo = 0.0, hi = 0.0;
-    if (n) {
-      auto [mn, mx] = std::minmax_element(v.begin(), v.end());
-      lo = *mn;
-      hi = *mx;
-    }
-    const double range = hi - lo;
-    tolerance_v = rel_tol * (range > 0.0 ? range : 1.0);
-  }
-
-  // Largest step from t_s such that linear interpolation across the step
-  // deviates from the sampled (piecewise-linear) waveform by at most
-  // tolerance_v. A kink k inside a step of length d adds at most k*d/4.
-  // Never returns less than `proposed` would require walking beyond: the
-  // walk stops once the step reaches `proposed_s`.
-  double MaxStep(double t_s, double proposed_s) const {
-    const std::size_t n = waveform.values.size();
-    if (n < 3 || waveform.dt_s <= 0.0) return proposed_s;
-    const double h = waveform.dt_s;
-    const double x = (t_s - waveform.t0_s) / h;
-    if (x >= double(n - 1)) return proposed_s;
-    std::size_t j = x < 0.0 ? 0 : std::size_t(std::floor(x)) + 1;  // first knot strictly after t
-    const double budget = 4.0 * tolerance_v;
-    double kink_sum = 0.0;
-    for (; j + 1 < n; ++j) {
-      const double tj = waveform.t0_s + double(j) * h;
-      const double dist = tj - t_s;
-      if (dist >= proposed_s) return proposed_s;
-      if (kink_sum > 0.0 && budget / kink_sum < dist) return budget / kink_sum;
-      kink_sum += kink[j];
-    }
-    if (kink_sum > 0.0) return std::min(proposed_s, budget / kink_sum);
-    return proposed_s;
-  }
+  StepLimiter limiter;
+  const Waveform& waveform() const { return limiter.waveform(); }
 };
 
 // ---------------------------------------------------------------------------
@@ -727,7 +681,7 @@ class Engine::Impl {
           *value = 1e9 * self->poison_sign_;
           return 0;
         }
-        *value = src.waveform.At(t_s);
+        *value = src.waveform().At(t_s);
         return 0;
       }
     }
@@ -758,7 +712,7 @@ class Engine::Impl {
     }
     if (self->options_.external_step_rel_tol > 0.0) {
       double limit = *delta_s;
-      for (const auto& src : self->sources_) limit = std::min(limit, src.MaxStep(t_s, limit));
+      for (const auto& src : self->sources_) limit = std::min(limit, src.limiter.MaxStep(t_s, limit));
       if (limit < *delta_s && limit > 0.0) *delta_s = limit;
     }
     (void)location;
@@ -848,8 +802,7 @@ void Engine::LoadCircuitFile(const std::string& path, const std::vector<std::str
 void Engine::SetExternalSource(const std::string& name, Waveform waveform) {
   ExternalSource src;
   src.name = Lower(name);
-  src.waveform = std::move(waveform);
-  src.Prepare(impl_->options_.external_step_rel_tol);
+  src.limiter = StepLimiter(std::move(waveform), impl_->options_.external_step_rel_tol);
   for (auto& s : impl_->sources_)
     if (s.name == src.name) {
       s = std::move(src);
