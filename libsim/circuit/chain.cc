@@ -33,6 +33,15 @@ void Chain::LoadBench() {
   for (const auto& [name, value] : params_) engine_.Alter(name, value);
 }
 
+void Chain::SetAccuracy(const Accuracy& a) {
+  const bool reload = a.reltol != options_.reltol;
+  options_.reltol = a.reltol;
+  options_.external_step_rel_tol = a.external_step_rel_tol;
+  options_.max_step_s = a.max_step_s;
+  engine_.SetExternalStepRelTol(a.external_step_rel_tol);
+  if (reload) LoadBench();
+}
+
 void Chain::SetInitialConditions(const std::map<std::string, double>& node_v) {
   if (node_v == initial_conditions_) return;
   initial_conditions_ = node_v;

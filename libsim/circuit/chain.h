@@ -54,6 +54,15 @@ class Chain {
   // {"r.xchain.xdiff.r1", 10.1e3}); kept across reloads.
   void SetParams(const std::map<std::string, double>& params);
 
+  // Simulator accuracy for the next runs (reltol, limiter tolerance, tmax;
+  // see Options). The reltol takes effect at the next reload of the bench
+  // (SetInitialConditions with a different state, or SetParams removing one).
+  struct Accuracy {
+    double reltol, external_step_rel_tol, max_step_s;
+  };
+  Accuracy accuracy() const { return {options_.reltol, options_.external_step_rel_tol, options_.max_step_s}; }
+  void SetAccuracy(const Accuracy& a);
+
   spice::Engine& engine() { return engine_; }
   const Options& options() const { return options_; }
 

@@ -17,11 +17,196 @@ std::vector<double> CycleMeans(const std::vector<double>& t, const std::vector<d
   return means;
 }
 
-ReadingResult MeasureReading(Chain& chain, const spice::Waveform& s1, const spice::Waveform& s2,
-                             const ReadingOptions& o, const std::vector<std::string>& extra_vectors) {
+double FirstOrderPeriodicStart(const std::vector<double>& t, const std::vector<double>& u, double tau) {
+  if (t.size() != u.size() || t.size() < 2 || !(tau > 0))
+    throw spice::SpiceError(spice::ErrorKind::kUsage, "FirstOrderPeriodicStart needs matching vectors and tau > 0",
+                            "", {});
+  // x(t_{i+1}) = u_{i+1} - s tau + (x_i - u_i + s tau) E, E = exp(-h/tau),
+  // s the slope of u on the interval: affine in x_i. From x = 0 the run
+  // reaches B at the end; the map over the span is x -> exp(-span/tau) x + B.
+  double x = 0.0;
+  for (std::size_t i = 0; i + 1 < t.size(); ++i) {
+    const double h = t[i + 1] - t[i];
+    if (!(h > 0)) continue;
+    const double slope_tau = (u[i + 1] - u[i]) / h * tau;
+    x = u[i + 1] - slope_tau + (x - u[i] + slope_tau) * std::exp(-h / tau);
+  }
+  const double lambda = std::exp(-(t.back() - t.front()) / tau);
+  return x / (1.0 - lambda);
+}
+
+namespace {
+
+void CheckOptions(const ReadingOptions& o) {
   if (!(o.freq_hz > 0) || o.block_cycles < 2 || o.average_cycles < 1 || o.average_cycles > o.block_cycles ||
       o.warm_cycles < 1 || o.warm_passes < 1)
     throw spice::SpiceError(spice::ErrorKind::kUsage, "bad reading options", "", {});
+}
+
+// Every node voltage at the end of a run (node name -> V): the complete state
+// to continue from. Vectors saved with "all" carry bare node names.
+std::map<std::string, double> FinalState(const spice::AnalysisResult& tran) {
+  std::map<std::string, double> ic;
+  for (const auto& vec : tran.vectors) {
+    if (vec.unit != "V" || vec.is_complex || vec.real.empty()) continue;
+    ic[vec.name] = vec.real.back();
+  }
+  return ic;
+}
+
+std::string V(const std::string& node) { return "v(" + node + ")"; }
+
+ReadingResult MeasureShooting(Chain& chain, const spice::Waveform& s1, const spice::Waveform& s2,
+                              const ReadingOptions& o) {
+  const auto start = std::chrono::steady_clock::now();
+  const double period = 1.0 / o.freq_hz;
+  const double block_s = o.block_cycles * period;
+  const std::string out = chain.options().output_vector;
+  const bool debug = std::getenv("SEEDSIM_DEBUG_READING") != nullptr;
+  const std::vector<std::string> save = {"all"};
+  ReadingResult r;
+  auto account = [&](const Chain::Result& run, int cycles) {
+    ++r.runs;
+    r.cycles_simulated += cycles;
+    r.time_points += run.time_points;
+  };
+  spice::Engine& engine = chain.engine();
+  const bool coupling = !o.coupling_node.empty();
+  double tau_c = 0.0, gain_c = 0.0;
+  if (coupling) {
+    const double rin = engine.DeviceParameter(o.coupling_resistor, "resistance");
+    tau_c = rin * engine.DeviceParameter(o.coupling_capacitor, "capacitance");
+    gain_c = engine.DeviceParameter(o.bias_feedback_resistor, "resistance") / rin;
+  }
+  const double tau_r =
+      engine.DeviceParameter(o.rc_resistor, "resistance") * engine.DeviceParameter(o.rc_capacitor, "capacitance");
+
+  // What drives the coupling capacitor: v(input) - v(virtual ground).
+  auto coupling_drive = [&](const spice::AnalysisResult& tran) {
+    const auto& vin = tran.at(V(o.coupling_input)).real;
+    const auto& vnm = tran.at(V(o.coupling_ref)).real;
+    std::vector<double> u(vin.size());
+    for (std::size_t i = 0; i < u.size(); ++i) u[i] = vin[i] - vnm[i];
+    return u;
+  };
+
+  // Sets the slow modes of `state` (a run's final state) to their periodic
+  // values computed from that run's waveforms.
+  auto set_slow_modes = [&](std::map<std::string, double>& state, const spice::AnalysisResult& tran) {
+    const auto& t = tran.at("time").real;
+    if (coupling) {
+      const double cap_v = FirstOrderPeriodicStart(t, coupling_drive(tran), tau_c);  // v(input) - v(node)
+      state[o.coupling_node] = state[o.coupling_input] - cap_v;
+    }
+    state[o.slow_node] = FirstOrderPeriodicStart(t, tran.at(o.envelope_vector).real, tau_r);
+  };
+
+  const Chain::Accuracy fine = chain.accuracy();
+  const bool coarse_runs = o.coarse_factor > 1.0;
+  if (coarse_runs)
+    chain.SetAccuracy({std::min(1e-2, fine.reltol * o.coarse_factor), fine.external_step_rel_tol * o.coarse_factor,
+                       std::max(fine.max_step_s, o.coarse_max_step_s)});
+  bool coarse = coarse_runs;
+  // Whatever happens, the chain leaves with its own accuracy.
+  struct RestoreAccuracy {
+    Chain& chain;
+    Chain::Accuracy accuracy;
+    ~RestoreAccuracy() {
+      try {
+        chain.SetAccuracy(accuracy);
+      } catch (...) {
+      }
+    }
+  } restore{chain, fine};
+  chain.SetInitialConditions({});
+  std::map<std::string, double> state;
+  if (o.warm_start) {
+    // The block's predecessor in the periodic state is its own tail.
+    const int w = std::min(o.warm_cycles, o.block_cycles);
+    spice::Waveform t1 = s1, t2 = s2;
+    t1.t0_s -= (o.block_cycles - w) * period;
+    t2.t0_s -= (o.block_cycles - w) * period;
+    Chain::Result warm = chain.Run(t1, t2, w * period, period, save);
+    account(warm, w);
+    state = FinalState(warm.tran);
+    set_slow_modes(state, warm.tran);  // the tail taken as periodic: a first estimate
+    chain.SetInitialConditions(state);
+  }
+  while (true) {
+    Chain::Result block = chain.Run(s1, s2, block_s, o.average_cycles * period, save);
+    account(block, o.block_cycles);
+    const auto& t = block.tran.at("time").real;
+    const double from = block_s - o.average_cycles * period;
+    r.block_out_mean_v = block.reading_v;
+    r.block_env_mean_v = spice::TimeAverage(t, block.tran.at(o.envelope_vector).real, from, block_s);
+    // Remaining errors of the block's start state.
+    double correction = 0.0, residual = 0.0;
+    std::map<std::string, double> next = FinalState(block.tran);
+    if (coupling) {
+      const auto& vin = block.tran.at(V(o.coupling_input)).real;
+      const auto& vnode = block.tran.at(V(o.coupling_node)).real;
+      const double cap_star = FirstOrderPeriodicStart(t, coupling_drive(block.tran), tau_c);
+      const double e0 = (vin.front() - vnode.front()) - cap_star;  // start error of the capacitor voltage
+      // A capacitor voltage too high by e0 lowers the bias stage's input by
+      // e0 e^{-t/tau}; the inverting stage lifts its output, and so the
+      // envelope, by gain·e0·e^{-t/tau}: the envelope's mean over the
+      // averaging window is too high by this much.
+      const double window = o.average_cycles * period;
+      correction = gain_c * e0 * tau_c / window * (std::exp(-from / tau_c) - std::exp(-block_s / tau_c));
+    }
+    if (!o.envelope_hold_node.empty()) {
+      // A hold capacitor that starts off its periodic value is refreshed at
+      // the next peak: at most one cycle of the window is affected.
+      const auto& h = block.tran.at(V(o.envelope_hold_node)).real;
+      residual += std::fabs(h.back() - h.front()) / o.average_cycles;
+    }
+    if (!o.bias_ref_node.empty() && block.tran.has(V(o.bias_ref_node))) {
+      const auto& vr = block.tran.at(V(o.bias_ref_node)).real;
+      residual += std::fabs(vr.back() - vr.front());
+    }
+    if (coarse) {
+      // A coarse block only places the slow modes for the first fine one.
+      coarse = false;
+      chain.SetAccuracy(fine);
+      set_slow_modes(next, block.tran);
+      chain.SetInitialConditions(next);
+      if (debug)
+        std::fprintf(stderr, "shooting coarse block: env %.7f corr %.3g resid %.3g (%ld points, %.4f s)\n",
+                     r.block_env_mean_v, correction, residual, block.time_points, block.wall_s);
+      continue;
+    }
+    r.coupling_correction_v = correction;
+    // The correction is first order in e0 (the envelope follows a slow shift
+    // of its input); 5 % of it is taken as its own uncertainty.
+    r.error_estimate_v = 0.05 * std::fabs(correction) + residual;
+    r.reading_v = r.block_env_mean_v - correction;
+    r.cycle_means_v = CycleMeans(t, block.tran.at(out).real, o.freq_hz);
+    if (debug)
+      std::fprintf(stderr, "shooting block %d: env %.7f out %.7f corr %.3g est %.3g -> %.7f V (%ld points, %.4f s)\n",
+                   r.runs, r.block_env_mean_v, r.block_out_mean_v, correction, r.error_estimate_v, r.reading_v,
+                   block.time_points, block.wall_s);
+    if (debug) {
+      for (const char* vec : {"v(out_env)", "v(xchain.xenv.h)", "v(xchain.xbias.n1)", "v(out_lpf)", "v(xchain.vref)"}) {
+        std::fprintf(stderr, "  %s:", vec);
+        for (double m : CycleMeans(t, block.tran.at(vec).real, o.freq_hz)) std::fprintf(stderr, " %.7f", m);
+        std::fprintf(stderr, "\n");
+      }
+    }
+    r.last_tran = std::move(block.tran);
+    if (r.error_estimate_v <= o.settle_tol_v) {
+      r.settled = true;
+      break;
+    }
+    if (r.cycles_simulated + o.block_cycles > o.max_cycles) break;
+    set_slow_modes(next, r.last_tran);
+    chain.SetInitialConditions(next);
+  }
+  r.wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  return r;
+}
+
+ReadingResult MeasureFixedPoint(Chain& chain, const spice::Waveform& s1, const spice::Waveform& s2,
+                                const ReadingOptions& o, const std::vector<std::string>& extra_vectors) {
   const auto start = std::chrono::steady_clock::now();
   const double period = 1.0 / o.freq_hz;
   const std::string out = chain.options().output_vector;
@@ -135,6 +320,15 @@ ReadingResult MeasureReading(Chain& chain, const spice::Waveform& s1, const spic
   }
   r.wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   return r;
+}
+
+}  // namespace
+
+ReadingResult MeasureReading(Chain& chain, const spice::Waveform& s1, const spice::Waveform& s2,
+                             const ReadingOptions& o, const std::vector<std::string>& extra_vectors) {
+  CheckOptions(o);
+  if (o.method == ReadingOptions::Method::kShooting) return MeasureShooting(chain, s1, s2, o);
+  return MeasureFixedPoint(chain, s1, s2, o, extra_vectors);
 }
 
 }  // namespace seedsim::circuit

@@ -1,20 +1,38 @@
-// seedsim::circuit::MeasureReading — the instrument's reading: the chain
-// output's mean over whole vibration cycles once settled.
+// seedsim::circuit::MeasureReading — the instrument's reading: the mean of
+// the chain output over whole vibration cycles in the periodic steady state.
 //
-// Warm start: the slow states are started at their steady state: the RC
-// output (time constant ~0.2 s) and the bias stage's coupling capacitor
-// (~0.2 s). A short run of `warm_cycles` from the operating point
-// gives the envelope detector's mean output (its attack is fast, so it settles
-// within a cycle or two); the RC output's steady state is that mean, so it is
-// set with `.ic`; the coupling capacitor is set to hold the mean of its
-// input minus the bias reference; the envelope hold capacitor starts where
-// the warm run left it. Every run spans whole cycles, so a run's final state
-// is a state at phase 0 and can start the next run. Then blocks of `block_cycles` are simulated, each starting
-// from the previous block's final state, until settling is detected: two
-// successive blocks (which replay the same input) give readings closer than
-// settle_tol_v and the geometric extrapolation of the remaining change is
-// below it too (the extrapolated reading is returned). Without warm start the chain starts from its
-// operating point with no initial condition and the same settling test runs.
+// The input is replayed as a block of `block_cycles` cycles, so the steady
+// state is periodic with the block's period T. Its slow states are a handful
+// of linear first-order modes: the bias stage's coupling capacitor (time
+// constant rin·cc ≈ 0.2 s) and the passive RC output (r·c ≈ 0.22 s); every
+// other state settles within milliseconds or is refreshed every cycle (the
+// envelope detector's hold capacitor).
+//
+// Method::kShooting (default) finds the periodic state directly:
+//  1. a warm-up of `warm_cycles` replays the block's *last* cycles from the
+//     operating point, so the fast states reach the block start as they would
+//     in the periodic state (the block's predecessor is its own tail);
+//  2. each block's waveforms give the slow modes' periodic states exactly:
+//     for a first-order mode x' = (u − x)/τ driven by a waveform u(t) the
+//     periodic solution is x*(0) = B / (1 − e^{−T/τ}), with B the state a
+//     run from x = 0 reaches at T (computed exactly for u linear between
+//     ngspice's time points). For the coupling capacitor u = v(input) −
+//     v(virtual ground) is set by the earlier, fast stages alone; for the RC
+//     output u = v(envelope). τ comes from the loaded circuit's own part
+//     values (so altered parts are followed);
+//  3. the reading is the mean of the chain output over the block in the
+//     periodic state, which is exactly the mean of the envelope (the RC stage
+//     has no DC load) — so the RC state does not have to settle — minus the
+//     effect of the coupling capacitor's remaining start error e0 on the
+//     envelope, G·e0·(τ/T)(1 − e^{−T/τ}) with G the bias stage's gain;
+//  4. the next block starts from the last one's end with the slow modes set
+//     to their periodic values, until the correction and the other residuals
+//     (hold capacitor, bias reference) are below settle_tol_v.
+// Method::kFixedPoint (the earlier method, kept as a baseline for `seedsim
+// bench`): warm passes with heuristic jumps of the slow modes, then blocks
+// from the previous block's end until two successive readings agree.
+//
+// Thread-safety: uses the Chain it is given (one engine), nothing else.
 #pragma once
 
 #include <string>
@@ -25,10 +43,18 @@
 namespace seedsim::circuit {
 
 struct ReadingOptions {
+  enum class Method { kShooting, kFixedPoint };
+  Method method = Method::kShooting;
   double freq_hz = 11.0;
   bool warm_start = true;
-  int warm_cycles = 2;        // cycles per warm-start pass
-  int warm_passes = 2;        // warm-start passes: the first settles the coupling capacitor
+  int warm_cycles = 2;        // cycles of the warm-up (per pass for kFixedPoint)
+  int warm_passes = 2;        // kFixedPoint: warm-start passes
+  // kShooting: the warm-up and the first block only have to place the slow
+  // modes; they run at reltol, limiter tolerance and tmax this many times
+  // looser than the chain's (1: no coarse runs). The reading itself always
+  // comes from a block at the chain's own accuracy.
+  double coarse_factor = 10.0;
+  double coarse_max_step_s = 2e-3;  // tmax of the coarse runs (if above the chain's)
   int block_cycles = 4;
   int average_cycles = 4;     // reading = mean over the last this many cycles
   int max_cycles = 60;        // total simulated cycles before giving up
@@ -44,6 +70,14 @@ struct ReadingOptions {
   std::string coupling_node = "xchain.xbias.n1";
   std::string coupling_input = "out_lpf";
   std::string coupling_ref = "xchain.xbias.nm";
+  // kShooting: the parts whose values set the slow modes' time constants and
+  // the bias stage's gain (instance names of the loaded circuit).
+  std::string coupling_resistor = "r.xchain.xbias.rin";
+  std::string coupling_capacitor = "c.xchain.xbias.cc";
+  std::string bias_feedback_resistor = "r.xchain.xbias.rf";  // gain rf/rin
+  std::string rc_resistor = "r.xchain.xrc.r1";
+  std::string rc_capacitor = "c.xchain.xrc.c1";
+  std::string bias_ref_node = "xchain.vref";  // its start/end residual is checked
 };
 
 struct ReadingResult {
@@ -52,6 +86,13 @@ struct ReadingResult {
   int cycles_simulated = 0;
   int runs = 0;
   std::vector<double> cycle_means_v;  // of the output, last block
+  // kShooting diagnostics, V: the last block's mean of the output as
+  // simulated, its mean envelope, the coupling-capacitor correction applied
+  // and the estimated remaining error of the reading.
+  double block_out_mean_v = 0.0;
+  double block_env_mean_v = 0.0;
+  double coupling_correction_v = 0.0;
+  double error_estimate_v = 0.0;
   double wall_s = 0.0;
   long time_points = 0;
   spice::AnalysisResult last_tran;    // the last block's saved vectors
@@ -60,6 +101,10 @@ struct ReadingResult {
 // Needs sensor waveforms covering max(warm_cycles, block_cycles) periods from t = 0.
 ReadingResult MeasureReading(Chain& chain, const spice::Waveform& sensor1_v, const spice::Waveform& sensor2_v,
                              const ReadingOptions& options, const std::vector<std::string>& extra_vectors = {});
+
+// The periodic state at t = 0 of x' = (u − x)/tau over the run's time span,
+// u linear between the time points t_s (exact exponential integration).
+double FirstOrderPeriodicStart(const std::vector<double>& t_s, const std::vector<double>& u, double tau_s);
 
 // Per-cycle means of y(t) over the whole cycles in [0, t_end].
 std::vector<double> CycleMeans(const std::vector<double>& t_s, const std::vector<double>& y, double freq_hz);

@@ -29,7 +29,7 @@ namespace {
 
 // Version of the circuit-stage cache layout and of the reading procedure:
 // bump when MeasureReading or the stored fields change.
-constexpr int kCircuitStageVersion = 1;
+constexpr int kCircuitStageVersion = 2;
 // The bench netlist adds the sensors' 2.5 V front-end bias itself; the
 // EXTERNAL sources carry the rest of each sensor's output.
 constexpr double kBenchSensorBiasV = 2.5;
@@ -165,8 +165,7 @@ class Pipeline::Impl {
 
   // Cycles of force the circuit stage replays from t = 0 (see reading.h).
   static int CircuitCycles(const scene::Scene& s) {
-    circuit::ReadingOptions ro;
-    return std::max(ro.warm_cycles, s.average_cycles);
+    return std::max(s.warm_cycles, s.average_cycles);
   }
 
   std::string ForceModelId(const std::string& model) const {
@@ -198,6 +197,11 @@ class Pipeline::Impl {
         .Add("sensor_area_cm2", s.sensor_area_cm2)
         .Add("reltol", s.reltol)
         .Add("step_rel_tol", s.step_rel_tol)
+        .Add("tmax_s", s.tmax_s)
+        .Add("method", s.method)
+        .Add("reading_method", s.reading_method)
+        .Add("coarse_factor", s.coarse_factor)
+        .Add("warm_cycles", s.warm_cycles)
         .Add("warm_start", s.warm_start ? 1.0 : 0.0)
         .Add("settle_max_cycles", s.settle_max_cycles)
         .Add("average_cycles", s.average_cycles)
@@ -421,12 +425,15 @@ class Pipeline::Impl {
   }
 
   circuit::Chain& ChainFor(const scene::Scene& s) {
-    const std::string id = s.bench_netlist + Fmt("|%.9g", s.reltol) + Fmt("|%.9g", s.step_rel_tol);
+    const std::string id = s.bench_netlist + Fmt("|%.9g", s.reltol) + Fmt("|%.9g", s.step_rel_tol) +
+                           Fmt("|%.9g", s.tmax_s) + "|" + s.method;
     if (!chain_ || chain_id_ != id) {
       circuit::Chain::Options o;
       o.bench_netlist = s.bench_netlist;
       o.reltol = s.reltol;
       o.external_step_rel_tol = s.step_rel_tol;
+      o.max_step_s = s.tmax_s;
+      if (s.method != "trap") o.extra_netlist_lines.push_back(".options method=" + s.method);
       chain_ = std::make_unique<circuit::Chain>(o);
       chain_id_ = id;
     }
@@ -452,6 +459,10 @@ class Pipeline::Impl {
     ro.max_cycles = s.settle_max_cycles;
     ro.block_cycles = ro.average_cycles = s.average_cycles;
     ro.settle_tol_v = s.settle_tol_v;
+    ro.method = s.reading_method == "fixed_point" ? circuit::ReadingOptions::Method::kFixedPoint
+                                                   : circuit::ReadingOptions::Method::kShooting;
+    ro.coarse_factor = s.coarse_factor;
+    ro.warm_cycles = s.warm_cycles;
     Progress("  circuit: ngspice transient");
     circuit::ReadingResult rr = circuit::MeasureReading(chain, s1, s2, ro);
     Blob b;

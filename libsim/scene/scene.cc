@@ -58,6 +58,11 @@ const std::map<std::string, std::string> kKeys = {
     {"circuit.bench_netlist", "string, path relative to the data dir; default \"netlists/chain_bench.cir\""},
     {"circuit.reltol", "number; 1e-8..1e-2; default 1e-4"},
     {"circuit.step_rel_tol", "number; 1e-8..1e-1; default 2e-4"},
+    {"circuit.tmax_s", "number, s; 1e-7..0.01; default 5e-4 (ngspice's largest time step)"},
+    {"circuit.reading_method", "string; \"shooting\" or \"fixed_point\"; default \"shooting\" (how the periodic steady state is found, libsim/circuit/reading.h)"},
+    {"circuit.coarse_factor", "number; 1..1000; default 10 (shooting: the warm-up and first block run this much looser; 1: none)"},
+    {"circuit.warm_cycles", "integer; 1..64; default 2 (cycles of the warm-up)"},
+    {"circuit.method", "string; \"trap\" or \"gear\"; default \"trap\" (ngspice integration method)"},
     {"circuit.warm_start", "boolean; default true"},
     {"circuit.average_cycles", "integer; 2..64; default 4 (cycles per settling block; the reading is a block's mean)"},
     {"circuit.settle_max_cycles", "integer; 3..1000; default 60"},
@@ -308,6 +313,11 @@ Scene LoadScene(const std::string& path) {
   s.bench_netlist = r.String("circuit.bench_netlist", s.bench_netlist);
   s.reltol = r.Number("circuit.reltol", 1e-4, 1e-8, 1e-2);
   s.step_rel_tol = r.Number("circuit.step_rel_tol", 2e-4, 1e-8, 1e-1);
+  s.tmax_s = r.Number("circuit.tmax_s", 0.5e-3, 1e-7, 0.01);
+  s.method = r.String("circuit.method", "trap", {"trap", "gear"});
+  s.reading_method = r.String("circuit.reading_method", "shooting", {"shooting", "fixed_point"});
+  s.coarse_factor = r.Number("circuit.coarse_factor", 10.0, 1.0, 1000.0);
+  s.warm_cycles = int(r.Integer("circuit.warm_cycles", 2, 1, 64));
   s.warm_start = r.Bool("circuit.warm_start", true);
   s.average_cycles = int(r.Integer("circuit.average_cycles", 4, 2, 64));
   s.settle_max_cycles = int(r.Integer("circuit.settle_max_cycles", 60, 3, 1000));

@@ -63,6 +63,11 @@ struct Scene {
   std::string bench_netlist = "netlists/chain_bench.cir";
   double reltol = 1e-4;
   double step_rel_tol = 2e-4;
+  double tmax_s = 0.5e-3;                      // ngspice's largest time step, s
+  std::string method = "trap";                 // ngspice integration method: "trap" or "gear"
+  std::string reading_method = "shooting";     // periodic steady state: "shooting" or "fixed_point"
+  double coarse_factor = 10.0;                 // shooting: looser accuracy of the warm-up and first block
+  int warm_cycles = 2;                         // cycles of the warm-up
   bool warm_start = true;
   int average_cycles = 4;                      // cycles per block; the reading averages a block
   int settle_max_cycles = 60;                  // give up detecting settling after this many cycles

@@ -811,6 +811,8 @@ void Engine::SetExternalSource(const std::string& name, Waveform waveform) {
   impl_->sources_.push_back(std::move(src));
 }
 
+void Engine::SetExternalStepRelTol(double rel_tol) { impl_->options_.external_step_rel_tol = rel_tol; }
+
 void Engine::ClearExternalSources() { impl_->sources_.clear(); }
 
 void Engine::Alter(const std::string& device, const std::string& param, double value) {
@@ -860,6 +862,33 @@ AnalysisResult Engine::Tran(const TranSpec& s, const std::vector<std::string>& s
 }
 
 void Engine::Command(const std::string& command) { impl_->CheckedCommand(command); }
+
+double Engine::DeviceParameter(const std::string& device, const std::string& param) {
+  auto plain = [](const std::string& name) {
+    return !name.empty() && std::all_of(name.begin(), name.end(), [](char c) {
+      return std::isalnum((unsigned char)c) || c == '.' || c == '_' || c == '#';
+    });
+  };
+  if (!plain(device) || !plain(param))
+    throw SpiceError(ErrorKind::kUsage, "device or parameter name with characters other than [A-Za-z0-9._#]",
+                     device + "[" + param + "]", {});
+  const std::string expr = "@" + Lower(device) + "[" + Lower(param) + "]";
+  try {
+    impl_->CheckedCommand("print " + expr, ErrorKind::kUsage);
+  } catch (const SpiceError& e) {
+    throw SpiceError(ErrorKind::kUsage, "no parameter " + param + " of device " + device, expr, e.log());
+  }
+  for (auto it = impl_->log_.rbegin(); it != impl_->log_.rend(); ++it) {
+    const std::string line = Lower(*it);
+    const auto eq = line.find('=');
+    if (eq == std::string::npos || line.find(expr) == std::string::npos) continue;
+    char* end = nullptr;
+    const std::string rest = line.substr(eq + 1);
+    const double v = std::strtod(rest.c_str(), &end);
+    if (end != rest.c_str() && std::isfinite(v)) return v;
+  }
+  throw SpiceError(ErrorKind::kUsage, "no parameter " + param + " of device " + device, expr, impl_->log_);
+}
 
 const std::vector<std::string>& Engine::last_log() const { return impl_->log_; }
 int Engine::reload_count() const { return impl_->reload_count_; }

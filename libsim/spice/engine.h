@@ -156,6 +156,8 @@ class Engine {
   // Feeds the EXTERNAL voltage source `name` (e.g. "vsens1"; case-insensitive)
   // from samples. Stays in effect across runs until replaced.
   void SetExternalSource(const std::string& name, Waveform waveform);
+  // Changes Options::external_step_rel_tol for the sources set from now on.
+  void SetExternalStepRelTol(double rel_tol);
   void ClearExternalSources();
 
   // Changes without re-parsing. Values in SI units.
@@ -172,6 +174,13 @@ class Engine {
   AnalysisResult Dc(const DcSpec& spec, const std::vector<std::string>& save = {});
   AnalysisResult Ac(const AcSpec& spec, const std::vector<std::string>& save = {});
   AnalysisResult Tran(const TranSpec& spec, const std::vector<std::string>& save = {});
+
+  // The value of one instance parameter of the loaded circuit, e.g.
+  // ("r.xchain.xbias.rin", "resistance") -> 20e3 (SI units), read with
+  // ngspice's `print @device[param]`. Names may hold only letters, digits,
+  // '.', '_' and '#'; anything else is refused (kUsage) before it reaches
+  // ngspice. Throws kUsage when ngspice has no such device or parameter.
+  double DeviceParameter(const std::string& device, const std::string& param);
 
   // Sends one ngspice command, checked for errors. Refuses commands over
   // kMaxCommandLength characters (kCommandTooLong) instead of truncating.
