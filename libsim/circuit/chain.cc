@@ -12,6 +12,7 @@ namespace {
 spice::Engine::Options EngineOptions(const Chain::Options& o) {
   spice::Engine::Options e;
   e.external_step_rel_tol = o.external_step_rel_tol;
+  e.external_filter_tau_s = o.external_filter_tau_s;
   return e;
 }
 }  // namespace

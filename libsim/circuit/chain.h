@@ -24,7 +24,12 @@ class Chain {
     // Simulator accuracy: relative tolerance of ngspice (reltol) and the
     // engine's EXTERNAL-source step limiter tolerance.
     double reltol = 1e-4;
-    double external_step_rel_tol = 2e-4;
+    double external_step_rel_tol = 1e-4;
+    // Limiter mode: 0 bounds each step's chord deviation; > 0 bounds the
+    // chord error seen through a low-pass of this time constant, s (the
+    // difference amplifier's pole, 1/(2π·40 Hz) = 4 ms, filters everything
+    // the sensors feed in; spice/step_limiter.h).
+    double external_filter_tau_s = 0.0;
     double max_step_s = 0.5e-3;  // ngspice tmax: the held crest is resolved to < 0.1 mV (netlists/README.md)
     std::vector<std::string> extra_netlist_lines;  // e.g. ".options method=gear"
   };

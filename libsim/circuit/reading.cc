@@ -106,7 +106,8 @@ ReadingResult MeasureShooting(Chain& chain, const spice::Waveform& s1, const spi
   if (coarse_runs)
     chain.SetAccuracy({std::min(1e-2, fine.reltol * o.coarse_factor), fine.external_step_rel_tol * o.coarse_factor,
                        std::max(fine.max_step_s, o.coarse_max_step_s)});
-  bool coarse = coarse_runs;
+  int coarse_left = coarse_runs ? o.coarse_blocks : 0;
+  bool coarse = coarse_left > 0;
   // Whatever happens, the chain leaves with its own accuracy.
   struct RestoreAccuracy {
     Chain& chain;
@@ -166,8 +167,8 @@ ReadingResult MeasureShooting(Chain& chain, const spice::Waveform& s1, const spi
     }
     if (coarse) {
       // A coarse block only places the slow modes for the first fine one.
-      coarse = false;
-      chain.SetAccuracy(fine);
+      coarse = --coarse_left > 0;
+      if (!coarse) chain.SetAccuracy(fine);
       set_slow_modes(next, block.tran);
       chain.SetInitialConditions(next);
       if (debug)
@@ -176,9 +177,11 @@ ReadingResult MeasureShooting(Chain& chain, const spice::Waveform& s1, const spi
       continue;
     }
     r.coupling_correction_v = correction;
-    // The correction is first order in e0 (the envelope follows a slow shift
-    // of its input); 5 % of it is taken as its own uncertainty.
-    r.error_estimate_v = 0.05 * std::fabs(correction) + residual;
+    // The correction is first order in e0 and assumes the envelope follows
+    // a slow shift of its input at once; measured against converged blocks
+    // it is right to within about half of itself, which is taken as its
+    // uncertainty.
+    r.error_estimate_v = 0.5 * std::fabs(correction) + residual;
     r.reading_v = r.block_env_mean_v - correction;
     r.cycle_means_v = CycleMeans(t, block.tran.at(out).real, o.freq_hz);
     if (debug)

@@ -54,11 +54,14 @@ struct ReadingOptions {
   // looser than the chain's (1: no coarse runs). The reading itself always
   // comes from a block at the chain's own accuracy.
   double coarse_factor = 10.0;
-  double coarse_max_step_s = 2e-3;  // tmax of the coarse runs (if above the chain's)
+  double coarse_max_step_s = 2e-3;
+  int coarse_blocks = 2;            // coarse blocks before the first fine one  // tmax of the coarse runs (if above the chain's)
   int block_cycles = 4;
   int average_cycles = 4;     // reading = mean over the last this many cycles
   int max_cycles = 60;        // total simulated cycles before giving up
-  double settle_tol_v = 1e-4;  // above the simulator's own block-to-block noise at reltol 1e-4
+  // kShooting: settled when the estimated remaining error is below this, V;
+  // kFixedPoint: when two successive blocks agree within it.
+  double settle_tol_v = 2e-5;
   std::string envelope_vector = "v(out_env)";
   std::string envelope_input = "out_bias";          // node the peak detector follows
   std::string envelope_hold_node = "xchain.xenv.h"; // its hold capacitor; empty: none

@@ -198,6 +198,7 @@ class Pipeline::Impl {
         .Add("reltol", s.reltol)
         .Add("step_rel_tol", s.step_rel_tol)
         .Add("tmax_s", s.tmax_s)
+        .Add("limiter_tau_s", s.limiter_tau_s)
         .Add("method", s.method)
         .Add("reading_method", s.reading_method)
         .Add("coarse_factor", s.coarse_factor)
@@ -426,13 +427,14 @@ class Pipeline::Impl {
 
   circuit::Chain& ChainFor(const scene::Scene& s) {
     const std::string id = s.bench_netlist + Fmt("|%.9g", s.reltol) + Fmt("|%.9g", s.step_rel_tol) +
-                           Fmt("|%.9g", s.tmax_s) + "|" + s.method;
+                           Fmt("|%.9g", s.tmax_s) + Fmt("|%.9g", s.limiter_tau_s) + "|" + s.method;
     if (!chain_ || chain_id_ != id) {
       circuit::Chain::Options o;
       o.bench_netlist = s.bench_netlist;
       o.reltol = s.reltol;
       o.external_step_rel_tol = s.step_rel_tol;
       o.max_step_s = s.tmax_s;
+      o.external_filter_tau_s = s.limiter_tau_s;
       if (s.method != "trap") o.extra_netlist_lines.push_back(".options method=" + s.method);
       chain_ = std::make_unique<circuit::Chain>(o);
       chain_id_ = id;

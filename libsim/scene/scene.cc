@@ -57,7 +57,8 @@ const std::map<std::string, std::string> kKeys = {
     {"sensors.mismatch.phase_deg", "number, degrees; -45..45; default 0"},
     {"circuit.bench_netlist", "string, path relative to the data dir; default \"netlists/chain_bench.cir\""},
     {"circuit.reltol", "number; 1e-8..1e-2; default 1e-4"},
-    {"circuit.step_rel_tol", "number; 1e-8..1e-1; default 2e-4"},
+    {"circuit.step_rel_tol", "number; 1e-8..1e-1; default 1e-4"},
+    {"circuit.limiter_tau_s", "number, s; 0 or 1e-5..1; default 0 (step limiter: 0 bounds each step's chord deviation; > 0 the chord error seen through a low-pass of this time constant)"},
     {"circuit.tmax_s", "number, s; 1e-7..0.01; default 5e-4 (ngspice's largest time step)"},
     {"circuit.reading_method", "string; \"shooting\" or \"fixed_point\"; default \"shooting\" (how the periodic steady state is found, libsim/circuit/reading.h)"},
     {"circuit.coarse_factor", "number; 1..1000; default 10 (shooting: the warm-up and first block run this much looser; 1: none)"},
@@ -66,7 +67,7 @@ const std::map<std::string, std::string> kKeys = {
     {"circuit.warm_start", "boolean; default true"},
     {"circuit.average_cycles", "integer; 2..64; default 4 (cycles per settling block; the reading is a block's mean)"},
     {"circuit.settle_max_cycles", "integer; 3..1000; default 60"},
-    {"circuit.settle_tol_v", "number, V; 1e-9..1; default 1e-4"},
+    {"circuit.settle_tol_v", "number, V; 1e-9..1; default 2e-5"},
     {"circuit.params", "table of name = number (SI): `alter` overrides, e.g. \"r.xchain.xdiff.r1\" = 10e3"},
     {"outputs.reading", "boolean; default true"},
     {"outputs.force_csv", "boolean; default false"},
@@ -312,8 +313,9 @@ Scene LoadScene(const std::string& path) {
   s.mismatch_phase_deg = r.Number("sensors.mismatch.phase_deg", 0, -45, 45);
   s.bench_netlist = r.String("circuit.bench_netlist", s.bench_netlist);
   s.reltol = r.Number("circuit.reltol", 1e-4, 1e-8, 1e-2);
-  s.step_rel_tol = r.Number("circuit.step_rel_tol", 2e-4, 1e-8, 1e-1);
+  s.step_rel_tol = r.Number("circuit.step_rel_tol", 1e-4, 1e-8, 1e-1);
   s.tmax_s = r.Number("circuit.tmax_s", 0.5e-3, 1e-7, 0.01);
+  s.limiter_tau_s = r.Number("circuit.limiter_tau_s", 0.0, 0.0, 1.0);
   s.method = r.String("circuit.method", "trap", {"trap", "gear"});
   s.reading_method = r.String("circuit.reading_method", "shooting", {"shooting", "fixed_point"});
   s.coarse_factor = r.Number("circuit.coarse_factor", 10.0, 1.0, 1000.0);
@@ -321,7 +323,7 @@ Scene LoadScene(const std::string& path) {
   s.warm_start = r.Bool("circuit.warm_start", true);
   s.average_cycles = int(r.Integer("circuit.average_cycles", 4, 2, 64));
   s.settle_max_cycles = int(r.Integer("circuit.settle_max_cycles", 60, 3, 1000));
-  s.settle_tol_v = r.Number("circuit.settle_tol_v", 1e-4, 1e-9, 1.0);
+  s.settle_tol_v = r.Number("circuit.settle_tol_v", 2e-5, 1e-9, 1.0);
   s.params = r.NumberTable("circuit.params");
   s.want_reading = r.Bool("outputs.reading", true);
   s.want_force_csv = r.Bool("outputs.force_csv", false);

@@ -62,8 +62,9 @@ struct Scene {
   // [circuit]
   std::string bench_netlist = "netlists/chain_bench.cir";
   double reltol = 1e-4;
-  double step_rel_tol = 2e-4;
+  double step_rel_tol = 1e-4;
   double tmax_s = 0.5e-3;                      // ngspice's largest time step, s
+  double limiter_tau_s = 0.0;                  // step limiter: 0 peak mode, > 0 filtered mode (s)
   std::string method = "trap";                 // ngspice integration method: "trap" or "gear"
   std::string reading_method = "shooting";     // periodic steady state: "shooting" or "fixed_point"
   double coarse_factor = 10.0;                 // shooting: looser accuracy of the warm-up and first block
@@ -71,7 +72,7 @@ struct Scene {
   bool warm_start = true;
   int average_cycles = 4;                      // cycles per block; the reading averages a block
   int settle_max_cycles = 60;                  // give up detecting settling after this many cycles
-  double settle_tol_v = 1e-4;                  // settled when successive blocks' readings differ less, V
+  double settle_tol_v = 2e-5;                  // settled when the reading's estimated remaining error is below this, V
   std::map<std::string, double> params;        // instance/model parameter overrides (alter)
 
   // [outputs]

@@ -550,6 +550,7 @@ class Engine::Impl {
     in_analysis_ = true;
     timed_out_ = false;
     sync_calls_ = 0;
+    for (auto& src : sources_) src.limiter.Restart(0.0);
     const bool ok = RawCommand(analysis_cmd);
     in_analysis_ = false;
     if (!ok) HandleFatal(analysis_cmd);
@@ -712,10 +713,14 @@ class Engine::Impl {
     }
     if (self->options_.external_step_rel_tol > 0.0) {
       double limit = *delta_s;
-      for (const auto& src : self->sources_) limit = std::min(limit, src.limiter.MaxStep(t_s, limit));
+      // location 0: a new step starts at t_s (the last accepted time). The
+      // filtered limiter books accepted steps, so it only acts there.
+      for (auto& src : self->sources_) {
+        if (src.limiter.filtered() && location != 0) continue;
+        limit = std::min(limit, src.limiter.Limit(t_s, limit));
+      }
       if (limit < *delta_s && limit > 0.0) *delta_s = limit;
     }
-    (void)location;
     return 0;
   }
 
@@ -802,7 +807,8 @@ void Engine::LoadCircuitFile(const std::string& path, const std::vector<std::str
 void Engine::SetExternalSource(const std::string& name, Waveform waveform) {
   ExternalSource src;
   src.name = Lower(name);
-  src.limiter = StepLimiter(std::move(waveform), impl_->options_.external_step_rel_tol);
+  src.limiter = StepLimiter(std::move(waveform), impl_->options_.external_step_rel_tol,
+                            impl_->options_.external_filter_tau_s);
   for (auto& s : impl_->sources_)
     if (s.name == src.name) {
       s = std::move(src);
@@ -812,6 +818,7 @@ void Engine::SetExternalSource(const std::string& name, Waveform waveform) {
 }
 
 void Engine::SetExternalStepRelTol(double rel_tol) { impl_->options_.external_step_rel_tol = rel_tol; }
+void Engine::SetExternalFilterTau(double tau_s) { impl_->options_.external_filter_tau_s = tau_s; }
 
 void Engine::ClearExternalSources() { impl_->sources_.clear(); }
 

@@ -132,6 +132,11 @@ class Engine {
     // time step, relative to each waveform's peak-to-peak range. Smaller
     // is more accurate and slower. 0 disables the limiter.
     double external_step_rel_tol = 2e-4;
+    // 0: the limiter bounds the chord deviation of every step (peak mode).
+    // > 0: it bounds the chord error as seen through a first-order low-pass
+    // of this time constant, s (filtered mode, spice/step_limiter.h): right
+    // when every path from the source passes such a filter first.
+    double external_filter_tau_s = 0.0;
     // Wall-clock limit of one analysis, seconds; exceeded -> kTimeout.
     double max_wall_s = 300.0;
     // Echo every ngspice output line to standard error (debugging).
@@ -158,6 +163,7 @@ class Engine {
   void SetExternalSource(const std::string& name, Waveform waveform);
   // Changes Options::external_step_rel_tol for the sources set from now on.
   void SetExternalStepRelTol(double rel_tol);
+  void SetExternalFilterTau(double tau_s);  // Options::external_filter_tau_s, likewise
   void ClearExternalSources();
 
   // Changes without re-parsing. Values in SI units.

@@ -10,7 +10,8 @@ namespace {
 constexpr double kReachedFraction = 1e-7;  // of a sample spacing
 }
 
-StepLimiter::StepLimiter(Waveform waveform, double rel_tol) : waveform_(std::move(waveform)) {
+StepLimiter::StepLimiter(Waveform waveform, double rel_tol, double filter_tau_s)
+    : waveform_(std::move(waveform)), filter_tau_s_(filter_tau_s > 0.0 ? filter_tau_s : 0.0) {
   const auto& v = waveform_.values;
   const std::size_t n = v.size();
   const double h = waveform_.dt_s;
@@ -30,6 +31,67 @@ StepLimiter::StepLimiter(Waveform waveform, double rel_tol) : waveform_(std::mov
     range = *mx - *mn;
   }
   tolerance_ = rel_tol * (range > 0.0 ? range : 1.0);
+  if (filtered() && n >= 2 && h > 0.0) {
+    prefix_.assign(n, 0.0);
+    for (std::size_t i = 1; i < n; ++i) prefix_[i] = prefix_[i - 1] + 0.5 * (v[i - 1] + v[i]) * h;
+  }
+  Restart(waveform_.t0_s < 0.0 ? 0.0 : waveform_.t0_s);
+}
+
+double StepLimiter::Integral(double t_s) const {
+  const auto& v = waveform_.values;
+  const double h = waveform_.dt_s;
+  if (prefix_.empty()) return 0.0;
+  const double x = (t_s - waveform_.t0_s) / h;
+  if (x <= 0.0) return (t_s - waveform_.t0_s) * v.front();
+  const std::size_t last = v.size() - 1;
+  if (x >= double(last)) return prefix_[last] + (t_s - waveform_.end_s()) * v.back();
+  const std::size_t i = std::size_t(x);
+  const double ti = waveform_.t0_s + double(i) * h;
+  return prefix_[i] + 0.5 * (v[i] + waveform_.At(t_s)) * (t_s - ti);
+}
+
+double StepLimiter::ChordErrorArea(double t_s, double d_s) const {
+  return Integral(t_s + d_s) - Integral(t_s) - 0.5 * (waveform_.At(t_s) + waveform_.At(t_s + d_s)) * d_s;
+}
+
+void StepLimiter::Restart(double t_s) {
+  area_ = 0.0;
+  t_last_ = t_s;
+}
+
+void StepLimiter::AcceptedTo(double t_s) {
+  if (!filtered()) return;
+  if (t_s < t_last_) {  // a new transient
+    Restart(t_s);
+    return;
+  }
+  if (t_s == t_last_) return;
+  const double d = t_s - t_last_;
+  area_ = area_ * std::exp(-d / filter_tau_s_) + ChordErrorArea(t_last_, d);
+  t_last_ = t_s;
+}
+
+double StepLimiter::Limit(double t_s, double proposed_s) {
+  if (!filtered()) return MaxStep(t_s, proposed_s);
+  AcceptedTo(t_s);
+  const std::size_t n = waveform_.values.size();
+  const double h = waveform_.dt_s;
+  if (n < 2 || !(h > 0.0) || !(proposed_s > 0.0)) return proposed_s;
+  const double budget = tolerance_ * filter_tau_s_;
+  auto fits = [&](double d) {
+    return std::fabs(area_ * std::exp(-d / filter_tau_s_) + ChordErrorArea(t_s, d)) <= budget;
+  };
+  if (fits(proposed_s)) return proposed_s;
+  // The longest sample-landing step that fits; the next sample always does
+  // (no chord error up to it).
+  double best = 0.0;
+  for (std::size_t j = FirstSampleAfter(t_s); j < n; ++j) {
+    const double dist = waveform_.t0_s + double(j) * h - t_s;
+    if (dist >= proposed_s) break;
+    if (best == 0.0 || fits(dist)) best = dist;
+  }
+  return best > 0.0 ? best : proposed_s;
 }
 
 std::size_t StepLimiter::FirstSampleAfter(double t_s) const {
