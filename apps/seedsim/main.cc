@@ -26,6 +26,7 @@ int main(int argc, char** argv) {
   AddForceCommand(app);
   AddRunCommand(app);
   AddCalibrateCommand(app);
+  AddBenchCommand(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

@@ -1,5 +1,6 @@
-# Analysis: spectra (FFTW) and resampling of simulated waveforms.
-add_library(seedsim_analysis spectrum.cc)
+# Analysis: spectra (FFTW), resampling of simulated waveforms, Pareto fronts.
+add_library(seedsim_analysis spectrum.cc pareto.cc)
 target_include_directories(seedsim_analysis PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/..)
 target_link_libraries(seedsim_analysis PRIVATE PkgConfig::FFTW3)
 seedsim_test(spectrum_test SOURCES spectrum_test.cc LIBS seedsim_analysis LABELS analysis)
+seedsim_test(pareto_test SOURCES pareto_test.cc LIBS seedsim_analysis LABELS analysis)

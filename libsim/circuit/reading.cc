@@ -133,6 +133,8 @@ ReadingResult MeasureShooting(Chain& chain, const spice::Waveform& s1, const spi
     set_slow_modes(state, warm.tran);  // the tail taken as periodic: a first estimate
     chain.SetInitialConditions(state);
   }
+  int fine_cycles = 0;
+  const int warm_and_coarse = (o.warm_start ? std::min(o.warm_cycles, o.block_cycles) : 0) + coarse_left * o.block_cycles;
   while (true) {
     Chain::Result block = chain.Run(s1, s2, block_s, o.average_cycles * period, save);
     account(block, o.block_cycles);
@@ -177,6 +179,7 @@ ReadingResult MeasureShooting(Chain& chain, const spice::Waveform& s1, const spi
       continue;
     }
     r.coupling_correction_v = correction;
+    fine_cycles += o.block_cycles;
     // The correction is first order in e0 and assumes the envelope follows
     // a slow shift of its input at once; measured against converged blocks
     // it is right to within about half of itself, which is taken as its
@@ -200,7 +203,9 @@ ReadingResult MeasureShooting(Chain& chain, const spice::Waveform& s1, const spi
       r.settled = true;
       break;
     }
-    if (r.cycles_simulated + o.block_cycles > o.max_cycles) break;
+    // The cap counts fine blocks only: the warm-up and coarse blocks are
+    // a fixed overhead, whatever the block length.
+    if (fine_cycles + o.block_cycles > std::max(o.max_cycles - warm_and_coarse, 2 * o.block_cycles)) break;
     set_slow_modes(next, r.last_tran);
     chain.SetInitialConditions(next);
   }

@@ -312,6 +312,8 @@ class Pipeline::Impl {
       }
       p.settled = b.scalars.at("settled") != 0.0;
       p.cycles_simulated = int(b.scalars.at("cycles_simulated"));
+      p.time_points = b.scalars.count("time_points") ? long(b.scalars.at("time_points")) : 0;
+      p.reading_error_estimate_v = b.scalars.count("error_estimate_v") ? b.scalars.at("error_estimate_v") : 0.0;
     } else {
       p.stages.push_back({"circuit", "skipped", 0.0, circuit_key});
     }
@@ -473,6 +475,7 @@ class Pipeline::Impl {
     b.scalars["cycles_simulated"] = rr.cycles_simulated;
     b.scalars["time_points"] = double(rr.time_points);
     b.scalars["circuit_wall_s"] = rr.wall_s;
+    b.scalars["error_estimate_v"] = rr.error_estimate_v;
     const auto& time = rr.last_tran.at("time").real;
     if (!s.node_waveforms.empty()) {
       b.arrays["time"] = time;

@@ -29,6 +29,8 @@ struct PointResult {
   double reading_v = 0.0;
   bool settled = false;
   int cycles_simulated = 0;
+  long time_points = 0;           // ngspice time points the reading took (all its runs)
+  double reading_error_estimate_v = 0.0;  // the reading's own estimate of its remaining error, V
   double weight_n = 0.0;          // seeds carried by sensor 1, N
   double mean_force_n = 0.0;      // mean seed force on sensor 1 over whole cycles, N
   int seed_count = 0;             // seeds in the DEM / reduced-model patch
