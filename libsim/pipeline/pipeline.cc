@@ -134,6 +134,27 @@ class Pipeline::Impl {
     return result;
   }
 
+ Pipeline::ChainInputs ChainInputsFor(const scene::Scene& s, double sma) {
+    const dem::ForceRequest req = ForceRequestFor(s, sma);
+    const std::string model = s.force_model == "cached" ? "reduced" : s.force_model;
+    const std::string key = dem::ForceCache::KeyFor(req, model, ForceModelId(model));
+    const dem::ForceWaveform force =
+        sma == 0.0 ? EmptyTray(req) : force_cache_.GetOrCompute(key, [&] {
+          return model == "full" ? dem::RunFullDem(req) : dem::RunReducedModel(req, Reduced());
+        });
+    const double area_scale = (s.sensor_area_cm2 * 1e-4) / (s.patch_mm * s.patch_mm * 1e-6);
+    spice::Waveform seed_force;
+    seed_force.dt_s = 1.0 / force.sample_hz;
+    seed_force.t0_s = force.t_s.empty() ? 0.0 : force.t_s.front();
+    for (double f : force.force_n) seed_force.values.push_back(f * area_scale);
+    const sensors::Vibration vib{s.freq_hz, s.amp_mm * 1e-3 * s.direction[2]};
+    const sensors::SensorSignals sig = sensors::SimulateSensors(seed_force, vib, SensorOptions(s));
+    Pipeline::ChainInputs in{sig.sensor1_v, sig.sensor2_v, force.weight_n * area_scale};
+    for (double& v : in.sensor1_v.values) v -= kBenchSensorBiasV;
+    for (double& v : in.sensor2_v.values) v -= kBenchSensorBiasV;
+    return in;
+  }
+
  private:
   // Problems a scene can only show at run time (missing files) are reported
   // like parse errors: file, key, and what is wrong.
@@ -563,5 +584,8 @@ class Pipeline::Impl {
 Pipeline::Pipeline(Options options) : impl_(std::make_unique<Impl>(std::move(options))) {}
 Pipeline::~Pipeline() = default;
 RunResult Pipeline::Run(const scene::Scene& scene) { return impl_->Run(scene); }
+Pipeline::ChainInputs Pipeline::ChainInputsFor(const scene::Scene& scene, double sma_g_cm2) {
+  return impl_->ChainInputsFor(scene, sma_g_cm2);
+}
 
 }  // namespace seedsim::pipeline

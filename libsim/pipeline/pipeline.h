@@ -66,6 +66,16 @@ class Pipeline {
 
   RunResult Run(const scene::Scene& scene);
 
+  // What a reading of `scene` at κ = sma_g_cm2 feeds the chain: the two
+  // sensors' force-proportional voltages (the bench adds the sensors' bias),
+  // V, from the scene's force model (through the force cache) and sensors.
+  // For checks of the circuit stage against other simulators.
+  struct ChainInputs {
+    spice::Waveform sensor1_v, sensor2_v;
+    double weight_n = 0.0;  // seeds carried by sensor 1
+  };
+  ChainInputs ChainInputsFor(const scene::Scene& scene, double sma_g_cm2);
+
  private:
   class Impl;
   std::unique_ptr<Impl> impl_;
