@@ -2,3 +2,7 @@
 add_executable(engine_bench engine_bench.cc)
 target_link_libraries(engine_bench PRIVATE seedsim_spice seedsim_circuit)
 include(${CMAKE_CURRENT_SOURCE_DIR}/dem.cmake)
+# Google Benchmark micro-benchmarks of the hot loops (limiter, shooting, DEM
+# contact kernel, reduced model).
+add_executable(micro_bench micro_bench.cc)
+target_link_libraries(micro_bench PRIVATE seedsim_spice seedsim_circuit seedsim_dem benchmark::benchmark)
