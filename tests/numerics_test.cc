@@ -158,37 +158,36 @@ std::vector<double> ReferenceMeans() {
   return ref;
 }
 
-TEST(Numerics, ChainAgreesWithTheNgspiceProgramAtDefaultSettings) {
+// One test: the reference run takes most of a minute.
+TEST(Numerics, ChainAgreesWithTheNgspiceProgramAndConvergesBelowFiveMicrovolts) {
   const std::vector<double> ref = ReferenceMeans();
   for (double m : ref) ASSERT_TRUE(std::isfinite(m)) << "reference run failed";
+  // At the default settings: 20 µV on every probe (the reading follows the
+  // envelope).
   const circuit::Chain::Options d;
   const std::vector<double> ours = OurMeans(d.external_step_rel_tol, d.reltol, d.max_step_s);
   for (int k = 0; k < 4; ++k) {
     std::fprintf(stderr, "%-12s reference %.7f ours %.7f (%+.2e V)\n", kProbes[k], ref[std::size_t(k)],
                  ours[std::size_t(k)], ours[std::size_t(k)] - ref[std::size_t(k)]);
-    // The reading follows the envelope: 20 µV there, and no stage off by more.
     EXPECT_NEAR(ours[std::size_t(k)], ref[std::size_t(k)], 20e-6) << kProbes[k];
   }
-}
-
-TEST(Numerics, ErrorFallsWithTheTolerancesBelowFiveMicrovolts) {
-  const std::vector<double> ref = ReferenceMeans();
+  // Tightening: the error falls, with no floor above 5 µV.
   struct Step {
     double step_rel_tol, reltol, tmax_s;
   };
   const Step ladder[] = {{1e-3, 1e-3, 0.5e-3}, {1e-4, 1e-4, 0.5e-3}, {1e-5, 1e-5, 0.2e-3}, {1e-6, 1e-7, 0.1e-3}};
   double previous = 1e9;
   for (const Step& st : ladder) {
-    const std::vector<double> ours = OurMeans(st.step_rel_tol, st.reltol, st.tmax_s);
+    const std::vector<double> m = OurMeans(st.step_rel_tol, st.reltol, st.tmax_s);
     double worst = 0.0;
     std::fprintf(stderr, "step_rel_tol %g reltol %g tmax %g:", st.step_rel_tol, st.reltol, st.tmax_s);
     for (int k = 0; k < 4; ++k) {
-      worst = std::max(worst, std::fabs(ours[std::size_t(k)] - ref[std::size_t(k)]));
-      std::fprintf(stderr, " %+.2e", ours[std::size_t(k)] - ref[std::size_t(k)]);
+      worst = std::max(worst, std::fabs(m[std::size_t(k)] - ref[std::size_t(k)]));
+      std::fprintf(stderr, " %+.2e", m[std::size_t(k)] - ref[std::size_t(k)]);
     }
     std::fprintf(stderr, " V; worst %.2e V\n", worst);
-    // Falling, until it reaches the 1 µV level where the reference's own
-    // error and the probes' averaging take over.
+    // Falling, until the 1 µV level where the reference's own error (about
+    // 0.5 µV) takes over.
     if (previous > 2e-6) {
       EXPECT_LT(worst, previous);
     }
