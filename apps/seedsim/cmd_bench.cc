@@ -71,7 +71,7 @@ std::vector<Knob> Knobs() {
                false, true});
   for (double v : {1e-3, 3e-4, 3e-5, 1e-5}) num("circuit.step_rel_tol", v, &S::step_rel_tol);
   for (double v : {1e-3, 1e-5}) num("circuit.reltol", v, &S::reltol);
-  for (double v : {2.5e-4, 1e-3, 2e-3}) num("circuit.tmax_s", v, &S::tmax_s);
+  for (double v : {1.25e-4, 5e-4, 1e-3}) num("circuit.tmax_s", v, &S::tmax_s);
   k.push_back({"circuit.method", "gear", [](S& s) { s.method = "gear"; }});
   num("circuit.limiter_tau_s", 4e-3, &S::limiter_tau_s);
   k.push_back({"circuit.limiter_tau_s+step_rel_tol", "4e-3, 2e-5", [](S& s) {

@@ -30,7 +30,9 @@ class Chain {
     // difference amplifier's pole, 1/(2π·40 Hz) = 4 ms, filters everything
     // the sensors feed in; spice/step_limiter.h).
     double external_filter_tau_s = 0.0;
-    double max_step_s = 0.5e-3;  // ngspice tmax: the held crest is resolved to < 0.1 mV (netlists/README.md)
+    // ngspice tmax. 0.25 ms: without sensor noise (which makes the limiter
+    // take short steps anyway) 0.5 ms left readings 40 µV off (seedsim bench).
+    double max_step_s = 0.25e-3;
     std::vector<std::string> extra_netlist_lines;  // e.g. ".options method=gear"
   };
 

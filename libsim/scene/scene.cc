@@ -59,7 +59,7 @@ const std::map<std::string, std::string> kKeys = {
     {"circuit.reltol", "number; 1e-8..1e-2; default 1e-4"},
     {"circuit.step_rel_tol", "number; 1e-8..1e-1; default 1e-4"},
     {"circuit.limiter_tau_s", "number, s; 0 or 1e-5..1; default 0 (step limiter: 0 bounds each step's chord deviation; > 0 the chord error seen through a low-pass of this time constant)"},
-    {"circuit.tmax_s", "number, s; 1e-7..0.01; default 5e-4 (ngspice's largest time step)"},
+    {"circuit.tmax_s", "number, s; 1e-7..0.01; default 2.5e-4 (ngspice's largest time step)"},
     {"circuit.reading_method", "string; \"shooting\" or \"fixed_point\"; default \"shooting\" (how the periodic steady state is found, libsim/circuit/reading.h)"},
     {"circuit.coarse_factor", "number; 1..1000; default 10 (shooting: the warm-up and first block run this much looser; 1: none)"},
     {"circuit.warm_cycles", "integer; 1..64; default 2 (cycles of the warm-up)"},
@@ -314,7 +314,7 @@ Scene LoadScene(const std::string& path) {
   s.bench_netlist = r.String("circuit.bench_netlist", s.bench_netlist);
   s.reltol = r.Number("circuit.reltol", 1e-4, 1e-8, 1e-2);
   s.step_rel_tol = r.Number("circuit.step_rel_tol", 1e-4, 1e-8, 1e-1);
-  s.tmax_s = r.Number("circuit.tmax_s", 0.5e-3, 1e-7, 0.01);
+  s.tmax_s = r.Number("circuit.tmax_s", 0.25e-3, 1e-7, 0.01);
   s.limiter_tau_s = r.Number("circuit.limiter_tau_s", 0.0, 0.0, 1.0);
   s.method = r.String("circuit.method", "trap", {"trap", "gear"});
   s.reading_method = r.String("circuit.reading_method", "shooting", {"shooting", "fixed_point"});

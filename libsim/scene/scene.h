@@ -63,7 +63,7 @@ struct Scene {
   std::string bench_netlist = "netlists/chain_bench.cir";
   double reltol = 1e-4;
   double step_rel_tol = 1e-4;
-  double tmax_s = 0.5e-3;                      // ngspice's largest time step, s
+  double tmax_s = 0.25e-3;                     // ngspice's largest time step, s
   double limiter_tau_s = 0.0;                  // step limiter: 0 peak mode, > 0 filtered mode (s)
   std::string method = "trap";                 // ngspice integration method: "trap" or "gear"
   std::string reading_method = "shooting";     // periodic steady state: "shooting" or "fixed_point"
