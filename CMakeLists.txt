@@ -53,8 +53,12 @@ seedsim_require(GTest_FOUND "GoogleTest" "libgtest-dev")
 find_package(benchmark CONFIG QUIET)
 seedsim_require(benchmark_FOUND "Google Benchmark" "libbenchmark-dev")
 
-# Where the program finds netlists/ and models/ unless SEEDSIM_DATA_DIR says otherwise.
+# Where the program finds netlists/ and models/ unless SEEDSIM_DATA_DIR says
+# otherwise (libsim/circuit/data_dir.h: the environment, then the install's
+# share/seedsim, then this source tree).
 set(SEEDSIM_DATA_DIR "${CMAKE_CURRENT_SOURCE_DIR}")
+include(GNUInstallDirs)
+include(cmake/seedsim_install.cmake)
 
 enable_testing()
 include(GoogleTest)
@@ -72,3 +76,4 @@ add_subdirectory(libsim)
 add_subdirectory(apps)
 add_subdirectory(tests)
 add_subdirectory(bench)
+seedsim_finish_install()

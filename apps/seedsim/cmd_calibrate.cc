@@ -16,6 +16,7 @@
 #include "scene/scene.h"
 #include "seedsim/commands.h"
 #include "seedsim/exit_codes.h"
+#include "seedsim/output.h"
 
 namespace seedsim::app {
 namespace {
@@ -120,6 +121,7 @@ void RunMeasure(const MeasureArgs& a) {
     nlohmann::json j = {{"reading_v", p.reading_v}, {"sma_estimate_g_cm2", estimate}, {"sma_true_g_cm2", a.sma},
                         {"error_pct", error_pct}, {"calibration_model", model}, {"in_calibrated_range", notes.empty()},
                         {"notes", notes}, {"seed", a.seed}, {"settled", p.settled}};
+    AddVersionKeys(j);
     std::printf("%s\n", j.dump().c_str());
   }
 }

@@ -14,6 +14,8 @@
 
 #include <nlohmann/json.hpp>
 
+#include "seedsim/output.h"
+
 #include "circuit/chain.h"
 #include "circuit/test_signals.h"
 #include "pipeline/pipeline.h"
@@ -86,6 +88,7 @@ void RunChain(const ChainArgs& a) {
   nlohmann::json summary = {{"freq_hz", a.freq_hz},       {"amp_mm", a.amp_mm},
                             {"duration_s", a.duration_s}, {"average_s", average_s},
                             {"points", points},           {"wall_s", wall}};
+  AddVersionKeys(summary);
   if (!a.out_dir.empty()) {
     std::ostringstream md;
     md << "# seedsim chain report\n\n"

@@ -14,6 +14,7 @@
 #include "dem/force_model.h"
 #include "dem/reduced_model.h"
 #include "exit_codes.h"
+#include "output.h"
 
 namespace seedsim::app {
 
@@ -166,6 +167,7 @@ void Run(const ForceArgs& a, CLI::App* cmd) {
       j["balance_factor"] = w.balance_factor;
     }
     j["out"] = a.out;
+    AddVersionKeys(j);
     std::cout << j.dump() << std::endl;
   }
   SetExitCode(kOk);

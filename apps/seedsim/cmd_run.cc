@@ -11,6 +11,7 @@
 #include "scene/scene.h"
 #include "seedsim/commands.h"
 #include "seedsim/exit_codes.h"
+#include "seedsim/output.h"
 
 namespace seedsim::app {
 namespace {
@@ -56,6 +57,7 @@ nlohmann::json Summary(const scene::Scene& s, const pipeline::RunResult& r) {
                       {"stages_reused", reused},  {"stages_skipped", skipped}, {"wall_s", r.wall_s},
                       {"stage_wall_s", r.stage_wall_s}, {"points", points}};
   if (!readings.empty()) j["reading_v"] = many ? readings : readings[0];
+  AddVersionKeys(j);
   return j;
 }
 

@@ -7,7 +7,10 @@
 
 #include "seedsim/commands.h"
 #include "seedsim/exit_codes.h"
+#include "seedsim/output.h"
+#include "seedsim/version.h"
 #include "spice/engine.h"
+#include "spice/ngspice_version.h"
 
 namespace seedsim::app {
 namespace {
@@ -21,7 +24,13 @@ int main(int argc, char** argv) {
   using namespace seedsim::app;
   CLI::App app{"seedsim: design and verification of a seed-mass monitor's analog chain"};
   app.require_subcommand(1);
-  app.set_version_flag("--version", "seedsim 0.1.0");
+  app.set_version_flag("--version", [] {
+    return std::string("seedsim ") + seedsim::kVersion + " (ngspice " + seedsim::spice::NgspiceVersion() + ")";
+  });
+  // Global flags, accepted before or after the subcommand.
+  bool quiet = false;
+  app.add_flag("--quiet,-q", quiet, "no progress output on standard error")->each([](const std::string&) { SetQuiet(true); });
+  app.fallthrough();
   AddChainCommand(app);
   AddForceCommand(app);
   AddRunCommand(app);

@@ -1,5 +1,5 @@
 # Analysis: spectra (FFTW) and resampling of simulated waveforms.
 add_library(seedsim_analysis spectrum.cc)
-target_include_directories(seedsim_analysis PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/..)
+seedsim_component(seedsim_analysis)
 target_link_libraries(seedsim_analysis PRIVATE PkgConfig::FFTW3)
 seedsim_test(spectrum_test SOURCES spectrum_test.cc LIBS seedsim_analysis LABELS analysis)

@@ -1,6 +1,13 @@
 # The circuit layer: the five-stage chain (netlists/) run through the engine.
-add_library(seedsim_circuit chain.cc reading.cc test_signals.cc data_dir.cc)
-target_include_directories(seedsim_circuit PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/..)
-target_compile_definitions(seedsim_circuit PRIVATE SEEDSIM_DEFAULT_DATA_DIR="${SEEDSIM_DATA_DIR}")
-target_link_libraries(seedsim_circuit PUBLIC seedsim_spice)
+# Where the data files are (data_dir.h): its own small library, shared with dem/.
+add_library(seedsim_datadir data_dir.cc)
+seedsim_component(seedsim_datadir)
+target_compile_definitions(seedsim_datadir PRIVATE SEEDSIM_DEFAULT_DATA_DIR="${SEEDSIM_DATA_DIR}"
+                           SEEDSIM_INSTALLED_DATA_DIR="${CMAKE_INSTALL_FULL_DATADIR}/seedsim"
+                           SEEDSIM_INSTALL_DATA_SUBDIR="${CMAKE_INSTALL_DATADIR}/seedsim")
+seedsim_test(data_dir_test SOURCES data_dir_test.cc LIBS seedsim_datadir LABELS circuit)
+
+add_library(seedsim_circuit chain.cc reading.cc test_signals.cc)
+seedsim_component(seedsim_circuit)
+target_link_libraries(seedsim_circuit PUBLIC seedsim_spice seedsim_datadir)
 seedsim_test(chain_test SOURCES chain_test.cc LIBS seedsim_circuit LABELS circuit)

@@ -1,9 +1,8 @@
 # seedsim_dem: full multi-sphere DEM, reduced-order model, force cache.
 add_library(seedsim_dem STATIC
   clump.cc contact.cc dem_world.cc force_recorder.cc full_model.cc waveform.cc reduced_model.cc force_cache.cc)
-target_include_directories(seedsim_dem PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/..)
-target_link_libraries(seedsim_dem PUBLIC Threads::Threads PRIVATE nlohmann_json::nlohmann_json)
-target_compile_definitions(seedsim_dem PRIVATE SEEDSIM_DATA_DIR_DEFAULT="${SEEDSIM_DATA_DIR}")
+seedsim_component(seedsim_dem)
+target_link_libraries(seedsim_dem PUBLIC Threads::Threads seedsim_datadir seedsim_progress PRIVATE nlohmann_json::nlohmann_json)
 
 seedsim_test(dem_physics_test SOURCES contact_test.cc clump_test.cc LIBS seedsim_dem LABELS dem)
 seedsim_test(dem_bed_test SOURCES bed_test.cc LIBS seedsim_dem LABELS dem)

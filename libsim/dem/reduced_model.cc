@@ -9,13 +9,10 @@
 #include <sstream>
 #include <stdexcept>
 
+#include "circuit/data_dir.h"
 #include "clump.h"
 #include "materials.h"
 #include "rng.h"
-
-#ifndef SEEDSIM_DATA_DIR_DEFAULT
-#define SEEDSIM_DATA_DIR_DEFAULT "."
-#endif
 
 namespace seedsim::dem {
 
@@ -279,11 +276,7 @@ ForceWaveform RunReducedModel(const ForceRequest& req, const ReducedParams& p) {
   return w;
 }
 
-std::string DefaultReducedParamsPath() {
-  const char* env = std::getenv("SEEDSIM_DATA_DIR");
-  const std::string dir = env && *env ? env : SEEDSIM_DATA_DIR_DEFAULT;
-  return dir + "/models/reduced/params.json";
-}
+std::string DefaultReducedParamsPath() { return circuit::DataPath("models/reduced/params.json"); }
 
 ReducedParams LoadReducedParams(const std::string& path) {
   std::ifstream in(path);

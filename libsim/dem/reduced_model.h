@@ -60,7 +60,8 @@ struct ReducedParams {
   ReducedShape Shape(int seed_type, double gamma, double kappa_g_cm2) const;
 };
 
-// models/reduced/params.json under $SEEDSIM_DATA_DIR (or the source tree).
+// models/reduced/params.json in the data folder (circuit/data_dir.h: $SEEDSIM_DATA_DIR,
+// the install's share/seedsim, or the source tree).
 std::string DefaultReducedParamsPath();
 ReducedParams LoadReducedParams(const std::string& path);
 void SaveReducedParams(const ReducedParams& p, const std::string& path);

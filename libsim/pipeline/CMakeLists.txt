@@ -1,7 +1,7 @@
 # The pipeline: scene -> force -> sensors -> circuit -> measurement -> outputs,
 # with content-hash caches.
 add_library(seedsim_pipeline pipeline.cc content_cache.cc)
-target_include_directories(seedsim_pipeline PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/..)
+seedsim_component(seedsim_pipeline)
 target_link_libraries(seedsim_pipeline PUBLIC seedsim_scene seedsim_circuit seedsim_sensors seedsim_dem
                       PRIVATE seedsim_analysis)
 seedsim_test(pipeline_test SOURCES pipeline_test.cc LIBS seedsim_pipeline LABELS pipeline)

@@ -1,9 +1,10 @@
 # The ngspice engine: libngspice loaded with dlopen, behind spice/engine.h.
-add_library(seedsim_spice engine.cc)
-target_include_directories(seedsim_spice PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/..)
+add_library(seedsim_spice engine.cc ngspice_version.cc)
+seedsim_component(seedsim_spice)
 # sharedspice.h stays private to engine.cc.
 target_include_directories(seedsim_spice PRIVATE ${NGSPICE_INCLUDE_DIR})
 target_compile_definitions(seedsim_spice PRIVATE SEEDSIM_NGSPICE_SHARED_OBJECT="${NGSPICE_SHARED_OBJECT}")
 target_link_libraries(seedsim_spice PUBLIC ${CMAKE_DL_LIBS} Threads::Threads)
 
 seedsim_test(engine_test SOURCES engine_test.cc LIBS seedsim_spice LABELS circuit)
+seedsim_test(ngspice_version_test SOURCES ngspice_version_test.cc LIBS seedsim_spice LABELS circuit)
