@@ -1,2 +1,9 @@
 # Tests of the netlists in netlists/ against circuit theory, on the real libngspice.
 seedsim_test(stages_test SOURCES stages_test.cc LIBS seedsim_spice LABELS circuit)
+
+# Install into a temporary prefix and build examples/consumer with find_package(seedsim).
+add_test(NAME install_consumer
+         COMMAND ${CMAKE_COMMAND} -DBUILD_DIR=${CMAKE_BINARY_DIR} -DSOURCE_DIR=${CMAKE_SOURCE_DIR}
+                 -DWORK_DIR=${CMAKE_BINARY_DIR}/install_test -DVERSION=${PROJECT_VERSION}
+                 -P ${CMAKE_CURRENT_SOURCE_DIR}/install_test.cmake)
+set_tests_properties(install_consumer PROPERTIES LABELS install TIMEOUT 900)
