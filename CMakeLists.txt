@@ -8,7 +8,9 @@ set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
 if(NOT CMAKE_BUILD_TYPE)
   set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
 endif()
-add_compile_options(-Wall -Wextra -Wno-unused-parameter)
+# Options structs are filled with designated initializers; GCC 12 warns about
+# every member left at its default there, so that warning is off.
+add_compile_options(-Wall -Wextra -Wno-unused-parameter -Wno-missing-field-initializers)
 
 # ---------------------------------------------------------------------------
 # Dependencies: all from Debian 12 packages, installed by .ci/setup.

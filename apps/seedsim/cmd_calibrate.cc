@@ -43,7 +43,7 @@ void RunCalibrate(const CalibrateArgs& a) {
   calibration::CalibrateOptions o;
   o.jobs = a.jobs > 0 ? a.jobs : int(std::max(1u, std::thread::hardware_concurrency()));
   o.cache_dir = a.cache_dir;
-  o.progress = ::isatty(2);
+  o.on_progress = CliProgress();
   std::fprintf(stderr, "seedsim calibrate: %s, %d workers\n", a.scene_path.c_str(), o.jobs);
   calibration::CalibrationResult r;
   try {
@@ -98,7 +98,10 @@ void RunMeasure(const MeasureArgs& a) {
     throw InputError(e.what());
   }
   const calibration::Reading wanted{a.seed_type, a.freq_hz, a.amp_mm, a.sma, 0, false, a.seed, a.seed + 1000003};
-  pipeline::Pipeline pipe({"", a.cache_dir, false});
+  pipeline::Pipeline::Options po;
+  po.out_dir = "";
+  po.cache_dir = a.cache_dir;
+  pipeline::Pipeline pipe(po);
   const pipeline::PointResult p = pipe.Run(calibration::ReadingScene(s, wanted)).points.at(0);
   std::string model;
   std::vector<std::string> notes;

@@ -102,7 +102,7 @@ void Run(const ForceArgs& a, CLI::App* cmd) {
   auto compute = [&]() -> dem::ForceWaveform {
     std::cerr << "seedsim force: running the " << a.model << " model (" << dem::SeedCount(r.seed_type, r.sma_g_cm2, r.patch_m)
               << " seeds)\n";
-    return a.model == "full" ? dem::RunFullDem(r) : dem::RunReducedModel(r, params);
+    return a.model == "full" ? dem::RunFullDem(r, CliProgress()) : dem::RunReducedModel(r, params);
   };
   dem::ForceWaveform w;
   bool hit = false;

@@ -71,7 +71,7 @@ void RunScene(const RunArgs& a) {
   pipeline::Pipeline::Options o;
   o.out_dir = a.out_dir;
   o.cache_dir = a.no_cache ? "" : a.cache_dir;
-  o.progress = ::isatty(2);
+  o.on_progress = CliProgress();
   pipeline::RunResult r;
   try {
     r = pipeline::Pipeline(o).Run(s);

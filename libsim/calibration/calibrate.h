@@ -13,6 +13,7 @@
 #include <vector>
 
 #include "calibration/fit.h"
+#include "progress/progress.h"
 #include "scene/scene.h"
 
 namespace seedsim::calibration {
@@ -82,7 +83,9 @@ struct CalibrationResult {
 struct CalibrateOptions {
   int jobs = 2;                    // worker threads
   std::string cache_dir = ".seedsim-cache";
-  bool progress = false;
+  // Progress of the sweep ("calibrate", one unit per reading), called from the
+  // worker threads (never concurrently). Empty: no progress.
+  progress::Callback on_progress;
 };
 
 CalibrationResult Calibrate(const CalibrationPlan& plan, const CalibrateOptions& options);

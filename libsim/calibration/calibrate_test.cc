@@ -39,15 +39,45 @@ TEST(Calibrate, SameNumbersWhateverTheWorkerCount) {
   plan.fit_repeats = 1;
   plan.offgrid_freqs_hz = {10.5};
   plan.offgrid_amps_mm = {3.5};
-  CalibrateOptions one{1, (Fresh("w1") / "cache").string(), false};
-  CalibrateOptions two{2, (Fresh("w2") / "cache").string(), false};
+  CalibrateOptions one;
+  one.jobs = 1;
+  one.cache_dir = (Fresh("w1") / "cache").string();
+  CalibrateOptions two;
+  two.jobs = 2;
+  two.cache_dir = (Fresh("w2") / "cache").string();
+  std::vector<progress::Update> updates;
+  two.on_progress = [&](const progress::Update& u) { updates.push_back(u); };
   const CalibrationResult a = Calibrate(plan, one), b = Calibrate(plan, two);
   ASSERT_EQ(a.readings.size(), b.readings.size());
+  // Progress: from 0 to every reading, the last update final, never going back.
+  ASSERT_GE(updates.size(), 2u);
+  EXPECT_EQ(updates.front().done, 0);
+  EXPECT_TRUE(updates.back().finished);
+  EXPECT_EQ(updates.back().done, double(b.readings.size()));
+  EXPECT_EQ(updates.back().total, double(b.readings.size()));
+  for (std::size_t i = 1; i < updates.size(); ++i) EXPECT_GE(updates[i].done, updates[i - 1].done);
   for (std::size_t i = 0; i < a.readings.size(); ++i) {
     EXPECT_EQ(a.readings[i].force_seed, b.readings[i].force_seed);
     EXPECT_EQ(a.readings[i].reading_v, b.readings[i].reading_v) << "reading " << i;  // bit-identical
   }
   EXPECT_EQ(a.max_error_pct, b.max_error_pct);
+  // The report does not depend on the run's timing or worker count (so a
+  // regeneration leaves the committed report unchanged); summary.json has them.
+  ASSERT_NE(a.jobs, b.jobs);
+  const fs::path ra = Fresh("report1"), rb = Fresh("report2");
+  WriteCalibrationOutputs(plan, a, ra.string());
+  CalibrationResult b_later = b;
+  b_later.wall_s = a.wall_s + 123.456;
+  WriteCalibrationOutputs(plan, b_later, rb.string());
+  for (const char* f : {"report.md", "curve_seed1_f11.svg", "error_map_seed1.svg", "calibration.csv"})
+    EXPECT_EQ(Slurp(ra / f), Slurp(rb / f)) << f;
+  const std::string md = Slurp(ra / "report.md");
+  EXPECT_EQ(md.find("workers"), std::string::npos);
+  EXPECT_EQ(md.find(std::to_string(a.wall_s).substr(0, 4) + " s"), std::string::npos);
+  const std::string summary = Slurp(rb / "summary.json");
+  for (const char* key : {"\"wall_s\"", "\"jobs\"", "\"seedsim_version\"", "\"ngspice_version\""})
+    EXPECT_NE(summary.find(key), std::string::npos) << key;
+  EXPECT_NE(summary.find("123.4"), std::string::npos);
   // Each repeat draws its own seeds: the repeats differ.
   EXPECT_NE(a.readings[0].force_seed, a.readings[4].force_seed);
   EXPECT_NE(a.readings[0].reading_v, a.readings[4].reading_v);
@@ -59,7 +89,9 @@ TEST(Calibrate, RegeneratingReproducesTheCommittedTables) {
   const std::string dir = DataDir() + "/calibration";
   CalibrationPlan plan = LoadCalibrationPlan(dir + "/default.toml");
   const fs::path out = Fresh("regen");
-  CalibrateOptions o{2, (out / "cache").string(), false};
+  CalibrateOptions o;
+  o.jobs = 2;
+  o.cache_dir = (out / "cache").string();
   const CalibrationResult r = Calibrate(plan, o);
   WriteCalibrationOutputs(plan, r, out.string());
   for (const char* f : {"calibration.csv", "global.csv", "errors.csv", "readings.csv"})

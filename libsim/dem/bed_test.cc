@@ -127,7 +127,16 @@ ForceRequest SmallVibrated(uint64_t seed, int threads) {
 
 TEST(Bed, SameSeedSameNumbers) {
   const ForceWaveform a = RunFullDem(SmallVibrated(3, 1));
-  const ForceWaveform b = RunFullDem(SmallVibrated(3, 1));
+  // The same run reporting progress: same numbers, and both phases reported
+  // in simulated time up to their end.
+  std::vector<progress::Update> updates;
+  const ForceWaveform b = RunFullDem(SmallVibrated(3, 1), [&](const progress::Update& u) { updates.push_back(u); });
+  ASSERT_GE(updates.size(), 4u);
+  EXPECT_EQ(updates.front().task, "DEM settling");
+  EXPECT_EQ(updates.back().task, "DEM vibration");
+  EXPECT_TRUE(updates.back().finished);
+  EXPECT_NEAR(updates.back().done, updates.back().total, 1e-9);
+  EXPECT_NEAR(updates.back().total, (1 / 11.0) * 1e3, 0.1);  // no warm-up: the written window, ms
   const ForceWaveform d = RunFullDem(SmallVibrated(4, 1));
   ASSERT_EQ(a.force_n.size(), b.force_n.size());
   size_t diff_ab = 0, diff_ad = 0, loaded = 0;

@@ -7,6 +7,8 @@
 #include <string>
 #include <vector>
 
+#include "progress/progress.h"
+
 namespace seedsim::dem {
 
 struct ForceRequest {
@@ -63,7 +65,11 @@ struct ForceWaveform {
 
 // Full multi-sphere DEM (dem_world.h). Throws std::invalid_argument for bad
 // requests and std::runtime_error if the DEM fails.
+// `on_progress` (may be empty) receives two tasks in simulated time, unit
+// "ms simulated": "DEM settling" (total: the settling time limit; it usually
+// ends earlier) and "DEM vibration" (total: warm-up + written window).
 ForceWaveform RunFullDem(const ForceRequest& req);
+ForceWaveform RunFullDem(const ForceRequest& req, const progress::Callback& on_progress);
 
 // Number of seeds for κ on the patch: round(κ · L² / m_seed), at least 1.
 int SeedCount(int seed_type, double sma_g_cm2, double patch_m);

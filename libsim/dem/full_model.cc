@@ -3,6 +3,7 @@
 #include <array>
 #include <vector>
 #include <chrono>
+#include <memory>
 #include <cmath>
 #include <stdexcept>
 #include <string>
@@ -97,7 +98,9 @@ void InsertSeeds(World& world, const ClumpTemplate& t, int n, double L, Rng& rng
 
 }  // namespace
 
-ForceWaveform RunFullDem(const ForceRequest& req) {
+ForceWaveform RunFullDem(const ForceRequest& req) { return RunFullDem(req, progress::Callback()); }
+
+ForceWaveform RunFullDem(const ForceRequest& req, const progress::Callback& on_progress) {
   CheckRequest(req);
   const auto wall0 = std::chrono::steady_clock::now();
   const SeedShape shape = SeedType(req.seed_type);
@@ -121,11 +124,14 @@ ForceWaveform RunFullDem(const ForceRequest& req) {
   const double t_max = t_min + 1.5;
   const long check = std::max<long>(1, std::lround(1e-3 / dt));
   const double ke_ok = 0.5 * tmpl.mass * 0.005 * 0.005 * n;
+  auto settling = std::make_unique<progress::Reporter>(on_progress, "DEM settling", t_max * 1e3, "ms simulated");
   while (true) {
     world.Run(check);
+    settling->Set(world.time() * 1e3);
     if (world.time() >= t_min && world.KineticEnergy() < ke_ok) break;
     if (world.time() >= t_max) break;
   }
+  settling.reset();  // final update
   const auto wall_settled = std::chrono::steady_clock::now();
   const long steps_settled = world.steps();
   ForceWaveform out;
@@ -155,7 +161,10 @@ ForceWaveform RunFullDem(const ForceRequest& req) {
   const double t_cyc_end = t_rec + whole / req.freq_hz;
   ForceRecorder rec(req.sample_hz, t_rec, 2);
   double impulse = 0;
+  progress::Reporter vibration(on_progress, "DEM vibration", (t_end - fm.t_start) * 1e3, "ms simulated");
+  long step_count = 0;
   while (world.time() < t_end) {
+    if (++step_count % 256 == 0) vibration.Set((world.time() - fm.t_start) * 1e3);
     const double t0 = world.time();
     world.Step();
     const double f[2] = {world.last_floor_force(), world.last_sensor_force()};
@@ -163,6 +172,8 @@ ForceWaveform RunFullDem(const ForceRequest& req) {
     const double a = std::max(t0, t_rec), b = std::min(t0 + dt, whole > 0 ? t_cyc_end : t_end);
     if (b > a) impulse += f[0] * (b - a);
   }
+  vibration.Set((t_end - fm.t_start) * 1e3);
+  vibration.Finish();
   const auto wall1 = std::chrono::steady_clock::now();
 
   out.sample_hz = req.sample_hz;

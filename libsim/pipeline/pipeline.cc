@@ -113,8 +113,9 @@ class Pipeline::Impl {
     return o.cache_dir;
   }
 
+  // A note on the current point's progress (the stage that is running).
   void Progress(const std::string& msg) {
-    if (options_.progress) std::fprintf(stderr, "seedsim: %s\n", msg.c_str());
+    if (reporter_) reporter_->Advance(0.0, msg);
   }
 
   RunResult Run(const scene::Scene& s) {
@@ -122,13 +123,20 @@ class Pipeline::Impl {
     Validate(s);
     RunResult result;
     const std::size_t n = s.sma_g_cm2.size();
+    progress::Reporter reporter(options_.on_progress, "run " + s.name, double(n), "points");
+    reporter_ = &reporter;
+    struct Reset {
+      progress::Reporter*& r;
+      ~Reset() { r = nullptr; }
+    } reset{reporter_};
     for (std::size_t i = 0; i < n; ++i) {
-      Progress("[" + std::to_string(i + 1) + "/" + std::to_string(n) + "] " + s.name +
-               ": sma " + Fmt("%.3g", s.sma_g_cm2[i]) + " g/cm2");
+      Progress("sma " + Fmt("%.3g", s.sma_g_cm2[i]) + " g/cm2");
       PointResult p = RunPoint(s, s.sma_g_cm2[i], n > 1 ? "_sma" + Fmt("%.3g", s.sma_g_cm2[i]) : "");
       for (const auto& st : p.stages) result.stage_wall_s[st.stage] += st.wall_s;
       result.points.push_back(std::move(p));
+      reporter.Advance();
     }
+    reporter.Finish();
     result.wall_s = Seconds(start);
     result.engine_started = chain_ != nullptr;
     return result;
@@ -234,7 +242,7 @@ class Pipeline::Impl {
             force_key,
             [&] {
               Progress("  force: running the " + model + " model");
-              return model == "full" ? dem::RunFullDem(req) : dem::RunReducedModel(req, Reduced());
+              return model == "full" ? dem::RunFullDem(req, options_.on_progress) : dem::RunReducedModel(req, Reduced());
             },
             &hit);
       }
@@ -537,6 +545,7 @@ class Pipeline::Impl {
   }
 
   Options options_;
+  progress::Reporter* reporter_ = nullptr;  // during Run
   dem::ForceCache force_cache_;
   ContentCache circuit_cache_;
   std::unique_ptr<circuit::Chain> chain_;

@@ -12,6 +12,7 @@
 #include <string>
 #include <vector>
 
+#include "progress/progress.h"
 #include "scene/scene.h"
 
 namespace seedsim::pipeline {
@@ -57,7 +58,10 @@ class Pipeline {
   struct Options {
     std::string out_dir = "reports/run";  // outputs go to <out_dir>/<scene name>/
     std::string cache_dir = ".seedsim-cache";  // empty: a fresh folder, nothing reused
-    bool progress = false;                // progress lines on standard error
+    // Progress: one unit per κ point of the scene (task "run <scene name>"),
+    // with the running stage as the note; a full-DEM force run reports its
+    // own task ("DEM settling", "DEM vibration"). Empty: no progress.
+    progress::Callback on_progress;
   };
   explicit Pipeline(Options options);
   ~Pipeline();

@@ -17,6 +17,14 @@
 namespace seedsim::pipeline {
 namespace {
 
+// Outputs in dir/out, caches in dir/cache.
+seedsim::pipeline::Pipeline::Options DirOptions(const std::filesystem::path& dir) {
+  seedsim::pipeline::Pipeline::Options o;
+  o.out_dir = (dir / "out").string();
+  o.cache_dir = (dir / "cache").string();
+  return o;
+}
+
 namespace fs = std::filesystem;
 
 fs::path TempDir(const std::string& name) {
@@ -48,7 +56,7 @@ TEST(Pipeline, ForceOnlySceneNeverStartsNgspice) {
   s.want_reading = false;
   s.want_force_csv = true;
   s.duration_s = 0.2;
-  Pipeline pipe({(dir / "out").string(), (dir / "cache").string(), false});
+  Pipeline pipe(DirOptions(dir));
   RunResult r = pipe.Run(s);
   ASSERT_EQ(r.points.size(), 1u);
   auto st = Statuses(r.points[0]);
@@ -67,7 +75,7 @@ TEST(Pipeline, ForceOnlySceneNeverStartsNgspice) {
 TEST(Pipeline, ReusesWhatItComputedAndWritesOnlyWhatWasAsked) {
   const fs::path dir = TempDir("reuse");
   scene::Scene s = ReadingScene(11.0, 4.0, {1.0});
-  Pipeline::Options o{(dir / "out").string(), (dir / "cache").string(), false};
+  Pipeline::Options oDirOptions(dir);
   RunResult first = Pipeline(o).Run(s);
   auto st = Statuses(first.points[0]);
   EXPECT_EQ(st["force"], "computed");
@@ -102,7 +110,7 @@ TEST(Pipeline, ReusesWhatItComputedAndWritesOnlyWhatWasAsked) {
 TEST(Pipeline, CorruptCacheEntryIsRecomputedNotUsed) {
   const fs::path dir = TempDir("corrupt");
   scene::Scene s = ReadingScene(11.0, 4.0, {0.6});
-  Pipeline::Options o{(dir / "out").string(), (dir / "cache").string(), false};
+  Pipeline::Options oDirOptions(dir);
   RunResult first = Pipeline(o).Run(s);
   // Truncate every circuit entry.
   int truncated = 0;
@@ -118,7 +126,7 @@ TEST(Pipeline, CorruptCacheEntryIsRecomputedNotUsed) {
 
 TEST(Pipeline, ReadingRisesWithSmaAtEveryCornerAndZeroIsTheEmptyTray) {
   const fs::path dir = TempDir("corners");
-  Pipeline pipe({(dir / "out").string(), (dir / "cache").string(), false});
+  Pipeline pipe(DirOptions(dir));
   for (double f : {9.0, 13.0}) {
     for (double a : {3.0, 5.0}) {
       scene::Scene s = ReadingScene(f, a, {0.0, 0.2, 1.0, 1.8});
@@ -144,7 +152,7 @@ TEST(Pipeline, ReadingRisesWithSmaAtEveryCornerAndZeroIsTheEmptyTray) {
 
 TEST(Pipeline, ResidualInertiaFollowsSensorMismatch) {
   const fs::path dir = TempDir("residual");
-  Pipeline pipe({(dir / "out").string(), (dir / "cache").string(), false});
+  Pipeline pipe(DirOptions(dir));
   const double f = 11.0, a_mm = 4.0;
   auto run = [&](double mismatch) {
     scene::Scene s = ReadingScene(f, a_mm, {1.0});
@@ -178,7 +186,7 @@ TEST(Pipeline, EveryExampleSceneRuns) {
   for (const auto& e : fs::directory_iterator(scenes)) {
     if (e.path().extension() != ".toml") continue;
     const scene::Scene s = scene::LoadScene(e.path().string());
-    RunResult r = Pipeline({(dir / "out").string(), (dir / "cache").string(), false}).Run(s);
+    RunResult r = Pipeline(DirOptions(dir)).Run(s);
     ASSERT_EQ(r.points.size(), s.sma_g_cm2.size()) << e.path();
     for (const auto& p : r.points) {
       EXPECT_EQ(p.has_reading, s.want_reading) << e.path();
@@ -195,7 +203,7 @@ TEST(Pipeline, MissingNetlistIsASceneError) {
   s.bench_netlist = "netlists/no_such_bench.cir";
   const fs::path dir = TempDir("missing");
   try {
-    Pipeline({(dir / "out").string(), (dir / "cache").string(), false}).Run(s);
+    Pipeline(DirOptions(dir)).Run(s);
     ADD_FAILURE() << "no error";
   } catch (const scene::SceneError& e) {
     EXPECT_EQ(e.key(), "circuit.bench_netlist");

@@ -1,0 +1,264 @@
+// The files of a calibration report: tables (CSV), summary.json, report.md and
+// its SVG plots (drawn with plot/svg_chart.h). report.md holds results only
+// (no wall times or worker counts), so regenerating it on another machine, or
+// with another --jobs, leaves it unchanged; timing goes to summary.json.
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <optional>
+#include <sstream>
+
+#include <nlohmann/json.hpp>
+
+#include "calibration/calibrate.h"
+#include "pipeline/pipeline.h"
+#include "plot/svg_chart.h"
+#include "seedsim/version.h"
+#include "spice/ngspice_version.h"
+
+namespace seedsim::calibration {
+
+namespace fs = std::filesystem;
+
+namespace {
+
+std::string G(double v) {
+  char buf[40];
+  std::snprintf(buf, sizeof buf, "%.10g", v);
+  return buf;
+}
+
+bool SameSetting(const Reading& r, int type, double f, double a) {
+  return r.seed_type == type && r.f_hz == f && r.amp_mm == a && !r.offgrid;
+}
+
+// Reading against κ per amplitude (fit line, 95 % prediction band, held-out
+// readings), with the residuals of the held-out readings underneath.
+std::string CurvePlot(const CalibrationPlan& plan, const CalibrationResult& res, int type, double f, double kmin,
+                      double kmax) {
+  plot::Chart curve({.title = "seed #" + std::to_string(type) + ", f = " + G(f) + " Hz",
+                     .x_label = "SMA κ (g/cm²)",
+                     .y_label = "reading (V)",
+                     .width_px = 640,
+                     .height_px = 360});
+  plot::Chart resid({.title = "residuals of held-out readings (reading − fit)",
+                     .x_label = "SMA κ (g/cm²)",
+                     .y_label = "residual (mV)",
+                     .width_px = 640,
+                     .height_px = 220,
+                     .zero_line = true});
+  int ci = 0;
+  bool band_labelled = false;
+  for (double a : plan.amps_mm) {
+    const std::string colour = plot::Colour(ci++);
+    for (const SettingFit& sf : res.fits) {
+      if (sf.seed_type != type || sf.f_hz != f || sf.amp_mm != a) continue;
+      const PolyFit& fit = sf.model.chosen();
+      std::vector<double> x, y, lo, hi, rlo, rhi;
+      for (int i = 0; i <= 40; ++i) {
+        const double k = kmin + (kmax - kmin) * i / 40.0;
+        const double h = fit.PredictionHalfWidth(k, plan.band_level);
+        x.push_back(k);
+        y.push_back(fit.Eval(k));
+        lo.push_back(y.back() - h);
+        hi.push_back(y.back() + h);
+        rlo.push_back(-h * 1e3);
+        rhi.push_back(h * 1e3);
+      }
+      const std::string band_label = band_labelled ? "" : G(plan.band_level * 100) + " % prediction band";
+      band_labelled = true;
+      curve.Band({x, lo, hi, colour, band_label, 0.16});
+      resid.Band({x, rlo, rhi, colour, band_label, 0.12});
+      const std::string label = "A = " + G(a) + " mm" + (sf.model.chosen_degree == 2 ? " (quadratic)" : " (linear)");
+      curve.Line({label, x, y, colour, 1.8, ""});
+      std::vector<double> px, py, pr;
+      for (const Reading& r : res.readings)
+        if (SameSetting(r, type, f, a) && r.repeat >= plan.fit_repeats) {
+          px.push_back(r.kappa);
+          py.push_back(r.reading_v);
+          pr.push_back((r.reading_v - fit.Eval(r.kappa)) * 1e3);
+        }
+      curve.Points({"", px, py, colour, 3.0, ""});
+      resid.Points({label, px, pr, colour, 3.0, ""});
+    }
+  }
+  return plot::Stack({&curve, &resid});
+}
+
+}  // namespace
+
+void WriteCalibrationOutputs(const CalibrationPlan& plan, const CalibrationResult& res, const std::string& dir) {
+  using pipeline::WriteFileAtomically;
+  const fs::path d(dir);
+  const std::vector<double>& kappas = plan.base.sma_g_cm2;
+  const double kmin = *std::min_element(kappas.begin(), kappas.end());
+  const double kmax = *std::max_element(kappas.begin(), kappas.end());
+  // calibration.csv
+  {
+    std::ostringstream s;
+    s << "seed_type,freq_hz,amp_mm,model_degree,c0_v,c1_v_per_g_cm2,c2_v_per_g2_cm4,residual_sd_v,"
+         "conf_band95_mean_v,pred_band95_mean_v,f_statistic,p_value,max_error_pct,rms_error_pct,"
+         "max_error_fs_pct,choice\n";
+    for (const SettingFit& f : res.fits) {
+      const PolyFit& c = f.model.chosen();
+      double conf = 0;
+      for (double k : kappas) conf += c.ConfidenceHalfWidth(k, plan.band_level);
+      conf /= double(kappas.size());
+      s << f.seed_type << "," << G(f.f_hz) << "," << G(f.amp_mm) << "," << c.degree << "," << G(c.coef[0]) << ","
+        << G(c.coef[1]) << "," << G(c.degree == 2 ? c.coef[2] : 0.0) << "," << G(c.residual_sd) << "," << G(conf)
+        << "," << G(f.model.chosen_degree == 2 ? f.model.mean_pred_halfwidth_quadratic : f.model.mean_pred_halfwidth_linear)
+        << "," << G(f.model.f_statistic) << "," << G(f.model.p_value) << "," << G(f.max_error_pct) << ","
+        << G(f.rms_error_pct) << "," << G(f.max_error_fs_pct) << ",\"" << f.model.reason << "\"\n";
+    }
+    WriteFileAtomically((d / "calibration.csv").string(), s.str());
+  }
+  // global.csv
+  {
+    std::ostringstream s;
+    s << "seed_type,kappa_power,basis,coef_v,residual_sd_v\n";
+    const char* basis[] = {"1", "u", "v", "u^2", "u*v", "v^2"};
+    for (std::size_t t = 0; t < plan.seed_types.size(); ++t)
+      for (int j = 0; j < 3; ++j)
+        for (int i = 0; i < 6; ++i)
+          s << plan.seed_types[t] << "," << j << "," << basis[i] << "," << G(res.global[t].coef[std::size_t(j * 6 + i)])
+            << "," << G(res.global[t].residual_sd) << "\n";
+    WriteFileAtomically((d / "global.csv").string(), s.str());
+  }
+  // errors.csv and readings.csv
+  {
+    std::ostringstream s;
+    s << "seed_type,freq_hz,amp_mm,sma_g_cm2,repeat,offgrid,reading_v,sma_estimate_g_cm2,error_pct,error_fs_pct,model\n";
+    for (const PointError& e : res.errors)
+      s << e.reading.seed_type << "," << G(e.reading.f_hz) << "," << G(e.reading.amp_mm) << "," << G(e.reading.kappa)
+        << "," << e.reading.repeat << "," << (e.reading.offgrid ? 1 : 0) << "," << G(e.reading.reading_v) << ","
+        << G(e.kappa_hat) << "," << G(e.error_pct) << "," << G(e.error_fs_pct) << "," << e.model << "\n";
+    WriteFileAtomically((d / "errors.csv").string(), s.str());
+    std::ostringstream r;
+    r << "seed_type,freq_hz,amp_mm,sma_g_cm2,repeat,offgrid,force_seed,noise_seed,reading_v,settled\n";
+    for (const Reading& x : res.readings)
+      r << x.seed_type << "," << G(x.f_hz) << "," << G(x.amp_mm) << "," << G(x.kappa) << "," << x.repeat << ","
+        << (x.offgrid ? 1 : 0) << "," << x.force_seed << "," << x.noise_seed << "," << G(x.reading_v) << ","
+        << (x.settled ? 1 : 0) << "\n";
+    WriteFileAtomically((d / "readings.csv").string(), r.str());
+  }
+  // summary.json (the only output with wall time, worker count and versions)
+  const SettingFit* worst = nullptr;
+  for (const SettingFit& f : res.fits)
+    if (!worst || f.max_error_pct > worst->max_error_pct) worst = &f;
+  nlohmann::json per_setting = nlohmann::json::array();
+  for (const SettingFit& f : res.fits)
+    per_setting.push_back({{"seed_type", f.seed_type}, {"freq_hz", f.f_hz}, {"amp_mm", f.amp_mm},
+                           {"model_degree", f.model.chosen_degree}, {"max_error_pct", f.max_error_pct},
+                           {"rms_error_pct", f.rms_error_pct}, {"max_error_fs_pct", f.max_error_fs_pct}});
+  int unsettled = 0, outside = 0;
+  for (const Reading& r : res.readings) {
+    unsettled += !r.settled;
+    outside += !r.force_in_validated_range;
+  }
+  nlohmann::json summary = {
+      {"max_error_pct", res.max_error_pct},
+      {"rms_error_pct", res.rms_error_pct},
+      {"max_error_fs_pct", res.max_error_fs_pct},
+      {"rms_error_fs_pct", res.rms_error_fs_pct},
+      {"error_definition", kErrorDefinition},
+      {"offgrid_max_error_pct", res.offgrid_max_error_pct},
+      {"offgrid_rms_error_pct", res.offgrid_rms_error_pct},
+      {"global_model_max_error_pct_on_grid", res.global_max_error_pct},
+      {"worst_setting", worst ? nlohmann::json{{"seed_type", worst->seed_type}, {"freq_hz", worst->f_hz},
+                                               {"amp_mm", worst->amp_mm}, {"max_error_pct", worst->max_error_pct}}
+                              : nlohmann::json()},
+      {"per_setting", per_setting},
+      {"grid", {{"seed_types", plan.seed_types}, {"freqs_hz", plan.freqs_hz}, {"amps_mm", plan.amps_mm},
+                {"sma_g_cm2", kappas}, {"repeats", plan.repeats}, {"fit_repeats", plan.fit_repeats},
+                {"offgrid_freqs_hz", plan.offgrid_freqs_hz}, {"offgrid_amps_mm", plan.offgrid_amps_mm}}},
+      {"seeds", {{"master_seed", plan.master_seed},
+                 {"rule", "force and noise seeds of reading i derive from (master_seed, i); all listed in readings.csv"}}},
+      {"force_model", plan.base.force_model},
+      {"readings", res.readings.size()},
+      {"unsettled_readings", unsettled},
+      {"readings_outside_force_model_validated_range", outside},
+      {"wall_s", res.wall_s},
+      {"jobs", res.jobs},
+      {"seedsim_version", kVersion},
+      {"ngspice_version", spice::NgspiceVersion()}};
+  WriteFileAtomically((d / "summary.json").string(), summary.dump(2) + "\n");
+
+  // report.md: results only (nothing that depends on the machine or the run's timing).
+  std::ostringstream md;
+  md << "# Calibration report\n\n"
+     << "Scene: `" << plan.base.path << "`, force model `" << plan.base.force_model << "`, " << res.readings.size()
+     << " readings (" << plan.repeats << " repeats per point; repeats 0.." << plan.fit_repeats - 1
+     << " fit, the rest held out). Wall time, worker count and versions are in `summary.json`.\n\n"
+     << "**Measurement error** (our definition; the paper gives none): " << kErrorDefinition << ".\n\n"
+     << "| figure | value |\n|---|---:|\n"
+     << "| headline: max error, % of reading (held-out repeats, on grid) | " << G(res.max_error_pct) << " |\n"
+     << "| RMS error, % of reading | " << G(res.rms_error_pct) << " |\n"
+     << "| max error, % of full scale (" << G(kmax) << " g/cm²) | " << G(res.max_error_fs_pct) << " |\n"
+     << "| global (f, A) model: max error on grid, % of reading | " << G(res.global_max_error_pct) << " |\n"
+     << "| global model at off-grid settings: max / RMS, % of reading | " << G(res.offgrid_max_error_pct) << " / "
+     << G(res.offgrid_rms_error_pct) << " |\n";
+  if (worst)
+    md << "| worst setting | seed #" << worst->seed_type << ", " << G(worst->f_hz) << " Hz, " << G(worst->amp_mm)
+       << " mm: " << G(worst->max_error_pct) << " % |\n";
+  md << "| unsettled readings | " << unsettled << " |\n"
+     << "| readings outside the force model's validated range | " << outside << " of " << res.readings.size()
+     << " |\n\n";
+  md << "## Calibration curves\n\nReading (V) against κ (g/cm²) per amplitude: the chosen fit as a line, its "
+     << G(plan.band_level * 100) << " % prediction band shaded, held-out readings as points; underneath, the "
+        "held-out readings' residuals (mV) with the same band around zero. Chosen model per setting in "
+        "`calibration.csv`.\n\n";
+  for (int type : plan.seed_types)
+    for (double f : plan.freqs_hz) {
+      const std::string name = "curve_seed" + std::to_string(type) + "_f" + G(f) + ".svg";
+      WriteFileAtomically((d / name).string(), CurvePlot(plan, res, type, f, kmin, kmax));
+      md << "![" << name << "](" << name << ")\n";
+    }
+  // Error map over f × A per seed type.
+  md << "\n## Error map\n\nMax |error| (% of reading) per setting, held-out repeats.\n\n";
+  double map_max = 0;
+  for (const SettingFit& sf : res.fits) map_max = std::max(map_max, sf.max_error_pct);
+  for (int type : plan.seed_types) {
+    // One colour scale for every seed type's map, so colours compare across maps.
+    std::optional<double> v_max;
+    if (map_max > 0) {
+      double lo = 0, hi = map_max;
+      plot::NiceRange(&lo, &hi);
+      v_max = hi;
+    }
+    plot::Heatmap map({.title = "max |error| (% of reading), seed #" + std::to_string(type),
+                       .x_label = "f (Hz)",
+                       .y_label = "A (mm)",
+                       .colour_label = "max |error| (% of reading)",
+                       .v_min = 0.0,
+                       .v_max = v_max},
+                      plan.freqs_hz, plan.amps_mm);
+    md << "| seed #" << type << " | ";
+    for (double a : plan.amps_mm) md << "A = " << G(a) << " mm | ";
+    md << "\n|---|";
+    for (std::size_t i = 0; i < plan.amps_mm.size(); ++i) md << "---:|";
+    md << "\n";
+    for (std::size_t i = 0; i < plan.freqs_hz.size(); ++i) {
+      const double f = plan.freqs_hz[i];
+      md << "| " << G(f) << " Hz | ";
+      for (std::size_t j = 0; j < plan.amps_mm.size(); ++j)
+        for (const SettingFit& sf : res.fits)
+          if (sf.seed_type == type && sf.f_hz == f && sf.amp_mm == plan.amps_mm[j]) {
+            map.Set(i, j, sf.max_error_pct);
+            char txt[16];
+            std::snprintf(txt, sizeof txt, "%.2f", sf.max_error_pct);
+            md << txt << " | ";
+          }
+      md << "\n";
+    }
+    const std::string name = "error_map_seed" + std::to_string(type) + ".svg";
+    WriteFileAtomically((d / name).string(), map.Svg());
+    md << "\n![" << name << "](" << name << ")\n\n";
+  }
+  md << "## Files\n\n`calibration.csv` (coefficients, bands, chosen model per setting), `global.csv` (global model "
+        "over f and A), `errors.csv` (every held-out and off-grid point), `readings.csv` (every reading with its "
+        "seeds), `summary.json` (the figures above, wall time, workers, versions).\n";
+  WriteFileAtomically((d / "report.md").string(), md.str());
+}
+
+}  // namespace seedsim::calibration

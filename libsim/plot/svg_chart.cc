@@ -1,0 +1,540 @@
+#include "plot/svg_chart.h"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <limits>
+#include <sstream>
+
+namespace seedsim::plot {
+
+namespace {
+
+std::string Px(double v) {
+  char b[32];
+  std::snprintf(b, sizeof b, "%.2f", v);
+  return b;
+}
+
+bool Finite(double v) { return std::isfinite(v); }
+
+constexpr const char* kFont = "font-family=\"DejaVu Sans, Arial, sans-serif\"";
+
+std::string Text(double x, double y, const std::string& text, int size = 11, const std::string& anchor = "middle",
+                 const std::string& extra = "") {
+  return "<text x=\"" + Px(x) + "\" y=\"" + Px(y) + "\" font-size=\"" + std::to_string(size) + "\" text-anchor=\"" +
+         anchor + "\"" + (extra.empty() ? "" : " " + extra) + ">" + Escape(text) + "</text>\n";
+}
+
+// Approximate width of a text in px at a font size (for layout only).
+double TextWidth(const std::string& s, int size) {
+  std::size_t chars = 0;
+  for (unsigned char c : s)
+    if ((c & 0xC0) != 0x80) ++chars;  // count UTF-8 code points
+  return double(chars) * size * 0.58;
+}
+
+std::string Header(double w, double h) {
+  return "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"" + Px(w) + "\" height=\"" + Px(h) + "\" viewBox=\"0 0 " +
+         Px(w) + " " + Px(h) + "\" " + kFont + ">\n<rect width=\"100%\" height=\"100%\" fill=\"#fff\"/>\n";
+}
+
+}  // namespace
+
+// --- ticks -----------------------------------------------------------------------
+double NiceStep(double range, int target) {
+  if (!(range > 0) || !Finite(range)) return 1.0;
+  target = std::max(1, target);
+  const double raw = range / target;
+  const double mag = std::pow(10.0, std::floor(std::log10(raw)));
+  const double m = raw / mag;
+  // The mantissa nearest (in ratio) to the raw step among 1, 2, 5, 10.
+  double best = 1, err = 1e300;
+  for (double c : {1.0, 2.0, 5.0, 10.0}) {
+    const double e = std::fabs(std::log(m / c));
+    if (e < err) err = e, best = c;
+  }
+  return best * mag;
+}
+
+namespace {
+// k × step as the double nearest to the decimal value (3 × 0.1 -> 0.3, not
+// 0.30000000000000004): divide by 1/step when that is a whole number.
+double Multiple(double k, double step) {
+  if (step < 1) {
+    const double inv = std::round(1.0 / step);
+    if (std::fabs(inv * step - 1.0) < 1e-12) return k / inv;
+  }
+  return k * step;
+}
+}  // namespace
+
+std::vector<double> NiceTicks(double lo, double hi, int target) {
+  if (lo > hi) std::swap(lo, hi);
+  if (!(hi > lo)) return {lo};
+  const double step = NiceStep(hi - lo, target);
+  const double eps = 1e-9 * step;
+  std::vector<double> t;
+  for (double k = std::ceil((lo - eps) / step); k * step <= hi + eps; k += 1.0) {
+    double v = Multiple(k, step);
+    if (std::fabs(v) < eps) v = 0.0;
+    t.push_back(v);
+  }
+  return t;
+}
+
+void NiceRange(double* lo, double* hi, int target) {
+  if (*lo > *hi) std::swap(*lo, *hi);
+  if (!(*hi > *lo)) {
+    const double d = *lo == 0 ? 1.0 : std::fabs(*lo) * 0.1;
+    *lo -= d;
+    *hi += d;
+  }
+  const double step = NiceStep(*hi - *lo, target);
+  *lo = Multiple(std::floor(*lo / step + 1e-9), step);
+  *hi = Multiple(std::ceil(*hi / step - 1e-9), step);
+}
+
+std::vector<double> LogTicks(double lo, double hi) {
+  std::vector<double> t;
+  if (!(lo > 0) || !(hi > lo)) return t;
+  const int k0 = int(std::floor(std::log10(lo) + 1e-9)), k1 = int(std::ceil(std::log10(hi) - 1e-9));
+  std::vector<double> decades;
+  for (int k = k0; k <= k1; ++k) {
+    const double p = std::pow(10.0, k);
+    if (p >= lo * (1 - 1e-9) && p <= hi * (1 + 1e-9)) decades.push_back(p);
+  }
+  if (decades.size() >= 3) return decades;
+  for (int k = k0; k <= k1; ++k)
+    for (double m : {1.0, 2.0, 5.0}) {
+      const double v = m * std::pow(10.0, k);
+      if (v >= lo * (1 - 1e-9) && v <= hi * (1 + 1e-9)) t.push_back(v);
+    }
+  return t;
+}
+
+std::string FormatTick(double v, double step) {
+  char b[48];
+  if (std::fabs(v) < 1e-12 * std::max(1.0, std::fabs(step))) v = 0.0;
+  const double a = std::fabs(v);
+  if ((a >= 1e6 || (a > 0 && a < 1e-4)) || step < 1e-6) {
+    std::snprintf(b, sizeof b, "%.3g", v);
+    return b;
+  }
+  int decimals = 0;
+  if (step > 0) {
+    // Enough decimals for the step (0.25 -> 2, 0.5 -> 1, 20 -> 0).
+    for (decimals = 0; decimals < 8; ++decimals) {
+      const double scaled = step * std::pow(10.0, decimals);
+      if (std::fabs(scaled - std::round(scaled)) < 1e-6 * scaled) break;
+    }
+  }
+  std::snprintf(b, sizeof b, "%.*f", decimals, v);
+  std::string s = b;
+  if (s == "-0" || s.rfind("-0.", 0) == 0) {
+    bool zero = true;
+    for (char c : s)
+      if (c >= '1' && c <= '9') zero = false;
+    if (zero) s = s.substr(1);
+  }
+  return s;
+}
+
+std::string Escape(const std::string& t) {
+  std::string r;
+  for (char c : t) {
+    switch (c) {
+      case '&': r += "&amp;"; break;
+      case '<': r += "&lt;"; break;
+      case '>': r += "&gt;"; break;
+      case '"': r += "&quot;"; break;
+      default: r += c;
+    }
+  }
+  return r;
+}
+
+std::string Colour(int i) {
+  static const char* k[] = {"#1f77b4", "#d62728", "#2ca02c", "#9467bd", "#ff7f0e",
+                            "#8c564b", "#e377c2", "#7f7f7f", "#bcbd22", "#17becf"};
+  return k[((i % 10) + 10) % 10];
+}
+
+// --- Chart -----------------------------------------------------------------------
+Chart::Chart(Options o) : o_(std::move(o)) {}
+
+void Chart::Line(Series s) { items_.push_back({Item::kLine, std::move(s), {}, {}, 0}); }
+void Chart::Points(Series s) { items_.push_back({Item::kPoints, std::move(s), {}, {}, 0}); }
+void Chart::LinePoints(Series s) { items_.push_back({Item::kLinePoints, std::move(s), {}, {}, 0}); }
+void Chart::Band(BandSeries b) { items_.push_back({Item::kBand, {}, std::move(b), {}, 0}); }
+void Chart::Bars(BarSeries b) { items_.push_back({Item::kBars, {}, {}, std::move(b), 0}); }
+void Chart::HLine(double y, const std::string& c, const std::string& d) {
+  Series s;
+  s.colour = c;
+  s.dash = d;
+  items_.push_back({Item::kHLine, s, {}, {}, y});
+}
+void Chart::VLine(double x, const std::string& c, const std::string& d) {
+  Series s;
+  s.colour = c;
+  s.dash = d;
+  items_.push_back({Item::kVLine, s, {}, {}, x});
+}
+
+std::vector<std::pair<std::string, std::string>> Chart::LegendEntries() const {
+  std::vector<std::pair<std::string, std::string>> e;
+  auto add = [&](const std::string& l, const std::string& c) {
+    if (l.empty()) return;
+    for (const auto& x : e)
+      if (x.first == l) return;
+    e.emplace_back(l, c);
+  };
+  for (const Item& it : items_) {
+    if (it.kind == Item::kBand) add(it.b.label, it.b.colour);
+    else if (it.kind == Item::kBars) add(it.bar.label, it.bar.colour);
+    else if (it.kind != Item::kHLine && it.kind != Item::kVLine) add(it.s.label, it.s.colour);
+  }
+  return e;
+}
+
+double Chart::LegendWidth() const {
+  if (!o_.legend) return 0;
+  double w = 0;
+  for (const auto& [l, c] : LegendEntries()) w = std::max(w, TextWidth(l, 11));
+  return w > 0 ? w + 40 : 0;
+}
+
+double Chart::Tx(double x) const { return o_.log_x ? std::log10(x) : x; }
+double Chart::Ty(double y) const { return o_.log_y ? std::log10(y) : y; }
+
+void Chart::ComputeRanges() const {
+  double xl = std::numeric_limits<double>::infinity(), xh = -xl, yl = xl, yh = -xl;
+  auto ax = [&](double x) {
+    if (Finite(x) && (!o_.log_x || x > 0)) xl = std::min(xl, x), xh = std::max(xh, x);
+  };
+  auto ay = [&](double y) {
+    if (Finite(y) && (!o_.log_y || y > 0)) yl = std::min(yl, y), yh = std::max(yh, y);
+  };
+  for (const Item& it : items_) {
+    switch (it.kind) {
+      case Item::kBand:
+        for (double x : it.b.x) ax(x);
+        for (double y : it.b.lo) ay(y);
+        for (double y : it.b.hi) ay(y);
+        break;
+      case Item::kBars:
+        for (std::size_t i = 0; i < it.bar.at.size(); ++i) {
+          const double a0 = it.bar.at[i] - it.bar.thickness / 2, a1 = it.bar.at[i] + it.bar.thickness / 2;
+          if (it.bar.horizontal) ay(a0), ay(a1), ax(it.bar.base), ax(it.bar.value[i]);
+          else ax(a0), ax(a1), ay(it.bar.base), ay(it.bar.value[i]);
+        }
+        break;
+      case Item::kHLine: ay(it.ref); break;
+      case Item::kVLine: ax(it.ref); break;
+      default:
+        for (double x : it.s.x) ax(x);
+        for (double y : it.s.y) ay(y);
+    }
+  }
+  if (o_.zero_line) ay(0.0);
+  if (!(xh >= xl)) xl = o_.log_x ? 1 : 0, xh = o_.log_x ? 10 : 1;
+  if (!(yh >= yl)) yl = o_.log_y ? 1 : 0, yh = o_.log_y ? 10 : 1;
+  auto finish = [](bool log, double lo, double hi, const std::optional<double>& omin, const std::optional<double>& omax,
+                   int target, double* r0, double* r1) {
+    if (log) {
+      lo = std::pow(10.0, std::floor(std::log10(lo) + 1e-9));
+      hi = std::pow(10.0, std::ceil(std::log10(hi) - 1e-9));
+      if (!(hi > lo)) hi = lo * 10;
+    } else {
+      NiceRange(&lo, &hi, target);
+    }
+    *r0 = omin ? *omin : lo;
+    *r1 = omax ? *omax : hi;
+    if (!(*r1 > *r0)) *r1 = *r0 + (log ? *r0 * 9 : 1.0);
+  };
+  finish(o_.log_x, xl, xh, o_.x_min, o_.x_max, o_.x_ticks, &x0_, &x1_);
+  finish(o_.log_y, yl, yh, o_.y_min, o_.y_max, o_.y_ticks, &y0_, &y1_);
+}
+
+void Chart::Ranges(double* x0, double* x1, double* y0, double* y1) const {
+  ComputeRanges();
+  *x0 = x0_, *x1 = x1_, *y0 = y0_, *y1 = y1_;
+}
+
+double Chart::PixelX(double x) const {
+  const double a = Tx(x0_), b = Tx(x1_);
+  return kLeft + (Tx(x) - a) / (b - a) * (PlotRight() - kLeft);
+}
+double Chart::PixelY(double y) const {
+  const double a = Ty(y0_), b = Ty(y1_);
+  return o_.height_px - kBottom - (Ty(y) - a) / (b - a) * (o_.height_px - kBottom - kTop);
+}
+
+std::string Chart::Group(double dx, double dy) const {
+  ComputeRanges();
+  std::ostringstream s;
+  const double L = kLeft, R = PlotRight(), T = kTop, B = o_.height_px - kBottom;
+  s << "<g transform=\"translate(" << Px(dx) << "," << Px(dy) << ")\">\n";
+  s << Text((L + R) / 2, 20, o_.title, 13, "middle", "font-weight=\"bold\"");
+  // Grid and ticks.
+  const std::vector<double> xt = o_.log_x ? LogTicks(x0_, x1_) : NiceTicks(x0_, x1_, o_.x_ticks);
+  const std::vector<double> yt = o_.log_y ? LogTicks(y0_, y1_) : NiceTicks(y0_, y1_, o_.y_ticks);
+  const double xstep = xt.size() > 1 ? xt[1] - xt[0] : 1.0, ystep = yt.size() > 1 ? yt[1] - yt[0] : 1.0;
+  for (double v : xt) {
+    const double px = PixelX(v);
+    s << "<line x1=\"" << Px(px) << "\" y1=\"" << Px(T) << "\" x2=\"" << Px(px) << "\" y2=\"" << Px(B)
+      << "\" stroke=\"#e5e5e5\"/>\n";
+    s << "<line x1=\"" << Px(px) << "\" y1=\"" << Px(B) << "\" x2=\"" << Px(px) << "\" y2=\"" << Px(B + 4)
+      << "\" stroke=\"#333\"/>\n";
+    s << Text(px, B + 16, o_.log_x ? FormatTick(v, v) : FormatTick(v, xstep));
+  }
+  for (double v : yt) {
+    const double py = PixelY(v);
+    s << "<line x1=\"" << Px(L) << "\" y1=\"" << Px(py) << "\" x2=\"" << Px(R) << "\" y2=\"" << Px(py)
+      << "\" stroke=\"#e5e5e5\"/>\n";
+    s << "<line x1=\"" << Px(L - 4) << "\" y1=\"" << Px(py) << "\" x2=\"" << Px(L) << "\" y2=\"" << Px(py)
+      << "\" stroke=\"#333\"/>\n";
+    s << Text(L - 7, py + 4, o_.log_y ? FormatTick(v, v) : FormatTick(v, ystep), 11, "end");
+  }
+  s << Text((L + R) / 2, o_.height_px - 10, o_.x_label, 12);
+  const double ym = (T + B) / 2;
+  s << Text(16, ym, o_.y_label, 12, "middle", "transform=\"rotate(-90 16 " + Px(ym) + ")\"");
+  // Data, clipped to the plot area.
+  // Unique within a document (panels of a Stack differ in offset), and the
+  // same on every run, so regenerated files do not change.
+  const std::string clip = "clip-" + std::to_string(std::lround(dx)) + "-" + std::to_string(std::lround(dy));
+  s << "<clipPath id=\"" << clip << "\"><rect x=\"" << Px(L) << "\" y=\"" << Px(T) << "\" width=\"" << Px(R - L)
+    << "\" height=\"" << Px(B - T) << "\"/></clipPath>\n<g clip-path=\"url(#" << clip << ")\">\n";
+  if (o_.zero_line && y0_ < 0 && y1_ > 0)
+    s << "<line x1=\"" << Px(L) << "\" y1=\"" << Px(PixelY(0)) << "\" x2=\"" << Px(R) << "\" y2=\"" << Px(PixelY(0))
+      << "\" stroke=\"#555\" stroke-width=\"1\"/>\n";
+  auto ok = [&](double x, double y) {
+    return Finite(x) && Finite(y) && (!o_.log_x || x > 0) && (!o_.log_y || y > 0);
+  };
+  auto polyline = [&](const Series& se) {
+    s << "<polyline fill=\"none\" stroke=\"" << se.colour << "\" stroke-width=\"" << Px(se.width) << "\"";
+    if (!se.dash.empty()) s << " stroke-dasharray=\"" << se.dash << "\"";
+    s << " points=\"";
+    for (std::size_t i = 0; i < se.x.size() && i < se.y.size(); ++i)
+      if (ok(se.x[i], se.y[i])) s << Px(PixelX(se.x[i])) << "," << Px(PixelY(se.y[i])) << " ";
+    s << "\"/>\n";
+  };
+  auto markers = [&](const Series& se, double r) {
+    for (std::size_t i = 0; i < se.x.size() && i < se.y.size(); ++i)
+      if (ok(se.x[i], se.y[i]))
+        s << "<circle cx=\"" << Px(PixelX(se.x[i])) << "\" cy=\"" << Px(PixelY(se.y[i])) << "\" r=\"" << Px(r)
+          << "\" fill=\"" << se.colour << "\" fill-opacity=\"0.85\" stroke=\"#fff\" stroke-width=\"0.6\"/>\n";
+  };
+  // Bands first (underneath), then bars, lines, points.
+  for (const Item& it : items_) {
+    if (it.kind != Item::kBand) continue;
+    const BandSeries& b = it.b;
+    s << "<polygon fill=\"" << b.colour << "\" fill-opacity=\"" << Px(b.opacity) << "\" stroke=\"" << b.colour
+      << "\" stroke-opacity=\"0.5\" stroke-width=\"0.8\" points=\"";
+    for (std::size_t i = 0; i < b.x.size(); ++i)
+      if (ok(b.x[i], b.hi[i])) s << Px(PixelX(b.x[i])) << "," << Px(PixelY(b.hi[i])) << " ";
+    for (std::size_t i = b.x.size(); i-- > 0;)
+      if (ok(b.x[i], b.lo[i])) s << Px(PixelX(b.x[i])) << "," << Px(PixelY(b.lo[i])) << " ";
+    s << "\"/>\n";
+  }
+  for (const Item& it : items_) {
+    if (it.kind != Item::kBars) continue;
+    const BarSeries& b = it.bar;
+    for (std::size_t i = 0; i < b.at.size() && i < b.value.size(); ++i) {
+      const double a0 = b.at[i] - b.thickness / 2, a1 = b.at[i] + b.thickness / 2;
+      double px0, px1, py0, py1;
+      if (b.horizontal) {
+        px0 = PixelX(std::min(b.base, b.value[i])), px1 = PixelX(std::max(b.base, b.value[i]));
+        py0 = PixelY(a1), py1 = PixelY(a0);
+      } else {
+        px0 = PixelX(a0), px1 = PixelX(a1);
+        py0 = PixelY(std::max(b.base, b.value[i])), py1 = PixelY(std::min(b.base, b.value[i]));
+      }
+      s << "<rect x=\"" << Px(px0) << "\" y=\"" << Px(py0) << "\" width=\"" << Px(px1 - px0) << "\" height=\""
+        << Px(py1 - py0) << "\" fill=\"" << b.colour << "\" fill-opacity=\"0.8\" stroke=\"#fff\" stroke-width=\"0.5\"/>\n";
+    }
+  }
+  for (const Item& it : items_) {
+    switch (it.kind) {
+      case Item::kLine: polyline(it.s); break;
+      case Item::kLinePoints: polyline(it.s); markers(it.s, 2.6); break;
+      case Item::kHLine:
+        s << "<line x1=\"" << Px(L) << "\" y1=\"" << Px(PixelY(it.ref)) << "\" x2=\"" << Px(R) << "\" y2=\""
+          << Px(PixelY(it.ref)) << "\" stroke=\"" << it.s.colour << "\" stroke-dasharray=\"" << it.s.dash << "\"/>\n";
+        break;
+      case Item::kVLine:
+        s << "<line x1=\"" << Px(PixelX(it.ref)) << "\" y1=\"" << Px(T) << "\" x2=\"" << Px(PixelX(it.ref))
+          << "\" y2=\"" << Px(B) << "\" stroke=\"" << it.s.colour << "\" stroke-dasharray=\"" << it.s.dash << "\"/>\n";
+        break;
+      default: break;
+    }
+  }
+  for (const Item& it : items_)
+    if (it.kind == Item::kPoints) markers(it.s, it.s.width > 1 ? it.s.width : 2.8);
+  s << "</g>\n";
+  // Frame.
+  s << "<rect x=\"" << Px(L) << "\" y=\"" << Px(T) << "\" width=\"" << Px(R - L) << "\" height=\"" << Px(B - T)
+    << "\" fill=\"none\" stroke=\"#333\"/>\n";
+  // Legend, right of the plot area.
+  if (o_.legend) {
+    double ly = T + 8;
+    const double lx = R + 14;
+    for (const auto& [label, colour] : LegendEntries()) {
+      // Find the item kind for the symbol.
+      bool band = false, pts = false, bars = false;
+      std::string dash;
+      for (const Item& it : items_) {
+        if (it.kind == Item::kBand && it.b.label == label) band = true;
+        else if (it.kind == Item::kBars && it.bar.label == label) bars = true;
+        else if (it.kind == Item::kPoints && it.s.label == label) pts = true;
+        else if ((it.kind == Item::kLine || it.kind == Item::kLinePoints) && it.s.label == label) dash = it.s.dash;
+        else continue;
+        break;
+      }
+      if (band || bars)
+        s << "<rect x=\"" << Px(lx) << "\" y=\"" << Px(ly - 6) << "\" width=\"18\" height=\"10\" fill=\"" << colour
+          << "\" fill-opacity=\"" << (bars ? "0.8" : "0.25") << "\" stroke=\"" << colour << "\"/>\n";
+      else if (pts)
+        s << "<circle cx=\"" << Px(lx + 9) << "\" cy=\"" << Px(ly - 1) << "\" r=\"3\" fill=\"" << colour << "\"/>\n";
+      else
+        s << "<line x1=\"" << Px(lx) << "\" y1=\"" << Px(ly - 1) << "\" x2=\"" << Px(lx + 18) << "\" y2=\"" << Px(ly - 1)
+          << "\" stroke=\"" << colour << "\" stroke-width=\"2\"" << (dash.empty() ? "" : " stroke-dasharray=\"" + dash + "\"")
+          << "/>\n";
+      s << Text(lx + 24, ly + 3, label, 11, "start");
+      ly += 17;
+    }
+  }
+  s << "</g>\n";
+  return s.str();
+}
+
+std::string Chart::Svg() const { return Header(o_.width_px, o_.height_px) + Group(0, 0) + "</svg>\n"; }
+
+std::string Stack(const std::vector<const Chart*>& panels) {
+  double w = 0, h = 0;
+  for (const Chart* c : panels) w = std::max(w, c->width_px()), h += c->height_px();
+  std::string s = Header(w, h);
+  double y = 0;
+  for (const Chart* c : panels) {
+    s += c->Group(0, y);
+    y += c->height_px();
+  }
+  return s + "</svg>\n";
+}
+
+// --- Heatmap ---------------------------------------------------------------------
+Heatmap::Heatmap(Options o, std::vector<double> xs, std::vector<double> ys)
+    : o_(std::move(o)), xs_(std::move(xs)), ys_(std::move(ys)), v_(xs_.size() * ys_.size(), NAN) {}
+
+void Heatmap::Set(std::size_t i, std::size_t j, double v) { v_.at(i * ys_.size() + j) = v; }
+
+double Heatmap::CellCentreX(std::size_t i) const {
+  const double w = (PlotRight() - kLeft) / double(std::max<std::size_t>(1, xs_.size()));
+  return kLeft + (double(i) + 0.5) * w;
+}
+double Heatmap::CellCentreY(std::size_t j) const {
+  const double B = o_.height_px - kBottom;
+  const double h = (B - kTop) / double(std::max<std::size_t>(1, ys_.size()));
+  return B - (double(j) + 0.5) * h;  // row 0 at the bottom
+}
+
+void Heatmap::ColourRange(double* lo, double* hi) const {
+  double l = std::numeric_limits<double>::infinity(), h = -l;
+  for (double v : v_)
+    if (Finite(v)) l = std::min(l, v), h = std::max(h, v);
+  if (!(h >= l)) l = 0, h = 1;
+  if (l >= 0) l = 0;
+  NiceRange(&l, &h, 5);
+  *lo = o_.v_min ? *o_.v_min : l;
+  *hi = o_.v_max ? *o_.v_max : h;
+  if (!(*hi > *lo)) *hi = *lo + 1;
+}
+
+std::string Heatmap::ColourOf(double v) const {
+  if (!Finite(v)) return "#dddddd";
+  double lo, hi;
+  ColourRange(&lo, &hi);
+  const double t = std::clamp((v - lo) / (hi - lo), 0.0, 1.0);
+  // Sequential yellow -> orange -> red scale.
+  static const int stops[5][3] = {{255, 255, 204}, {254, 204, 92}, {253, 141, 60}, {240, 59, 32}, {189, 0, 38}};
+  const double p = t * 4;
+  const int k = std::min(3, int(p));
+  const double f = p - k;
+  char b[16];
+  std::snprintf(b, sizeof b, "#%02x%02x%02x", int(std::lround(stops[k][0] + f * (stops[k + 1][0] - stops[k][0]))),
+                int(std::lround(stops[k][1] + f * (stops[k + 1][1] - stops[k][1]))),
+                int(std::lround(stops[k][2] + f * (stops[k + 1][2] - stops[k][2]))));
+  return b;
+}
+
+std::string Heatmap::Svg() const {
+  std::ostringstream s;
+  s << Header(o_.width_px, o_.height_px);
+  const double L = kLeft, R = PlotRight(), T = kTop, B = o_.height_px - kBottom;
+  const double cw = (R - L) / double(std::max<std::size_t>(1, xs_.size()));
+  const double ch = (B - T) / double(std::max<std::size_t>(1, ys_.size()));
+  s << Text((L + R) / 2, 20, o_.title, 13, "middle", "font-weight=\"bold\"");
+  double lo, hi;
+  ColourRange(&lo, &hi);
+  for (std::size_t i = 0; i < xs_.size(); ++i)
+    for (std::size_t j = 0; j < ys_.size(); ++j) {
+      const double v = v_[i * ys_.size() + j];
+      const double x = L + double(i) * cw, y = B - double(j + 1) * ch;
+      s << "<rect x=\"" << Px(x) << "\" y=\"" << Px(y) << "\" width=\"" << Px(cw) << "\" height=\"" << Px(ch)
+        << "\" fill=\"" << ColourOf(v) << "\" stroke=\"#fff\" stroke-width=\"1.5\"/>\n";
+      if (!o_.cell_format.empty() && Finite(v)) {
+        char txt[48];
+        std::snprintf(txt, sizeof txt, o_.cell_format.c_str(), v);
+        const bool dark = (v - lo) / (hi - lo) > 0.62;
+        s << Text(CellCentreX(i), CellCentreY(j) + 4, txt, 12, "middle", dark ? "fill=\"#fff\"" : "fill=\"#111\"");
+      }
+    }
+  // Cell-centred ticks with the cell's value.
+  auto label = [](double v) {
+    char b[32];
+    std::snprintf(b, sizeof b, "%g", v);
+    return std::string(b);
+  };
+  for (std::size_t i = 0; i < xs_.size(); ++i) {
+    const double px = CellCentreX(i);
+    s << "<line x1=\"" << Px(px) << "\" y1=\"" << Px(B) << "\" x2=\"" << Px(px) << "\" y2=\"" << Px(B + 4)
+      << "\" stroke=\"#333\"/>\n"
+      << Text(px, B + 16, label(xs_[i]));
+  }
+  for (std::size_t j = 0; j < ys_.size(); ++j) {
+    const double py = CellCentreY(j);
+    s << "<line x1=\"" << Px(L - 4) << "\" y1=\"" << Px(py) << "\" x2=\"" << Px(L) << "\" y2=\"" << Px(py)
+      << "\" stroke=\"#333\"/>\n"
+      << Text(L - 7, py + 4, label(ys_[j]), 11, "end");
+  }
+  s << "<rect x=\"" << Px(L) << "\" y=\"" << Px(T) << "\" width=\"" << Px(R - L) << "\" height=\"" << Px(B - T)
+    << "\" fill=\"none\" stroke=\"#333\"/>\n";
+  s << Text((L + R) / 2, o_.height_px - 10, o_.x_label, 12);
+  const double ym = (T + B) / 2;
+  s << Text(16, ym, o_.y_label, 12, "middle", "transform=\"rotate(-90 16 " + Px(ym) + ")\"");
+  // Colour bar: 40 slices, nice ticks, label.
+  const double bx = R + kBarGap;
+  const int slices = 40;
+  for (int k = 0; k < slices; ++k) {
+    const double v0 = lo + (hi - lo) * k / slices;
+    const double y0 = B - (B - T) * double(k + 1) / slices;
+    s << "<rect x=\"" << Px(bx) << "\" y=\"" << Px(y0) << "\" width=\"" << Px(kBarWidth) << "\" height=\""
+      << Px((B - T) / slices + 0.5) << "\" fill=\"" << ColourOf(v0 + (hi - lo) * 0.5 / slices) << "\"/>\n";
+  }
+  s << "<rect x=\"" << Px(bx) << "\" y=\"" << Px(T) << "\" width=\"" << Px(kBarWidth) << "\" height=\"" << Px(B - T)
+    << "\" fill=\"none\" stroke=\"#333\"/>\n";
+  const std::vector<double> bt = NiceTicks(lo, hi, 5);
+  const double bstep = bt.size() > 1 ? bt[1] - bt[0] : 1.0;
+  for (double v : bt) {
+    const double py = B - (v - lo) / (hi - lo) * (B - T);
+    s << "<line x1=\"" << Px(bx + kBarWidth) << "\" y1=\"" << Px(py) << "\" x2=\"" << Px(bx + kBarWidth + 4)
+      << "\" y2=\"" << Px(py) << "\" stroke=\"#333\"/>\n"
+      << Text(bx + kBarWidth + 7, py + 4, FormatTick(v, bstep), 11, "start");
+  }
+  const double lxp = bx + kBarWidth + 50;
+  s << Text(lxp, ym, o_.colour_label, 12, "middle", "transform=\"rotate(-90 " + Px(lxp) + " " + Px(ym) + ")\"");
+  s << "</svg>\n";
+  return s.str();
+}
+
+}  // namespace seedsim::plot

@@ -1,0 +1,194 @@
+#include "plot/svg_chart.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <random>
+#include <regex>
+#include <string>
+
+using namespace seedsim::plot;
+
+namespace {
+// Mantissa of a step: 1, 2 or 5 for a nice step.
+double Mantissa(double step) { return step / std::pow(10.0, std::floor(std::log10(step) + 1e-12)); }
+int Count(const std::string& s, const std::string& what) {
+  int n = 0;
+  for (std::size_t p = s.find(what); p != std::string::npos; p = s.find(what, p + 1)) ++n;
+  return n;
+}
+}  // namespace
+
+TEST(Ticks, StepsAreOneTwoOrFiveTimesAPowerOfTen) {
+  EXPECT_DOUBLE_EQ(NiceStep(1.0, 5), 0.2);
+  EXPECT_DOUBLE_EQ(NiceStep(10.0, 5), 2.0);
+  EXPECT_DOUBLE_EQ(NiceStep(3.0269, 5), 0.5);
+  EXPECT_DOUBLE_EQ(NiceStep(0.047, 5), 0.01);
+  std::mt19937_64 rng(7);
+  std::uniform_real_distribution<double> e(-6, 6), u(0, 1);
+  for (int k = 0; k < 2000; ++k) {
+    const double range = std::pow(10.0, e(rng)) * (1 + 9 * u(rng));
+    const double step = NiceStep(range, 5);
+    const double m = Mantissa(step);
+    EXPECT_TRUE(std::fabs(m - 1) < 1e-9 || std::fabs(m - 2) < 1e-9 || std::fabs(m - 5) < 1e-9) << range << " " << step;
+    const double intervals = range / step;
+    EXPECT_GE(intervals, 2.0) << range;
+    EXPECT_LE(intervals, 12.5) << range;
+  }
+}
+
+TEST(Ticks, TicksAreMultiplesOfTheStepInsideTheRange) {
+  // The old report's axis: 0 .. 3.0269 gave ticks at quarters (0.7567, ...).
+  EXPECT_EQ(NiceTicks(0, 3.0269), (std::vector<double>{0, 0.5, 1, 1.5, 2, 2.5, 3}));
+  EXPECT_EQ(NiceTicks(-0.3, 0.3, 6), (std::vector<double>{-0.3, -0.2, -0.1, 0, 0.1, 0.2, 0.3}));
+  std::mt19937_64 rng(11);
+  std::uniform_real_distribution<double> u(-100, 100), w(1e-3, 50);
+  for (int k = 0; k < 2000; ++k) {
+    const double lo = u(rng), hi = lo + w(rng);
+    const auto t = NiceTicks(lo, hi, 5);
+    ASSERT_GE(t.size(), 2u) << lo << " " << hi;
+    const double step = NiceStep(hi - lo, 5);
+    for (double v : t) {
+      EXPECT_GE(v, lo - 1e-9 * step);
+      EXPECT_LE(v, hi + 1e-9 * step);
+      EXPECT_NEAR(v / step, std::round(v / step), 1e-6) << v << " step " << step;
+    }
+  }
+}
+
+TEST(Ticks, NiceRangeWidensToTicks) {
+  double lo = 0.4725, hi = 3.0269;
+  NiceRange(&lo, &hi);
+  EXPECT_DOUBLE_EQ(lo, 0.0);
+  EXPECT_DOUBLE_EQ(hi, 3.5);
+  lo = 2.98, hi = 3.41;  // 0.43 / 5 intervals -> step 0.1
+  NiceRange(&lo, &hi);
+  EXPECT_EQ(lo, 2.9);
+  EXPECT_EQ(hi, 3.5);
+}
+
+TEST(Ticks, LogAxes) {
+  EXPECT_EQ(LogTicks(1, 1000), (std::vector<double>{1, 10, 100, 1000}));
+  EXPECT_EQ(LogTicks(1e-3, 1e2).size(), 6u);
+  // Less than three decades: 1, 2, 5 of each.
+  const auto t = LogTicks(1, 50);
+  ASSERT_EQ(t.size(), 6u);
+  EXPECT_DOUBLE_EQ(t[1], 2);
+  EXPECT_DOUBLE_EQ(t[2], 5);
+  EXPECT_DOUBLE_EQ(t[5], 50);
+}
+
+TEST(Ticks, LabelsHaveTheStepsPrecision) {
+  EXPECT_EQ(FormatTick(0.30000000000000004, 0.1), "0.3");
+  EXPECT_EQ(FormatTick(1.5, 0.5), "1.5");
+  EXPECT_EQ(FormatTick(2, 0.5), "2.0");
+  EXPECT_EQ(FormatTick(0.75, 0.25), "0.75");
+  EXPECT_EQ(FormatTick(20, 5), "20");
+  EXPECT_EQ(FormatTick(-1e-17, 0.1), "0.0");
+  EXPECT_EQ(FormatTick(2e-5, 1e-5), "2e-05");
+  EXPECT_EQ(Escape("A < 5 & \"x\""), "A &lt; 5 &amp; &quot;x&quot;");
+}
+
+TEST(Chart, LegendListsLabelledSeriesOnceToTheRightOfThePlot) {
+  Chart c({.title = "t", .x_label = "kappa (g/cm²)", .y_label = "reading (V)"});
+  std::vector<double> x = {0.2, 1.0, 1.8};
+  for (int a = 0; a < 3; ++a) {
+    c.Band({x, {1.0, 2.0, 3.0}, {1.2, 2.2, 3.2}, Colour(a), ""});
+    c.Line({"A = " + std::to_string(3 + a) + " mm", x, {1.1, 2.1, 3.1}, Colour(a)});
+    c.Points({"", x, {1.1, 2.15, 3.05}, Colour(a)});
+  }
+  c.Band({x, {0, 0, 0}, {0, 0, 0}, "#999", "95 % prediction band"});
+  const auto e = c.LegendEntries();
+  ASSERT_EQ(e.size(), 4u);
+  EXPECT_EQ(e[0].first, "A = 3 mm");
+  EXPECT_EQ(e[3].first, "95 % prediction band");
+  const std::string svg = c.Svg();
+  // Legend text starts right of the last data pixel.
+  std::smatch m;
+  ASSERT_TRUE(std::regex_search(svg, m, std::regex(R"re(<text x="([0-9.]+)"[^>]*text-anchor="start">A = 3 mm)re")));
+  EXPECT_GT(std::stod(m[1]), c.PixelX(1.8));
+  // Bands are filled polygons, drawn under the lines.
+  EXPECT_EQ(Count(svg, "<polygon"), 4);
+  EXPECT_LT(svg.find("<polygon"), svg.find("<polyline"));
+  EXPECT_EQ(Count(svg, "<text"), Count(svg, "</text>"));
+  EXPECT_EQ(svg.find("<text x=\"0"), std::string::npos);
+}
+
+TEST(Chart, AutomaticRangesAreNiceAndContainTheData) {
+  Chart c({.title = "r"});
+  c.Points({"", {0.2, 1.8}, {2.98, 3.41}, "#000"});
+  double x0, x1, y0, y1;
+  c.Ranges(&x0, &x1, &y0, &y1);
+  EXPECT_LE(x0, 0.2);
+  EXPECT_GE(x1, 1.8);
+  EXPECT_EQ(y0, 2.9);
+  EXPECT_EQ(y1, 3.5);
+  // Pixels: the range maps onto the plot area.
+  EXPECT_DOUBLE_EQ(c.PixelX(x0), Chart::kLeft);
+  EXPECT_DOUBLE_EQ(c.PixelY(y0), c.height_px() - Chart::kBottom);
+}
+
+TEST(Chart, LogAxesPlaceDecadesEvenly) {
+  Chart c({.title = "pareto", .log_x = true, .log_y = true});
+  c.LinePoints({"front", {1, 10, 100}, {1000, 100, 10}, "#000"});
+  double x0, x1, y0, y1;
+  c.Ranges(&x0, &x1, &y0, &y1);
+  EXPECT_DOUBLE_EQ(x0, 1);
+  EXPECT_DOUBLE_EQ(x1, 100);
+  EXPECT_NEAR(c.PixelX(10) - c.PixelX(1), c.PixelX(100) - c.PixelX(10), 1e-9);
+  EXPECT_NEAR(c.PixelY(100) - c.PixelY(1000), c.PixelY(10) - c.PixelY(100), 1e-9);
+  const std::string svg = c.Svg();
+  EXPECT_NE(svg.find(">1000</text>"), std::string::npos);
+}
+
+TEST(Chart, StackedPanelsShareOneDocument) {
+  Chart a({.title = "curve", .height_px = 300}), b({.title = "residuals", .height_px = 160, .zero_line = true});
+  a.Line({"fit", {0, 1}, {0, 1}, "#000"});
+  b.Points({"", {0, 1}, {-0.01, 0.02}, "#000"});
+  const std::string svg = Stack({&a, &b});
+  EXPECT_NE(svg.find("height=\"460.00\""), std::string::npos);
+  EXPECT_NE(svg.find("translate(0.00,300.00)"), std::string::npos);
+  EXPECT_EQ(Count(svg, "<svg"), 1);
+}
+
+TEST(Chart, BarsForHistogramsAndTornadoCharts) {
+  Chart h({.title = "histogram"});
+  h.Bars({.label = "count", .at = {1, 2, 3}, .value = {4, 7, 2}, .thickness = 1.0});
+  double x0, x1, y0, y1;
+  h.Ranges(&x0, &x1, &y0, &y1);
+  EXPECT_LE(x0, 0.5);
+  EXPECT_GE(x1, 3.5);
+  EXPECT_DOUBLE_EQ(y0, 0);
+  Chart t({.title = "tornado"});
+  t.Bars({.label = "low", .at = {1, 2}, .value = {-3, -1}, .colour = "#1f77b4", .horizontal = true});
+  t.Bars({.label = "high", .at = {1, 2}, .value = {2, 4}, .colour = "#d62728", .horizontal = true});
+  t.Ranges(&x0, &x1, &y0, &y1);
+  EXPECT_LE(x0, -3);
+  EXPECT_GE(x1, 4);
+  EXPECT_EQ(Count(t.Svg(), "<rect x="), 4 + 1 + 1 + 2);  // bars, clip area, frame, legend swatches
+}
+
+TEST(Heatmap, TicksAtCellCentresAndAColourBar) {
+  Heatmap m({.title = "max error", .x_label = "f (Hz)", .y_label = "A (mm)", .colour_label = "max |error| (%)"},
+            {9, 10, 11, 12, 13}, {3, 4, 5});
+  for (std::size_t i = 0; i < 5; ++i)
+    for (std::size_t j = 0; j < 3; ++j) m.Set(i, j, 0.3 * double(i + j));
+  const std::string svg = m.Svg();
+  // Tick label "11" centred on the middle column.
+  std::smatch s;
+  ASSERT_TRUE(std::regex_search(svg, s, std::regex(R"re(<text x="([0-9.]+)" y="[0-9.]+" font-size="11" text-anchor="middle">11</text>)re")));
+  EXPECT_NEAR(std::stod(s[1]), m.CellCentreX(2), 0.01);
+  const double cell = m.CellCentreX(1) - m.CellCentreX(0);
+  EXPECT_NEAR(m.CellCentreX(0) - Heatmap::kLeft, cell / 2, 1e-9);  // half a cell from the edge
+  // Colour scale: from 0 to a nice maximum >= 1.8; low values light, high values dark.
+  double lo, hi;
+  m.ColourRange(&lo, &hi);
+  EXPECT_EQ(lo, 0);
+  EXPECT_GE(hi, 1.8);
+  EXPECT_EQ(m.ColourOf(lo), "#ffffcc");
+  EXPECT_EQ(m.ColourOf(hi), "#bd0026");
+  EXPECT_EQ(m.ColourOf(NAN), "#dddddd");
+  EXPECT_NE(svg.find("max |error| (%)"), std::string::npos);  // colour bar label
+  EXPECT_GE(Count(svg, "<rect"), 15 + 40);                    // cells + colour bar slices
+  EXPECT_NE(svg.find(">1.20</text>"), std::string::npos);     // cell text
+}
