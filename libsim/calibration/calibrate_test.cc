@@ -67,7 +67,7 @@ TEST(Calibrate, SameNumbersWhateverTheWorkerCount) {
   const fs::path ra = Fresh("report1"), rb = Fresh("report2");
   WriteCalibrationOutputs(plan, a, ra.string());
   CalibrationResult b_later = b;
-  b_later.wall_s = a.wall_s + 123.456;
+  b_later.wall_s = 4321.5;
   WriteCalibrationOutputs(plan, b_later, rb.string());
   for (const char* f : {"report.md", "curve_seed1_f11.svg", "error_map_seed1.svg", "calibration.csv"})
     EXPECT_EQ(Slurp(ra / f), Slurp(rb / f)) << f;
@@ -77,7 +77,7 @@ TEST(Calibrate, SameNumbersWhateverTheWorkerCount) {
   const std::string summary = Slurp(rb / "summary.json");
   for (const char* key : {"\"wall_s\"", "\"jobs\"", "\"seedsim_version\"", "\"ngspice_version\""})
     EXPECT_NE(summary.find(key), std::string::npos) << key;
-  EXPECT_NE(summary.find("123.4"), std::string::npos);
+  EXPECT_NE(summary.find("\"wall_s\": 4321.5"), std::string::npos);
   // Each repeat draws its own seeds: the repeats differ.
   EXPECT_NE(a.readings[0].force_seed, a.readings[4].force_seed);
   EXPECT_NE(a.readings[0].reading_v, a.readings[4].reading_v);

@@ -37,16 +37,23 @@ bool SameSetting(const Reading& r, int type, double f, double a) {
 // readings), with the residuals of the held-out readings underneath.
 std::string CurvePlot(const CalibrationPlan& plan, const CalibrationResult& res, int type, double f, double kmin,
                       double kmax) {
+  // κ axis from 0 to a tick past κ_max, so points at the ends are not cut.
+  double x0 = 0, x1 = kmax * 1.04;
+  plot::NiceRange(&x0, &x1, 6);
   plot::Chart curve({.title = "seed #" + std::to_string(type) + ", f = " + G(f) + " Hz",
                      .x_label = "SMA κ (g/cm²)",
                      .y_label = "reading (V)",
                      .width_px = 640,
-                     .height_px = 360});
+                     .height_px = 360,
+                     .x_min = x0,
+                     .x_max = x1});
   plot::Chart resid({.title = "residuals of held-out readings (reading − fit)",
                      .x_label = "SMA κ (g/cm²)",
                      .y_label = "residual (mV)",
                      .width_px = 640,
                      .height_px = 220,
+                     .x_min = x0,
+                     .x_max = x1,
                      .zero_line = true});
   int ci = 0;
   bool band_labelled = false;
@@ -257,7 +264,7 @@ void WriteCalibrationOutputs(const CalibrationPlan& plan, const CalibrationResul
   }
   md << "## Files\n\n`calibration.csv` (coefficients, bands, chosen model per setting), `global.csv` (global model "
         "over f and A), `errors.csv` (every held-out and off-grid point), `readings.csv` (every reading with its "
-        "seeds), `summary.json` (the figures above, wall time, workers, versions).\n";
+        "seeds), `summary.json` (the figures above, wall time, worker count, versions).\n";
   WriteFileAtomically((d / "report.md").string(), md.str());
 }
 

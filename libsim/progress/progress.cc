@@ -145,6 +145,8 @@ void TextRenderer::Render(const Update& u) {
     std::fflush(options_.stream);
     return;
   }
+  // A non-final update at 100 % is followed by the final one: print only that.
+  if (!u.finished && u.total > 0 && u.done >= u.total) return;
   auto last = last_line_elapsed_.find(u.task);
   // A new task (or a restarted one: elapsed went back) always prints.
   const bool first = last == last_line_elapsed_.end() || u.elapsed_s < last->second;

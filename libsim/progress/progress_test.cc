@@ -102,7 +102,7 @@ TEST(TextRenderer, LinesModePrintsEveryFewSecondsWithPercentAndEta) {
   o.terminal = 0;
   o.line_interval_s = 5;
   const std::string s = Rendered(o, {At(0, 0), At(1, 1), At(2, 2), At(10, 5.5), At(11, 6), At(20, 10.6),
-                                     At(100, 40, true)});
+                                     At(100, 39), At(100, 40, true)});
   EXPECT_EQ(Lines(s), 4) << s;  // t = 0, 5.5, 10.6 and the end
   EXPECT_NE(s.find("seedsim: calibrate: 10.0% (10/100 readings), 1.82 readings/s, elapsed 6s, ETA 50s"),
             std::string::npos)
