@@ -1,5 +1,5 @@
 # The `seedsim` program: one source file per subcommand.
-add_executable(seedsim seedsim/main.cc seedsim/cmd_chain.cc seedsim/cmd_force.cc seedsim/cmd_run.cc seedsim/output.cc
+add_executable(seedsim seedsim/main.cc seedsim/cmd_chain.cc seedsim/cmd_force.cc seedsim/cmd_run.cc seedsim/output.cc seedsim/cmd_cache.cc
                seedsim/cmd_calibrate.cc)
 target_compile_definitions(seedsim PRIVATE SEEDSIM_DEFAULT_DATA_DIR="${SEEDSIM_DATA_DIR}")
 target_include_directories(seedsim PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})

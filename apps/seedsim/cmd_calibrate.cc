@@ -29,7 +29,7 @@ struct CalibrateArgs {
   std::string tables_dir;
   double max_error_pct = -1.0;
   int jobs = 0;
-  std::string cache_dir = ".seedsim-cache";
+  CacheArgs cache;
   bool json = false;
 };
 
@@ -42,7 +42,8 @@ void RunCalibrate(const CalibrateArgs& a) {
   }
   calibration::CalibrateOptions o;
   o.jobs = a.jobs > 0 ? a.jobs : int(std::max(1u, std::thread::hardware_concurrency()));
-  o.cache_dir = a.cache_dir;
+  o.cache_dir = a.cache.Dir();
+  o.cache_max_mb = a.cache.MaxMb();
   o.on_progress = CliProgress();
   std::fprintf(stderr, "seedsim calibrate: %s, %d workers\n", a.scene_path.c_str(), o.jobs);
   calibration::CalibrationResult r;
@@ -81,7 +82,7 @@ struct MeasureArgs {
   std::uint64_t seed = 1;
   std::string calibration_dir;
   std::string scene_path;
-  std::string cache_dir = ".seedsim-cache";
+  CacheArgs cache;
   bool json = false;
 };
 
@@ -100,7 +101,8 @@ void RunMeasure(const MeasureArgs& a) {
   const calibration::Reading wanted{a.seed_type, a.freq_hz, a.amp_mm, a.sma, 0, false, a.seed, a.seed + 1000003};
   pipeline::Pipeline::Options po;
   po.out_dir = "";
-  po.cache_dir = a.cache_dir;
+  po.cache_dir = a.cache.Dir();
+  po.cache_max_mb = a.cache.MaxMb();
   pipeline::Pipeline pipe(po);
   const pipeline::PointResult p = pipe.Run(calibration::ReadingScene(s, wanted)).points.at(0);
   std::string model;
@@ -139,7 +141,7 @@ void AddCalibrateCommand(CLI::App& app) {
   cmd->add_option("--tables", args->tables_dir, "also copy the CSV tables here (e.g. calibration/)");
   cmd->add_option("--max-error", args->max_error_pct, "gate: exit 5 if the headline error exceeds PCT (%)");
   cmd->add_option("--jobs", args->jobs, "worker threads (default: all cores)");
-  cmd->add_option("--cache", args->cache_dir, "cache folder")->capture_default_str();
+  AddCacheOptions(cmd, args->cache);
   cmd->add_flag("--json", args->json, "print summary.json on standard output");
   cmd->callback([args] { RunCalibrate(*args); });
 
@@ -152,7 +154,7 @@ void AddCalibrateCommand(CLI::App& app) {
   mc->add_option("--seed", m->seed, "force and noise seed")->capture_default_str();
   mc->add_option("--calibration", m->calibration_dir, "folder of the calibration tables (default: calibration/)");
   mc->add_option("--scene", m->scene_path, "scene giving sensors and circuit (default: the calibration scene)");
-  mc->add_option("--cache", m->cache_dir, "cache folder")->capture_default_str();
+  AddCacheOptions(mc, m->cache);
   mc->add_flag("--json", m->json, "print one JSON object on standard output");
   mc->callback([m] { RunMeasure(*m); });
 }

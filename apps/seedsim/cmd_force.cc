@@ -3,6 +3,7 @@
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
+#include <filesystem>
 #include <iostream>
 #include <nlohmann/json.hpp>
 #include <sstream>
@@ -13,6 +14,7 @@
 #include "dem/force_cache.h"
 #include "dem/force_model.h"
 #include "dem/reduced_model.h"
+#include "pipeline/cache_limit.h"
 #include "exit_codes.h"
 #include "output.h"
 
@@ -23,21 +25,15 @@ namespace {
 struct ForceArgs {
   int seed_type = 0;
   double freq_hz = 0, amp_mm = -1, sma = 0, duration_s = 0;
-  std::string model, out, params_path, cache_dir;
+  std::string model, out, params_path;
+  CacheArgs cache;
   uint64_t seed = 0;
   double patch_mm = 20, sample_hz = 20000;
-  bool json = false, no_cache = false;
+  bool json = false;
   int spheres = 5, threads = 1, warmup = 2;
   double dt_fraction = 0.2;
   std::vector<double> direction, sensor;
 };
-
-std::string DefaultCacheDir() {
-  if (const char* d = std::getenv("SEEDSIM_CACHE_DIR"); d && *d) return d;
-  if (const char* x = std::getenv("XDG_CACHE_HOME"); x && *x) return std::string(x) + "/seedsim/force";
-  if (const char* h = std::getenv("HOME"); h && *h) return std::string(h) + "/.cache/seedsim/force";
-  return ".seedsim-cache/force";
-}
 
 void Run(const ForceArgs& a, CLI::App* cmd) {
   const auto wall0 = std::chrono::steady_clock::now();
@@ -107,13 +103,16 @@ void Run(const ForceArgs& a, CLI::App* cmd) {
   dem::ForceWaveform w;
   bool hit = false;
   try {
-    if (a.no_cache) {
+    if (a.cache.no_cache) {
       w = compute();
     } else {
-      const dem::ForceCache cache(a.cache_dir.empty() ? DefaultCacheDir() : a.cache_dir);
+      // The same layout as `seedsim run`: waveforms in <cache dir>/force/.
+      const dem::ForceCache cache((std::filesystem::path(a.cache.dir) / "force").string());
       const std::string key = dem::ForceCache::KeyFor(r, a.model, model_id);
       w = cache.GetOrCompute(key, compute, &hit);
       std::cerr << "seedsim force: cache " << (hit ? "hit " : "miss, stored ") << cache.PathFor(key) << "\n";
+      const double max_mb = a.cache.max_mb >= 0 ? a.cache.max_mb : pipeline::kDefaultCacheMaxMb;
+      if (max_mb > 0) pipeline::EnforceCacheLimit(a.cache.dir, pipeline::MbToBytes(max_mb));
     }
   } catch (const std::invalid_argument& e) {
     throw UsageError(std::string("seedsim force: ") + e.what());
@@ -196,8 +195,7 @@ void AddForceCommand(CLI::App& app) {
   cmd->add_option("--direction", args->direction, "full model: direction of the tray motion x,y,z (default 0,0,1)")->delimiter(',');
   cmd->add_option("--sensor", args->sensor, "full model: sensor footprint x0,x1,y0,y1 (fractions of the patch)")->delimiter(',');
   cmd->add_option("--params", args->params_path, "reduced model: parameter file (default models/reduced/params.json)");
-  cmd->add_option("--cache-dir", args->cache_dir, "waveform cache directory (default $SEEDSIM_CACHE_DIR or ~/.cache/seedsim/force)");
-  cmd->add_flag("--no-cache", args->no_cache, "neither read nor write the waveform cache");
+  AddCacheOptions(cmd, args->cache);
   cmd->callback([args, cmd] { Run(*args, cmd); });
 }
 

@@ -1,4 +1,4 @@
-// `seedsim run SCENE.toml [--out DIR] [--cache DIR] [--json]`: runs one scene
+// `seedsim run SCENE.toml [--out DIR] [--cache-dir DIR] [--cache-max-mb MB] [--no-cache] [--json]`: runs one scene
 // through the pipeline (only the stages its outputs need; cached results reused).
 #include <unistd.h>
 
@@ -19,8 +19,7 @@ namespace {
 struct RunArgs {
   std::string scene_path;
   std::string out_dir = "reports/run";
-  std::string cache_dir = ".seedsim-cache";
-  bool no_cache = false;
+  CacheArgs cache;
   bool json = false;
 };
 
@@ -70,7 +69,8 @@ void RunScene(const RunArgs& a) {
   }
   pipeline::Pipeline::Options o;
   o.out_dir = a.out_dir;
-  o.cache_dir = a.no_cache ? "" : a.cache_dir;
+  o.cache_dir = a.cache.Dir();
+  o.cache_max_mb = a.cache.MaxMb();
   o.on_progress = CliProgress();
   pipeline::RunResult r;
   try {
@@ -92,8 +92,7 @@ void AddRunCommand(CLI::App& app) {
   CLI::App* cmd = app.add_subcommand("run", "Run one scene (a TOML job file) through the pipeline");
   cmd->add_option("scene", args->scene_path, "scene file (TOML)")->required();
   cmd->add_option("--out", args->out_dir, "output folder; files go to DIR/<scene name>/")->capture_default_str();
-  cmd->add_option("--cache", args->cache_dir, "cache folder for force and circuit results")->capture_default_str();
-  cmd->add_flag("--no-cache", args->no_cache, "compute everything afresh");
+  AddCacheOptions(cmd, args->cache);
   cmd->add_flag("--json", args->json, "print one JSON summary on standard output");
   cmd->callback([args] { RunScene(*args); });
 }

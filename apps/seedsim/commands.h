@@ -14,5 +14,6 @@ void AddChainCommand(CLI::App& app);   // apps/seedsim/cmd_chain.cc: one chain t
 void AddForceCommand(CLI::App& app);   // apps/seedsim/cmd_force.cc: DEM / reduced force waveform
 void AddRunCommand(CLI::App& app);     // apps/seedsim/cmd_run.cc: one scene through the pipeline
 void AddCalibrateCommand(CLI::App& app);  // apps/seedsim/cmd_calibrate.cc: `calibrate` and `measure`
+void AddCacheCommand(CLI::App& app);      // apps/seedsim/cmd_cache.cc: `cache info` and `cache clear`
 
 }  // namespace seedsim::app

@@ -35,6 +35,7 @@ int main(int argc, char** argv) {
   AddForceCommand(app);
   AddRunCommand(app);
   AddCalibrateCommand(app);
+  AddCacheCommand(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

@@ -113,6 +113,7 @@ CalibrationResult Calibrate(const CalibrationPlan& plan, const CalibrateOptions&
     pipeline::Pipeline::Options po;
     po.out_dir = "";
     po.cache_dir = options.cache_dir;
+    po.cache_max_mb = options.cache_max_mb;
     pipeline::Pipeline pipe(po);
     while (true) {
       const std::size_t i = next.fetch_add(1);

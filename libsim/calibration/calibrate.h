@@ -9,6 +9,7 @@
 #pragma once
 
 #include <cstdint>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -82,7 +83,8 @@ struct CalibrationResult {
 
 struct CalibrateOptions {
   int jobs = 2;                    // worker threads
-  std::string cache_dir = ".seedsim-cache";
+  std::string cache_dir = ".seedsim-cache";   // empty: no cache
+  std::optional<double> cache_max_mb;        // cap, MB (pipeline::Pipeline::Options::cache_max_mb)
   // Progress of the sweep ("calibrate", one unit per reading), called from the
   // worker threads (never concurrently). Empty: no progress.
   progress::Callback on_progress;

@@ -35,6 +35,7 @@ uint64_t Fnv1a64(const void* data, size_t n, uint64_t h) {
 }
 
 ForceCache::ForceCache(std::string dir) : dir_(std::move(dir)) {
+  if (dir_.empty()) return;  // disabled
   std::error_code ec;
   fs::create_directories(dir_, ec);
   if (!fs::is_directory(dir_)) throw std::runtime_error("cannot create cache directory " + dir_);
@@ -74,6 +75,7 @@ static nlohmann::json Scalars(const ForceWaveform& w) {
 }
 
 void ForceCache::Store(const std::string& key, const ForceWaveform& w) const {
+  if (dir_.empty()) return;
   nlohmann::json h = Scalars(w);
   h["key"] = key;
   const std::string header = h.dump();
@@ -114,6 +116,7 @@ void ForceCache::Store(const std::string& key, const ForceWaveform& w) const {
 }
 
 std::optional<ForceWaveform> ForceCache::Load(const std::string& key) const {
+  if (dir_.empty()) return std::nullopt;
   const std::string path = PathFor(key);
   std::ifstream in(path, std::ios::binary);
   if (!in) return std::nullopt;
@@ -180,6 +183,8 @@ std::optional<ForceWaveform> ForceCache::Load(const std::string& key) const {
   vec(w.floor_z_m);
   vec(w.force_n);
   if (ch == 4) vec(w.sensor_n);
+  std::error_code ec;
+  fs::last_write_time(path, fs::file_time_type::clock::now(), ec);  // last use, for LRU eviction
   return w;
 }
 

@@ -32,6 +32,9 @@ uint64_t Fnv1a64(const void* data, size_t n, uint64_t h = 1469598103934665603ull
 
 class ForceCache {
  public:
+  // An empty dir disables the cache: Load misses, Store does nothing. A hit
+  // sets the entry's modification time to now (its last use, for
+  // least-recently-used eviction, pipeline/cache_limit.h).
   explicit ForceCache(std::string dir);
   static std::string KeyFor(const ForceRequest& req, const std::string& model, const std::string& model_id);
   std::string PathFor(const std::string& key) const;

@@ -123,6 +123,8 @@ std::optional<Blob> ContentCache::Get(const std::string& stage, const std::strin
     b.strings[name] = c.Str();
   }
   if (!c.ok || c.pos != payload.size()) return corrupt();
+  std::error_code ec;
+  fs::last_write_time(path, fs::file_time_type::clock::now(), ec);  // last use, for LRU eviction
   return b;
 }
 

@@ -4,7 +4,8 @@
 // <dir>/<stage>/<key>.bin, written to a temporary file and renamed, with a
 // header holding a magic string, the payload length and an FNV-1a checksum.
 // A corrupt or partial entry is detected on read, removed, and reported as a
-// miss, never used.
+// miss, never used. A hit sets the entry's modification time to now (its last
+// use, for least-recently-used eviction: pipeline/cache_limit.h).
 //
 // Thread-safety: distinct keys may be written concurrently; writers of the
 // same key race harmlessly (last rename wins, both complete).

@@ -18,6 +18,7 @@
 #include "dem/force_cache.h"
 #include "dem/force_model.h"
 #include "dem/reduced_model.h"
+#include "pipeline/cache_limit.h"
 #include "pipeline/content_cache.h"
 #include "sensors/sensor_pair.h"
 
@@ -101,17 +102,8 @@ class Pipeline::Impl {
  public:
   explicit Impl(Options o)
       : options_(std::move(o)),
-        force_cache_((fs::path(CacheDir(options_)) / "force").string()),
-        circuit_cache_(CacheDir(options_)) {}
-
-  // An empty cache_dir means "do not reuse": a fresh private folder per run.
-  static std::string CacheDir(Options& o) {
-    if (o.cache_dir.empty())
-      o.cache_dir = (fs::temp_directory_path() / ("seedsim-nocache-" + std::to_string(::getpid()) + "-" +
-                                                  std::to_string(Clock::now().time_since_epoch().count())))
-                        .string();
-    return o.cache_dir;
-  }
+        force_cache_(options_.cache_dir.empty() ? "" : (fs::path(options_.cache_dir) / "force").string()),
+        circuit_cache_(options_.cache_dir) {}
 
   // A note on the current point's progress (the stage that is running).
   void Progress(const std::string& msg) {
@@ -137,6 +129,14 @@ class Pipeline::Impl {
       reporter.Advance();
     }
     reporter.Finish();
+    // Keep the cache folder under its cap: the option, else the scene's
+    // cache.max_mb, else the default (0 = no cap).
+    if (!options_.cache_dir.empty()) {
+      const double max_mb = options_.cache_max_mb ? *options_.cache_max_mb
+                            : s.cache_max_mb >= 0 ? s.cache_max_mb
+                                                  : kDefaultCacheMaxMb;
+      if (max_mb > 0) result.evicted_entries = EnforceCacheLimit(options_.cache_dir, MbToBytes(max_mb)).entries;
+    }
     result.wall_s = Seconds(start);
     result.engine_started = chain_ != nullptr;
     return result;

@@ -9,6 +9,7 @@
 
 #include <map>
 #include <memory>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -51,13 +52,20 @@ struct RunResult {
   double wall_s = 0.0;
   std::map<std::string, double> stage_wall_s;  // summed per stage name
   bool engine_started = false;                 // whether ngspice was loaded at all
+  std::size_t evicted_entries = 0;             // cache entries removed to stay under the cap
 };
 
 class Pipeline {
  public:
   struct Options {
     std::string out_dir = "reports/run";  // outputs go to <out_dir>/<scene name>/
-    std::string cache_dir = ".seedsim-cache";  // empty: a fresh folder, nothing reused
+    // Cache folder (force/ and circuit/ inside; pipeline/cache_limit.h).
+    // Empty: no cache at all (nothing read, nothing written anywhere).
+    std::string cache_dir = ".seedsim-cache";
+    // Size cap of the cache folder, MB, enforced after each Run by evicting
+    // the least recently used entries; 0 = no cap. Unset: the scene's
+    // cache.max_mb, else kDefaultCacheMaxMb (2048).
+    std::optional<double> cache_max_mb;
     // Progress: one unit per κ point of the scene (task "run <scene name>"),
     // with the running stage as the note; a full-DEM force run reports its
     // own task ("DEM settling", "DEM vibration"). Empty: no progress.

@@ -76,6 +76,9 @@ struct Scene {
   bool want_spectra = false;
   std::vector<std::string> node_waveforms;     // e.g. ["v(out)"]: written to nodes.csv
 
+  // [cache]
+  double cache_max_mb = -1;                    // size cap of the cache folder, MB; 0 = none; -1 = not given
+
   // [calibration] (used by `seedsim calibrate`; ignored by `seedsim run`)
   bool has_calibration = false;
   std::vector<int> cal_seed_types = {1, 2};
