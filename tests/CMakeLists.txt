@@ -7,3 +7,12 @@ add_test(NAME install_consumer
                  -DWORK_DIR=${CMAKE_BINARY_DIR}/install_test -DVERSION=${PROJECT_VERSION}
                  -P ${CMAKE_CURRENT_SOURCE_DIR}/install_test.cmake)
 set_tests_properties(install_consumer PROPERTIES LABELS install TIMEOUT 900)
+
+# The seedsim program: exit codes and messages (tests/cli_test.cmake).
+foreach(case bad_calibration_csv measure_outside_range run_progress_versions_no_cache cache_commands)
+  add_test(NAME cli_${case}
+           COMMAND ${CMAKE_COMMAND} -DSEEDSIM=$<TARGET_FILE:seedsim> -DSOURCE_DIR=${CMAKE_SOURCE_DIR}
+                   -DWORK_DIR=${CMAKE_BINARY_DIR}/cli_test_${case} -DCASE=${case} -DVERSION=${PROJECT_VERSION}
+                   -P ${CMAKE_CURRENT_SOURCE_DIR}/cli_test.cmake)
+  set_tests_properties(cli_${case} PROPERTIES LABELS cli TIMEOUT 300)
+endforeach()

@@ -83,15 +83,41 @@ struct MeasureArgs {
   std::string calibration_dir;
   std::string scene_path;
   CacheArgs cache;
+  bool extrapolate = false;
   bool json = false;
 };
+
+// The largest κ a scene accepts (bed.sma_g_cm2), g/cm²: the force model is not
+// defined beyond it.
+constexpr double kSceneMaxSma = 3.0;
+
+std::string Num(double v) {
+  char b[32];
+  std::snprintf(b, sizeof b, "%g", v);
+  return b;
+}
 
 void RunMeasure(const MeasureArgs& a) {
   if (a.seed_type != 1 && a.seed_type != 2) throw UsageError("--seed-type must be 1 or 2");
   if (!(a.freq_hz > 0) || !(a.amp_mm > 0) || !(a.sma > 0)) throw UsageError("--freq-hz, --amp-mm and --sma-g-cm2 must be > 0");
   const std::string dir = a.calibration_dir.empty() ? circuit::DataPath("calibration") : a.calibration_dir;
   const std::string scene_path = a.scene_path.empty() ? dir + "/default.toml" : a.scene_path;
-  calibration::CommittedCalibration cal = calibration::LoadCommittedCalibration(dir);
+  calibration::CommittedCalibration cal;
+  try {
+    cal = calibration::LoadCommittedCalibration(dir);
+  } catch (const calibration::TableError& e) {
+    throw InputError(e.what());
+  }
+  // κ outside the calibrated range cannot be measured: the estimate would be
+  // clipped to the range (a meaningless "error"). Refused unless asked for,
+  // and never beyond what the force model accepts.
+  const std::string kappa_range = Num(cal.kappa_min) + "-" + Num(cal.kappa_max) + " g/cm2";
+  if (a.sma > kSceneMaxSma)
+    throw UsageError("--sma-g-cm2 " + Num(a.sma) + " is outside the calibrated range " + kappa_range +
+                     " and above the force model's limit of " + Num(kSceneMaxSma) + " g/cm2");
+  if ((a.sma < cal.kappa_min || a.sma > cal.kappa_max) && !a.extrapolate)
+    throw UsageError("--sma-g-cm2 " + Num(a.sma) + " is outside the calibrated range " + kappa_range +
+                     "; pass --extrapolate to simulate it anyway (the result is flagged)");
   scene::Scene s;
   try {
     s = scene::LoadScene(scene_path);
@@ -110,7 +136,7 @@ void RunMeasure(const MeasureArgs& a) {
   if (a.freq_hz < cal.f_min || a.freq_hz > cal.f_max || a.amp_mm < cal.a_min || a.amp_mm > cal.a_max)
     notes.push_back("vibration setting outside the calibrated range (f " + std::to_string(cal.f_min) + "-" +
                     std::to_string(cal.f_max) + " Hz, A " + std::to_string(cal.a_min) + "-" + std::to_string(cal.a_max) + " mm)");
-  if (a.sma < cal.kappa_min || a.sma > cal.kappa_max) notes.push_back("sma outside the calibrated range 0.2-1.8 g/cm2");
+  if (a.sma < cal.kappa_min || a.sma > cal.kappa_max) notes.push_back("sma outside the calibrated range " + kappa_range);
   if (!p.in_validated_range) notes.push_back("force model: " + p.range_note);
   double estimate = NAN;
   try {
@@ -155,6 +181,8 @@ void AddCalibrateCommand(CLI::App& app) {
   mc->add_option("--calibration", m->calibration_dir, "folder of the calibration tables (default: calibration/)");
   mc->add_option("--scene", m->scene_path, "scene giving sensors and circuit (default: the calibration scene)");
   AddCacheOptions(mc, m->cache);
+  mc->add_flag("--extrapolate", m->extrapolate,
+               "allow a true sma outside the calibrated range (up to 3 g/cm2; flagged in the output)");
   mc->add_flag("--json", m->json, "print one JSON object on standard output");
   mc->callback([m] { RunMeasure(*m); });
 }

@@ -4,6 +4,7 @@
 #include <atomic>
 #include <chrono>
 #include <cmath>
+#include <cstdlib>
 #include <cstdio>
 #include <exception>
 #include <filesystem>
@@ -216,49 +217,109 @@ CalibrationResult Calibrate(const CalibrationPlan& plan, const CalibrateOptions&
 // Committed calibration
 // ---------------------------------------------------------------------------
 namespace {
-std::vector<std::vector<std::string>> ReadCsv(const std::string& path) {
-  std::ifstream in(path);
-  if (!in) throw std::runtime_error("cannot read " + path);
+// A CSV table with the file line of each row, for error messages.
+struct CsvTable {
+  std::string path;
+  std::vector<std::string> header;
   std::vector<std::vector<std::string>> rows;
-  std::string line;
-  std::getline(in, line);  // header
-  while (std::getline(in, line)) {
-    std::vector<std::string> cells;
-    std::string cell;
-    bool quoted = false;
-    for (char c : line) {
-      if (c == '"') quoted = !quoted;
-      else if (c == ',' && !quoted) {
-        cells.push_back(cell);
-        cell.clear();
-      } else cell += c;
-    }
-    cells.push_back(cell);
-    rows.push_back(cells);
+  std::vector<int> lines;  // 1-based file line of each row
+
+  const std::string& Cell(std::size_t r, std::size_t c) const {
+    if (c >= rows[r].size())
+      throw TableError(path, lines[r], header[c],
+                       "missing value (the row has " + std::to_string(rows[r].size()) + " fields, the header " +
+                           std::to_string(header.size()) + ")");
+    return rows[r][c];
   }
-  return rows;
+  double Num(std::size_t r, std::size_t c) const {
+    const std::string& v = Cell(r, c);
+    char* end = nullptr;
+    const double x = std::strtod(v.c_str(), &end);
+    if (v.empty() || end != v.c_str() + v.size() || !std::isfinite(x))
+      throw TableError(path, lines[r], header[c], "not a number: \"" + v + "\"");
+    return x;
+  }
+  int Int(std::size_t r, std::size_t c, int lo, int hi) const {
+    const double x = Num(r, c);
+    if (x != std::floor(x) || x < lo || x > hi)
+      throw TableError(path, lines[r], header[c],
+                       "expected an integer in " + std::to_string(lo) + ".." + std::to_string(hi) + ", got \"" +
+                           Cell(r, c) + "\"");
+    return int(x);
+  }
+};
+
+std::vector<std::string> SplitCsvLine(const std::string& line) {
+  std::vector<std::string> cells;
+  std::string cell;
+  bool quoted = false;
+  for (char c : line) {
+    if (c == '"') quoted = !quoted;
+    else if (c == ',' && !quoted) {
+      cells.push_back(cell);
+      cell.clear();
+    } else if (c != '\r') cell += c;
+  }
+  cells.push_back(cell);
+  return cells;
+}
+
+// Reads a table whose first columns must be `expected` (in order).
+CsvTable ReadCsv(const std::string& path, const std::vector<std::string>& expected) {
+  std::ifstream in(path);
+  if (!in) throw TableError(path, 0, "", "cannot read the file");
+  CsvTable t;
+  t.path = path;
+  std::string line;
+  if (!std::getline(in, line)) throw TableError(path, 1, "", "empty file (expected a header line)");
+  t.header = SplitCsvLine(line);
+  for (std::size_t c = 0; c < expected.size(); ++c)
+    if (c >= t.header.size() || t.header[c] != expected[c])
+      throw TableError(path, 1, expected[c],
+                       "header column " + std::to_string(c + 1) + " should be \"" + expected[c] + "\"" +
+                           (c < t.header.size() ? ", found \"" + t.header[c] + "\"" : ", missing"));
+  for (int n = 2; std::getline(in, line); ++n) {
+    if (line.empty() || line == "\r") continue;
+    t.rows.push_back(SplitCsvLine(line));
+    t.lines.push_back(n);
+  }
+  return t;
 }
 }  // namespace
 
+TableError::TableError(const std::string& file, int line, const std::string& column, const std::string& message)
+    : std::runtime_error(file + (line > 0 ? ":" + std::to_string(line) : std::string()) + ": " +
+                         (column.empty() ? "" : "column '" + column + "': ") + message),
+      file_(file),
+      line_(line),
+      column_(column) {}
+
 CommittedCalibration LoadCommittedCalibration(const std::string& dir) {
   CommittedCalibration c;
-  for (const auto& r : ReadCsv(dir + "/calibration.csv")) {
-    if (r.size() < 7) throw std::runtime_error(dir + "/calibration.csv: short row");
-    CommittedCalibration::Curve curve{std::stoi(r[0]), std::stod(r[1]), std::stod(r[2]), std::stoi(r[3]), {}};
-    curve.coef = {std::stod(r[4]), std::stod(r[5])};
-    if (curve.degree == 2) curve.coef.push_back(std::stod(r[6]));
+  const CsvTable cal = ReadCsv(dir + "/calibration.csv", {"seed_type", "freq_hz", "amp_mm", "model_degree", "c0_v",
+                                                           "c1_v_per_g_cm2", "c2_v_per_g2_cm4"});
+  for (std::size_t r = 0; r < cal.rows.size(); ++r) {
+    CommittedCalibration::Curve curve{cal.Int(r, 0, 1, 2), cal.Num(r, 1), cal.Num(r, 2), cal.Int(r, 3, 1, 2), {}};
+    curve.coef = {cal.Num(r, 4), cal.Num(r, 5)};
+    if (curve.degree == 2) curve.coef.push_back(cal.Num(r, 6));
     c.curves.push_back(curve);
   }
   std::map<int, GlobalModel> g;
-  std::map<std::string, int> basis = {{"1", 0}, {"u", 1}, {"v", 2}, {"u^2", 3}, {"u*v", 4}, {"v^2", 5}};
-  for (const auto& r : ReadCsv(dir + "/global.csv")) {
-    GlobalModel& m = g[std::stoi(r[0])];
+  const std::map<std::string, int> basis = {{"1", 0}, {"u", 1}, {"v", 2}, {"u^2", 3}, {"u*v", 4}, {"v^2", 5}};
+  const CsvTable glob = ReadCsv(dir + "/global.csv", {"seed_type", "kappa_power", "basis", "coef_v", "residual_sd_v"});
+  for (std::size_t r = 0; r < glob.rows.size(); ++r) {
+    GlobalModel& m = g[glob.Int(r, 0, 1, 2)];
     m.coef.resize(18, 0.0);
-    m.coef[std::size_t(std::stoi(r[1]) * 6 + basis.at(r[2]))] = std::stod(r[3]);
-    m.residual_sd = std::stod(r[4]);
+    const int power = glob.Int(r, 1, 0, 2);
+    const auto b = basis.find(glob.Cell(r, 2));
+    if (b == basis.end())
+      throw TableError(glob.path, glob.lines[r], "basis",
+                       "unknown basis \"" + glob.Cell(r, 2) + "\" (allowed: 1, u, v, u^2, u*v, v^2)");
+    m.coef[std::size_t(power * 6 + b->second)] = glob.Num(r, 3);
+    m.residual_sd = glob.Num(r, 4);
   }
   for (auto& [t, m] : g) c.global.emplace_back(t, m);
-  if (c.curves.empty()) throw std::runtime_error(dir + "/calibration.csv has no curves");
+  if (c.curves.empty()) throw TableError(dir + "/calibration.csv", 0, "", "no calibration curves");
   double fmin = 1e9, fmax = -1e9, amin = 1e9, amax = -1e9;
   for (const auto& cv : c.curves) {
     fmin = std::min(fmin, cv.f_hz);

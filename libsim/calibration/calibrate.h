@@ -10,6 +10,7 @@
 
 #include <cstdint>
 #include <optional>
+#include <stdexcept>
 #include <string>
 #include <vector>
 
@@ -114,6 +115,22 @@ struct CommittedCalibration {
   // κ̂ for a reading: the setting's own curve on a grid point, else the global model.
   double Estimate(int seed_type, double f_hz, double amp_mm, double reading_v, std::string* model_used) const;
 };
+// Throws TableError for a missing or malformed table.
 CommittedCalibration LoadCommittedCalibration(const std::string& dir);
+
+// A missing or malformed calibration table: the message names the file, the
+// line (1-based; 0 when the whole file is at fault) and the column.
+class TableError : public std::runtime_error {
+ public:
+  TableError(const std::string& file, int line, const std::string& column, const std::string& message);
+  const std::string& file() const { return file_; }
+  int line() const { return line_; }
+  const std::string& column() const { return column_; }
+
+ private:
+  std::string file_;
+  int line_;
+  std::string column_;
+};
 
 }  // namespace seedsim::calibration

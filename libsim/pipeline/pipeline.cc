@@ -30,7 +30,7 @@ namespace {
 
 // Version of the circuit-stage cache layout and of the reading procedure:
 // bump when MeasureReading or the stored fields change.
-constexpr int kCircuitStageVersion = 1;
+constexpr int kCircuitStageVersion = 2;  // 2: force figures stored with the result
 // The bench netlist adds the sensors' 2.5 V front-end bias itself; the
 // EXTERNAL sources carry the rest of each sensor's output.
 constexpr double kBenchSensorBiasV = 2.5;
@@ -296,6 +296,10 @@ class Pipeline::Impl {
       } else {
         circuit_blob = RunCircuit(s, sig, seed_force, vib);
         circuit_blob->scalars["force_in_validated_range"] = p.in_validated_range ? 1.0 : 0.0;
+        // The force figures, so a reused circuit result reports them too.
+        circuit_blob->scalars["weight_n"] = p.weight_n;
+        circuit_blob->scalars["mean_force_n"] = p.mean_force_n;
+        circuit_blob->scalars["seed_count"] = p.seed_count;
         circuit_blob->strings["force_range_note"] = p.range_note;
         circuit_cache_.Put("circuit", circuit_key, *circuit_blob);
         p.stages.push_back({"circuit", "computed", Seconds(t0), circuit_key});
@@ -305,7 +309,9 @@ class Pipeline::Impl {
         p.in_validated_range = b.scalars.at("force_in_validated_range") != 0.0;
         p.range_note = b.strings.count("force_range_note") ? b.strings.at("force_range_note") : "";
       }
-      p.weight_n = b.scalars.count("weight_n") ? b.scalars.at("weight_n") : p.weight_n;
+      if (b.scalars.count("weight_n")) p.weight_n = b.scalars.at("weight_n");
+      if (b.scalars.count("mean_force_n")) p.mean_force_n = b.scalars.at("mean_force_n");
+      if (b.scalars.count("seed_count")) p.seed_count = int(b.scalars.at("seed_count"));
       if (s.want_spectra) {
         p.has_spectra = true;
         p.psi_deg = b.scalars.at("psi_deg");

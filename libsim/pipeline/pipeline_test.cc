@@ -75,7 +75,7 @@ TEST(Pipeline, ForceOnlySceneNeverStartsNgspice) {
 TEST(Pipeline, ReusesWhatItComputedAndWritesOnlyWhatWasAsked) {
   const fs::path dir = TempDir("reuse");
   scene::Scene s = ReadingScene(11.0, 4.0, {1.0});
-  Pipeline::Options oDirOptions(dir);
+  Pipeline::Options o = DirOptions(dir);
   RunResult first = Pipeline(o).Run(s);
   auto st = Statuses(first.points[0]);
   EXPECT_EQ(st["force"], "computed");
@@ -96,6 +96,12 @@ TEST(Pipeline, ReusesWhatItComputedAndWritesOnlyWhatWasAsked) {
   EXPECT_EQ(st["sensors"], "skipped");
   EXPECT_FALSE(second.engine_started);
   EXPECT_EQ(second.points[0].reading_v, first.points[0].reading_v);  // bit-identical
+  // The force figures come back with the reused circuit result (they were 0).
+  EXPECT_GT(first.points[0].weight_n, 0.0);
+  EXPECT_GT(first.points[0].seed_count, 0);
+  EXPECT_EQ(second.points[0].weight_n, first.points[0].weight_n);
+  EXPECT_EQ(second.points[0].mean_force_n, first.points[0].mean_force_n);
+  EXPECT_EQ(second.points[0].seed_count, first.points[0].seed_count);
 
   // A sensor change: the force is reused from its cache, the circuit reruns.
   s.mismatch_sensitivity_rel = 0.01;
@@ -110,7 +116,7 @@ TEST(Pipeline, ReusesWhatItComputedAndWritesOnlyWhatWasAsked) {
 TEST(Pipeline, CorruptCacheEntryIsRecomputedNotUsed) {
   const fs::path dir = TempDir("corrupt");
   scene::Scene s = ReadingScene(11.0, 4.0, {0.6});
-  Pipeline::Options oDirOptions(dir);
+  Pipeline::Options o = DirOptions(dir);
   RunResult first = Pipeline(o).Run(s);
   // Truncate every circuit entry.
   int truncated = 0;

@@ -42,7 +42,7 @@ const std::map<std::string, std::string> kKeys = {
     {"force.seed", "integer >= 0; default 1"},
     {"force.spheres_per_seed", "integer; 1..20; default 5"},
     {"force.threads", "integer; 1..2; default 1"},
-    {"sensors.sensitivity_v_per_n", "number, V/N; 1e-4..10; default 0.05"},
+    {"sensors.sensitivity_v_per_n", "number, V/N; 1e-4..10; default 0.02 (20 mV/N, netlists/README.md)"},
     {"sensors.tray_mass_kg", "number, kg; 0..10; default 0.1"},
     {"sensors.natural_freq_hz", "number, Hz; 50..20000; default 800"},
     {"sensors.damping_ratio", "number; 0.001..2; default 0.05"},

@@ -110,6 +110,39 @@ TEST(Scene, EveryKeyIsDocumentedInScenesReadme) {
   for (const auto& [key, doc] : SceneKeys()) EXPECT_NE(text.find("`" + key + "`"), std::string::npos) << key;
 }
 
+// Every documented numeric default is the one the code uses (an empty scene).
+TEST(Scene, DocumentedDefaultsAreTheCodesDefaults) {
+  const std::string path = ::testing::TempDir() + "seedsim_scene_defaults.toml";
+  std::ofstream(path) << "[scene]\nname = \"defaults\"\n";
+  const Scene s = LoadScene(path);
+  const std::map<std::string, double> actual = {
+      {"vibration.freq_hz", s.freq_hz},
+      {"vibration.amp_mm", s.amp_mm},
+      {"bed.patch_mm", s.patch_mm},
+      {"bed.sensor_area_cm2", s.sensor_area_cm2},
+      {"force.sample_hz", s.sample_hz},
+      {"sensors.sensitivity_v_per_n", s.sensor.sensitivity_v_per_n},
+      {"sensors.tray_mass_kg", s.sensor.carried_mass_kg},
+      {"sensors.natural_freq_hz", s.sensor.natural_freq_hz},
+      {"sensors.damping_ratio", s.sensor.damping_ratio},
+      {"sensors.output_bias_v", s.sensor.output_bias_v},
+      {"sensors.output_impedance_ohm", s.sensor.output_impedance_ohm},
+      {"sensors.noise_v_per_sqrt_hz", s.sensor.noise_v_per_sqrt_hz},
+      {"sensors.noise_bandwidth_hz", s.noise_bandwidth_hz},
+      {"circuit.reltol", s.reltol},
+      {"circuit.step_rel_tol", s.step_rel_tol},
+      {"circuit.settle_tol_v", s.settle_tol_v},
+  };
+  for (const auto& [key, value] : actual) {
+    const std::string& doc = SceneKeys().at(key);
+    const std::size_t at = doc.find("default ");
+    ASSERT_NE(at, std::string::npos) << key;
+    EXPECT_DOUBLE_EQ(std::stod(doc.substr(at + 8)), value) << key << ": documented \"" << doc << "\"";
+  }
+  // The chain's design (netlists/README.md) assumes S = 20 mV/N.
+  EXPECT_DOUBLE_EQ(sensors::SensorParams{}.sensitivity_v_per_n, 0.02);
+}
+
 TEST(Scene, ExampleScenesLoad) {
   int n = 0;
   for (const auto& e : std::filesystem::directory_iterator(DataDir() + "/scenes")) {

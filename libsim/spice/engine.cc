@@ -622,9 +622,9 @@ class Engine::Impl {
       if (!result.has(s))
         throw SpiceError(ErrorKind::kUsage, "requested vector '" + s + "' was not produced",
                          analysis_cmd, log_);
-    // Free ngspice's copy now: plots left behind make memory and run time grow.
-    BeginCall();
-    if (!RawCommand("destroy all")) HandleFatal("destroy all");
+    // ngspice's copy of this run stays loaded, so commands such as
+    // `write run.raw` work on it; the next analysis destroys it first (plots
+    // left behind would make memory and run time grow).
     return result;
   }
 

@@ -175,6 +175,9 @@ class Engine {
 
   // Sends one ngspice command, checked for errors. Refuses commands over
   // kMaxCommandLength characters (kCommandTooLong) instead of truncating.
+  // The results of the last analysis stay in ngspice until the next one, so
+  // `write FILE.raw [vectors]` saves them as a raw file for a waveform viewer
+  // (only the vectors the analysis saved).
   void Command(const std::string& command);
   static constexpr std::size_t kMaxCommandLength = 1023;
 

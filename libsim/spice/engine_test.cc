@@ -6,6 +6,7 @@
 #include <gtest/gtest.h>
 
 #include <clocale>
+#include <cstdio>
 #include <cmath>
 #include <numbers>
 #include <string>
@@ -144,6 +145,27 @@ TEST(Engine, StepLimiterTracksImpulsesWithFewSteps) {
   EXPECT_NEAR(mean_in_sim, mean_in, tol_v * 0.01);
   EXPECT_NEAR(mean_out, mean_in, tol_v * 0.01 + 1e-3 * mean_in);
   EXPECT_LT(t.size(), std::size_t(n) / 4) << "the limiter should not force one step per sample";
+}
+
+TEST(Engine, WriteCommandSavesTheLastRunAsARawFile) {
+  Engine engine;
+  engine.LoadCircuit({"rc", "v1 in 0 pulse(0 1 0 1u 1u 1 2)", "r1 in out 1k", "c1 out 0 1u"});
+  const AnalysisResult r = engine.Tran({1e-5, 5e-3}, {"v(out)"});
+  const std::string path = ::testing::TempDir() + "seedsim_engine_write.raw";
+  std::remove(path.c_str());
+  engine.Command("write " + path);
+  std::FILE* f = std::fopen(path.c_str(), "rb");
+  ASSERT_NE(f, nullptr) << "write produced no file";
+  std::string text(4096, '\0');
+  text.resize(std::fread(text.data(), 1, text.size(), f));
+  std::fclose(f);
+  EXPECT_NE(text.find("Plotname: Transient Analysis"), std::string::npos) << text.substr(0, 300);
+  EXPECT_NE(text.find("v(out)"), std::string::npos);
+  EXPECT_NE(text.find("No. Points: " + std::to_string(r.at("time").real.size())), std::string::npos)
+      << text.substr(0, 300);
+  // The next analysis still works (the kept plot is destroyed first).
+  EXPECT_NEAR(engine.Tran({1e-5, 5e-3}, {"v(out)"}).at("v(out)").real.back(), r.at("v(out)").real.back(), 1e-12);
+  std::remove(path.c_str());
 }
 
 TEST(Engine, AlterEqualsReparsing) {
