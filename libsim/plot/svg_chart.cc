@@ -370,7 +370,7 @@ std::string Chart::Group(double dx, double dy) const {
     }
   }
   for (const Item& it : items_)
-    if (it.kind == Item::kPoints) markers(it.s, it.s.width > 1 ? it.s.width : 2.8);
+    if (it.kind == Item::kPoints) markers(it.s, std::max(2.8, it.s.width));  // width = marker radius, px (at least 2.8)
   s << "</g>\n";
   // Frame.
   s << "<rect x=\"" << Px(L) << "\" y=\"" << Px(T) << "\" width=\"" << Px(R - L) << "\" height=\"" << Px(B - T)

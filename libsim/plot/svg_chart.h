@@ -50,7 +50,7 @@ struct Series {
   std::string label;           // legend text; empty: not in the legend
   std::vector<double> x, y;
   std::string colour = "#1f77b4";
-  double width = 1.6;          // line width or marker radius, px
+  double width = 1.6;          // line width, px; for Points the marker radius (at least 2.8)
   std::string dash;            // SVG stroke-dasharray, e.g. "4,3"
 };
 struct BandSeries {            // a filled region between lo(x) and hi(x)
