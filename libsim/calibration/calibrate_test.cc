@@ -100,5 +100,39 @@ TEST(Calibrate, RegeneratingReproducesTheCommittedTables) {
                                                             "reports/calibration --tables calibration`";
 }
 
+TEST(CommittedCalibration, MalformedTableNamesFileLineAndColumn) {
+  const fs::path d = Fresh("bad_table");
+  fs::create_directories(d);
+  fs::copy_file(fs::path(DataDir()) / "calibration" / "global.csv", d / "global.csv");
+  const std::string header = "seed_type,freq_hz,amp_mm,model_degree,c0_v,c1_v_per_g_cm2,c2_v_per_g2_cm4\n";
+  std::ofstream(d / "calibration.csv") << header << "1,9,3,1,3.0,0.3,0\n1,9,4,2,3.0x,0.3,0.002\n";
+  try {
+    LoadCommittedCalibration(d.string());
+    FAIL() << "no error";
+  } catch (const TableError& e) {
+    EXPECT_EQ(e.file(), (d / "calibration.csv").string());
+    EXPECT_EQ(e.line(), 3);
+    EXPECT_EQ(e.column(), "c0_v");
+    EXPECT_NE(std::string(e.what()).find("calibration.csv:3: column 'c0_v': not a number: \"3.0x\""), std::string::npos)
+        << e.what();
+  }
+  std::ofstream(d / "calibration.csv") << header << "1,9,3\n";  // short row
+  EXPECT_THROW(LoadCommittedCalibration(d.string()), TableError);
+  std::ofstream(d / "calibration.csv") << "seed,freq_hz\n";  // wrong header
+  try {
+    LoadCommittedCalibration(d.string());
+    FAIL() << "no error";
+  } catch (const TableError& e) {
+    EXPECT_EQ(e.line(), 1);
+    EXPECT_EQ(e.column(), "seed_type");
+  }
+  fs::remove(d / "calibration.csv");
+  EXPECT_THROW(LoadCommittedCalibration(d.string()), TableError);
+  // The committed tables load.
+  const CommittedCalibration c = LoadCommittedCalibration(DataDir() + "/calibration");
+  EXPECT_FALSE(c.curves.empty());
+  EXPECT_EQ(c.global.size(), 2u);
+}
+
 }  // namespace
 }  // namespace seedsim::calibration
