@@ -13,7 +13,9 @@ double Since(Clock::time_point t) { return std::chrono::duration<double>(Clock::
 
 std::string Num(double v) {
   char b[32];
-  if (std::fabs(v - std::round(v)) < 1e-9 && std::fabs(v) < 1e12) std::snprintf(b, sizeof b, "%.0f", v);
+  // Whole numbers and anything >= 100 without decimals ("1660", not "1.66e+03").
+  if ((std::fabs(v - std::round(v)) < 1e-9 || std::fabs(v) >= 100) && std::fabs(v) < 1e15)
+    std::snprintf(b, sizeof b, "%.0f", v);
   else std::snprintf(b, sizeof b, "%.3g", v);
   return b;
 }

@@ -123,6 +123,13 @@ TEST(TextRenderer, TerminalModeRedrawsOneBarInPlace) {
   EXPECT_NE(s.find("[##########] 100.0% 100/100 readings  5 readings/s  done in 20s"), std::string::npos) << s;
 }
 
+TEST(TextRenderer, LargeTotalsPrintWithoutExponent) {
+  Update u = At(157.3, 2);
+  u.total = 1663.7;
+  u.unit = "ms simulated";
+  EXPECT_NE(TextRenderer::LineText(u).find("(157/1664 ms simulated)"), std::string::npos) << TextRenderer::LineText(u);
+}
+
 TEST(TextRenderer, SlowItemsShowSecondsPerItem) {
   const std::string s = TextRenderer::LineText(At(2, 60));
   EXPECT_NE(s.find("30 s each"), std::string::npos) << s;
