@@ -8,7 +8,9 @@ set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
 if(NOT CMAKE_BUILD_TYPE)
   set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
 endif()
-add_compile_options(-Wall -Wextra -Wno-unused-parameter)
+# Options structs are filled with designated initializers; GCC 12 warns about
+# every member left at its default there, so that warning is off.
+add_compile_options(-Wall -Wextra -Wno-unused-parameter -Wno-missing-field-initializers)
 
 # ---------------------------------------------------------------------------
 # Dependencies: all from Debian 12 packages, installed by .ci/setup.
@@ -53,8 +55,12 @@ seedsim_require(GTest_FOUND "GoogleTest" "libgtest-dev")
 find_package(benchmark CONFIG QUIET)
 seedsim_require(benchmark_FOUND "Google Benchmark" "libbenchmark-dev")
 
-# Where the program finds netlists/ and models/ unless SEEDSIM_DATA_DIR says otherwise.
+# Where the program finds netlists/ and models/ unless SEEDSIM_DATA_DIR says
+# otherwise (libsim/circuit/data_dir.h: the environment, then the install's
+# share/seedsim, then this source tree).
 set(SEEDSIM_DATA_DIR "${CMAKE_CURRENT_SOURCE_DIR}")
+include(GNUInstallDirs)
+include(cmake/seedsim_install.cmake)
 
 enable_testing()
 include(GoogleTest)
@@ -72,3 +78,4 @@ add_subdirectory(libsim)
 add_subdirectory(apps)
 add_subdirectory(tests)
 add_subdirectory(bench)
+seedsim_finish_install()

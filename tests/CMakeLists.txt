@@ -8,3 +8,19 @@ seedsim_require(SEEDSIM_NGSPICE_PROGRAM "the ngspice program" "ngspice")
 seedsim_test(numerics_test SOURCES numerics_test.cc
              LIBS seedsim_pipeline seedsim_circuit seedsim_scene LABELS numerics)
 target_compile_definitions(numerics_test PRIVATE SEEDSIM_NGSPICE_PROGRAM="${SEEDSIM_NGSPICE_PROGRAM}")
+
+# Install into a temporary prefix and build examples/consumer with find_package(seedsim).
+add_test(NAME install_consumer
+         COMMAND ${CMAKE_COMMAND} -DBUILD_DIR=${CMAKE_BINARY_DIR} -DSOURCE_DIR=${CMAKE_SOURCE_DIR}
+                 -DWORK_DIR=${CMAKE_BINARY_DIR}/install_test -DVERSION=${PROJECT_VERSION}
+                 -P ${CMAKE_CURRENT_SOURCE_DIR}/install_test.cmake)
+set_tests_properties(install_consumer PROPERTIES LABELS install TIMEOUT 900)
+
+# The seedsim program: exit codes and messages (tests/cli_test.cmake).
+foreach(case bad_calibration_csv measure_outside_range run_progress_versions_no_cache cache_commands)
+  add_test(NAME cli_${case}
+           COMMAND ${CMAKE_COMMAND} -DSEEDSIM=$<TARGET_FILE:seedsim> -DSOURCE_DIR=${CMAKE_SOURCE_DIR}
+                   -DWORK_DIR=${CMAKE_BINARY_DIR}/cli_test_${case} -DCASE=${case} -DVERSION=${PROJECT_VERSION}
+                   -P ${CMAKE_CURRENT_SOURCE_DIR}/cli_test.cmake)
+  set_tests_properties(cli_${case} PROPERTIES LABELS cli TIMEOUT 300)
+endforeach()

@@ -16,6 +16,7 @@
 #include "scene/scene.h"
 #include "seedsim/commands.h"
 #include "seedsim/exit_codes.h"
+#include "seedsim/output.h"
 
 namespace seedsim::app {
 namespace {
@@ -28,7 +29,7 @@ struct CalibrateArgs {
   std::string tables_dir;
   double max_error_pct = -1.0;
   int jobs = 0;
-  std::string cache_dir = ".seedsim-cache";
+  CacheArgs cache;
   bool json = false;
 };
 
@@ -41,8 +42,9 @@ void RunCalibrate(const CalibrateArgs& a) {
   }
   calibration::CalibrateOptions o;
   o.jobs = a.jobs > 0 ? a.jobs : int(std::max(1u, std::thread::hardware_concurrency()));
-  o.cache_dir = a.cache_dir;
-  o.progress = ::isatty(2);
+  o.cache_dir = a.cache.Dir();
+  o.cache_max_mb = a.cache.MaxMb();
+  o.on_progress = CliProgress();
   std::fprintf(stderr, "seedsim calibrate: %s, %d workers\n", a.scene_path.c_str(), o.jobs);
   calibration::CalibrationResult r;
   try {
@@ -80,16 +82,42 @@ struct MeasureArgs {
   std::uint64_t seed = 1;
   std::string calibration_dir;
   std::string scene_path;
-  std::string cache_dir = ".seedsim-cache";
+  CacheArgs cache;
+  bool extrapolate = false;
   bool json = false;
 };
+
+// The largest κ a scene accepts (bed.sma_g_cm2), g/cm²: the force model is not
+// defined beyond it.
+constexpr double kSceneMaxSma = 3.0;
+
+std::string Num(double v) {
+  char b[32];
+  std::snprintf(b, sizeof b, "%g", v);
+  return b;
+}
 
 void RunMeasure(const MeasureArgs& a) {
   if (a.seed_type != 1 && a.seed_type != 2) throw UsageError("--seed-type must be 1 or 2");
   if (!(a.freq_hz > 0) || !(a.amp_mm > 0) || !(a.sma > 0)) throw UsageError("--freq-hz, --amp-mm and --sma-g-cm2 must be > 0");
   const std::string dir = a.calibration_dir.empty() ? circuit::DataPath("calibration") : a.calibration_dir;
   const std::string scene_path = a.scene_path.empty() ? dir + "/default.toml" : a.scene_path;
-  calibration::CommittedCalibration cal = calibration::LoadCommittedCalibration(dir);
+  calibration::CommittedCalibration cal;
+  try {
+    cal = calibration::LoadCommittedCalibration(dir);
+  } catch (const calibration::TableError& e) {
+    throw InputError(e.what());
+  }
+  // κ outside the calibrated range cannot be measured: the estimate would be
+  // clipped to the range (a meaningless "error"). Refused unless asked for,
+  // and never beyond what the force model accepts.
+  const std::string kappa_range = Num(cal.kappa_min) + "-" + Num(cal.kappa_max) + " g/cm2";
+  if (a.sma > kSceneMaxSma)
+    throw UsageError("--sma-g-cm2 " + Num(a.sma) + " is outside the calibrated range " + kappa_range +
+                     " and above the force model's limit of " + Num(kSceneMaxSma) + " g/cm2");
+  if ((a.sma < cal.kappa_min || a.sma > cal.kappa_max) && !a.extrapolate)
+    throw UsageError("--sma-g-cm2 " + Num(a.sma) + " is outside the calibrated range " + kappa_range +
+                     "; pass --extrapolate to simulate it anyway (the result is flagged)");
   scene::Scene s;
   try {
     s = scene::LoadScene(scene_path);
@@ -97,14 +125,18 @@ void RunMeasure(const MeasureArgs& a) {
     throw InputError(e.what());
   }
   const calibration::Reading wanted{a.seed_type, a.freq_hz, a.amp_mm, a.sma, 0, false, a.seed, a.seed + 1000003};
-  pipeline::Pipeline pipe({"", a.cache_dir, false});
+  pipeline::Pipeline::Options po;
+  po.out_dir = "";
+  po.cache_dir = a.cache.Dir();
+  po.cache_max_mb = a.cache.MaxMb();
+  pipeline::Pipeline pipe(po);
   const pipeline::PointResult p = pipe.Run(calibration::ReadingScene(s, wanted)).points.at(0);
   std::string model;
   std::vector<std::string> notes;
   if (a.freq_hz < cal.f_min || a.freq_hz > cal.f_max || a.amp_mm < cal.a_min || a.amp_mm > cal.a_max)
     notes.push_back("vibration setting outside the calibrated range (f " + std::to_string(cal.f_min) + "-" +
                     std::to_string(cal.f_max) + " Hz, A " + std::to_string(cal.a_min) + "-" + std::to_string(cal.a_max) + " mm)");
-  if (a.sma < cal.kappa_min || a.sma > cal.kappa_max) notes.push_back("sma outside the calibrated range 0.2-1.8 g/cm2");
+  if (a.sma < cal.kappa_min || a.sma > cal.kappa_max) notes.push_back("sma outside the calibrated range " + kappa_range);
   if (!p.in_validated_range) notes.push_back("force model: " + p.range_note);
   double estimate = NAN;
   try {
@@ -120,6 +152,7 @@ void RunMeasure(const MeasureArgs& a) {
     nlohmann::json j = {{"reading_v", p.reading_v}, {"sma_estimate_g_cm2", estimate}, {"sma_true_g_cm2", a.sma},
                         {"error_pct", error_pct}, {"calibration_model", model}, {"in_calibrated_range", notes.empty()},
                         {"notes", notes}, {"seed", a.seed}, {"settled", p.settled}};
+    AddVersionKeys(j);
     std::printf("%s\n", j.dump().c_str());
   }
 }
@@ -134,7 +167,7 @@ void AddCalibrateCommand(CLI::App& app) {
   cmd->add_option("--tables", args->tables_dir, "also copy the CSV tables here (e.g. calibration/)");
   cmd->add_option("--max-error", args->max_error_pct, "gate: exit 5 if the headline error exceeds PCT (%)");
   cmd->add_option("--jobs", args->jobs, "worker threads (default: all cores)");
-  cmd->add_option("--cache", args->cache_dir, "cache folder")->capture_default_str();
+  AddCacheOptions(cmd, args->cache);
   cmd->add_flag("--json", args->json, "print summary.json on standard output");
   cmd->callback([args] { RunCalibrate(*args); });
 
@@ -147,7 +180,9 @@ void AddCalibrateCommand(CLI::App& app) {
   mc->add_option("--seed", m->seed, "force and noise seed")->capture_default_str();
   mc->add_option("--calibration", m->calibration_dir, "folder of the calibration tables (default: calibration/)");
   mc->add_option("--scene", m->scene_path, "scene giving sensors and circuit (default: the calibration scene)");
-  mc->add_option("--cache", m->cache_dir, "cache folder")->capture_default_str();
+  AddCacheOptions(mc, m->cache);
+  mc->add_flag("--extrapolate", m->extrapolate,
+               "allow a true sma outside the calibrated range (up to 3 g/cm2; flagged in the output)");
   mc->add_flag("--json", m->json, "print one JSON object on standard output");
   mc->callback([m] { RunMeasure(*m); });
 }

@@ -15,5 +15,6 @@ void AddForceCommand(CLI::App& app);   // apps/seedsim/cmd_force.cc: DEM / reduc
 void AddRunCommand(CLI::App& app);     // apps/seedsim/cmd_run.cc: one scene through the pipeline
 void AddCalibrateCommand(CLI::App& app);  // apps/seedsim/cmd_calibrate.cc: `calibrate` and `measure`
 void AddBenchCommand(CLI::App& app);   // apps/seedsim/cmd_bench.cc: run time against error of a reading
+void AddCacheCommand(CLI::App& app);      // apps/seedsim/cmd_cache.cc: `cache info` and `cache clear`
 
 }  // namespace seedsim::app

@@ -9,10 +9,13 @@
 #pragma once
 
 #include <cstdint>
+#include <optional>
+#include <stdexcept>
 #include <string>
 #include <vector>
 
 #include "calibration/fit.h"
+#include "progress/progress.h"
 #include "scene/scene.h"
 
 namespace seedsim::calibration {
@@ -81,8 +84,11 @@ struct CalibrationResult {
 
 struct CalibrateOptions {
   int jobs = 2;                    // worker threads
-  std::string cache_dir = ".seedsim-cache";
-  bool progress = false;
+  std::string cache_dir = ".seedsim-cache";   // empty: no cache
+  std::optional<double> cache_max_mb;        // cap, MB (pipeline::Pipeline::Options::cache_max_mb)
+  // Progress of the sweep ("calibrate", one unit per reading), called from the
+  // worker threads (never concurrently). Empty: no progress.
+  progress::Callback on_progress;
 };
 
 CalibrationResult Calibrate(const CalibrationPlan& plan, const CalibrateOptions& options);
@@ -109,6 +115,22 @@ struct CommittedCalibration {
   // κ̂ for a reading: the setting's own curve on a grid point, else the global model.
   double Estimate(int seed_type, double f_hz, double amp_mm, double reading_v, std::string* model_used) const;
 };
+// Throws TableError for a missing or malformed table.
 CommittedCalibration LoadCommittedCalibration(const std::string& dir);
+
+// A missing or malformed calibration table: the message names the file, the
+// line (1-based; 0 when the whole file is at fault) and the column.
+class TableError : public std::runtime_error {
+ public:
+  TableError(const std::string& file, int line, const std::string& column, const std::string& message);
+  const std::string& file() const { return file_; }
+  int line() const { return line_; }
+  const std::string& column() const { return column_; }
+
+ private:
+  std::string file_;
+  int line_;
+  std::string column_;
+};
 
 }  // namespace seedsim::calibration

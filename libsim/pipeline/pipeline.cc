@@ -18,6 +18,7 @@
 #include "dem/force_cache.h"
 #include "dem/force_model.h"
 #include "dem/reduced_model.h"
+#include "pipeline/cache_limit.h"
 #include "pipeline/content_cache.h"
 #include "sensors/sensor_pair.h"
 
@@ -29,7 +30,7 @@ namespace {
 
 // Version of the circuit-stage cache layout and of the reading procedure:
 // bump when MeasureReading or the stored fields change.
-constexpr int kCircuitStageVersion = 2;
+constexpr int kCircuitStageVersion = 3;  // 2: force figures stored with the result; 3: shooting reading
 // The bench netlist adds the sensors' 2.5 V front-end bias itself; the
 // EXTERNAL sources carry the rest of each sensor's output.
 constexpr double kBenchSensorBiasV = 2.5;
@@ -101,20 +102,12 @@ class Pipeline::Impl {
  public:
   explicit Impl(Options o)
       : options_(std::move(o)),
-        force_cache_((fs::path(CacheDir(options_)) / "force").string()),
-        circuit_cache_(CacheDir(options_)) {}
+        force_cache_(options_.cache_dir.empty() ? "" : (fs::path(options_.cache_dir) / "force").string()),
+        circuit_cache_(options_.cache_dir) {}
 
-  // An empty cache_dir means "do not reuse": a fresh private folder per run.
-  static std::string CacheDir(Options& o) {
-    if (o.cache_dir.empty())
-      o.cache_dir = (fs::temp_directory_path() / ("seedsim-nocache-" + std::to_string(::getpid()) + "-" +
-                                                  std::to_string(Clock::now().time_since_epoch().count())))
-                        .string();
-    return o.cache_dir;
-  }
-
+  // A note on the current point's progress (the stage that is running).
   void Progress(const std::string& msg) {
-    if (options_.progress) std::fprintf(stderr, "seedsim: %s\n", msg.c_str());
+    if (reporter_) reporter_->Advance(0.0, msg);
   }
 
   RunResult Run(const scene::Scene& s) {
@@ -122,12 +115,27 @@ class Pipeline::Impl {
     Validate(s);
     RunResult result;
     const std::size_t n = s.sma_g_cm2.size();
+    progress::Reporter reporter(options_.on_progress, "run " + s.name, double(n), "points");
+    reporter_ = &reporter;
+    struct Reset {
+      progress::Reporter*& r;
+      ~Reset() { r = nullptr; }
+    } reset{reporter_};
     for (std::size_t i = 0; i < n; ++i) {
-      Progress("[" + std::to_string(i + 1) + "/" + std::to_string(n) + "] " + s.name +
-               ": sma " + Fmt("%.3g", s.sma_g_cm2[i]) + " g/cm2");
+      Progress("sma " + Fmt("%.3g", s.sma_g_cm2[i]) + " g/cm2");
       PointResult p = RunPoint(s, s.sma_g_cm2[i], n > 1 ? "_sma" + Fmt("%.3g", s.sma_g_cm2[i]) : "");
       for (const auto& st : p.stages) result.stage_wall_s[st.stage] += st.wall_s;
       result.points.push_back(std::move(p));
+      reporter.Advance();
+    }
+    reporter.Finish();
+    // Keep the cache folder under its cap: the option, else the scene's
+    // cache.max_mb, else the default (0 = no cap).
+    if (!options_.cache_dir.empty()) {
+      const double max_mb = options_.cache_max_mb ? *options_.cache_max_mb
+                            : s.cache_max_mb >= 0 ? s.cache_max_mb
+                                                  : kDefaultCacheMaxMb;
+      if (max_mb > 0) result.evicted_entries = EnforceCacheLimit(options_.cache_dir, MbToBytes(max_mb)).entries;
     }
     result.wall_s = Seconds(start);
     result.engine_started = chain_ != nullptr;
@@ -260,7 +268,7 @@ class Pipeline::Impl {
             force_key,
             [&] {
               Progress("  force: running the " + model + " model");
-              return model == "full" ? dem::RunFullDem(req) : dem::RunReducedModel(req, Reduced());
+              return model == "full" ? dem::RunFullDem(req, options_.on_progress) : dem::RunReducedModel(req, Reduced());
             },
             &hit);
       }
@@ -314,6 +322,10 @@ class Pipeline::Impl {
       } else {
         circuit_blob = RunCircuit(s, sig, seed_force, vib);
         circuit_blob->scalars["force_in_validated_range"] = p.in_validated_range ? 1.0 : 0.0;
+        // The force figures, so a reused circuit result reports them too.
+        circuit_blob->scalars["weight_n"] = p.weight_n;
+        circuit_blob->scalars["mean_force_n"] = p.mean_force_n;
+        circuit_blob->scalars["seed_count"] = p.seed_count;
         circuit_blob->strings["force_range_note"] = p.range_note;
         circuit_cache_.Put("circuit", circuit_key, *circuit_blob);
         p.stages.push_back({"circuit", "computed", Seconds(t0), circuit_key});
@@ -323,7 +335,9 @@ class Pipeline::Impl {
         p.in_validated_range = b.scalars.at("force_in_validated_range") != 0.0;
         p.range_note = b.strings.count("force_range_note") ? b.strings.at("force_range_note") : "";
       }
-      p.weight_n = b.scalars.count("weight_n") ? b.scalars.at("weight_n") : p.weight_n;
+      if (b.scalars.count("weight_n")) p.weight_n = b.scalars.at("weight_n");
+      if (b.scalars.count("mean_force_n")) p.mean_force_n = b.scalars.at("mean_force_n");
+      if (b.scalars.count("seed_count")) p.seed_count = int(b.scalars.at("seed_count"));
       if (s.want_spectra) {
         p.has_spectra = true;
         p.psi_deg = b.scalars.at("psi_deg");
@@ -574,6 +588,7 @@ class Pipeline::Impl {
   }
 
   Options options_;
+  progress::Reporter* reporter_ = nullptr;  // during Run
   dem::ForceCache force_cache_;
   ContentCache circuit_cache_;
   std::unique_ptr<circuit::Chain> chain_;

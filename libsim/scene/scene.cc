@@ -42,7 +42,7 @@ const std::map<std::string, std::string> kKeys = {
     {"force.seed", "integer >= 0; default 1"},
     {"force.spheres_per_seed", "integer; 1..20; default 5"},
     {"force.threads", "integer; 1..2; default 1"},
-    {"sensors.sensitivity_v_per_n", "number, V/N; 1e-4..10; default 0.05"},
+    {"sensors.sensitivity_v_per_n", "number, V/N; 1e-4..10; default 0.02 (20 mV/N, netlists/README.md)"},
     {"sensors.tray_mass_kg", "number, kg; 0..10; default 0.1"},
     {"sensors.natural_freq_hz", "number, Hz; 50..20000; default 800"},
     {"sensors.damping_ratio", "number; 0.001..2; default 0.05"},
@@ -74,6 +74,7 @@ const std::map<std::string, std::string> kKeys = {
     {"outputs.sensor_csv", "boolean; default false"},
     {"outputs.spectra", "boolean; default false"},
     {"outputs.node_waveforms", "array of strings (ngspice vectors, e.g. \"v(out)\"); default []"},
+    {"cache.max_mb", "number, MB; 0..1e7, 0 = no cap; default 2048 (the command's --cache-max-mb wins)"},
     {"calibration.seed_types", "array of integers 1 or 2; default [1, 2]"},
     {"calibration.freqs_hz", "array of numbers, Hz; 5..20; default [9, 10, 11, 12, 13]"},
     {"calibration.amps_mm", "array of numbers, mm; 0.5..10; default [3, 4, 5]"},
@@ -330,6 +331,7 @@ Scene LoadScene(const std::string& path) {
   s.want_sensor_csv = r.Bool("outputs.sensor_csv", false);
   s.want_spectra = r.Bool("outputs.spectra", false);
   s.node_waveforms = r.Strings("outputs.node_waveforms");
+  s.cache_max_mb = r.Number("cache.max_mb", -1, 0, 1e7);
   s.has_calibration = root.contains("calibration");
   {
     const std::vector<double> types = r.Numbers("calibration.seed_types", {1, 2}, 1, 2, false);

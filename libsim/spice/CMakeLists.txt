@@ -1,6 +1,6 @@
 # The ngspice engine: libngspice loaded with dlopen, behind spice/engine.h.
-add_library(seedsim_spice engine.cc step_limiter.cc)
-target_include_directories(seedsim_spice PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/..)
+add_library(seedsim_spice engine.cc step_limiter.cc ngspice_version.cc)
+seedsim_component(seedsim_spice)
 # sharedspice.h stays private to engine.cc.
 target_include_directories(seedsim_spice PRIVATE ${NGSPICE_INCLUDE_DIR})
 target_compile_definitions(seedsim_spice PRIVATE SEEDSIM_NGSPICE_SHARED_OBJECT="${NGSPICE_SHARED_OBJECT}")
@@ -8,3 +8,4 @@ target_link_libraries(seedsim_spice PUBLIC ${CMAKE_DL_LIBS} Threads::Threads)
 
 seedsim_test(engine_test SOURCES engine_test.cc LIBS seedsim_spice LABELS circuit)
 seedsim_test(step_limiter_test SOURCES step_limiter_test.cc LIBS seedsim_spice LABELS "circuit;numerics")
+seedsim_test(ngspice_version_test SOURCES ngspice_version_test.cc LIBS seedsim_spice LABELS circuit)
