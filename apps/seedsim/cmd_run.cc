@@ -4,6 +4,7 @@
 
 #include <cstdio>
 #include <filesystem>
+#include <memory>
 
 #include <nlohmann/json.hpp>
 
@@ -66,8 +67,18 @@ void RunScene(const RunArgs& a) {
   } catch (const scene::SceneError& e) {
     throw InputError(e.what());
   }
+  if (const std::string why = pipeline::OutputParentProblem(a.out_dir); !why.empty())
+    throw UsageError("--out: " + why);
+  const std::string final_dir = (std::filesystem::path(a.out_dir) / s.name).string();
+  std::unique_ptr<pipeline::OutputFolder> folder;
+  try {
+    folder = std::make_unique<pipeline::OutputFolder>(final_dir);
+  } catch (const std::invalid_argument& e) {
+    throw UsageError(std::string("--out: ") + e.what());
+  }
   pipeline::Pipeline::Options o;
   o.out_dir = a.out_dir;
+  o.write_dir = folder->staging();
   o.cache_dir = a.no_cache ? "" : a.cache_dir;
   o.progress = ::isatty(2);
   pipeline::RunResult r;
@@ -77,8 +88,11 @@ void RunScene(const RunArgs& a) {
     throw InputError(e.what());
   }
   nlohmann::json j = Summary(s, r);
-  const std::string summary_path = (std::filesystem::path(a.out_dir) / s.name / "summary.json").string();
-  pipeline::WriteFileAtomically(summary_path, j.dump(2) + "\n");
+  // The whole folder appears at once: the summary is written last, then the
+  // staging folder replaces the old one.
+  const std::string summary_path = (std::filesystem::path(final_dir) / "summary.json").string();
+  pipeline::WriteFileAtomically((std::filesystem::path(folder->staging()) / "summary.json").string(), j.dump(2) + "\n");
+  folder->Commit();
   std::fprintf(stderr, "seedsim: %s done in %.3f s; summary in %s\n", s.name.c_str(), r.wall_s, summary_path.c_str());
   if (a.json) std::printf("%s\n", j.dump().c_str());
 }

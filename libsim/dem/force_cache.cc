@@ -118,9 +118,11 @@ std::optional<ForceWaveform> ForceCache::Load(const std::string& key) const {
   std::ifstream in(path, std::ios::binary);
   if (!in) return std::nullopt;
   const std::string buf((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  const char* why = "is corrupt or partial";
   auto bad = [&]() -> std::optional<ForceWaveform> {
     std::error_code ec;
     fs::remove(path, ec);  // corrupt or partial: never used, recomputed by the caller
+    if (warn_) warn_("force cache entry " + path + " " + why + "; recomputing");
     return std::nullopt;
   };
   size_t pos = 0;
@@ -142,11 +144,17 @@ std::optional<ForceWaveform> ForceCache::Load(const std::string& key) const {
   if (n > buf.size() / 8 || pos + ch * n * 8 + 8 != buf.size()) return bad();  // length check
   uint64_t sum = 0;
   std::memcpy(&sum, buf.data() + buf.size() - 8, 8);
-  if (sum != Fnv1a64(buf.data(), buf.size() - 8)) return bad();
+  if (sum != Fnv1a64(buf.data(), buf.size() - 8)) {
+    why = "is corrupt (checksum mismatch)";
+    return bad();
+  }
   ForceWaveform w;
   try {
     const nlohmann::json h = nlohmann::json::parse(header);
-    if (h.at("key").get<std::string>() != key) return std::nullopt;  // hash collision: not ours
+    if (h.at("key").get<std::string>() != key) {  // swapped, copied or a hash collision: not ours
+      why = "belongs to another input (its stored key differs)";
+      return bad();
+    }
     w.model = h.at("model");
     w.sample_hz = h.at("sample_hz");
     w.seed_count = h.at("seed_count");

@@ -15,7 +15,8 @@
 // renamed over the final name (atomic on POSIX), so readers never see a
 // partial entry. On load, magic, lengths (against the file size), checksum
 // and the full key text are verified; any mismatch counts as a miss, the bad
-// file is removed and the waveform is recomputed.
+// file is removed, reported once through the warning callback, and the
+// waveform is recomputed.
 #pragma once
 
 #include <functional>
@@ -41,9 +42,12 @@ class ForceCache {
   ForceWaveform GetOrCompute(const std::string& key, const std::function<ForceWaveform()>& compute,
                              bool* hit = nullptr) const;
   const std::string& dir() const { return dir_; }
+  // Receives one message per rejected entry (default: none).
+  void SetWarningCallback(std::function<void(const std::string&)> warn) { warn_ = std::move(warn); }
 
  private:
   std::string dir_;
+  std::function<void(const std::string&)> warn_;
 };
 
 // Identity string of a reduced-parameter file: version + FNV-1a of its bytes.

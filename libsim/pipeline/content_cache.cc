@@ -2,6 +2,7 @@
 
 #include "dem/force_cache.h"  // dem::Fnv1a64
 
+#include <atomic>
 #include <cstdio>
 #include <cstring>
 #include <filesystem>
@@ -14,7 +15,12 @@ namespace seedsim::pipeline {
 namespace fs = std::filesystem;
 
 namespace {
-constexpr char kMagic[8] = {'S', 'E', 'E', 'D', 'C', 'A', 'C', '1'};
+// Format 2: the entry records its own stage and key (format 1 did not, so two
+// swapped entries went unnoticed). Layout: magic | u64 payload length |
+// u64 FNV-1a of the payload | payload, where the payload starts with the
+// stage and key strings, then the arrays, scalars and strings.
+constexpr char kMagic[8] = {'S', 'E', 'E', 'D', 'C', 'A', 'C', '2'};
+constexpr char kMagicV1[8] = {'S', 'E', 'E', 'D', 'C', 'A', 'C', '1'};
 
 void PutU64(std::string& out, std::uint64_t v) { out.append(reinterpret_cast<const char*>(&v), 8); }
 void PutStr(std::string& out, const std::string& s) {
@@ -84,29 +90,36 @@ std::optional<Blob> ContentCache::Get(const std::string& stage, const std::strin
   std::ifstream in(path, std::ios::binary);
   if (!in) return std::nullopt;
   std::string data((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
-  auto corrupt = [&]() -> std::optional<Blob> {
+  auto reject = [&](const std::string& why) -> std::optional<Blob> {
     ++corrupt_;
     std::error_code ec;
     fs::remove(path, ec);
-    std::fprintf(stderr, "seedsim: cache entry %s is corrupt or partial; recomputing\n", path.c_str());
+    Warn("cache entry " + path + " " + why + "; recomputing");
     return std::nullopt;
   };
-  if (data.size() < 24 || std::memcmp(data.data(), kMagic, 8) != 0) return corrupt();
+  if (data.size() >= 8 && std::memcmp(data.data(), kMagicV1, 8) == 0)
+    return reject("has the old format (it does not record its key)");
+  if (data.size() < 24 || std::memcmp(data.data(), kMagic, 8) != 0) return reject("is corrupt or partial");
   std::uint64_t length, checksum;
   std::memcpy(&length, data.data() + 8, 8);
   std::memcpy(&checksum, data.data() + 16, 8);
-  if (length != data.size() - 24) return corrupt();
-  if (dem::Fnv1a64(data.data() + 24, length) != checksum) return corrupt();
+  if (length != data.size() - 24) return reject("is corrupt or partial (length)");
+  if (dem::Fnv1a64(data.data() + 24, length) != checksum) return reject("is corrupt (checksum mismatch)");
   const std::string payload = data.substr(24);
   ReadCursor c{payload};
+  const std::string stored_stage = c.Str();
+  const std::string stored_key = c.Str();
+  if (!c.ok) return reject("is corrupt or partial");
+  if (stored_stage != stage || stored_key != key)
+    return reject("belongs to another input (stored key " + stored_stage + "/" + stored_key.substr(0, 40) + ")");
   Blob b;
   const std::uint64_t na = c.U64();
   for (std::uint64_t i = 0; c.ok && i < na; ++i) {
     std::string name = c.Str();
     std::string raw = c.Str();
-    if (raw.size() % sizeof(double)) return corrupt();
+    if (raw.size() % sizeof(double)) return reject("is corrupt");
     std::vector<double> v(raw.size() / sizeof(double));
-    std::memcpy(v.data(), raw.data(), raw.size());
+    if (!raw.empty()) std::memcpy(v.data(), raw.data(), raw.size());
     b.arrays[name] = std::move(v);
   }
   const std::uint64_t ns = c.U64();
@@ -122,13 +135,19 @@ std::optional<Blob> ContentCache::Get(const std::string& stage, const std::strin
     std::string name = c.Str();
     b.strings[name] = c.Str();
   }
-  if (!c.ok || c.pos != payload.size()) return corrupt();
+  if (!c.ok || c.pos != payload.size()) return reject("is corrupt or partial");
   return b;
+}
+
+void ContentCache::Warn(const std::string& message) const {
+  if (warn_) warn_(message);
 }
 
 void ContentCache::Put(const std::string& stage, const std::string& key, const Blob& b) const {
   if (!enabled()) return;
   std::string payload;
+  PutStr(payload, stage);
+  PutStr(payload, key);
   PutU64(payload, b.arrays.size());
   for (const auto& [name, v] : b.arrays) {
     PutStr(payload, name);
@@ -152,10 +171,12 @@ void ContentCache::Put(const std::string& stage, const std::string& key, const B
   file += payload;
   const fs::path path = PathOf(stage, key);
   fs::create_directories(path.parent_path());
-  const fs::path tmp = path.string() + ".tmp" + std::to_string(::getpid());
+  static std::atomic<unsigned> counter{0};
+  const fs::path tmp = path.string() + ".tmp" + std::to_string(::getpid()) + "." + std::to_string(counter++);
   {
     std::ofstream out(tmp, std::ios::binary);
     out.write(file.data(), std::streamsize(file.size()));
+    out.flush();
     if (!out) throw std::runtime_error("cannot write cache entry " + tmp.string());
   }
   fs::rename(tmp, path);

@@ -2,15 +2,18 @@
 //
 // An entry is a named set of arrays and scalars stored in one file
 // <dir>/<stage>/<key>.bin, written to a temporary file and renamed, with a
-// header holding a magic string, the payload length and an FNV-1a checksum.
-// A corrupt or partial entry is detected on read, removed, and reported as a
-// miss, never used.
+// header holding a magic string, the payload length and an FNV-1a checksum;
+// the payload records the entry's own stage and full key. A corrupt, partial
+// or misplaced entry (its stored key is not the one asked for, e.g. two
+// entries swapped) is detected on read, reported once through the warning
+// callback, removed, and treated as a miss, never used.
 //
 // Thread-safety: distinct keys may be written concurrently; writers of the
 // same key race harmlessly (last rename wins, both complete).
 #pragma once
 
 #include <cstdint>
+#include <functional>
 #include <map>
 #include <optional>
 #include <string>
@@ -46,10 +49,14 @@ class ContentCache {
   std::string PathOf(const std::string& stage, const std::string& key) const;
   bool enabled() const { return !dir_.empty(); }
   int corrupt_entries_seen() const { return corrupt_; }
+  // Receives one message per rejected entry (default: none).
+  void SetWarningCallback(std::function<void(const std::string&)> warn) { warn_ = std::move(warn); }
 
  private:
+  void Warn(const std::string& message) const;
   std::string dir_;
   mutable int corrupt_ = 0;
+  std::function<void(const std::string&)> warn_;
 };
 
 }  // namespace seedsim::pipeline

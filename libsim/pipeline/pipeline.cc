@@ -1,6 +1,12 @@
 #include "pipeline/pipeline.h"
 
+#include <fcntl.h>
+#include <signal.h>
+#include <stdio.h>
 #include <unistd.h>
+
+#include <cerrno>
+#include <cstring>
 
 #include <chrono>
 #include <cmath>
@@ -9,11 +15,13 @@
 #include <filesystem>
 #include <fstream>
 #include <numbers>
+#include <set>
 #include <sstream>
 
 #include "analysis/spectrum.h"
 #include "circuit/chain.h"
 #include "circuit/data_dir.h"
+#include "circuit/netlist_check.h"
 #include "circuit/reading.h"
 #include "dem/force_cache.h"
 #include "dem/force_model.h"
@@ -45,9 +53,9 @@ std::string Fmt(const char* fmt, double v) {
 
 // Hash of every file under netlists/ and models/ (names and bytes): a change
 // to any stage or model invalidates cached circuit results.
-std::string CircuitFilesHash(const std::string& bench_netlist) {
+std::string CircuitFilesHash(const std::string& bench_netlist, const std::vector<std::string>& included) {
   KeyBuilder k;
-  std::vector<fs::path> files;
+  std::vector<fs::path> files(included.begin(), included.end());
   for (const char* dir : {"netlists", "models"}) {
     const fs::path d = circuit::DataPath(dir);
     if (!fs::exists(d)) continue;
@@ -57,6 +65,7 @@ std::string CircuitFilesHash(const std::string& bench_netlist) {
   }
   files.push_back(circuit::DataPath(bench_netlist));
   std::sort(files.begin(), files.end());
+  files.erase(std::unique(files.begin(), files.end()), files.end());
   for (const auto& f : files) {
     std::ifstream in(f, std::ios::binary);
     std::string bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
@@ -97,12 +106,79 @@ void WriteFileAtomically(const std::string& path, const std::string& text) {
   fs::rename(tmp, p);
 }
 
+namespace {
+bool OnlySeedsimFiles(const fs::path& dir) {
+  std::error_code ec;
+  for (const auto& e : fs::directory_iterator(dir, ec)) {
+    const std::string ext = e.path().extension().string();
+    if (!e.is_regular_file() || !(ext == ".csv" || ext == ".json" || ext == ".md" || ext == ".svg")) return false;
+  }
+  return !ec;
+}
+}  // namespace
+
+std::string OutputParentProblem(const std::string& dir) {
+  std::error_code ec;
+  const fs::path p = dir.empty() ? fs::path(".") : fs::path(dir);
+  if (fs::exists(p, ec) && !fs::is_directory(p, ec)) return "'" + dir + "' exists and is not a folder";
+  fs::create_directories(p, ec);
+  if (ec) return "cannot create '" + dir + "': " + ec.message();
+  if (::access(p.c_str(), W_OK | X_OK) != 0) return "'" + dir + "' is not writable";
+  return "";
+}
+
+OutputFolder::OutputFolder(std::string final_dir) : final_(std::move(final_dir)) {
+  fs::path f = fs::path(final_).lexically_normal();
+  if (f.filename().empty()) f = f.parent_path();
+  final_ = f.string();
+  const fs::path parent = f.has_parent_path() ? f.parent_path() : fs::path(".");
+  const std::string name = f.filename().string();
+  std::error_code ec;
+  if (fs::exists(f, ec) && (!fs::is_directory(f, ec) || !OnlySeedsimFiles(f)))
+    throw std::invalid_argument("'" + final_ + "' exists and holds files seedsim did not write (or is not a folder); "
+                                "give a new or empty folder, or remove it");
+  const std::string prefix = "." + name + ".partial-";
+  for (const auto& e : fs::directory_iterator(parent, ec)) {
+    const std::string n = e.path().filename().string();
+    if (n.rfind(prefix, 0) != 0) continue;
+    const long pid = std::strtol(n.c_str() + prefix.size(), nullptr, 10);
+    if (pid > 0 && (::kill(pid_t(pid), 0) == 0 || errno == EPERM)) continue;  // its writer is still running
+    fs::remove_all(e.path(), ec);
+  }
+  staging_ = (parent / (prefix + std::to_string(::getpid()))).string();
+  fs::remove_all(staging_, ec);
+  fs::create_directories(staging_);
+}
+
+OutputFolder::~OutputFolder() {
+  if (!committed_) {
+    std::error_code ec;
+    fs::remove_all(staging_, ec);
+  }
+}
+
+void OutputFolder::Commit() {
+  std::error_code ec;
+  if (fs::exists(final_, ec)) {
+    if (::renameat2(AT_FDCWD, staging_.c_str(), AT_FDCWD, final_.c_str(), RENAME_EXCHANGE) != 0)
+      throw std::runtime_error("cannot put " + final_ + " in place: " + std::strerror(errno));
+    fs::remove_all(staging_, ec);  // now the old folder
+  } else {
+    fs::rename(staging_, final_);
+  }
+  committed_ = true;
+}
+
 class Pipeline::Impl {
  public:
   explicit Impl(Options o)
       : options_(std::move(o)),
         force_cache_((fs::path(CacheDir(options_)) / "force").string()),
-        circuit_cache_(CacheDir(options_)) {}
+        circuit_cache_(CacheDir(options_)) {
+    auto warn = [](const std::string& m) { std::fprintf(stderr, "seedsim: warning: %s\n", m.c_str()); };
+    force_cache_.SetWarningCallback(warn);
+    circuit_cache_.SetWarningCallback(warn);
+  }
 
   // An empty cache_dir means "do not reuse": a fresh private folder per run.
   static std::string CacheDir(Options& o) {
@@ -138,9 +214,71 @@ class Pipeline::Impl {
   // Problems a scene can only show at run time (missing files) are reported
   // like parse errors: file, key, and what is wrong.
   void Validate(const scene::Scene& s) {
-    const std::string bench = circuit::DataPath(s.bench_netlist);
-    if (NeedsCircuit(s) && !fs::exists(bench))
-      throw scene::SceneError(s.path, 0, "circuit.bench_netlist", "netlist file not found: " + bench);
+    auto fail = [&](const std::string& key, const std::string& msg) {
+      throw scene::SceneError(s.path, s.LineOf(key), key, msg);
+    };
+    const auto& d = s.direction;
+    if (s.force_model != "full" && !(d[0] == 0.0 && d[1] == 0.0 && d[2] == 1.0))
+      fail("vibration.direction",
+           "a direction other than [0, 0, 1] needs force.model = \"full\" (the reduced model is fitted for "
+           "vertical vibration only; \"" + s.force_model + "\" given)");
+    if (!NeedsCircuit(s)) return;
+    if (s.duration_s > 0.0) {
+      const double needed = CircuitCycles(s) / s.freq_hz;
+      if (s.duration_s + 1e-12 < needed)
+        fail("force.duration_s", Fmt("%.6g s is shorter than the ", s.duration_s) + Fmt("%.6g s", needed) + " (" +
+                                     std::to_string(CircuitCycles(s)) + " cycles at " + Fmt("%.6g Hz", s.freq_hz) +
+                                     ") the circuit stage replays; use 0 (auto) or at least " + Fmt("%.6g s", needed));
+    }
+    Bench(s);
+    if (!s.params.empty()) CheckParamNames(s);
+  }
+
+  // The scene's bench netlist, confined and checked (see netlist_check.h).
+  const circuit::CheckedNetlist& Bench(const scene::Scene& s) {
+    const std::string id = s.path + "\n" + s.bench_netlist;
+    auto it = benches_.find(id);
+    if (it != benches_.end()) return it->second;
+    try {
+      return benches_.emplace(id, circuit::CheckSceneNetlist(s.bench_netlist, s.path)).first->second;
+    } catch (const circuit::NetlistProblem& e) {
+      throw scene::SceneError(s.path, s.LineOf("circuit.bench_netlist"), "circuit.bench_netlist", e.what());
+    }
+  }
+
+  // Every circuit.params name must be an instance of the loaded bench circuit
+  // (the grammar was checked when the scene was read).
+  void CheckParamNames(const scene::Scene& s) {
+    circuit::Chain& chain = ChainFor(s);
+    if (instances_.empty()) {
+      chain.engine().Command("listing e");
+      for (const std::string& line : chain.engine().last_log()) {
+        const std::size_t colon = line.find(" : ");
+        if (colon == std::string::npos) continue;
+        std::istringstream ss(line.substr(colon + 3));
+        std::string name;
+        ss >> name;
+        if (name.empty() || name[0] == '.' || name[0] == '*') continue;
+        for (char& c : name) c = char(std::tolower(static_cast<unsigned char>(c)));
+        instances_.insert(name);
+      }
+    }
+    for (const auto& [name, value] : s.params) {
+      std::string lower = name;
+      for (char& c : lower) c = char(std::tolower(static_cast<unsigned char>(c)));
+      if (instances_.count(lower)) continue;
+      // A few similar names help the user.
+      std::string hint;
+      int shown = 0;
+      for (const auto& i : instances_)
+        if (i[0] == lower[0] && shown < 6 && i.find(lower.substr(lower.rfind('.') + 1)) != std::string::npos) {
+          hint += (hint.empty() ? "" : ", ") + i;
+          ++shown;
+        }
+      throw scene::SceneError(s.path, s.LineOf("circuit.params." + name), "circuit.params." + name,
+                              "no instance of that name in the bench netlist " + s.bench_netlist +
+                                  (hint.empty() ? "" : " (similar: " + hint + ")") + "; see netlists/README.md");
+    }
   }
 
   static bool NeedsCircuit(const scene::Scene& s) {
@@ -178,7 +316,9 @@ class Pipeline::Impl {
   PointResult RunPoint(const scene::Scene& s, double sma, const std::string& suffix) {
     PointResult p;
     p.sma_g_cm2 = sma;
-    const fs::path out_dir = fs::path(options_.out_dir) / s.name;
+    const fs::path final_dir = fs::path(options_.out_dir) / s.name;
+    const fs::path out_dir = options_.write_dir.empty() ? final_dir : fs::path(options_.write_dir);
+    auto named = [&](const std::string& path) { return (final_dir / fs::path(path).filename()).string(); };
     const bool need_circuit = NeedsCircuit(s);
 
     // --- keys (cheap: no stage has to run to know them) ---------------------
@@ -193,7 +333,7 @@ class Pipeline::Impl {
     KeyBuilder ck;
     ck.Add("version", kCircuitStageVersion)
         .Add("force", force_key)
-        .Add("files", CircuitFilesHash(s.bench_netlist))
+        .Add("files", NeedsCircuit(s) ? CircuitFilesHash(Bench(s).path, Bench(s).files) : std::string())
         .Add("bench", s.bench_netlist)
         .Add("sensor_area_cm2", s.sensor_area_cm2)
         .Add("reltol", s.reltol)
@@ -333,7 +473,7 @@ class Pipeline::Impl {
       for (std::size_t i = 0; i < sensor_force.size(); ++i) sensor_force[i] = force.force_n[i] * area_scale;
       WriteFileAtomically(path, CsvHeaderAndRows({"t_s", "floor_z_m", "force_n", "sensor_force_n"},
                                                  {&force.t_s, &force.floor_z_m, &force.force_n, &sensor_force}));
-      p.files.push_back(path);
+      p.files.push_back(named(path));
       wrote = true;
     }
     if (s.want_sensor_csv) {
@@ -343,7 +483,7 @@ class Pipeline::Impl {
       WriteFileAtomically(path, CsvHeaderAndRows({"t_s", "sensor1_v", "sensor2_v", "inertia_n", "residual_inertia_v"},
                                                  {&t, &sig.sensor1_v.values, &sig.sensor2_v.values,
                                                   &sig.inertia_n.values, &sig.residual_inertia_v.values}));
-      p.files.push_back(path);
+      p.files.push_back(named(path));
       wrote = true;
     }
     if (!s.node_waveforms.empty()) {
@@ -355,7 +495,7 @@ class Pipeline::Impl {
         cols.push_back(&circuit_blob->arrays.at("node:" + v));
       }
       WriteFileAtomically(path, CsvHeaderAndRows(header, cols));
-      p.files.push_back(path);
+      p.files.push_back(named(path));
       wrote = true;
     }
     if (s.want_spectra) {
@@ -369,7 +509,7 @@ class Pipeline::Impl {
           cols.push_back(&v);
         }
       WriteFileAtomically(path, CsvHeaderAndRows(header, cols));
-      p.files.push_back(path);
+      p.files.push_back(named(path));
       wrote = true;
     }
     p.stages.push_back({"outputs", wrote ? "computed" : "skipped", Seconds(t0), ""});
@@ -424,7 +564,8 @@ class Pipeline::Impl {
     const std::string id = s.bench_netlist + Fmt("|%.9g", s.reltol) + Fmt("|%.9g", s.step_rel_tol);
     if (!chain_ || chain_id_ != id) {
       circuit::Chain::Options o;
-      o.bench_netlist = s.bench_netlist;
+      o.bench_netlist = Bench(s).path;  // absolute: confined and checked
+      instances_.clear();
       o.reltol = s.reltol;
       o.external_step_rel_tol = s.step_rel_tol;
       chain_ = std::make_unique<circuit::Chain>(o);
@@ -480,7 +621,8 @@ class Pipeline::Impl {
   void AddSpectra(const scene::Scene& s, const sensors::SensorSignals& sig, const spice::Waveform& seed_force,
                   const sensors::Vibration& vib, circuit::Chain& chain, const circuit::ReadingResult& rr, Blob& b) {
     const double f = s.freq_hz;
-    const int cycles = 4;
+    // The last 4 cycles, or the whole last block when circuit.average_cycles is smaller.
+    const int cycles = std::min(4, s.average_cycles);
     const double dt = seed_force.dt_s;
     auto spectrum = [&](const std::vector<double>& x) {
       return analysis::AmplitudeSpectrum(analysis::LastWholeCycles(x, dt, f, cycles), dt);
@@ -521,7 +663,8 @@ class Pipeline::Impl {
     for (double& v : inertia_only.sensor1_v.values) v -= kBenchSensorBiasV;
     for (double& v : inertia_only.sensor2_v.values) v -= kBenchSensorBiasV;
     chain.SetInitialConditions({});
-    const int diff_cycles = 3;  // the difference amplifier settles within milliseconds
+    // The difference amplifier settles within milliseconds; the sensor waveforms cover CircuitCycles.
+    const int diff_cycles = std::min(3, CircuitCycles(s));
     circuit::Chain::Result io =
         chain.Run(inertia_only.sensor1_v, inertia_only.sensor2_v, diff_cycles / f, 1.0 / f, {"v(out_diff)"});
     const std::size_t m = std::size_t(std::llround(2 / f / dt));
@@ -541,6 +684,8 @@ class Pipeline::Impl {
   ContentCache circuit_cache_;
   std::unique_ptr<circuit::Chain> chain_;
   std::string chain_id_;
+  std::set<std::string> instances_;                          // of chain_'s circuit (lower case)
+  std::map<std::string, circuit::CheckedNetlist> benches_;   // scene path + netlist -> checked file
   std::unique_ptr<dem::ReducedParams> reduced_params_;
 };
 

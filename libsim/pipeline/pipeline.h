@@ -58,6 +58,9 @@ class Pipeline {
     std::string out_dir = "reports/run";  // outputs go to <out_dir>/<scene name>/
     std::string cache_dir = ".seedsim-cache";  // empty: a fresh folder, nothing reused
     bool progress = false;                // progress lines on standard error
+    // When set, files are written into this folder instead (a staging folder,
+    // see OutputFolder) while results still name them under out_dir.
+    std::string write_dir;
   };
   explicit Pipeline(Options options);
   ~Pipeline();
@@ -72,5 +75,34 @@ class Pipeline {
 // Writes `text` to `path` through a temporary file and a rename, so a
 // half-written file never appears under the final name.
 void WriteFileAtomically(const std::string& path, const std::string& text);
+
+// An output folder written as a whole: files go into a temporary sibling
+// "<parent>/.<name>.partial-<pid>"; Commit() puts it in place in one step
+// (an atomic exchange with the old folder when there is one, which is then
+// removed), so the folder is always either the old run or the new one, never
+// a mixture. Without Commit() the staging folder is removed. Stale staging
+// folders of dead processes are removed on construction.
+// An existing final folder is only ever replaced when it holds nothing but
+// files seedsim writes (*.csv, *.json, *.md, *.svg, no sub-folders);
+// otherwise the constructor throws std::invalid_argument.
+// Thread-safety: one object per folder, used from one thread.
+class OutputFolder {
+ public:
+  explicit OutputFolder(std::string final_dir);
+  ~OutputFolder();
+  OutputFolder(const OutputFolder&) = delete;
+  OutputFolder& operator=(const OutputFolder&) = delete;
+  const std::string& staging() const { return staging_; }
+  const std::string& final_dir() const { return final_; }
+  void Commit();
+
+ private:
+  std::string final_, staging_;
+  bool committed_ = false;
+};
+
+// Empty when `dir` can be used as an output folder's parent (it exists or
+// can be created, is a directory and is writable), else the reason.
+std::string OutputParentProblem(const std::string& dir);
 
 }  // namespace seedsim::pipeline

@@ -1,5 +1,5 @@
 # Scenes: TOML job descriptions, validated against a documented schema.
-add_library(seedsim_scene scene.cc)
+add_library(seedsim_scene scene.cc param_name.cc)
 target_include_directories(seedsim_scene PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/..)
 target_link_libraries(seedsim_scene PUBLIC seedsim_sensors PRIVATE tomlplusplus::tomlplusplus)
 seedsim_test(scene_test SOURCES scene_test.cc LIBS seedsim_scene LABELS scene)

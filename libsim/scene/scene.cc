@@ -2,11 +2,16 @@
 
 #include <cmath>
 #include <filesystem>
+#include <fstream>
 #include <functional>
 #include <set>
 #include <sstream>
 
+#include <sys/stat.h>
+
 #include <toml++/toml.h>
+
+#include "scene/param_name.h"
 
 namespace seedsim::scene {
 
@@ -90,8 +95,11 @@ class Reader {
 
   const toml::node* Get(const std::string& dotted) {
     used_.insert(dotted);
-    return root_.at_path(dotted).node();
+    const toml::node* n = root_.at_path(dotted).node();
+    if (n && lines_) (*lines_)[dotted] = LineOf(n);
+    return n;
   }
+  void RecordLines(std::map<std::string, int>* lines) { lines_ = lines; }
 
   std::string Doc(const std::string& key) const {
     auto it = kKeys.find(key);
@@ -192,11 +200,19 @@ class Reader {
     const toml::table* t = n->as_table();
     if (!t) Fail(n, key, "expected a table" + Doc(key));
     for (const auto& [k, v] : *t) {
+      const std::string name(k.str());
+      const std::string where = key + "." + Printable(name);
+      const std::string problem = ParamNameProblem(name);
+      if (!problem.empty())
+        Fail(&v, where, "not a circuit instance name: " + problem +
+                            " (expected e.g. \"r.xchain.xdiff.r1\" or \"rsens1\", see netlists/README.md)");
       double x;
       if (auto f = v.value_exact<double>()) x = *f;
       else if (auto i = v.value_exact<int64_t>()) x = double(*i);
-      else Fail(&v, key + "." + std::string(k.str()), std::string("wrong type ") + TypeName(v) + ", expected a number");
-      out[std::string(k.str())] = x;
+      else Fail(&v, where, std::string("wrong type ") + TypeName(v) + ", expected a number");
+      if (!std::isfinite(x)) Fail(&v, where, "value must be a finite number");
+      out[name] = x;
+      if (lines_) (*lines_)[key + "." + name] = LineOf(&v);
     }
     return out;
   }
@@ -251,25 +267,67 @@ class Reader {
   std::string file_;
   toml::table& root_;
   std::set<std::string> used_;
+  std::map<std::string, int>* lines_ = nullptr;
 };
 
 }  // namespace
 
 const std::map<std::string, std::string>& SceneKeys() { return kKeys; }
 
+std::string SceneNameProblem(const std::string& name) {
+  if (name.empty()) return "empty name";
+  if (name == "." || name == "..") return "\"" + name + "\" is not a name";
+  if (name.size() > 100) return "longer than 100 characters";
+  for (std::size_t i = 0; i < name.size(); ++i) {
+    const char c = name[i];
+    if (!((c >= 'a' && c <= 'z') || (c >= 'A' && c <= 'Z') || (c >= '0' && c <= '9') || c == '.' || c == '_' || c == '-'))
+      return "character '" + Printable(std::string_view(&name[i], 1)) + "' not allowed";
+  }
+  return "";
+}
+
 Scene LoadScene(const std::string& path) {
-  if (!std::filesystem::exists(path)) throw SceneError(path, 0, "", "scene file not found");
+  // stat, not open: opening a FIFO for reading would block until a writer comes.
+  struct stat st;
+  if (::stat(path.c_str(), &st) != 0) throw SceneError(path, 0, "", "scene file not found");
+  if (S_ISDIR(st.st_mode)) throw SceneError(path, 0, "", "is a directory, not a scene file");
+  if (!S_ISREG(st.st_mode)) throw SceneError(path, 0, "", "not a regular file (FIFO, device or socket): refused");
+  if (std::size_t(st.st_size) > kMaxSceneBytes)
+    throw SceneError(path, 0, "", "scene file of " + std::to_string(st.st_size) + " bytes exceeds the limit of " +
+                                      std::to_string(kMaxSceneBytes));
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw SceneError(path, 0, "", "cannot read the scene file");
+  std::string text;
+  text.resize(kMaxSceneBytes + 1);
+  in.read(text.data(), std::streamsize(text.size()));
+  text.resize(std::size_t(in.gcount()));
+  if (text.size() > kMaxSceneBytes) throw SceneError(path, 0, "", "scene file exceeds the size limit");
+  return ParseScene(text, path);
+}
+
+Scene ParseScene(const std::string& text, const std::string& path) {
   toml::table root;
   try {
-    root = toml::parse_file(path);
+    root = toml::parse(std::string_view(text), std::string_view(path));
   } catch (const toml::parse_error& e) {
     throw SceneError(path, int(e.source().begin.line), "", std::string("TOML syntax error: ") + std::string(e.description()));
   }
   Reader r(path, root);
-  r.RejectUnknown();
   Scene s;
+  r.RecordLines(&s.key_lines);
+  r.RejectUnknown();
   s.path = path;
-  s.name = r.String("scene.name", std::filesystem::path(path).stem().string());
+  // Default: the file name, with characters a name may not hold replaced by '_'.
+  std::string stem = std::filesystem::path(path).stem().string();
+  for (char& c : stem)
+    if (!((c >= 'a' && c <= 'z') || (c >= 'A' && c <= 'Z') || (c >= '0' && c <= '9') || c == '.' || c == '_' || c == '-'))
+      c = '_';
+  if (stem.empty() || stem == "." || stem == "..") stem = "scene";
+  s.name = r.String("scene.name", stem.substr(0, 100));
+  if (const std::string why = SceneNameProblem(s.name); !why.empty()) {
+    r.Fail(root.at_path("scene.name").node(), "scene.name",
+           "a name, not a path: " + why + " (allowed: letters, digits, '.', '_', '-'; not \".\" or \"..\")");
+  }
   s.seed_type = int(r.Integer("seed.type", 1, 1, 2));
   s.freq_hz = r.Number("vibration.freq_hz", 11.0, 5.0, 20.0);
   s.amp_mm = r.Number("vibration.amp_mm", 4.0, 0.0, 10.0);

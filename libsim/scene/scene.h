@@ -31,7 +31,14 @@ class SceneError : public std::runtime_error {
 
 struct Scene {
   std::string path;  // the file it was read from
-  std::string name;
+  std::string name;  // a name, not a path: [A-Za-z0-9._-]+, not "." or ".."
+  // Line of every key present in the file ("circuit.params.<name>" for each
+  // parameter), for errors found after parsing. 0 / absent: not in the file.
+  std::map<std::string, int> key_lines;
+  int LineOf(const std::string& key) const {
+    auto it = key_lines.find(key);
+    return it == key_lines.end() ? 0 : it->second;
+  }
 
   // [seed] / [vibration] / [bed]
   int seed_type = 1;                           // 1 or 2 (Table 1 of the seed paper)
@@ -88,8 +95,17 @@ struct Scene {
   std::vector<double> cal_offgrid_amps_mm = {3.5, 4.5};
 };
 
-// Parses and validates a scene file. Throws SceneError.
+// Parses and validates a scene file. Throws SceneError. The file must be a
+// regular file of at most kMaxSceneBytes (FIFOs, devices and directories are
+// refused before they are opened for reading).
 Scene LoadScene(const std::string& path);
+// The same on scene text already in memory; `path` names it in errors and
+// is the folder relative netlist paths may also resolve against.
+Scene ParseScene(const std::string& text, const std::string& path);
+constexpr std::size_t kMaxSceneBytes = 1 << 20;
+
+// Empty when `name` is a valid scene name (see Scene::name), else the reason.
+std::string SceneNameProblem(const std::string& name);
 
 // The documented keys (table.key -> "type, unit, default, range"): used for
 // error messages and checked against scenes/README.md by a test.

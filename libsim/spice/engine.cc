@@ -860,16 +860,51 @@ void Engine::SetExternalSource(const std::string& name, Waveform waveform) {
 
 void Engine::ClearExternalSources() { impl_->sources_.clear(); }
 
+// Names pasted into alter/altermod/alterparam must stay names: letters,
+// digits and `_ . # : @ [ ] -` only (no spaces, ';', backticks, quotes,
+// newlines or other characters the command parser gives a meaning), and the
+// value must be finite. Refused as kUsage before anything reaches ngspice.
+namespace {
+void CheckAlterToken(const std::string& what, const std::string& token, const std::string& command) {
+  bool ok = !token.empty() && token.size() <= 256;
+  for (char ch : token) {
+    const unsigned char c = static_cast<unsigned char>(ch);
+    ok = ok && (std::isalnum(c) || c == '_' || c == '.' || c == '#' || c == ':' || c == '@' || c == '[' || c == ']' ||
+                c == '-');
+  }
+  if (!ok)
+    throw SpiceError(ErrorKind::kUsage, "refused " + what + " name: only letters, digits and _.#:@[]- are allowed",
+                     command.substr(0, 120), {});
+}
+void CheckAlterValue(double value, const std::string& command) {
+  if (!std::isfinite(value))
+    throw SpiceError(ErrorKind::kUsage, "refused a non-finite alter value", command.substr(0, 120), {});
+}
+}  // namespace
+
 void Engine::Alter(const std::string& device, const std::string& param, double value) {
+  CheckAlterToken("device", device, "alter " + device);
+  CheckAlterToken("parameter", param, "alter " + device + " " + param);
+  CheckAlterValue(value, "alter " + device + " " + param);
   impl_->CheckedCommand("alter " + device + " " + param + " = " + Num(value), ErrorKind::kUsage);
 }
 void Engine::Alter(const std::string& device, double value) {
+  CheckAlterToken("device", device, "alter " + device);
+  CheckAlterValue(value, "alter " + device);
   impl_->CheckedCommand("alter " + device + " = " + Num(value), ErrorKind::kUsage);
 }
 void Engine::AlterModel(const std::string& model, const std::string& param, double value) {
+  CheckAlterToken("model", model, "altermod " + model);
+  CheckAlterToken("parameter", param, "altermod " + model + " " + param);
+  CheckAlterValue(value, "altermod " + model + " " + param);
   impl_->CheckedCommand("altermod " + model + " " + param + " = " + Num(value), ErrorKind::kUsage);
 }
 void Engine::AlterParam(const std::string& name, double value) {
+  // "param" or "subckt param": at most two tokens separated by one space.
+  const std::size_t space = name.find(' ');
+  CheckAlterToken("parameter", name.substr(0, space), "alterparam " + name);
+  if (space != std::string::npos) CheckAlterToken("parameter", name.substr(space + 1), "alterparam " + name);
+  CheckAlterValue(value, "alterparam " + name);
   impl_->CheckedCommand("alterparam " + name + " = " + Num(value), ErrorKind::kUsage);
   impl_->CheckedCommand("reset", ErrorKind::kUsage);
 }
