@@ -1,2 +1,9 @@
 # Tests of the netlists in netlists/ against circuit theory, on the real libngspice.
 seedsim_test(stages_test SOURCES stages_test.cc LIBS seedsim_spice LABELS circuit)
+
+# The seedsim program on crafted, untrusted scenes: exit codes and messages
+# of every case in issue 11 (command injection, path traversal, gate bypass,
+# lying caches, exit codes).
+add_test(NAME untrusted_input_cli
+         COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/untrusted_input_test.sh $<TARGET_FILE:seedsim> ${SEEDSIM_DATA_DIR})
+set_tests_properties(untrusted_input_cli PROPERTIES LABELS security TIMEOUT 600)

@@ -3,7 +3,9 @@
 // inverted with the committed calibration.
 #include <unistd.h>
 
+#include <cmath>
 #include <cstdio>
+#include <memory>
 #include <filesystem>
 #include <fstream>
 #include <thread>
@@ -22,25 +24,58 @@ namespace {
 
 namespace fs = std::filesystem;
 
+constexpr int kMaxJobs = 256;
+
+std::string ReadWhole(const fs::path& p) {
+  std::ifstream in(p, std::ios::binary);
+  if (!in) throw std::runtime_error("cannot read " + p.string());
+  return std::string((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+}
+
 struct CalibrateArgs {
   std::string scene_path;
   std::string out_dir;
   std::string tables_dir;
-  double max_error_pct = -1.0;
+  double max_error_pct = 0.0;
+  bool max_error_given = false;
   int jobs = 0;
+  bool jobs_given = false;
   std::string cache_dir = ".seedsim-cache";
   bool json = false;
 };
 
 void RunCalibrate(const CalibrateArgs& a) {
+  // Arguments first: a gate that cannot be met or read is a usage error.
+  const bool gate = a.max_error_given;
+  if (gate && !(std::isfinite(a.max_error_pct) && a.max_error_pct > 0.0))
+    throw UsageError("--max-error must be a finite number > 0 (percent), got " + std::to_string(a.max_error_pct));
+  const int cores = int(std::max(1u, std::thread::hardware_concurrency()));
+  if (a.jobs_given && (a.jobs < 1 || a.jobs > kMaxJobs))
+    throw UsageError("--jobs must be 1.." + std::to_string(kMaxJobs) + ", got " + std::to_string(a.jobs));
+  if (const std::string why = pipeline::OutputParentProblem(fs::path(a.out_dir).lexically_normal().parent_path().string());
+      !why.empty())
+    throw UsageError("--out: " + why);
+  if (!a.tables_dir.empty())
+    if (const std::string why = pipeline::OutputParentProblem(a.tables_dir); !why.empty()) throw UsageError("--tables: " + why);
   calibration::CalibrationPlan plan;
   try {
     plan = calibration::LoadCalibrationPlan(a.scene_path);
   } catch (const scene::SceneError& e) {
     throw InputError(e.what());
   }
+  std::unique_ptr<pipeline::OutputFolder> folder;
+  try {
+    folder = std::make_unique<pipeline::OutputFolder>(a.out_dir);
+  } catch (const std::invalid_argument& e) {
+    throw UsageError(std::string("--out: ") + e.what());
+  } catch (const std::filesystem::filesystem_error& e) {
+    throw UsageError(std::string("--out: cannot write: ") + e.what());
+  }
   calibration::CalibrateOptions o;
-  o.jobs = a.jobs > 0 ? a.jobs : int(std::max(1u, std::thread::hardware_concurrency()));
+  // More workers than cores only share the cores (each holds an ngspice copy).
+  o.jobs = a.jobs_given ? std::min(a.jobs, cores) : cores;
+  if (a.jobs_given && a.jobs > cores)
+    std::fprintf(stderr, "seedsim calibrate: --jobs %d capped at the %d cores of this machine\n", a.jobs, cores);
   o.cache_dir = a.cache_dir;
   o.progress = ::isatty(2);
   std::fprintf(stderr, "seedsim calibrate: %s, %d workers\n", a.scene_path.c_str(), o.jobs);
@@ -50,20 +85,24 @@ void RunCalibrate(const CalibrateArgs& a) {
   } catch (const scene::SceneError& e) {
     throw InputError(e.what());
   }
-  calibration::WriteCalibrationOutputs(plan, r, a.out_dir);
+  std::fprintf(stderr, "seedsim calibrate: %d of %zu readings reused from the cache (%s), %zu computed\n",
+               r.readings_reused, r.readings.size(), a.cache_dir.c_str(), r.readings.size() - std::size_t(r.readings_reused));
+  // The report folder appears as a whole: written aside, then swapped in.
+  calibration::WriteCalibrationOutputs(plan, r, folder->staging());
+  folder->Commit();
   if (!a.tables_dir.empty()) {
     fs::create_directories(a.tables_dir);
     for (const char* f : {"calibration.csv", "global.csv", "errors.csv", "readings.csv"})
-      fs::copy_file(fs::path(a.out_dir) / f, fs::path(a.tables_dir) / f, fs::copy_options::overwrite_existing);
+      pipeline::WriteFileAtomically((fs::path(a.tables_dir) / f).string(), ReadWhole(fs::path(a.out_dir) / f));
   }
   std::fprintf(stderr, "seedsim calibrate: headline error %.3f %% of reading (max), RMS %.3f %%; %zu readings in %.2f s; report %s\n",
                r.max_error_pct, r.rms_error_pct, r.readings.size(), r.wall_s, (fs::path(a.out_dir) / "report.md").c_str());
-  const bool gate = a.max_error_pct >= 0.0;
   const bool failed = gate && !(r.max_error_pct <= a.max_error_pct);
   if (a.json) {
     std::ifstream in(fs::path(a.out_dir) / "summary.json");
     nlohmann::json j = nlohmann::json::parse(in);
     if (gate) j["gate"] = {{"max_error_pct", a.max_error_pct}, {"passed", !failed}};
+    j["readings_reused"] = r.readings_reused;
     std::printf("%s\n", j.dump().c_str());
   }
   if (failed) {
@@ -132,11 +171,15 @@ void AddCalibrateCommand(CLI::App& app) {
   cmd->add_option("scene", args->scene_path, "calibration scene (TOML with a [calibration] table)")->required();
   cmd->add_option("--out", args->out_dir, "report folder")->required();
   cmd->add_option("--tables", args->tables_dir, "also copy the CSV tables here (e.g. calibration/)");
-  cmd->add_option("--max-error", args->max_error_pct, "gate: exit 5 if the headline error exceeds PCT (%)");
-  cmd->add_option("--jobs", args->jobs, "worker threads (default: all cores)");
+  cmd->add_option("--max-error", args->max_error_pct, "gate: exit 5 if the headline error exceeds PCT (%, finite, > 0)");
+  cmd->add_option("--jobs", args->jobs, "worker threads, 1..256, at most the cores (default: all cores)");
   cmd->add_option("--cache", args->cache_dir, "cache folder")->capture_default_str();
   cmd->add_flag("--json", args->json, "print summary.json on standard output");
-  cmd->callback([args] { RunCalibrate(*args); });
+  cmd->callback([args, cmd] {
+    args->max_error_given = cmd->count("--max-error") > 0;
+    args->jobs_given = cmd->count("--jobs") > 0;
+    RunCalibrate(*args);
+  });
 
   auto m = std::make_shared<MeasureArgs>();
   CLI::App* mc = app.add_subcommand("measure", "Simulate one reading and estimate kappa from the committed calibration");

@@ -75,6 +75,8 @@ void RunScene(const RunArgs& a) {
     folder = std::make_unique<pipeline::OutputFolder>(final_dir);
   } catch (const std::invalid_argument& e) {
     throw UsageError(std::string("--out: ") + e.what());
+  } catch (const std::filesystem::filesystem_error& e) {
+    throw UsageError(std::string("--out: cannot write: ") + e.what());
   }
   pipeline::Pipeline::Options o;
   o.out_dir = a.out_dir;

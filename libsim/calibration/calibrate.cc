@@ -106,6 +106,7 @@ CalibrationResult Calibrate(const CalibrationPlan& plan, const CalibrateOptions&
 
   // Workers: each owns a pipeline (and so an ngspice engine of its own).
   std::atomic<std::size_t> next{0}, done{0};
+  std::atomic<int> reused{0};
   std::exception_ptr failure;
   std::mutex failure_mutex;
   auto worker = [&] {
@@ -124,6 +125,8 @@ CalibrationResult Calibrate(const CalibrationPlan& plan, const CalibrateOptions&
         r.reading_v = p.reading_v;
         r.settled = p.settled;
         r.force_in_validated_range = p.in_validated_range;
+        for (const auto& st : p.stages)
+          if (st.stage == "circuit" && st.status == "reused") ++reused;
       } catch (...) {
         std::lock_guard<std::mutex> lock(failure_mutex);
         if (!failure) failure = std::current_exception();
@@ -138,6 +141,7 @@ CalibrationResult Calibrate(const CalibrationPlan& plan, const CalibrateOptions&
   for (int j = 0; j < res.jobs; ++j) threads.emplace_back(worker);
   for (auto& t : threads) t.join();
   if (failure) std::rethrow_exception(failure);
+  res.readings_reused = reused.load();
 
   // Fits per setting, on the fitting repeats.
   const double kmax = *std::max_element(kappas.begin(), kappas.end());

@@ -77,6 +77,9 @@ struct CalibrationResult {
   double global_max_error_pct = 0.0;     // global model on the on-grid held-out repeats
   double wall_s = 0.0;
   int jobs = 1;
+  // Readings whose circuit result came from the cache (e.g. finished by an
+  // earlier, interrupted run with the same cache): not recomputed.
+  int readings_reused = 0;
 };
 
 struct CalibrateOptions {

@@ -123,7 +123,12 @@ std::string OutputParentProblem(const std::string& dir) {
   if (fs::exists(p, ec) && !fs::is_directory(p, ec)) return "'" + dir + "' exists and is not a folder";
   fs::create_directories(p, ec);
   if (ec) return "cannot create '" + dir + "': " + ec.message();
-  if (::access(p.c_str(), W_OK | X_OK) != 0) return "'" + dir + "' is not writable";
+  // A real write, not access(): root passes access() on read-only mounts.
+  const fs::path probe = p / (".seedsim-write-probe-" + std::to_string(::getpid()));
+  std::FILE* f = std::fopen(probe.c_str(), "wb");
+  if (!f) return "'" + dir + "' is not writable: " + std::strerror(errno);
+  std::fclose(f);
+  fs::remove(probe, ec);
   return "";
 }
 
