@@ -7,3 +7,8 @@ seedsim_test(stages_test SOURCES stages_test.cc LIBS seedsim_spice LABELS circui
 add_test(NAME untrusted_input_cli
          COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/untrusted_input_test.sh $<TARGET_FILE:seedsim> ${SEEDSIM_DATA_DIR})
 set_tests_properties(untrusted_input_cli PROPERTIES LABELS security TIMEOUT 600)
+
+# `seedsim calibrate` killed with SIGKILL several times, then rerun: same tables, finished readings reused.
+add_test(NAME calibrate_resume_cli
+         COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/resume_test.sh $<TARGET_FILE:seedsim> ${SEEDSIM_DATA_DIR})
+set_tests_properties(calibrate_resume_cli PROPERTIES LABELS security TIMEOUT 600)
