@@ -128,7 +128,12 @@ void RunMeasure(const MeasureArgs& a) {
   if (!(a.freq_hz > 0) || !(a.amp_mm > 0) || !(a.sma > 0)) throw UsageError("--freq-hz, --amp-mm and --sma-g-cm2 must be > 0");
   const std::string dir = a.calibration_dir.empty() ? circuit::DataPath("calibration") : a.calibration_dir;
   const std::string scene_path = a.scene_path.empty() ? dir + "/default.toml" : a.scene_path;
-  calibration::CommittedCalibration cal = calibration::LoadCommittedCalibration(dir);
+  calibration::CommittedCalibration cal;
+  try {
+    cal = calibration::LoadCommittedCalibration(dir);
+  } catch (const calibration::TableError& e) {
+    throw InputError(e.what());
+  }
   scene::Scene s;
   try {
     s = scene::LoadScene(scene_path);

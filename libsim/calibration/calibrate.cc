@@ -3,7 +3,9 @@
 #include <algorithm>
 #include <atomic>
 #include <chrono>
+#include <cerrno>
 #include <cmath>
+#include <cstdlib>
 #include <cstdio>
 #include <exception>
 #include <filesystem>
@@ -477,13 +479,16 @@ void WriteCalibrationOutputs(const CalibrationPlan& plan, const CalibrationResul
 // Committed calibration
 // ---------------------------------------------------------------------------
 namespace {
-std::vector<std::vector<std::string>> ReadCsv(const std::string& path) {
-  std::ifstream in(path);
-  if (!in) throw std::runtime_error("cannot read " + path);
-  std::vector<std::vector<std::string>> rows;
+// Rows of a CSV text (header skipped), each with its 1-based line number.
+std::vector<std::pair<int, std::vector<std::string>>> ParseCsv(const std::string& text) {
+  std::vector<std::pair<int, std::vector<std::string>>> rows;
+  std::istringstream in(text);
   std::string line;
-  std::getline(in, line);  // header
+  int n = 0;
   while (std::getline(in, line)) {
+    if (++n == 1) continue;  // header
+    if (!line.empty() && line.back() == '\r') line.pop_back();
+    if (line.empty()) continue;
     std::vector<std::string> cells;
     std::string cell;
     bool quoted = false;
@@ -495,31 +500,72 @@ std::vector<std::vector<std::string>> ReadCsv(const std::string& path) {
       } else cell += c;
     }
     cells.push_back(cell);
-    rows.push_back(cells);
+    rows.emplace_back(n, std::move(cells));
   }
   return rows;
 }
+
+std::string ReadTableFile(const std::string& path) {
+  std::error_code ec;
+  if (!fs::is_regular_file(path, ec)) throw TableError(path + ": not found or not a regular file");
+  if (fs::file_size(path, ec) > (16u << 20)) throw TableError(path + ": larger than 16 MiB");
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw TableError(path + ": cannot read");
+  return std::string((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+}
+
+struct CellReader {
+  const std::string& file;
+  int line;
+  const std::vector<std::string>& cells;
+  [[noreturn]] void Fail(std::size_t col, const std::string& why) const {
+    throw TableError(file + ":" + std::to_string(line) + ": column " + std::to_string(col + 1) + ": " + why);
+  }
+  double Number(std::size_t col) const {
+    if (col >= cells.size()) Fail(col, "missing");
+    const std::string& c = cells[col];
+    char* end = nullptr;
+    errno = 0;
+    const double v = std::strtod(c.c_str(), &end);
+    if (c.empty() || end != c.c_str() + c.size() || !std::isfinite(v)) Fail(col, "not a finite number");
+    return v;
+  }
+  int Integer(std::size_t col, int lo, int hi) const {
+    const double v = Number(col);
+    if (v != std::floor(v) || v < lo || v > hi)
+      Fail(col, "expected an integer in " + std::to_string(lo) + ".." + std::to_string(hi));
+    return int(v);
+  }
+};
 }  // namespace
 
-CommittedCalibration LoadCommittedCalibration(const std::string& dir) {
+CommittedCalibration ParseCommittedCalibration(const std::string& calibration_csv, const std::string& global_csv,
+                                               const std::string& calibration_name, const std::string& global_name) {
   CommittedCalibration c;
-  for (const auto& r : ReadCsv(dir + "/calibration.csv")) {
-    if (r.size() < 7) throw std::runtime_error(dir + "/calibration.csv: short row");
-    CommittedCalibration::Curve curve{std::stoi(r[0]), std::stod(r[1]), std::stod(r[2]), std::stoi(r[3]), {}};
-    curve.coef = {std::stod(r[4]), std::stod(r[5])};
-    if (curve.degree == 2) curve.coef.push_back(std::stod(r[6]));
+  for (const auto& [line, r] : ParseCsv(calibration_csv)) {
+    const CellReader cr{calibration_name, line, r};
+    if (r.size() < 7) cr.Fail(r.size(), "short row (" + std::to_string(r.size()) + " columns, at least 7 expected)");
+    CommittedCalibration::Curve curve{cr.Integer(0, 1, 2), cr.Number(1), cr.Number(2), cr.Integer(3, 1, 2), {}};
+    curve.coef = {cr.Number(4), cr.Number(5)};
+    if (curve.degree == 2) curve.coef.push_back(cr.Number(6));
     c.curves.push_back(curve);
   }
   std::map<int, GlobalModel> g;
-  std::map<std::string, int> basis = {{"1", 0}, {"u", 1}, {"v", 2}, {"u^2", 3}, {"u*v", 4}, {"v^2", 5}};
-  for (const auto& r : ReadCsv(dir + "/global.csv")) {
-    GlobalModel& m = g[std::stoi(r[0])];
+  const std::map<std::string, int> basis = {{"1", 0}, {"u", 1}, {"v", 2}, {"u^2", 3}, {"u*v", 4}, {"v^2", 5}};
+  for (const auto& [line, r] : ParseCsv(global_csv)) {
+    const CellReader cr{global_name, line, r};
+    if (r.size() < 5) cr.Fail(r.size(), "short row (" + std::to_string(r.size()) + " columns, 5 expected)");
+    const int type = cr.Integer(0, 1, 2);
+    const int power = cr.Integer(1, 0, 2);
+    const auto b = basis.find(r[2]);
+    if (b == basis.end()) cr.Fail(2, "unknown basis term (expected 1, u, v, u^2, u*v or v^2)");
+    GlobalModel& m = g[type];
     m.coef.resize(18, 0.0);
-    m.coef[std::size_t(std::stoi(r[1]) * 6 + basis.at(r[2]))] = std::stod(r[3]);
-    m.residual_sd = std::stod(r[4]);
+    m.coef[std::size_t(power * 6 + b->second)] = cr.Number(3);
+    m.residual_sd = cr.Number(4);
   }
   for (auto& [t, m] : g) c.global.emplace_back(t, m);
-  if (c.curves.empty()) throw std::runtime_error(dir + "/calibration.csv has no curves");
+  if (c.curves.empty()) throw TableError(calibration_name + " has no curves");
   double fmin = 1e9, fmax = -1e9, amin = 1e9, amax = -1e9;
   for (const auto& cv : c.curves) {
     fmin = std::min(fmin, cv.f_hz);
@@ -529,6 +575,11 @@ CommittedCalibration LoadCommittedCalibration(const std::string& dir) {
   }
   c.f_min = fmin, c.f_max = fmax, c.a_min = amin, c.a_max = amax;
   return c;
+}
+
+CommittedCalibration LoadCommittedCalibration(const std::string& dir) {
+  const std::string cal = dir + "/calibration.csv", glob = dir + "/global.csv";
+  return ParseCommittedCalibration(ReadTableFile(cal), ReadTableFile(glob), cal, glob);
 }
 
 double CommittedCalibration::Estimate(int seed_type, double f, double a, double reading, std::string* used) const {

@@ -9,6 +9,7 @@
 #pragma once
 
 #include <cstdint>
+#include <stdexcept>
 #include <string>
 #include <vector>
 
@@ -112,6 +113,16 @@ struct CommittedCalibration {
   // κ̂ for a reading: the setting's own curve on a grid point, else the global model.
   double Estimate(int seed_type, double f_hz, double amp_mm, double reading_v, std::string* model_used) const;
 };
+// A bad calibration table: the message names the file, line and column.
+struct TableError : std::runtime_error {
+  using std::runtime_error::runtime_error;
+};
+// Reads dir/calibration.csv and dir/global.csv (regular files, <= 16 MiB).
+// Throws TableError.
 CommittedCalibration LoadCommittedCalibration(const std::string& dir);
+// The same on the two files' text; the names are used in errors.
+CommittedCalibration ParseCommittedCalibration(const std::string& calibration_csv, const std::string& global_csv,
+                                               const std::string& calibration_name = "calibration.csv",
+                                               const std::string& global_name = "global.csv");
 
 }  // namespace seedsim::calibration
