@@ -92,7 +92,10 @@ const std::set<std::string> kCommandWords = {"shell", "source", "quit", "exit", 
                                              "listing", "echo", "print", "plot", "edit", "rusage", "codemodel",
                                              "use", "bg", "reset", "remcirc", "destroy"};
 
-void CheckFile(const fs::path& file, const std::vector<fs::path>& roots, int depth, std::vector<std::string>& seen) {
+void CheckFile(const fs::path& file, const std::vector<fs::path>& roots, int depth, std::vector<std::string>& seen,
+               std::vector<std::string>& stack) {
+  if (std::find(stack.begin(), stack.end(), file.string()) != stack.end())
+    throw NetlistProblem(stack.back() + ": includes " + file.string() + ", which includes it again (include cycle)");
   if (std::find(seen.begin(), seen.end(), file.string()) != seen.end()) return;  // included twice: fine, once checked
   if (seen.size() >= kMaxFiles) throw NetlistProblem(file.string() + ": more than 64 included files");
   seen.push_back(file.string());
@@ -136,7 +139,9 @@ void CheckFile(const fs::path& file, const std::vector<fs::path>& roots, int dep
       if (depth + 1 > kMaxIncludeDepth) fail("includes nested more than 8 deep");
       const fs::path inc =
           Confine(target, {file.parent_path()}, roots, file.string() + ":" + std::to_string(n) + ": included file");
-      CheckFile(inc, roots, depth + 1, seen);
+      stack.push_back(file.string());
+      CheckFile(inc, roots, depth + 1, seen, stack);
+      stack.pop_back();
     }
   }
 }
@@ -152,7 +157,8 @@ CheckedNetlist CheckNetlist(const std::string& value, const std::vector<std::str
   if (roots.empty()) throw NetlistProblem("no allowed folder exists for the netlist");
   CheckedNetlist out;
   const fs::path p = Confine(value, roots, roots, "netlist");
-  CheckFile(p, roots, 0, out.files);
+  std::vector<std::string> stack;
+  CheckFile(p, roots, 0, out.files, stack);
   out.path = p.string();
   return out;
 }

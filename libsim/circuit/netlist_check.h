@@ -11,7 +11,8 @@
 //    title, control-language commands (`shell`, `source`, `quit`, ...),
 //    backticks and control characters are refused;
 //  - follows `.include`/`.inc`/`.lib` lines (resolved against the including
-//    file's folder, as the engine does) under the same rules, at most 8 deep.
+//    file's folder, as the engine does) under the same rules, at most 8 deep
+//    and without cycles.
 // Problems come back as NetlistProblem; its message quotes at most one line,
 // and only of a file that passed the confinement (never of other files).
 //

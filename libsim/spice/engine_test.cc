@@ -6,6 +6,7 @@
 #include <gtest/gtest.h>
 
 #include <clocale>
+#include <cstdio>
 #include <cmath>
 #include <numbers>
 #include <string>
@@ -266,6 +267,33 @@ TEST(EngineErrors, UnknownCommand) {
   Engine engine;
   ExpectKind(ErrorKind::kParse, [&] { engine.Command("frobnicate 3"); });
   ExpectWorking(engine);
+}
+
+// Names handed to alter/altermod/alterparam never become command text: a
+// `;`, backtick, newline or space in a name is refused before ngspice sees it,
+// so `shell` never runs, and the circuit is unchanged.
+TEST(EngineErrors, AlterRefusesCommandTextInNames) {
+  const std::string marker = ::testing::TempDir() + "/seedsim_alter_injection_marker";
+  std::remove(marker.c_str());
+  Engine engine;
+  engine.LoadCircuit(kDivider);
+  for (const std::string& name : {"r1 = 2k; shell touch " + marker, "r1`touch " + marker + "`",
+                                  std::string("r1\nshell touch ") + marker, std::string("r1 r2"),
+                                  std::string(""), std::string("r1;quit")}) {
+    ExpectKind(ErrorKind::kUsage, [&] { engine.Alter(name, 2e3); });
+    ExpectKind(ErrorKind::kUsage, [&] { engine.Alter(name, "resistance", 2e3); });
+    ExpectKind(ErrorKind::kUsage, [&] { engine.Alter("r1", name, 2e3); });
+    ExpectKind(ErrorKind::kUsage, [&] { engine.AlterModel(name, "is", 1e-14); });
+    ExpectKind(ErrorKind::kUsage, [&] { engine.AlterParam(name + " x", 1.0); });
+  }
+  ExpectKind(ErrorKind::kUsage, [&] { engine.Alter("r1", std::nan("")); });
+  ExpectKind(ErrorKind::kUsage, [&] { engine.Alter("r1", INFINITY); });
+  EXPECT_NEAR(OpValue(engine, "v(b)"), 0.75, 1e-12);  // nothing was altered
+  std::FILE* f = std::fopen(marker.c_str(), "r");
+  EXPECT_EQ(f, nullptr) << "a shell command ran";
+  if (f) std::fclose(f);
+  engine.Alter("r1", 3e3);  // a plain name still works: 3k / (3k + 3k)
+  EXPECT_NEAR(OpValue(engine, "v(b)"), 0.5, 1e-12);
 }
 
 TEST(EngineErrors, WatchdogStopsARunawayAnalysis) {
