@@ -12,3 +12,6 @@ set_tests_properties(untrusted_input_cli PROPERTIES LABELS security TIMEOUT 600)
 add_test(NAME calibrate_resume_cli
          COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/resume_test.sh $<TARGET_FILE:seedsim> ${SEEDSIM_DATA_DIR})
 set_tests_properties(calibrate_resume_cli PROPERTIES LABELS security TIMEOUT 600)
+
+# Extreme but legal inputs against physical expectations; illegal inputs refused (label `stress`).
+seedsim_test(stress_test SOURCES stress_test.cc LIBS seedsim_pipeline seedsim_dem LABELS stress)
