@@ -15,3 +15,9 @@ set_tests_properties(calibrate_resume_cli PROPERTIES LABELS security TIMEOUT 600
 
 # Extreme but legal inputs against physical expectations; illegal inputs refused (label `stress`).
 seedsim_test(stress_test SOURCES stress_test.cc LIBS seedsim_pipeline seedsim_dem LABELS stress)
+
+# libFuzzer targets: only with clang and -DSEEDSIM_FUZZ=ON (tests/fuzz/run_fuzzers.sh).
+option(SEEDSIM_FUZZ "Build the libFuzzer targets (needs clang)" OFF)
+if(SEEDSIM_FUZZ)
+  add_subdirectory(fuzz)
+endif()

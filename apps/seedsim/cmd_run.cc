@@ -80,12 +80,13 @@ void RunScene(const RunArgs& a) {
   }
   pipeline::Pipeline::Options o;
   o.out_dir = a.out_dir;
-  o.write_dir = folder->staging();
   o.cache_dir = a.no_cache ? "" : a.cache_dir;
   o.progress = ::isatty(2);
   pipeline::RunResult r;
   try {
-    r = pipeline::Pipeline(o).Run(s);
+    pipeline::Pipeline pipe(o);
+    pipe.WriteInto(folder->staging());
+    r = pipe.Run(s);
   } catch (const scene::SceneError& e) {
     throw InputError(e.what());
   }

@@ -4,7 +4,7 @@ target_include_directories(seedsim_calfit PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/..)
 target_link_libraries(seedsim_calfit PUBLIC GSL::gsl)
 seedsim_test(fit_test SOURCES fit_test.cc LIBS seedsim_calfit LABELS calibration)
 
-add_library(seedsim_calibration calibrate.cc)
+add_library(seedsim_calibration calibrate.cc tables.cc)
 target_include_directories(seedsim_calibration PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/..)
 target_link_libraries(seedsim_calibration PUBLIC seedsim_calfit seedsim_pipeline PRIVATE nlohmann_json::nlohmann_json Threads::Threads)
 seedsim_test(calibrate_test SOURCES calibrate_test.cc LIBS seedsim_calibration LABELS calibration)

@@ -215,6 +215,9 @@ class Pipeline::Impl {
     return result;
   }
 
+ public:
+  std::string write_dir_;  // see Pipeline::WriteInto
+
  private:
   // Problems a scene can only show at run time (missing files) are reported
   // like parse errors: file, key, and what is wrong.
@@ -322,7 +325,7 @@ class Pipeline::Impl {
     PointResult p;
     p.sma_g_cm2 = sma;
     const fs::path final_dir = fs::path(options_.out_dir) / s.name;
-    const fs::path out_dir = options_.write_dir.empty() ? final_dir : fs::path(options_.write_dir);
+    const fs::path out_dir = write_dir_.empty() ? final_dir : fs::path(write_dir_);
     auto named = [&](const std::string& path) { return (final_dir / fs::path(path).filename()).string(); };
     const bool need_circuit = NeedsCircuit(s);
 
@@ -697,5 +700,6 @@ class Pipeline::Impl {
 Pipeline::Pipeline(Options options) : impl_(std::make_unique<Impl>(std::move(options))) {}
 Pipeline::~Pipeline() = default;
 RunResult Pipeline::Run(const scene::Scene& scene) { return impl_->Run(scene); }
+void Pipeline::WriteInto(std::string dir) { impl_->write_dir_ = std::move(dir); }
 
 }  // namespace seedsim::pipeline

@@ -58,14 +58,14 @@ class Pipeline {
     std::string out_dir = "reports/run";  // outputs go to <out_dir>/<scene name>/
     std::string cache_dir = ".seedsim-cache";  // empty: a fresh folder, nothing reused
     bool progress = false;                // progress lines on standard error
-    // When set, files are written into this folder instead (a staging folder,
-    // see OutputFolder) while results still name them under out_dir.
-    std::string write_dir;
   };
   explicit Pipeline(Options options);
   ~Pipeline();
 
   RunResult Run(const scene::Scene& scene);
+  // Files are written into `dir` (a staging folder, see OutputFolder) while
+  // results still name them under <out_dir>/<scene name>/. Empty: no redirection.
+  void WriteInto(std::string dir);
 
  private:
   class Impl;

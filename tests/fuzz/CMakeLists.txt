@@ -1,0 +1,18 @@
+# libFuzzer targets (configure with clang and -DSEEDSIM_FUZZ=ON; run by
+# tests/fuzz/run_fuzzers.sh). Each compiles only the sources it exercises,
+# with AddressSanitizer and UndefinedBehaviorSanitizer.
+set(FUZZ_FLAGS -fsanitize=fuzzer,address,undefined -fno-sanitize-recover=undefined -g -O1)
+function(seedsim_fuzzer name)
+  cmake_parse_arguments(F "" "" "SOURCES;LIBS" ${ARGN})
+  add_executable(${name} ${F_SOURCES})
+  target_include_directories(${name} PRIVATE ${PROJECT_SOURCE_DIR}/libsim)
+  target_compile_options(${name} PRIVATE ${FUZZ_FLAGS})
+  target_link_options(${name} PRIVATE ${FUZZ_FLAGS})
+  target_link_libraries(${name} PRIVATE ${F_LIBS})
+endfunction()
+set(L ${PROJECT_SOURCE_DIR}/libsim)
+seedsim_fuzzer(fuzz_scene SOURCES fuzz_scene.cc ${L}/scene/scene.cc ${L}/scene/param_name.cc
+               LIBS tomlplusplus::tomlplusplus)
+seedsim_fuzzer(fuzz_param_name SOURCES fuzz_param_name.cc ${L}/scene/param_name.cc)
+seedsim_fuzzer(fuzz_calibration_tables SOURCES fuzz_calibration_tables.cc ${L}/calibration/tables.cc
+               ${L}/calibration/fit.cc LIBS GSL::gsl)
