@@ -80,7 +80,9 @@ check params-nan 3 "param_nan.toml:2: .*finite" -- run param_nan.toml --out out 
 printf '[circuit.params]\n"r.xchain.xdiff.r1" = inf\n' >param_inf.toml
 check params-inf 3 "param_inf.toml:2: .*finite" -- run param_inf.toml --out out --cache "$CACHE"
 printf '[circuit.params]\n"r.xchain.xdiff.r1" = 101e3\n' >param_ok.toml
-check params-valid 0 "" -- run param_ok.toml --out out --cache "$CACHE"
+check params-valid 0 "" -- run param_ok.toml --out out --cache "$CACHE" --json
+# Listing the circuit's instances must not leak onto standard output: one JSON object there.
+expect params-valid-json-only python3 -c 'import json,sys; s=open(sys.argv[1]).read(); json.loads(s); assert s.count("\n") == 1' "$T/last.stdout"
 
 # --- 1. bench netlists: confined, circuits only, no foreign lines quoted ---
 printf '[circuit]\nbench_netlist = "/etc/passwd"\n' >nl_abs.toml
