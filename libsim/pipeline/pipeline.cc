@@ -382,7 +382,13 @@ class Pipeline::Impl {
             force_key,
             [&] {
               Progress("  force: running the " + model + " model");
-              return model == "full" ? dem::RunFullDem(req) : dem::RunReducedModel(req, Reduced());
+              try {
+                return model == "full" ? dem::RunFullDem(req) : dem::RunReducedModel(req, Reduced());
+              } catch (const std::invalid_argument& e) {
+                // A request the model refuses (e.g. a patch smaller than its seeds allow) is a scene problem.
+                throw scene::SceneError(s.path, s.LineOf("force.model"), "force.model",
+                                        "the " + model + " force model cannot run this scene: " + e.what());
+              }
             },
             &hit);
       }

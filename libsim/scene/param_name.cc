@@ -80,4 +80,29 @@ std::string ParamNameProblem(std::string_view name) {
   return "";
 }
 
+std::string VectorNameProblem(std::string_view name) {
+  if (name.empty()) return "empty name";
+  if (name.size() > kMaxParamNameLength) return "longer than " + std::to_string(kMaxParamNameLength) + " characters";
+  auto node_char = [](char c) { return SegmentChar(c) || c == '.' || c == '#' || c == ':'; };
+  std::string_view inner = name;
+  const char f = char(std::tolower(static_cast<unsigned char>(name[0])));
+  if (name.size() > 3 && (f == 'v' || f == 'i') && name[1] == '(' && name.back() == ')') {
+    inner = name.substr(2, name.size() - 3);
+    const std::size_t comma = inner.find(',');
+    if (f == 'v' && comma != std::string_view::npos) {  // v(a,b): a differential voltage
+      for (std::string_view part : {inner.substr(0, comma), inner.substr(comma + 1)}) {
+        if (part.empty()) return "empty node in v(a,b)";
+        for (char c : part)
+          if (!node_char(c)) return "character '" + Printable(std::string_view(&c, 1)) + "' not allowed in a node name";
+      }
+      return "";
+    }
+  }
+  if (inner.empty()) return "empty node name";
+  for (char c : inner)
+    if (!node_char(c))
+      return "character '" + Printable(std::string_view(&c, 1)) + "' not allowed (letters, digits, _ . # : only)";
+  return "";
+}
+
 }  // namespace seedsim::scene

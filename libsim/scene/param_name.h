@@ -31,6 +31,11 @@ std::string ParamNameProblem(std::string_view name);
 // resistors, capacitors, inductors, independent sources.
 bool IsAlterableDeviceLetter(char letter);
 
+// Empty when `name` is a plain ngspice vector name: `node`, `v(node)`,
+// `v(node,node)` or `i(source)`, where node names hold letters, digits and
+// `_ . # :` only (these names reach ngspice's `save` command).
+std::string VectorNameProblem(std::string_view name);
+
 // Printable form of arbitrary text for error messages: ASCII printable kept,
 // everything else (control characters, bytes >= 0x80) as \xNN; cut to `max`.
 std::string Printable(std::string_view text, std::size_t max = 80);

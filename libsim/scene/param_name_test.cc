@@ -32,6 +32,14 @@ TEST(ParamName, ProblemTextIsPrintable) {
   for (char c : why) EXPECT_TRUE(c >= 0x20 && c < 0x7f) << why;
 }
 
+TEST(VectorName, PlainVectorNamesOnly) {
+  for (const char* ok : {"v(out)", "V(out_diff)", "v(xchain.vref)", "i(vdd)", "out", "v(a,b)", "v(xchain.xdiff.xu1.n0)"})
+    EXPECT_EQ(VectorNameProblem(ok), "") << ok;
+  for (const char* bad : {"", "v(out); shell id", "v(out)`id`", "v(out) v(x)", "v()", "v(a,)", "i(a,b)", "all;quit",
+                          "v(out\n)", "$x"})
+    EXPECT_NE(VectorNameProblem(bad), "") << bad;
+}
+
 TEST(SceneName, IsANameNotAPath) {
   for (const char* ok : {"reading_11hz", "a.b-c", "x"}) EXPECT_EQ(SceneNameProblem(ok), "") << ok;
   for (const char* bad : {"", ".", "..", "../x", "/tmp/x", "a/b", "a\\b", "a b", "x\n"})

@@ -376,6 +376,12 @@ Scene ParseScene(const std::string& text, const std::string& path) {
   s.want_sensor_csv = r.Bool("outputs.sensor_csv", false);
   s.want_spectra = r.Bool("outputs.spectra", false);
   s.node_waveforms = r.Strings("outputs.node_waveforms");
+  // These names reach ngspice's `save` command: vector names only.
+  for (std::size_t i = 0; i < s.node_waveforms.size(); ++i)
+    if (const std::string why = VectorNameProblem(s.node_waveforms[i]); !why.empty())
+      r.Fail(root.at_path("outputs.node_waveforms").as_array()->get(i), "outputs.node_waveforms",
+             "\"" + Printable(s.node_waveforms[i]) + "\" is not a vector name: " + why +
+                 " (expected e.g. \"v(out)\", \"v(xchain.vref)\", \"i(vdd)\")");
   s.has_calibration = root.contains("calibration");
   {
     const std::vector<double> types = r.Numbers("calibration.seed_types", {1, 2}, 1, 2, false);

@@ -84,6 +84,10 @@ check params-valid 0 "" -- run param_ok.toml --out out --cache "$CACHE" --json
 # Listing the circuit's instances must not leak onto standard output: one JSON object there.
 expect params-valid-json-only python3 -c 'import json,sys; s=open(sys.argv[1]).read(); json.loads(s); assert s.count("\n") == 1' "$T/last.stdout"
 
+printf '[outputs]\nnode_waveforms = ["v(out); shell touch %s/PWNED6"]\n' "$T" >inj_save.toml
+check node-waveforms-command 3 "inj_save.toml:2: key 'outputs.node_waveforms': .* is not a vector name" -- run inj_save.toml --out out --cache "$CACHE"
+expect node-waveforms-no-file absent "$T/PWNED6"
+
 # --- 1. bench netlists: confined, circuits only, no foreign lines quoted ---
 printf '[circuit]\nbench_netlist = "/etc/passwd"\n' >nl_abs.toml
 check netlist-absolute-outside 3 "nl_abs.toml:2: key 'circuit.bench_netlist'.*outside" -- run nl_abs.toml --out out --cache "$CACHE"
@@ -204,6 +208,8 @@ printf '[force]\nduration_s = 0.37\n' >dur_ok.toml
 check duration-0.37 0 "" -- run dur_ok.toml --out out --cache "$CACHE"
 check jobs-1000 2 "--jobs" -- calibrate tiny.toml --out cal --cache "$CACHE" --jobs 1000
 check jobs-0 2 "--jobs" -- calibrate tiny.toml --out cal --cache "$CACHE" --jobs 0
+printf '[force]\nmodel = "full"\n[bed]\npatch_mm = 5\n' >patch_small.toml
+check full-model-small-patch 3 "patch_small.toml:2: key 'force.model': the full force model cannot run this scene: patch too small" -- run patch_small.toml --out out --cache "$CACHE"
 mkfifo fifo.toml
 check fifo-scene 3 "fifo.toml: not a regular file" -- run fifo.toml --out out --cache "$CACHE"
 mkdir dir.toml
