@@ -13,12 +13,16 @@
 //    r2/(r1 + Rs): Rs = 1 kOhm -> 1 mOhm multiplies it by 2/1.98 = 1.0101;
 //  - the reading is the mean of the RC output, independent of its time
 //    constant: with warm start a 90x stiffer RC (20 s) reads the same; from a
-//    cold start it cannot settle in 60 cycles and says so (settled = false).
+//    cold start it cannot settle in 60 cycles and says so (settled = false);
+//  - a circuit that cannot have an operating point (two supplies in parallel)
+//    goes through the convergence recovery ladder and ends in a convergence
+//    error naming each rung tried.
 #include <gtest/gtest.h>
 
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <limits>
@@ -29,6 +33,7 @@
 #include "dem/force_model.h"
 #include "pipeline/pipeline.h"
 #include "scene/scene.h"
+#include "spice/engine.h"
 
 namespace seedsim {
 namespace {
@@ -69,6 +74,11 @@ std::vector<double> Column(const fs::path& csv, const std::string& column) {
     out.push_back(std::stod(cell));
   }
   return out;
+}
+
+std::string circuit_data_dir() {
+  const char* d = std::getenv("SEEDSIM_DATA_DIR");
+  return d && *d ? d : ".";
 }
 
 struct Corner {
@@ -142,6 +152,39 @@ TEST(StressLegal, StiffOutputTimeConstant) {
   EXPECT_FALSE(cold.points[0].settled);          // said, not hidden
   EXPECT_EQ(cold.points[0].cycles_simulated, 60);  // settle_max_cycles
   EXPECT_LT(cold.points[0].reading_v, nominal.points[0].reading_v);  // still charging towards it
+}
+
+// A circuit that cannot converge (a 4 V source across the 5 V supply) goes
+// through the recovery ladder and ends in a convergence error naming every
+// rung tried, not a hang or an internal error.
+TEST(StressConvergence, LadderEndsInAClearErrorNamingWhatWasTried) {
+  const fs::path dir = TempDir("ladder");
+  const std::string data = circuit_data_dir();
+  {
+    std::ifstream in(data + "/netlists/chain_bench.cir");
+    std::ofstream out(dir / "singular.cir");
+    for (std::string line; std::getline(in, line);) {
+      if (line == ".end") continue;
+      if (line == ".include chain.cir") line = ".include " + data + "/netlists/chain.cir";
+      out << line << "\n";
+    }
+    out << "Vloop vdd 0 dc 4\n.end\n";
+  }
+  const scene::Scene s = scene::ParseScene("[circuit]\nbench_netlist = \"singular.cir\"\n", (dir / "s.toml").string());
+  pipeline::Pipeline::Options o;
+  o.out_dir = (dir / "out").string();
+  o.cache_dir = "";
+  try {
+    pipeline::Pipeline(o).Run(s);
+    ADD_FAILURE() << "a singular circuit gave a reading";
+  } catch (const spice::SpiceError& e) {
+    EXPECT_EQ(e.kind(), spice::ErrorKind::kConvergence);
+    const std::string m = e.what();
+    std::printf("stress: singular supply: %s\n", m.substr(0, m.find('\n')).c_str());
+    EXPECT_NE(m.find("recovery ladder"), std::string::npos) << m;
+    EXPECT_NE(m.find("gmin/source stepping"), std::string::npos) << m;
+    EXPECT_NE(m.find("tmax 5e-05 s"), std::string::npos) << m;
+  }
 }
 
 // --- illegal inputs ----------------------------------------------------------

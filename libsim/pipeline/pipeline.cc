@@ -608,8 +608,41 @@ class Pipeline::Impl {
     ro.block_cycles = ro.average_cycles = s.average_cycles;
     ro.settle_tol_v = s.settle_tol_v;
     Progress("  circuit: ngspice transient");
-    circuit::ReadingResult rr = circuit::MeasureReading(chain, s1, s2, ro);
+    // Convergence recovery ladder: the scene's settings; then more gmin and
+    // source stepping and iterations; then also a 10x smaller maximum step;
+    // then a clear error naming every rung tried and what failed last.
+    circuit::ReadingResult rr;
+    circuit::Chain* used = &chain;
+    std::unique_ptr<circuit::Chain> rescue;
+    std::string tried = "scene settings";
+    int rung = 0;
+    for (;; ++rung) {
+      try {
+        rr = circuit::MeasureReading(*used, s1, s2, ro);
+        break;
+      } catch (const spice::SpiceError& e) {
+        if (e.kind() != spice::ErrorKind::kConvergence) throw;
+        if (rung == 2)
+          throw spice::SpiceError(spice::ErrorKind::kConvergence,
+                                  "no convergence after the recovery ladder (" + tried + "); last failure: " + e.what(),
+                                  e.context(), e.log());
+        circuit::Chain::Options o = chain.options();
+        o.extra_netlist_lines.push_back(".options gminsteps=100 srcsteps=100 itl1=500 itl4=100");
+        tried += ", gmin/source stepping 100 steps";
+        if (rung == 1) {
+          o.max_step_s /= 10;
+          tried += Fmt(" + tmax %.3g s", o.max_step_s);
+        }
+        const std::string first_line = std::string(e.what()).substr(0, std::string(e.what()).find('\n'));
+        std::fprintf(stderr, "seedsim: warning: %s: ngspice did not converge (%s); retrying with %s\n", s.name.c_str(),
+                     first_line.c_str(), tried.substr(tried.rfind(", ") + 2).c_str());
+        rescue = std::make_unique<circuit::Chain>(o);
+        rescue->SetParams(params);
+        used = rescue.get();
+      }
+    }
     Blob b;
+    b.scalars["recovery_rung"] = rung;
     b.scalars["reading_v"] = rr.reading_v;
     b.scalars["settled"] = rr.settled ? 1.0 : 0.0;
     b.scalars["cycles_simulated"] = rr.cycles_simulated;
@@ -624,7 +657,7 @@ class Pipeline::Impl {
         b.arrays["node:" + v] = rr.last_tran.at(v).real;
       }
     }
-    if (s.want_spectra) AddSpectra(s, sig, seed_force, vib, chain, rr, b);
+    if (s.want_spectra) AddSpectra(s, sig, seed_force, vib, *used, rr, b);
     return b;
   }
 
