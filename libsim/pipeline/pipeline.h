@@ -3,6 +3,11 @@
 // cached results (force waveforms in dem::ForceCache, circuit results in
 // ContentCache), both keyed by content hashes of every input.
 //
+// Untrusted scenes stay data: the bench netlist is confined and read as a
+// circuit only (circuit/netlist_check.h), circuit.params names must be
+// instances of the loaded circuit, and a convergence failure goes through a
+// recovery ladder before it is reported (scenes/README.md).
+//
 // Thread-safety: a Pipeline is used from one thread; it owns its ngspice
 // engine (a private copy of libngspice).
 #pragma once
