@@ -4,6 +4,7 @@
 
 #include <cstdio>
 #include <filesystem>
+#include <memory>
 
 #include <nlohmann/json.hpp>
 
@@ -67,6 +68,17 @@ void RunScene(const RunArgs& a) {
   } catch (const scene::SceneError& e) {
     throw InputError(e.what());
   }
+  if (const std::string why = pipeline::OutputParentProblem(a.out_dir); !why.empty())
+    throw UsageError("--out: " + why);
+  const std::string final_dir = (std::filesystem::path(a.out_dir) / s.name).string();
+  std::unique_ptr<pipeline::OutputFolder> folder;
+  try {
+    folder = std::make_unique<pipeline::OutputFolder>(final_dir);
+  } catch (const std::invalid_argument& e) {
+    throw UsageError(std::string("--out: ") + e.what());
+  } catch (const std::filesystem::filesystem_error& e) {
+    throw UsageError(std::string("--out: cannot write: ") + e.what());
+  }
   pipeline::Pipeline::Options o;
   o.out_dir = a.out_dir;
   o.cache_dir = a.cache.Dir();
@@ -74,13 +86,18 @@ void RunScene(const RunArgs& a) {
   o.on_progress = CliProgress();
   pipeline::RunResult r;
   try {
-    r = pipeline::Pipeline(o).Run(s);
+    pipeline::Pipeline pipe(o);
+    pipe.WriteInto(folder->staging());
+    r = pipe.Run(s);
   } catch (const scene::SceneError& e) {
     throw InputError(e.what());
   }
   nlohmann::json j = Summary(s, r);
-  const std::string summary_path = (std::filesystem::path(a.out_dir) / s.name / "summary.json").string();
-  pipeline::WriteFileAtomically(summary_path, j.dump(2) + "\n");
+  // The whole folder appears at once: the summary is written last, then the
+  // staging folder replaces the old one.
+  const std::string summary_path = (std::filesystem::path(final_dir) / "summary.json").string();
+  pipeline::WriteFileAtomically((std::filesystem::path(folder->staging()) / "summary.json").string(), j.dump(2) + "\n");
+  folder->Commit();
   std::fprintf(stderr, "seedsim: %s done in %.3f s; summary in %s\n", s.name.c_str(), r.wall_s, summary_path.c_str());
   if (a.json) std::printf("%s\n", j.dump().c_str());
 }

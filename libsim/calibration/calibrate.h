@@ -80,6 +80,9 @@ struct CalibrationResult {
   double global_max_error_pct = 0.0;     // global model on the on-grid held-out repeats
   double wall_s = 0.0;
   int jobs = 1;
+  // Readings whose circuit result came from the cache (e.g. finished by an
+  // earlier, interrupted run with the same cache): not recomputed.
+  int readings_reused = 0;
 };
 
 struct CalibrateOptions {
@@ -115,8 +118,13 @@ struct CommittedCalibration {
   // κ̂ for a reading: the setting's own curve on a grid point, else the global model.
   double Estimate(int seed_type, double f_hz, double amp_mm, double reading_v, std::string* model_used) const;
 };
-// Throws TableError for a missing or malformed table.
+// Reads dir/calibration.csv and dir/global.csv (regular files, <= 16 MiB).
+// Throws TableError (below) for a missing or malformed table.
 CommittedCalibration LoadCommittedCalibration(const std::string& dir);
+// The same on the two files' text; the names are used in errors.
+CommittedCalibration ParseCommittedCalibration(const std::string& calibration_csv, const std::string& global_csv,
+                                               const std::string& calibration_name = "calibration.csv",
+                                               const std::string& global_name = "global.csv");
 
 // A missing or malformed calibration table: the message names the file, the
 // line (1-based; 0 when the whole file is at fault) and the column.

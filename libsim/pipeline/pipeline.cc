@@ -1,6 +1,12 @@
 #include "pipeline/pipeline.h"
 
+#include <fcntl.h>
+#include <signal.h>
+#include <stdio.h>
 #include <unistd.h>
+
+#include <cerrno>
+#include <cstring>
 
 #include <chrono>
 #include <cmath>
@@ -9,11 +15,13 @@
 #include <filesystem>
 #include <fstream>
 #include <numbers>
+#include <set>
 #include <sstream>
 
 #include "analysis/spectrum.h"
 #include "circuit/chain.h"
 #include "circuit/data_dir.h"
+#include "circuit/netlist_check.h"
 #include "circuit/reading.h"
 #include "dem/force_cache.h"
 #include "dem/force_model.h"
@@ -46,9 +54,9 @@ std::string Fmt(const char* fmt, double v) {
 
 // Hash of every file under netlists/ and models/ (names and bytes): a change
 // to any stage or model invalidates cached circuit results.
-std::string CircuitFilesHash(const std::string& bench_netlist) {
+std::string CircuitFilesHash(const std::string& bench_netlist, const std::vector<std::string>& included) {
   KeyBuilder k;
-  std::vector<fs::path> files;
+  std::vector<fs::path> files(included.begin(), included.end());
   for (const char* dir : {"netlists", "models"}) {
     const fs::path d = circuit::DataPath(dir);
     if (!fs::exists(d)) continue;
@@ -58,6 +66,7 @@ std::string CircuitFilesHash(const std::string& bench_netlist) {
   }
   files.push_back(circuit::DataPath(bench_netlist));
   std::sort(files.begin(), files.end());
+  files.erase(std::unique(files.begin(), files.end()), files.end());
   for (const auto& f : files) {
     std::ifstream in(f, std::ios::binary);
     std::string bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
@@ -98,12 +107,84 @@ void WriteFileAtomically(const std::string& path, const std::string& text) {
   fs::rename(tmp, p);
 }
 
+namespace {
+bool OnlySeedsimFiles(const fs::path& dir) {
+  std::error_code ec;
+  for (const auto& e : fs::directory_iterator(dir, ec)) {
+    const std::string ext = e.path().extension().string();
+    if (!e.is_regular_file() || !(ext == ".csv" || ext == ".json" || ext == ".md" || ext == ".svg")) return false;
+  }
+  return !ec;
+}
+}  // namespace
+
+std::string OutputParentProblem(const std::string& dir) {
+  std::error_code ec;
+  const fs::path p = dir.empty() ? fs::path(".") : fs::path(dir);
+  if (fs::exists(p, ec) && !fs::is_directory(p, ec)) return "'" + dir + "' exists and is not a folder";
+  fs::create_directories(p, ec);
+  if (ec) return "cannot create '" + dir + "': " + ec.message();
+  // A real write, not access(): root passes access() on read-only mounts.
+  const fs::path probe = p / (".seedsim-write-probe-" + std::to_string(::getpid()));
+  std::FILE* f = std::fopen(probe.c_str(), "wb");
+  if (!f) return "'" + dir + "' is not writable: " + std::strerror(errno);
+  std::fclose(f);
+  fs::remove(probe, ec);
+  return "";
+}
+
+OutputFolder::OutputFolder(std::string final_dir) : final_(std::move(final_dir)) {
+  fs::path f = fs::path(final_).lexically_normal();
+  if (f.filename().empty()) f = f.parent_path();
+  final_ = f.string();
+  const fs::path parent = f.has_parent_path() ? f.parent_path() : fs::path(".");
+  const std::string name = f.filename().string();
+  std::error_code ec;
+  if (fs::exists(f, ec) && (!fs::is_directory(f, ec) || !OnlySeedsimFiles(f)))
+    throw std::invalid_argument("'" + final_ + "' exists and holds files seedsim did not write (or is not a folder); "
+                                "give a new or empty folder, or remove it");
+  const std::string prefix = "." + name + ".partial-";
+  for (const auto& e : fs::directory_iterator(parent, ec)) {
+    const std::string n = e.path().filename().string();
+    if (n.rfind(prefix, 0) != 0) continue;
+    const long pid = std::strtol(n.c_str() + prefix.size(), nullptr, 10);
+    if (pid > 0 && (::kill(pid_t(pid), 0) == 0 || errno == EPERM)) continue;  // its writer is still running
+    fs::remove_all(e.path(), ec);
+  }
+  staging_ = (parent / (prefix + std::to_string(::getpid()))).string();
+  fs::remove_all(staging_, ec);
+  fs::create_directories(staging_);
+}
+
+OutputFolder::~OutputFolder() {
+  if (!committed_) {
+    std::error_code ec;
+    fs::remove_all(staging_, ec);
+  }
+}
+
+void OutputFolder::Commit() {
+  std::error_code ec;
+  if (fs::exists(final_, ec)) {
+    if (::renameat2(AT_FDCWD, staging_.c_str(), AT_FDCWD, final_.c_str(), RENAME_EXCHANGE) != 0)
+      throw std::runtime_error("cannot put " + final_ + " in place: " + std::strerror(errno));
+    fs::remove_all(staging_, ec);  // now the old folder
+  } else {
+    fs::rename(staging_, final_);
+  }
+  committed_ = true;
+}
+
 class Pipeline::Impl {
  public:
   explicit Impl(Options o)
       : options_(std::move(o)),
         force_cache_(options_.cache_dir.empty() ? "" : (fs::path(options_.cache_dir) / "force").string()),
-        circuit_cache_(options_.cache_dir) {}
+        circuit_cache_(options_.cache_dir) {
+    auto warn = [](const std::string& m) { std::fprintf(stderr, "seedsim: warning: %s\n", m.c_str()); };
+    force_cache_.SetWarningCallback(warn);
+    circuit_cache_.SetWarningCallback(warn);
+  }
 
   // A note on the current point's progress (the stage that is running).
   void Progress(const std::string& msg) {
@@ -162,14 +243,78 @@ class Pipeline::Impl {
     for (double& v : in.sensor2_v.values) v -= kBenchSensorBiasV;
     return in;
   }
+ public:
+  std::string write_dir_;  // see Pipeline::WriteInto
 
  private:
   // Problems a scene can only show at run time (missing files) are reported
   // like parse errors: file, key, and what is wrong.
   void Validate(const scene::Scene& s) {
-    const std::string bench = circuit::DataPath(s.bench_netlist);
-    if (NeedsCircuit(s) && !fs::exists(bench))
-      throw scene::SceneError(s.path, 0, "circuit.bench_netlist", "netlist file not found: " + bench);
+    auto fail = [&](const std::string& key, const std::string& msg) {
+      throw scene::SceneError(s.path, s.LineOf(key), key, msg);
+    };
+    const auto& d = s.direction;
+    if (s.force_model != "full" && !(d[0] == 0.0 && d[1] == 0.0 && d[2] == 1.0))
+      fail("vibration.direction",
+           "a direction other than [0, 0, 1] needs force.model = \"full\" (the reduced model is fitted for "
+           "vertical vibration only; \"" + s.force_model + "\" given)");
+    if (!NeedsCircuit(s)) return;
+    if (s.duration_s > 0.0) {
+      const double needed = CircuitCycles(s) / s.freq_hz;
+      if (s.duration_s + 1e-12 < needed)
+        fail("force.duration_s", Fmt("%.6g s is shorter than the ", s.duration_s) + Fmt("%.6g s", needed) + " (" +
+                                     std::to_string(CircuitCycles(s)) + " cycles at " + Fmt("%.6g Hz", s.freq_hz) +
+                                     ") the circuit stage replays; use 0 (auto) or at least " + Fmt("%.6g s", needed));
+    }
+    Bench(s);
+    if (!s.params.empty()) CheckParamNames(s);
+  }
+
+  // The scene's bench netlist, confined and checked (see netlist_check.h).
+  const circuit::CheckedNetlist& Bench(const scene::Scene& s) {
+    const std::string id = s.path + "\n" + s.bench_netlist;
+    auto it = benches_.find(id);
+    if (it != benches_.end()) return it->second;
+    try {
+      return benches_.emplace(id, circuit::CheckSceneNetlist(s.bench_netlist, s.path)).first->second;
+    } catch (const circuit::NetlistProblem& e) {
+      throw scene::SceneError(s.path, s.LineOf("circuit.bench_netlist"), "circuit.bench_netlist", e.what());
+    }
+  }
+
+  // Every circuit.params name must be an instance of the loaded bench circuit
+  // (the grammar was checked when the scene was read).
+  void CheckParamNames(const scene::Scene& s) {
+    circuit::Chain& chain = ChainFor(s);
+    if (instances_.empty()) {
+      chain.engine().Command("listing e");
+      for (const std::string& line : chain.engine().last_log()) {
+        const std::size_t colon = line.find(" : ");
+        if (colon == std::string::npos) continue;
+        std::istringstream ss(line.substr(colon + 3));
+        std::string name;
+        ss >> name;
+        if (name.empty() || name[0] == '.' || name[0] == '*') continue;
+        for (char& c : name) c = char(std::tolower(static_cast<unsigned char>(c)));
+        instances_.insert(name);
+      }
+    }
+    for (const auto& [name, value] : s.params) {
+      std::string lower = name;
+      for (char& c : lower) c = char(std::tolower(static_cast<unsigned char>(c)));
+      if (instances_.count(lower)) continue;
+      // A few similar names help the user.
+      std::string hint;
+      int shown = 0;
+      for (const auto& i : instances_)
+        if (i[0] == lower[0] && shown < 6 && i.find(lower.substr(lower.rfind('.') + 1)) != std::string::npos) {
+          hint += (hint.empty() ? "" : ", ") + i;
+          ++shown;
+        }
+      throw scene::SceneError(s.path, s.LineOf("circuit.params." + name), "circuit.params." + name,
+                              "no instance of that name in the bench netlist " + s.bench_netlist +
+                                  (hint.empty() ? "" : " (similar: " + hint + ")") + "; see netlists/README.md");
+    }
   }
 
   static bool NeedsCircuit(const scene::Scene& s) {
@@ -206,7 +351,9 @@ class Pipeline::Impl {
   PointResult RunPoint(const scene::Scene& s, double sma, const std::string& suffix) {
     PointResult p;
     p.sma_g_cm2 = sma;
-    const fs::path out_dir = fs::path(options_.out_dir) / s.name;
+    const fs::path final_dir = fs::path(options_.out_dir) / s.name;
+    const fs::path out_dir = write_dir_.empty() ? final_dir : fs::path(write_dir_);
+    auto named = [&](const std::string& path) { return (final_dir / fs::path(path).filename()).string(); };
     const bool need_circuit = NeedsCircuit(s);
 
     // --- keys (cheap: no stage has to run to know them) ---------------------
@@ -221,7 +368,7 @@ class Pipeline::Impl {
     KeyBuilder ck;
     ck.Add("version", kCircuitStageVersion)
         .Add("force", force_key)
-        .Add("files", CircuitFilesHash(s.bench_netlist))
+        .Add("files", NeedsCircuit(s) ? CircuitFilesHash(Bench(s).path, Bench(s).files) : std::string())
         .Add("bench", s.bench_netlist)
         .Add("sensor_area_cm2", s.sensor_area_cm2)
         .Add("reltol", s.reltol)
@@ -268,7 +415,13 @@ class Pipeline::Impl {
             force_key,
             [&] {
               Progress("  force: running the " + model + " model");
-              return model == "full" ? dem::RunFullDem(req, options_.on_progress) : dem::RunReducedModel(req, Reduced());
+              try {
+                return model == "full" ? dem::RunFullDem(req, options_.on_progress) : dem::RunReducedModel(req, Reduced());
+              } catch (const std::invalid_argument& e) {
+                // A request the model refuses (e.g. a patch smaller than its seeds allow) is a scene problem.
+                throw scene::SceneError(s.path, s.LineOf("force.model"), "force.model",
+                                        "the " + model + " force model cannot run this scene: " + e.what());
+              }
             },
             &hit);
       }
@@ -375,7 +528,7 @@ class Pipeline::Impl {
       for (std::size_t i = 0; i < sensor_force.size(); ++i) sensor_force[i] = force.force_n[i] * area_scale;
       WriteFileAtomically(path, CsvHeaderAndRows({"t_s", "floor_z_m", "force_n", "sensor_force_n"},
                                                  {&force.t_s, &force.floor_z_m, &force.force_n, &sensor_force}));
-      p.files.push_back(path);
+      p.files.push_back(named(path));
       wrote = true;
     }
     if (s.want_sensor_csv) {
@@ -385,7 +538,7 @@ class Pipeline::Impl {
       WriteFileAtomically(path, CsvHeaderAndRows({"t_s", "sensor1_v", "sensor2_v", "inertia_n", "residual_inertia_v"},
                                                  {&t, &sig.sensor1_v.values, &sig.sensor2_v.values,
                                                   &sig.inertia_n.values, &sig.residual_inertia_v.values}));
-      p.files.push_back(path);
+      p.files.push_back(named(path));
       wrote = true;
     }
     if (!s.node_waveforms.empty()) {
@@ -397,7 +550,7 @@ class Pipeline::Impl {
         cols.push_back(&circuit_blob->arrays.at("node:" + v));
       }
       WriteFileAtomically(path, CsvHeaderAndRows(header, cols));
-      p.files.push_back(path);
+      p.files.push_back(named(path));
       wrote = true;
     }
     if (s.want_spectra) {
@@ -411,7 +564,7 @@ class Pipeline::Impl {
           cols.push_back(&v);
         }
       WriteFileAtomically(path, CsvHeaderAndRows(header, cols));
-      p.files.push_back(path);
+      p.files.push_back(named(path));
       wrote = true;
     }
     p.stages.push_back({"outputs", wrote ? "computed" : "skipped", Seconds(t0), ""});
@@ -467,7 +620,8 @@ class Pipeline::Impl {
                            Fmt("|%.9g", s.tmax_s) + Fmt("|%.9g", s.limiter_tau_s) + "|" + s.method;
     if (!chain_ || chain_id_ != id) {
       circuit::Chain::Options o;
-      o.bench_netlist = s.bench_netlist;
+      o.bench_netlist = Bench(s).path;  // absolute: confined and checked
+      instances_.clear();
       o.reltol = s.reltol;
       o.external_step_rel_tol = s.step_rel_tol;
       o.max_step_s = s.tmax_s;
@@ -503,8 +657,41 @@ class Pipeline::Impl {
     ro.coarse_factor = s.coarse_factor;
     ro.warm_cycles = s.warm_cycles;
     Progress("  circuit: ngspice transient");
-    circuit::ReadingResult rr = circuit::MeasureReading(chain, s1, s2, ro);
+    // Convergence recovery ladder: the scene's settings; then more gmin and
+    // source stepping and iterations; then also a 10x smaller maximum step;
+    // then a clear error naming every rung tried and what failed last.
+    circuit::ReadingResult rr;
+    circuit::Chain* used = &chain;
+    std::unique_ptr<circuit::Chain> rescue;
+    std::string tried = "scene settings";
+    int rung = 0;
+    for (;; ++rung) {
+      try {
+        rr = circuit::MeasureReading(*used, s1, s2, ro);
+        break;
+      } catch (const spice::SpiceError& e) {
+        if (e.kind() != spice::ErrorKind::kConvergence) throw;
+        if (rung == 2)
+          throw spice::SpiceError(spice::ErrorKind::kConvergence,
+                                  "no convergence after the recovery ladder (" + tried + "); last failure: " + e.what(),
+                                  e.context(), e.log());
+        circuit::Chain::Options o = chain.options();
+        o.extra_netlist_lines.push_back(".options gminsteps=100 srcsteps=100 itl1=500 itl4=100");
+        tried += ", gmin/source stepping 100 steps";
+        if (rung == 1) {
+          o.max_step_s /= 10;
+          tried += Fmt(" + tmax %.3g s", o.max_step_s);
+        }
+        const std::string first_line = std::string(e.what()).substr(0, std::string(e.what()).find('\n'));
+        std::fprintf(stderr, "seedsim: warning: %s: ngspice did not converge (%s); retrying with %s\n", s.name.c_str(),
+                     first_line.c_str(), tried.substr(tried.rfind(", ") + 2).c_str());
+        rescue = std::make_unique<circuit::Chain>(o);
+        rescue->SetParams(params);
+        used = rescue.get();
+      }
+    }
     Blob b;
+    b.scalars["recovery_rung"] = rung;
     b.scalars["reading_v"] = rr.reading_v;
     b.scalars["settled"] = rr.settled ? 1.0 : 0.0;
     b.scalars["cycles_simulated"] = rr.cycles_simulated;
@@ -520,7 +707,7 @@ class Pipeline::Impl {
         b.arrays["node:" + v] = rr.last_tran.at(v).real;
       }
     }
-    if (s.want_spectra) AddSpectra(s, sig, seed_force, vib, chain, rr, b);
+    if (s.want_spectra) AddSpectra(s, sig, seed_force, vib, *used, rr, b);
     return b;
   }
 
@@ -531,7 +718,8 @@ class Pipeline::Impl {
   void AddSpectra(const scene::Scene& s, const sensors::SensorSignals& sig, const spice::Waveform& seed_force,
                   const sensors::Vibration& vib, circuit::Chain& chain, const circuit::ReadingResult& rr, Blob& b) {
     const double f = s.freq_hz;
-    const int cycles = 4;
+    // The last 4 cycles, or the whole last block when circuit.average_cycles is smaller.
+    const int cycles = std::min(4, s.average_cycles);
     const double dt = seed_force.dt_s;
     auto spectrum = [&](const std::vector<double>& x) {
       return analysis::AmplitudeSpectrum(analysis::LastWholeCycles(x, dt, f, cycles), dt);
@@ -572,7 +760,8 @@ class Pipeline::Impl {
     for (double& v : inertia_only.sensor1_v.values) v -= kBenchSensorBiasV;
     for (double& v : inertia_only.sensor2_v.values) v -= kBenchSensorBiasV;
     chain.SetInitialConditions({});
-    const int diff_cycles = 3;  // the difference amplifier settles within milliseconds
+    // The difference amplifier settles within milliseconds; the sensor waveforms cover CircuitCycles.
+    const int diff_cycles = std::min(3, CircuitCycles(s));
     circuit::Chain::Result io =
         chain.Run(inertia_only.sensor1_v, inertia_only.sensor2_v, diff_cycles / f, 1.0 / f, {"v(out_diff)"});
     const std::size_t m = std::size_t(std::llround(2 / f / dt));
@@ -593,6 +782,8 @@ class Pipeline::Impl {
   ContentCache circuit_cache_;
   std::unique_ptr<circuit::Chain> chain_;
   std::string chain_id_;
+  std::set<std::string> instances_;                          // of chain_'s circuit (lower case)
+  std::map<std::string, circuit::CheckedNetlist> benches_;   // scene path + netlist -> checked file
   std::unique_ptr<dem::ReducedParams> reduced_params_;
 };
 
@@ -602,5 +793,6 @@ RunResult Pipeline::Run(const scene::Scene& scene) { return impl_->Run(scene); }
 Pipeline::ChainInputs Pipeline::ChainInputsFor(const scene::Scene& scene, double sma_g_cm2) {
   return impl_->ChainInputsFor(scene, sma_g_cm2);
 }
+void Pipeline::WriteInto(std::string dir) { impl_->write_dir_ = std::move(dir); }
 
 }  // namespace seedsim::pipeline

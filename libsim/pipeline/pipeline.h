@@ -3,6 +3,11 @@
 // cached results (force waveforms in dem::ForceCache, circuit results in
 // ContentCache), both keyed by content hashes of every input.
 //
+// Untrusted scenes stay data: the bench netlist is confined and read as a
+// circuit only (circuit/netlist_check.h), circuit.params names must be
+// instances of the loaded circuit, and a convergence failure goes through a
+// recovery ladder before it is reported (scenes/README.md).
+//
 // Thread-safety: a Pipeline is used from one thread; it owns its ngspice
 // engine (a private copy of libngspice).
 #pragma once
@@ -77,6 +82,9 @@ class Pipeline {
   ~Pipeline();
 
   RunResult Run(const scene::Scene& scene);
+  // Files are written into `dir` (a staging folder, see OutputFolder) while
+  // results still name them under <out_dir>/<scene name>/. Empty: no redirection.
+  void WriteInto(std::string dir);
 
   // What a reading of `scene` at κ = sma_g_cm2 feeds the chain: the two
   // sensors' force-proportional voltages (the bench adds the sensors' bias),
@@ -96,5 +104,34 @@ class Pipeline {
 // Writes `text` to `path` through a temporary file and a rename, so a
 // half-written file never appears under the final name.
 void WriteFileAtomically(const std::string& path, const std::string& text);
+
+// An output folder written as a whole: files go into a temporary sibling
+// "<parent>/.<name>.partial-<pid>"; Commit() puts it in place in one step
+// (an atomic exchange with the old folder when there is one, which is then
+// removed), so the folder is always either the old run or the new one, never
+// a mixture. Without Commit() the staging folder is removed. Stale staging
+// folders of dead processes are removed on construction.
+// An existing final folder is only ever replaced when it holds nothing but
+// files seedsim writes (*.csv, *.json, *.md, *.svg, no sub-folders);
+// otherwise the constructor throws std::invalid_argument.
+// Thread-safety: one object per folder, used from one thread.
+class OutputFolder {
+ public:
+  explicit OutputFolder(std::string final_dir);
+  ~OutputFolder();
+  OutputFolder(const OutputFolder&) = delete;
+  OutputFolder& operator=(const OutputFolder&) = delete;
+  const std::string& staging() const { return staging_; }
+  const std::string& final_dir() const { return final_; }
+  void Commit();
+
+ private:
+  std::string final_, staging_;
+  bool committed_ = false;
+};
+
+// Empty when `dir` can be used as an output folder's parent (it exists or
+// can be created, is a directory and is writable), else the reason.
+std::string OutputParentProblem(const std::string& dir);
 
 }  // namespace seedsim::pipeline
