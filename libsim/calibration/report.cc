@@ -76,7 +76,7 @@ std::string CurvePlot(const CalibrationPlan& plan, const CalibrationResult& res,
       const std::string band_label = band_labelled ? "" : G(plan.band_level * 100) + " % prediction band";
       band_labelled = true;
       curve.Band({x, lo, hi, colour, band_label, 0.16});
-      resid.Band({x, rlo, rhi, colour, band_label, 0.12});
+      resid.Band({x, rlo, rhi, colour, band_label, 0.07});  // light: the amplitudes' bands overlap here
       const std::string label = "A = " + G(a) + " mm" + (sf.model.chosen_degree == 2 ? " (quadratic)" : " (linear)");
       curve.Line({label, x, y, colour, 1.8, ""});
       std::vector<double> px, py, pr;
