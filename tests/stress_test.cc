@@ -12,8 +12,10 @@
 //  - sensor source resistance in series with r1/r3: the seed signal scales as
 //    r2/(r1 + Rs): Rs = 1 kOhm -> 1 mOhm multiplies it by 2/1.98 = 1.0101;
 //  - the reading is the mean of the RC output, independent of its time
-//    constant: with warm start a 90x stiffer RC (20 s) reads the same; from a
-//    cold start it cannot settle in 60 cycles and says so (settled = false);
+//    constant: a 90x stiffer RC (20 s) reads the same, warm start or not (the
+//    shooting reading computes the RC's periodic state from its input); the
+//    fixed-point method from a cold start cannot settle in 60 cycles and says
+//    so (settled = false);
 //  - a circuit that cannot have an operating point (two supplies in parallel)
 //    goes through the convergence recovery ladder and ends in a convergence
 //    error naming each rung tried.
@@ -146,12 +148,20 @@ TEST(StressLegal, StiffOutputTimeConstant) {
   const pipeline::RunResult cold = RunScene("stiff_cold",
                                        "[bed]\nsma_g_cm2 = 1\n[circuit]\nwarm_start = false\n[circuit.params]\n"
                                        "\"c.xchain.xrc.c1\" = 200e-6\n");
-  std::printf("stress: RC tau 20 s: nominal %.6f V, warm %.6f V (settled %d), cold %.6f V (settled %d, %d cycles)\n",
+  EXPECT_TRUE(cold.points[0].settled);
+  EXPECT_NEAR(cold.points[0].reading_v, nominal.points[0].reading_v, 1e-4);
+  const pipeline::RunResult cold_fp = RunScene("stiff_cold_fixed_point",
+                                          "[bed]\nsma_g_cm2 = 1\n[circuit]\nwarm_start = false\n"
+                                          "reading_method = \"fixed_point\"\n[circuit.params]\n"
+                                          "\"c.xchain.xrc.c1\" = 200e-6\n");
+  std::printf("stress: RC tau 20 s: nominal %.6f V, warm %.6f V (settled %d), cold %.6f V (settled %d), "
+              "cold fixed point %.6f V (settled %d, %d cycles)\n",
               nominal.points[0].reading_v, warm.points[0].reading_v, int(warm.points[0].settled),
-              cold.points[0].reading_v, int(cold.points[0].settled), cold.points[0].cycles_simulated);
-  EXPECT_FALSE(cold.points[0].settled);          // said, not hidden
-  EXPECT_EQ(cold.points[0].cycles_simulated, 60);  // settle_max_cycles
-  EXPECT_LT(cold.points[0].reading_v, nominal.points[0].reading_v);  // still charging towards it
+              cold.points[0].reading_v, int(cold.points[0].settled), cold_fp.points[0].reading_v,
+              int(cold_fp.points[0].settled), cold_fp.points[0].cycles_simulated);
+  EXPECT_FALSE(cold_fp.points[0].settled);          // said, not hidden
+  EXPECT_EQ(cold_fp.points[0].cycles_simulated, 60);  // settle_max_cycles
+  EXPECT_LT(cold_fp.points[0].reading_v, nominal.points[0].reading_v);  // still charging towards it
 }
 
 // A circuit that cannot converge (a 4 V source across the 5 V supply) goes
