@@ -1,7 +1,17 @@
 # The `seedsim` program: one source file per subcommand.
 add_executable(seedsim seedsim/main.cc seedsim/cmd_chain.cc seedsim/cmd_force.cc seedsim/cmd_run.cc
-               seedsim/cmd_calibrate.cc)
+               seedsim/cmd_calibrate.cc seedsim/cmd_montecarlo.cc seedsim/cmd_merge.cc)
 target_compile_definitions(seedsim PRIVATE SEEDSIM_DEFAULT_DATA_DIR="${SEEDSIM_DATA_DIR}")
 target_include_directories(seedsim PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(seedsim PRIVATE seedsim_spice seedsim_circuit seedsim_dem seedsim_pipeline seedsim_calibration
                       CLI11::CLI11 nlohmann_json::nlohmann_json)
+
+# Monte Carlo (`seedsim montecarlo`, `seedsim merge`); the MPI driver when MPI is found.
+target_link_libraries(seedsim PRIVATE seedsim_montecarlo)
+find_package(MPI QUIET COMPONENTS CXX)
+option(SEEDSIM_MPI "seedsim montecarlo --mpi (OpenMPI: libopenmpi-dev)" ${MPI_CXX_FOUND})
+if(SEEDSIM_MPI)
+  find_package(MPI REQUIRED COMPONENTS CXX)
+  target_link_libraries(seedsim PRIVATE MPI::MPI_CXX)
+  target_compile_definitions(seedsim PRIVATE SEEDSIM_WITH_MPI=1)
+endif()

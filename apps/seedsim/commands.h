@@ -14,5 +14,7 @@ void AddChainCommand(CLI::App& app);   // apps/seedsim/cmd_chain.cc: one chain t
 void AddForceCommand(CLI::App& app);   // apps/seedsim/cmd_force.cc: DEM / reduced force waveform
 void AddRunCommand(CLI::App& app);     // apps/seedsim/cmd_run.cc: one scene through the pipeline
 void AddCalibrateCommand(CLI::App& app);  // apps/seedsim/cmd_calibrate.cc: `calibrate` and `measure`
+void AddMonteCarloCommand(CLI::App& app);  // apps/seedsim/cmd_montecarlo.cc: Monte Carlo tolerance analysis
+void AddMergeCommand(CLI::App& app);       // apps/seedsim/cmd_merge.cc: merge Monte Carlo shards
 
 }  // namespace seedsim::app

@@ -26,6 +26,8 @@ int main(int argc, char** argv) {
   AddForceCommand(app);
   AddRunCommand(app);
   AddCalibrateCommand(app);
+  AddMonteCarloCommand(app);
+  AddMergeCommand(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

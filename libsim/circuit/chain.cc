@@ -30,7 +30,24 @@ void Chain::LoadBench() {
     extra.push_back(buf);
   }
   engine_.LoadCircuitFile(DataPath(options_.bench_netlist), extra);
-  for (const auto& [name, value] : params_) engine_.Alter(name, value);
+  ApplyParams();
+}
+
+// Order matters: `alterparam` is followed by `reset`, which undoes earlier
+// `alter`s, so subcircuit parameters go first, then models, then instances.
+void Chain::ApplyParams() {
+  for (const auto& [name, value] : params_)
+    if (name.rfind("param:", 0) == 0) engine_.AlterParam(name.substr(6), value);
+  for (const auto& [name, value] : params_)
+    if (name.rfind("model:", 0) == 0) {
+      const std::string rest = name.substr(6);
+      const auto colon = rest.find(':');
+      if (colon == std::string::npos)
+        throw spice::SpiceError(spice::ErrorKind::kUsage, "model override needs model:NAME:PARAM", name, {});
+      engine_.AlterModel(rest.substr(0, colon), rest.substr(colon + 1), value);
+    }
+  for (const auto& [name, value] : params_)
+    if (name.rfind("param:", 0) != 0 && name.rfind("model:", 0) != 0) engine_.Alter(name, value);
 }
 
 void Chain::SetInitialConditions(const std::map<std::string, double>& node_v) {
@@ -46,7 +63,7 @@ void Chain::SetParams(const std::map<std::string, double>& params) {
   if (removed_any) {
     LoadBench();  // parameters no longer overridden go back to the netlist values
   } else {
-    for (const auto& [name, value] : params_) engine_.Alter(name, value);
+    ApplyParams();
   }
 }
 

@@ -51,7 +51,10 @@ class Chain {
   // empty clears them) and re-applies the parameter overrides.
   void SetInitialConditions(const std::map<std::string, double>& node_v);
   // Instance/model parameter overrides applied with `alter` (e.g.
-  // {"r.xchain.xdiff.r1", 10.1e3}); kept across reloads.
+  // {"r.xchain.xdiff.r1", 10.1e3}); kept across reloads. Two prefixed forms:
+  // "model:NAME:PARAM" (altermod, e.g. "model:d1n4148:is") and
+  // "param:SUBCKT PARAM" (alterparam + reset, e.g. "param:opamp gbw": every
+  // instance of the subcircuit).
   void SetParams(const std::map<std::string, double>& params);
 
   spice::Engine& engine() { return engine_; }
@@ -59,6 +62,7 @@ class Chain {
 
  private:
   void LoadBench();
+  void ApplyParams();
 
   Options options_;
   spice::Engine engine_;

@@ -210,7 +210,7 @@ class Pipeline::Impl {
 
     // --- circuit result from the cache? --------------------------------------
     std::optional<Blob> circuit_blob;
-    if (need_circuit) circuit_blob = circuit_cache_.Get("circuit", circuit_key);
+    if (need_circuit && options_.cache_circuit) circuit_blob = circuit_cache_.Get("circuit", circuit_key);
     const bool need_sensors = (need_circuit && !circuit_blob) || s.want_sensor_csv;
     const bool need_force = need_sensors || s.want_force_csv;
 
@@ -230,13 +230,18 @@ class Pipeline::Impl {
       } else if (sma == 0.0) {
         force = EmptyTray(req);  // κ = 0: the empty-tray baseline, no seeds to simulate
       } else {
-        force = force_cache_.GetOrCompute(
-            force_key,
-            [&] {
-              Progress("  force: running the " + model + " model");
-              return model == "full" ? dem::RunFullDem(req) : dem::RunReducedModel(req, Reduced());
-            },
-            &hit);
+        auto compute = [&] {
+          Progress("  force: running the " + model + " model");
+          return model == "full" ? dem::RunFullDem(req) : dem::RunReducedModel(req, Reduced());
+        };
+        if (options_.store_forces) {
+          force = force_cache_.GetOrCompute(force_key, compute, &hit);
+        } else if (auto cached = force_cache_.Load(force_key)) {
+          force = std::move(*cached);
+          hit = true;
+        } else {
+          force = compute();
+        }
       }
       p.stages.push_back({"force", hit ? "reused" : "computed", Seconds(t0), force_key});
       p.seed_count = force.seed_count;
@@ -289,7 +294,7 @@ class Pipeline::Impl {
         circuit_blob = RunCircuit(s, sig, seed_force, vib);
         circuit_blob->scalars["force_in_validated_range"] = p.in_validated_range ? 1.0 : 0.0;
         circuit_blob->strings["force_range_note"] = p.range_note;
-        circuit_cache_.Put("circuit", circuit_key, *circuit_blob);
+        if (options_.cache_circuit) circuit_cache_.Put("circuit", circuit_key, *circuit_blob);
         p.stages.push_back({"circuit", "computed", Seconds(t0), circuit_key});
       }
       const Blob& b = *circuit_blob;

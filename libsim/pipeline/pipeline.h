@@ -58,6 +58,10 @@ class Pipeline {
     std::string out_dir = "reports/run";  // outputs go to <out_dir>/<scene name>/
     std::string cache_dir = ".seedsim-cache";  // empty: a fresh folder, nothing reused
     bool progress = false;                // progress lines on standard error
+    // Monte Carlo (every reading unique): false = the circuit stage neither
+    // reads nor writes its cache, and computed force waveforms are not stored.
+    bool cache_circuit = true;
+    bool store_forces = true;
   };
   explicit Pipeline(Options options);
   ~Pipeline();

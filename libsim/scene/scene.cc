@@ -201,6 +201,10 @@ class Reader {
     return out;
   }
 
+  // Top-level tables read by other loaders, which check their own keys:
+  // [montecarlo] and [[tolerance]] (libsim/montecarlo/tolerance.h).
+  static bool OtherLoaderTable(const std::string& key) { return key == "montecarlo" || key == "tolerance"; }
+
   // Every key in the file must be one the schema knows.
   void RejectUnknown() {
     std::function<void(const toml::table&, const std::string&)> walk = [&](const toml::table& t,
@@ -208,6 +212,7 @@ class Reader {
       for (const auto& [k, v] : t) {
         const std::string key = prefix.empty() ? std::string(k.str()) : prefix + "." + std::string(k.str());
         if (kKeys.count(key)) continue;  // a known leaf (or a free-form table like circuit.params)
+        if (prefix.empty() && OtherLoaderTable(key)) continue;
         if (const toml::table* sub = v.as_table()) {
           bool is_prefix = false;
           for (const auto& [known, doc] : kKeys)

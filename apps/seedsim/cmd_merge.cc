@@ -1,0 +1,60 @@
+// `seedsim merge DIR... --out DIR`: order-independent merge of Monte Carlo
+// run directories (shards of a job array, MPI ranks) into one result.
+#include <cstdio>
+#include <filesystem>
+
+#include <nlohmann/json.hpp>
+
+#include "montecarlo/runner.h"
+#include "montecarlo/tolerance.h"
+#include "seedsim/commands.h"
+#include "seedsim/exit_codes.h"
+
+namespace seedsim::app {
+
+namespace mc = seedsim::montecarlo;
+// In cmd_montecarlo.cc.
+nlohmann::json ExportMonteCarloResults(const mc::MonteCarloPlan& plan, const std::string& dir, std::uint64_t seed,
+                                       std::uint64_t samples, double wall_s);
+mc::MonteCarloPlan LoadMonteCarloScene(const std::string& path);
+
+namespace {
+
+struct MergeArgs {
+  std::vector<std::string> dirs;
+  std::string out_dir;
+  bool json = false;
+};
+
+void RunMerge(const MergeArgs& a) {
+  std::map<std::string, std::string> meta;
+  try {
+    meta = mc::MergeRuns(a.dirs, a.out_dir);
+  } catch (const std::invalid_argument& e) {
+    throw UsageError(e.what());
+  } catch (const std::runtime_error& e) {
+    throw InputError(e.what());
+  }
+  const std::string scene_path = meta.count("scene_path") ? meta.at("scene_path") : "";
+  const mc::MonteCarloPlan plan = LoadMonteCarloScene(scene_path);
+  if (plan.scene_text_hash != meta.at("scene_hash"))
+    throw InputError(scene_path + ": the scene file changed since the run (hash " + plan.scene_text_hash + ", run " +
+                     meta.at("scene_hash") + ")");
+  const nlohmann::json j = ExportMonteCarloResults(plan, a.out_dir, std::stoull(meta.at("seed")), std::stoull(meta.at("samples")), 0.0);
+  std::fprintf(stderr, "seedsim merge: %zu inputs -> %s (%llu samples)\n", a.dirs.size(), a.out_dir.c_str(),
+               static_cast<unsigned long long>(j.at("samples").get<std::uint64_t>()));
+  if (a.json) std::printf("%s\n", j.dump().c_str());
+}
+
+}  // namespace
+
+void AddMergeCommand(CLI::App& app) {
+  auto m = std::make_shared<MergeArgs>();
+  CLI::App* mg = app.add_subcommand("merge", "merge Monte Carlo run directories (shards) into one result");
+  mg->add_option("dirs", m->dirs, "run directories")->required();
+  mg->add_option("--out", m->out_dir, "output directory")->required();
+  mg->add_flag("--json", m->json, "print summary.json on standard output");
+  mg->callback([m] { RunMerge(*m); });
+}
+
+}  // namespace seedsim::app

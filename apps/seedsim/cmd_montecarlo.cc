@@ -1,0 +1,233 @@
+// `seedsim montecarlo SCENE.toml --samples N --seed S [--jobs J] [--shard I/K]
+//  [--replay K] --out DIR [--json] [--mpi]`:
+// Monte Carlo tolerance analysis (libsim/montecarlo).
+#include <unistd.h>
+
+#include <cstdio>
+#include <filesystem>
+#include <thread>
+
+#include <nlohmann/json.hpp>
+
+#ifdef SEEDSIM_WITH_MPI
+#include <mpi.h>
+#endif
+
+#include "montecarlo/results.h"
+#include "montecarlo/runner.h"
+#include "montecarlo/sample.h"
+#include "montecarlo/store.h"
+#include "montecarlo/tolerance.h"
+#include "seedsim/commands.h"
+#include "seedsim/exit_codes.h"
+#include "seedsim/mc_progress.h"
+
+namespace seedsim::app {
+namespace {
+
+namespace fs = std::filesystem;
+namespace mc = seedsim::montecarlo;
+
+struct McArgs {
+  std::string scene_path;
+  std::uint64_t samples = 0;
+  std::uint64_t seed = 1;
+  int jobs = 1;
+  std::string shard = "0/1";
+  long long replay = -1;
+  std::string out_dir;
+  std::string cache_dir;
+  bool json = false;
+  bool mpi = false;
+};
+
+mc::MonteCarloPlan LoadPlan(const std::string& path) {
+  try {
+    return mc::LoadMonteCarloPlan(path);
+  } catch (const scene::SceneError& e) {
+    throw InputError(e.what());
+  }
+}
+
+void ParseShard(const std::string& s, int* i, int* k) {
+  const auto slash = s.find('/');
+  try {
+    if (slash == std::string::npos) throw std::invalid_argument("");
+    std::size_t a = 0, b = 0;
+    *i = std::stoi(s.substr(0, slash), &a);
+    *k = std::stoi(s.substr(slash + 1), &b);
+    if (a != slash || b != s.size() - slash - 1) throw std::invalid_argument("");
+  } catch (const std::exception&) {
+    throw UsageError("--shard wants I/K (0 <= I < K), got '" + s + "'");
+  }
+  if (*k < 1 || *i < 0 || *i >= *k) throw UsageError("--shard wants I/K with 0 <= I < K, got '" + s + "'");
+}
+
+mc::ResultInfo Info(const mc::MonteCarloPlan& plan, std::uint64_t seed, std::uint64_t samples, double wall_s) {
+  return {seed, samples, plan.sampling == mc::Sampling::kLatinHypercube ? "lhs" : "mc", wall_s};
+}
+
+}  // namespace
+
+nlohmann::json ExportMonteCarloResults(const mc::MonteCarloPlan& plan, const std::string& dir, std::uint64_t seed,
+                                       std::uint64_t samples, double wall_s);
+mc::MonteCarloPlan LoadMonteCarloScene(const std::string& path) { return LoadPlan(path); }
+
+namespace {
+
+nlohmann::json Export(const mc::MonteCarloPlan& plan, const std::string& dir, std::uint64_t seed, std::uint64_t samples,
+                      double wall_s) {
+  return ExportMonteCarloResults(plan, dir, seed, samples, wall_s);
+}
+
+void Replay(const mc::MonteCarloPlan& plan, const McArgs& a) {
+  if (a.replay < 0 || std::uint64_t(a.replay) >= a.samples)
+    throw UsageError("--replay K needs 0 <= K < --samples (" + std::to_string(a.samples) + ")");
+  const std::uint64_t k = std::uint64_t(a.replay);
+  std::string cache = a.cache_dir.empty() ? (fs::path(a.out_dir) / "cache").string() : a.cache_dir;
+  mc::Evaluator ev(plan, {cache});
+  mc::SampleRecord r;
+  try {
+    r = ev.Evaluate(mc::DrawSample(plan, a.seed, k, a.samples), a.seed, k);
+  } catch (const std::exception& e) {
+    r = mc::SampleRecord{};
+    r.status = "failed";
+    r.reason = std::string("simulation: ") + e.what();
+    r.values = mc::DrawSample(plan, a.seed, k, a.samples);
+  }
+  r.index = std::int64_t(k);
+  const std::string row = mc::SamplesCsvRow(plan, r);
+  std::string stored;
+  bool have = false;
+  const fs::path db = fs::path(a.out_dir) / "results.sqlite";
+  if (fs::exists(db)) {
+    mc::Store store(db.string());
+    const auto meta = store.Meta();
+    if (meta.count("seed") && (meta.at("seed") != std::to_string(a.seed) || meta.at("samples") != std::to_string(a.samples) ||
+                               meta.at("scene_hash") != plan.scene_text_hash))
+      throw UsageError(a.out_dir + " holds a run with other --seed/--samples/scene; replay with the same ones");
+    for (const auto& s : store.Load("mc"))
+      if (s.index == std::int64_t(k)) {
+        stored = mc::SamplesCsvRow(plan, s);
+        have = true;
+      }
+  }
+  const bool identical = have && stored == row;
+  if (a.json) {
+    nlohmann::json j = {{"sample", k}, {"row", row}, {"header", mc::SamplesCsvHeader(plan)}, {"stored", have}};
+    if (have) j["identical"] = identical;
+    std::printf("%s\n", j.dump().c_str());
+  } else {
+    std::fprintf(stderr, "%s\n%s\n", mc::SamplesCsvHeader(plan).c_str(), row.c_str());
+  }
+  if (have)
+    std::fprintf(stderr, "seedsim montecarlo: replay of sample %llu %s the stored row\n",
+                 static_cast<unsigned long long>(k), identical ? "reproduces bit for bit" : "DIFFERS FROM");
+  if (have && !identical) SetExitCode(kFailure);  // non-reproducible samples are our bug
+}
+
+void RunMc(const McArgs& a) {
+  const mc::MonteCarloPlan plan = LoadPlan(a.scene_path);
+  if (a.samples < 1) throw UsageError("--samples must be >= 1");
+  if (a.jobs < 1) throw UsageError("--jobs must be >= 1");
+  if (a.replay >= 0) return Replay(plan, a);
+  mc::RunOptions o;
+  o.scene_path = a.scene_path;
+  o.seed = a.seed;
+  o.samples = a.samples;
+  o.jobs = a.jobs;
+  o.cache_dir = a.cache_dir;
+  ParseShard(a.shard, &o.shard_index, &o.shard_count);
+  int rank = 0, size = 1;
+  if (a.mpi) {
+#ifdef SEEDSIM_WITH_MPI
+    if (a.shard != "0/1") throw UsageError("--mpi and --shard do not combine (each rank is a shard)");
+    MPI_Init(nullptr, nullptr);
+    MPI_Comm_rank(MPI_COMM_WORLD, &rank);
+    MPI_Comm_size(MPI_COMM_WORLD, &size);
+    o.shard_index = rank;
+    o.shard_count = size;
+    o.out_dir = (fs::path(a.out_dir) / ("rank-" + std::to_string(rank) + "-of-" + std::to_string(size))).string();
+    if (o.cache_dir.empty()) o.cache_dir = (fs::path(a.out_dir) / "cache").string();
+#else
+    throw UsageError("--mpi: this seedsim was built without MPI (cmake -DSEEDSIM_MPI=ON with libopenmpi-dev)");
+#endif
+  } else {
+    o.out_dir = a.out_dir;
+  }
+  const std::string label = a.mpi ? "montecarlo rank " + std::to_string(rank) : "montecarlo";
+  McProgress bar("seedsim " + label, ::isatty(2) && !a.mpi);
+  o.progress = [&](std::uint64_t d, std::uint64_t t, std::uint64_t f) { bar.Update(d, t, f); };
+  o.log = [&](const std::string& s) {
+    bar.Break();
+    std::fprintf(stderr, "seedsim %s: %s\n", label.c_str(), s.c_str());
+  };
+  std::fprintf(stderr, "seedsim %s: %s, %llu samples (shard %d/%d), seed %llu, %d workers, %zu readings per sample\n",
+               label.c_str(), a.scene_path.c_str(), static_cast<unsigned long long>(a.samples), o.shard_index,
+               o.shard_count, static_cast<unsigned long long>(a.seed), o.jobs, plan.points.size());
+  mc::RunSummary s;
+  try {
+    s = mc::RunMonteCarlo(plan, o);
+  } catch (const std::invalid_argument& e) {
+    throw UsageError(e.what());
+  }
+  std::fprintf(stderr, "seedsim %s: %llu computed (%llu failed), %llu already stored, %.1f s, %.3f samples/s\n", label.c_str(),
+               static_cast<unsigned long long>(s.computed), static_cast<unsigned long long>(s.failed),
+               static_cast<unsigned long long>(s.already_done), s.wall_s, s.wall_s > 0 ? double(s.computed) / s.wall_s : 0.0);
+  std::string result_dir = o.out_dir;
+#ifdef SEEDSIM_WITH_MPI
+  if (a.mpi) {
+    MPI_Barrier(MPI_COMM_WORLD);
+    double wall = s.wall_s, max_wall = 0;
+    MPI_Reduce(&wall, &max_wall, 1, MPI_DOUBLE, MPI_MAX, 0, MPI_COMM_WORLD);
+    if (rank == 0) {
+      std::vector<std::string> dirs;
+      for (int r = 0; r < size; ++r)
+        dirs.push_back((fs::path(a.out_dir) / ("rank-" + std::to_string(r) + "-of-" + std::to_string(size))).string());
+      mc::MergeRuns(dirs, a.out_dir);
+      s.wall_s = max_wall;
+    }
+    MPI_Finalize();
+    if (rank != 0) return;
+    result_dir = a.out_dir;
+  }
+#endif
+  const nlohmann::json j = Export(plan, result_dir, a.seed, a.samples, s.wall_s);
+  std::fprintf(stderr, "seedsim %s: report %s\n", label.c_str(), (fs::path(result_dir) / "report.md").c_str());
+  if (a.json) {
+    nlohmann::json out = j;
+    out["computed"] = s.computed;
+    out["already_stored"] = s.already_done;
+    out["wall_s"] = s.wall_s;
+    out["samples_per_s"] = s.wall_s > 0 ? double(s.computed) / s.wall_s : 0.0;
+    out["jobs"] = o.jobs;
+    out["ranks"] = size;
+    std::printf("%s\n", out.dump().c_str());
+  }
+}
+
+}  // namespace
+
+nlohmann::json ExportMonteCarloResults(const mc::MonteCarloPlan& plan, const std::string& dir, std::uint64_t seed,
+                                       std::uint64_t samples, double wall_s) {
+  mc::Store store((fs::path(dir) / "results.sqlite").string());
+  return mc::WriteResults(plan, Info(plan, seed, samples, wall_s), store.Load("mc"), store.Load("gum"), dir);
+}
+
+void AddMonteCarloCommand(CLI::App& app) {
+  auto a = std::make_shared<McArgs>();
+  CLI::App* c = app.add_subcommand("montecarlo", "Monte Carlo tolerance analysis: yield, contribution ranking, GUM budget");
+  c->add_option("scene", a->scene_path, "Monte Carlo scene (TOML with [montecarlo] and [[tolerance]])")->required();
+  c->add_option("--samples", a->samples, "number of samples (instruments)")->required();
+  c->add_option("--seed", a->seed, "master seed: every draw derives from (seed, sample, parameter)")->required();
+  c->add_option("--jobs", a->jobs, "worker processes (default 1)");
+  c->add_option("--shard", a->shard, "I/K: only samples with index mod K == I (0-based), for job arrays");
+  c->add_option("--replay", a->replay, "recompute sample K alone and compare it with the stored row");
+  c->add_option("--out", a->out_dir, "output directory (results.sqlite, samples.csv, summary.json, report.md)")->required();
+  c->add_option("--cache", a->cache_dir, "force waveform cache (default OUT/cache)");
+  c->add_flag("--json", a->json, "print summary.json on standard output");
+  c->add_flag("--mpi", a->mpi, "run under mpirun: each rank is a worker (shard rank/size), rank 0 merges");
+  c->callback([a] { RunMc(*a); });
+}
+
+}  // namespace seedsim::app

@@ -1,0 +1,555 @@
+#include "montecarlo/results.h"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <map>
+#include <numeric>
+#include <sstream>
+
+#include <Eigen/Dense>
+
+#include "montecarlo/store.h"
+#include "pipeline/pipeline.h"
+
+namespace seedsim::montecarlo {
+
+namespace fs = std::filesystem;
+
+namespace {
+
+std::string G(double v, const char* fmt = "%.17g") {
+  if (std::isnan(v)) return "nan";
+  char b[48];
+  std::snprintf(b, sizeof b, fmt, v);
+  return b;
+}
+
+std::string Unit(const Tolerance& t) {
+  const std::string& g = t.target;
+  if (g.rfind("sensors.", 0) == 0) return "";  // scene key names carry their unit
+  if (g == "vibration.freq_hz") return t.relative ? "_ratio" : "_offset";
+  if (g == "vibration.amp_mm") return t.relative ? "_ratio" : "_offset";
+  if (g == "opamp.gbw") return "_hz";
+  if (g == "diode.is") return "_a";
+  switch (g.empty() ? ' ' : g[0]) {
+    case 'r': return "_ohm";
+    case 'c': return "_f";
+    case 'v': return "_v";
+    case 'i': return "_a";
+    case 'l': return "_h";
+    default: return "";
+  }
+}
+
+double Mean(const std::vector<double>& v) {
+  return v.empty() ? NAN : std::accumulate(v.begin(), v.end(), 0.0) / double(v.size());
+}
+double Sd(const std::vector<double>& v) {
+  if (v.size() < 2) return NAN;
+  const double m = Mean(v);
+  double s = 0;
+  for (double x : v) s += (x - m) * (x - m);
+  return std::sqrt(s / double(v.size() - 1));
+}
+
+// Share of variance of y per input column: squared standardised regression
+// coefficients (enough samples) or squared correlation coefficients.
+std::vector<double> Contributions(const std::vector<std::vector<double>>& x, const std::vector<double>& y,
+                                  std::string* method, double* r2) {
+  const std::size_t n = y.size(), p = x.empty() ? 0 : x[0].size();
+  std::vector<double> share(p, 0.0);
+  *r2 = NAN;
+  if (n < 3 || p == 0) {
+    *method = "none (too few samples)";
+    return share;
+  }
+  const double my = Mean(y), sy = Sd(y);
+  std::vector<double> mx(p), sx(p);
+  for (std::size_t j = 0; j < p; ++j) {
+    std::vector<double> c(n);
+    for (std::size_t i = 0; i < n; ++i) c[i] = x[i][j];
+    mx[j] = Mean(c);
+    sx[j] = Sd(c);
+  }
+  if (!(sy > 0)) {
+    *method = "none (no variation)";
+    return share;
+  }
+  if (n >= p + 10) {
+    Eigen::MatrixXd A(n, p + 1);
+    Eigen::VectorXd b(n);
+    for (std::size_t i = 0; i < n; ++i) {
+      A(Eigen::Index(i), 0) = 1.0;
+      for (std::size_t j = 0; j < p; ++j)
+        A(Eigen::Index(i), Eigen::Index(j + 1)) = sx[j] > 0 ? (x[i][j] - mx[j]) / sx[j] : 0.0;
+      b(Eigen::Index(i)) = (y[i] - my) / sy;
+    }
+    const Eigen::VectorXd beta = A.colPivHouseholderQr().solve(b);
+    const Eigen::VectorXd res = b - A * beta;
+    *r2 = 1.0 - res.squaredNorm() / b.squaredNorm();
+    for (std::size_t j = 0; j < p; ++j) share[j] = beta(Eigen::Index(j + 1)) * beta(Eigen::Index(j + 1));
+    *method = "squared standardised regression coefficients (linear regression on all inputs)";
+  } else {
+    for (std::size_t j = 0; j < p; ++j) {
+      if (!(sx[j] > 0)) continue;
+      double sxy = 0;
+      for (std::size_t i = 0; i < n; ++i) sxy += (x[i][j] - mx[j]) * (y[i] - my);
+      const double r = sxy / double(n - 1) / (sx[j] * sy);
+      share[j] = r * r;
+    }
+    *method = "squared correlation coefficients (fewer samples than inputs + 10: no joint regression)";
+  }
+  return share;
+}
+
+std::string Esc(const std::string& s) {
+  std::string o;
+  for (char c : s) {
+    if (c == '&') o += "&amp;";
+    else if (c == '<') o += "&lt;";
+    else if (c == '>') o += "&gt;";
+    else o += c;
+  }
+  return o;
+}
+
+std::string HistogramSvg(const std::vector<double>& a, const std::vector<double>& b, const std::string& la,
+                         const std::string& lb, double spec) {
+  const double W = 640, H = 360, L = 60, R = 20, T = 30, B = 50;
+  double hi = spec * 1.2;
+  for (double v : a) hi = std::max(hi, v);
+  for (double v : b) hi = std::max(hi, v);
+  hi *= 1.05;
+  const int bins = 30;
+  auto count = [&](const std::vector<double>& v) {
+    std::vector<int> c(bins, 0);
+    for (double x : v) c[std::size_t(std::clamp(int(x / hi * bins), 0, bins - 1))]++;
+    return c;
+  };
+  const auto ca = count(a), cb = count(b);
+  int cmax = 1;
+  for (int i = 0; i < bins; ++i) cmax = std::max({cmax, ca[std::size_t(i)], cb[std::size_t(i)]});
+  std::ostringstream s;
+  s << "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"" << W << "\" height=\"" << H << "\" font-family=\"sans-serif\" font-size=\"12\">\n"
+    << "<rect width=\"100%\" height=\"100%\" fill=\"white\"/>\n"
+    << "<text x=\"" << W / 2 << "\" y=\"18\" text-anchor=\"middle\" font-size=\"14\">Worst-case error per instrument (% of reading)</text>\n";
+  const double pw = W - L - R, ph = H - T - B;
+  auto X = [&](double v) { return L + v / hi * pw; };
+  auto Y = [&](double c) { return T + ph - c / cmax * ph; };
+  const double bw = pw / bins;
+  for (int i = 0; i < bins; ++i) {
+    if (ca[std::size_t(i)])
+      s << "<rect x=\"" << L + i * bw << "\" y=\"" << Y(ca[std::size_t(i)]) << "\" width=\"" << bw * 0.48 << "\" height=\""
+        << T + ph - Y(ca[std::size_t(i)]) << "\" fill=\"#3b6fb6\"/>\n";
+    if (cb[std::size_t(i)])
+      s << "<rect x=\"" << L + i * bw + bw * 0.5 << "\" y=\"" << Y(cb[std::size_t(i)]) << "\" width=\"" << bw * 0.48
+        << "\" height=\"" << T + ph - Y(cb[std::size_t(i)]) << "\" fill=\"#e08a2c\"/>\n";
+  }
+  s << "<line x1=\"" << L << "\" y1=\"" << T + ph << "\" x2=\"" << L + pw << "\" y2=\"" << T + ph << "\" stroke=\"black\"/>\n"
+    << "<line x1=\"" << L << "\" y1=\"" << T << "\" x2=\"" << L << "\" y2=\"" << T + ph << "\" stroke=\"black\"/>\n";
+  for (int k = 0; k <= 5; ++k) {
+    const double v = hi * k / 5;
+    s << "<text x=\"" << X(v) << "\" y=\"" << T + ph + 16 << "\" text-anchor=\"middle\">" << G(v, "%.2g") << "</text>\n";
+    const double c = cmax * k / 5.0;
+    s << "<text x=\"" << L - 6 << "\" y=\"" << Y(c) + 4 << "\" text-anchor=\"end\">" << G(c, "%.3g") << "</text>\n";
+  }
+  s << "<line x1=\"" << X(spec) << "\" y1=\"" << T << "\" x2=\"" << X(spec) << "\" y2=\"" << T + ph
+    << "\" stroke=\"red\" stroke-dasharray=\"5,4\"/>\n"
+    << "<text x=\"" << X(spec) + 4 << "\" y=\"" << T + 12 << "\" fill=\"red\">spec " << G(spec, "%.3g") << " %</text>\n"
+    << "<text x=\"" << L + pw / 2 << "\" y=\"" << H - 12 << "\" text-anchor=\"middle\">worst |kappa_hat - kappa| / kappa over the validation points, %</text>\n"
+    << "<text x=\"16\" y=\"" << T + ph / 2 << "\" text-anchor=\"middle\" transform=\"rotate(-90 16 " << T + ph / 2 << ")\">instruments</text>\n";
+  double lx = L + pw - 230;
+  if (!a.empty())
+    s << "<rect x=\"" << lx << "\" y=\"" << T + 4 << "\" width=\"12\" height=\"12\" fill=\"#3b6fb6\"/><text x=\"" << lx + 16 << "\" y=\"" << T + 14 << "\">" << Esc(la) << "</text>\n";
+  if (!b.empty())
+    s << "<rect x=\"" << lx << "\" y=\"" << T + 22 << "\" width=\"12\" height=\"12\" fill=\"#e08a2c\"/><text x=\"" << lx + 16 << "\" y=\"" << T + 32 << "\">" << Esc(lb) << "</text>\n";
+  s << "</svg>\n";
+  return s.str();
+}
+
+std::string TornadoSvg(const std::vector<std::pair<std::string, double>>& rows, const std::string& title) {
+  const std::size_t n = std::min<std::size_t>(rows.size(), 12);
+  const double W = 720, L = 250, R = 70, T = 36, row = 22, H = T + row * double(n) + 40;
+  double mx = 1e-12;
+  for (std::size_t i = 0; i < n; ++i) mx = std::max(mx, rows[i].second);
+  std::ostringstream s;
+  s << "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"" << W << "\" height=\"" << H << "\" font-family=\"sans-serif\" font-size=\"12\">\n"
+    << "<rect width=\"100%\" height=\"100%\" fill=\"white\"/>\n"
+    << "<text x=\"" << W / 2 << "\" y=\"18\" text-anchor=\"middle\" font-size=\"14\">" << Esc(title) << "</text>\n";
+  const double pw = W - L - R;
+  for (std::size_t i = 0; i < n; ++i) {
+    const double y = T + row * double(i);
+    const double w = rows[i].second / mx * pw;
+    s << "<text x=\"" << L - 6 << "\" y=\"" << y + 15 << "\" text-anchor=\"end\">" << Esc(rows[i].first) << "</text>\n"
+      << "<rect x=\"" << L << "\" y=\"" << y + 3 << "\" width=\"" << w << "\" height=\"" << row - 6 << "\" fill=\"#3b6fb6\"/>\n"
+      << "<text x=\"" << L + w + 4 << "\" y=\"" << y + 15 << "\">" << G(rows[i].second * 100, "%.1f") << " %</text>\n";
+  }
+  s << "<line x1=\"" << L << "\" y1=\"" << T << "\" x2=\"" << L << "\" y2=\"" << T + row * double(n) << "\" stroke=\"black\"/>\n"
+    << "<text x=\"" << L + pw / 2 << "\" y=\"" << H - 12 << "\" text-anchor=\"middle\">share of the variance of the worst-case error</text>\n"
+    << "</svg>\n";
+  return s.str();
+}
+
+struct ModeStats {
+  std::string mode;
+  std::uint64_t n_ok = 0, passed = 0, evaluated = 0;
+  std::vector<double> worst;
+  nlohmann::json j;
+};
+
+}  // namespace
+
+WilsonInterval Wilson(std::uint64_t passed, std::uint64_t n, double z) {
+  if (n == 0) return {0.0, 1.0};
+  const double p = double(passed) / double(n), nn = double(n), z2 = z * z;
+  const double centre = (p + z2 / (2 * nn)) / (1 + z2 / nn);
+  const double half = z * std::sqrt(p * (1 - p) / nn + z2 / (4 * nn * nn)) / (1 + z2 / nn);
+  return {std::max(0.0, centre - half), std::min(1.0, centre + half)};
+}
+
+double Percentile(std::vector<double> v, double q) {
+  if (v.empty()) return NAN;
+  std::sort(v.begin(), v.end());
+  const double pos = q / 100.0 * double(v.size() - 1);
+  const std::size_t i = std::size_t(std::floor(pos));
+  if (i + 1 >= v.size()) return v.back();
+  return v[i] + (pos - double(i)) * (v[i + 1] - v[i]);
+}
+
+std::string SamplesCsvHeader(const MonteCarloPlan& plan) {
+  std::string h = "sample,status,reason";
+  for (const auto& t : plan.tolerances) h += "," + t.target + Unit(t);
+  const auto vidx = ValidationPointIndices(plan);
+  for (std::size_t i = 0; i < plan.points.size(); ++i)
+    h += ",p" + std::to_string(i) + (plan.points[i].factory_reference ? "_ref" : "") + "_reading_v";
+  for (std::size_t v = 0; v < vidx.size(); ++v) h += ",p" + std::to_string(vidx[v]) + "_err_nominal_pct";
+  for (std::size_t v = 0; v < vidx.size(); ++v) h += ",p" + std::to_string(vidx[v]) + "_err_factory_pct";
+  h += ",worst_nominal_pct,worst_factory_pct,unsettled";
+  return h;
+}
+
+std::string SamplesCsvRow(const MonteCarloPlan& plan, const SampleRecord& r) {
+  std::string reason = r.reason;
+  for (char& c : reason)
+    if (c == ',' || c == '\n' || c == '"') c = ' ';
+  std::string s = std::to_string(r.index) + "," + r.status + "," + reason;
+  auto add = [&](const std::vector<double>& v, std::size_t n) {
+    for (std::size_t i = 0; i < n; ++i) s += "," + G(i < v.size() ? v[i] : NAN);
+  };
+  const std::size_t nv = ValidationPointIndices(plan).size();
+  add(r.values, plan.tolerances.size());
+  add(r.readings_v, plan.points.size());
+  add(r.err_nominal_pct, nv);
+  add(r.err_factory_pct, nv);
+  s += "," + G(r.worst_nominal_pct) + "," + G(r.worst_factory_pct) + "," + std::to_string(r.unsettled);
+  return s;
+}
+
+nlohmann::json WriteResults(const MonteCarloPlan& plan, const ResultInfo& info, const std::vector<SampleRecord>& mc,
+                            const std::vector<SampleRecord>& gum, const std::string& dir) {
+  fs::create_directories(dir);
+  const auto vidx = ValidationPointIndices(plan);
+  const std::size_t p = plan.tolerances.size();
+  // samples.csv, points.csv
+  {
+    std::string csv = SamplesCsvHeader(plan) + "\n";
+    for (const auto& r : mc) csv += SamplesCsvRow(plan, r) + "\n";
+    pipeline::WriteFileAtomically((fs::path(dir) / "samples.csv").string(), csv);
+    std::string pts = "point,role,seed_type,f_hz,amp_mm,kappa_g_cm2,setting\n";
+    for (std::size_t i = 0; i < plan.points.size(); ++i) {
+      const auto& q = plan.points[i];
+      pts += std::to_string(i) + "," + (q.factory_reference ? "factory_reference" : "validation") + "," +
+             std::to_string(q.seed_type) + "," + G(q.f_hz, "%.6g") + "," + G(q.amp_mm, "%.6g") + "," +
+             G(q.kappa, "%.6g") + "," + std::to_string(q.setting) + "\n";
+    }
+    pipeline::WriteFileAtomically((fs::path(dir) / "points.csv").string(), pts);
+  }
+  std::uint64_t failed = 0;
+  std::vector<const SampleRecord*> ok;
+  for (const auto& r : mc) {
+    if (r.status == "ok") ok.push_back(&r);
+    else ++failed;
+  }
+  // Per mode statistics.
+  std::vector<ModeStats> modes;
+  std::string md_modes;
+  for (const std::string& m : plan.modes) {
+    ModeStats st;
+    st.mode = m;
+    for (const SampleRecord* r : ok) {
+      const double w = m == "nominal" ? r->worst_nominal_pct : r->worst_factory_pct;
+      if (std::isnan(w)) continue;
+      st.worst.push_back(w);
+      if (w <= plan.spec_pct) ++st.passed;
+    }
+    st.evaluated = mc.size();  // failed samples count as not passing
+    const WilsonInterval wi = Wilson(st.passed, st.evaluated);
+    st.j = {{"mode", m},
+            {"samples", mc.size()},
+            {"evaluated", st.worst.size()},
+            {"failed", failed},
+            {"spec_pct", plan.spec_pct},
+            {"yield_pct", st.evaluated ? 100.0 * double(st.passed) / double(st.evaluated) : NAN},
+            {"yield_ci95_pct", {100 * wi.lo, 100 * wi.hi}},
+            {"error_mean_pct", Mean(st.worst)},
+            {"error_sd_pct", Sd(st.worst)},
+            {"error_p1_pct", Percentile(st.worst, 1)},
+            {"error_p50_pct", Percentile(st.worst, 50)},
+            {"error_p95_pct", Percentile(st.worst, 95)},
+            {"error_p99_pct", Percentile(st.worst, 99)},
+            {"error_max_pct", st.worst.empty() ? NAN : *std::max_element(st.worst.begin(), st.worst.end())}};
+    modes.push_back(std::move(st));
+  }
+  // Contributions (per mode, worst error).
+  std::vector<std::vector<double>> X;
+  for (const SampleRecord* r : ok) X.push_back(r->values);
+  std::map<std::string, std::vector<double>> shares;
+  std::map<std::string, std::string> methods;
+  std::map<std::string, double> r2s;
+  for (auto& st : modes) {
+    std::vector<std::vector<double>> x;
+    std::vector<double> y;
+    for (std::size_t i = 0; i < ok.size(); ++i) {
+      const double w = st.mode == "nominal" ? ok[i]->worst_nominal_pct : ok[i]->worst_factory_pct;
+      if (std::isnan(w)) continue;
+      x.push_back(X[i]);
+      y.push_back(w);
+    }
+    shares[st.mode] = Contributions(x, y, &methods[st.mode], &r2s[st.mode]);
+    nlohmann::json c = nlohmann::json::array();
+    std::vector<std::size_t> order(p);
+    std::iota(order.begin(), order.end(), 0);
+    std::sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) { return shares[st.mode][a] > shares[st.mode][b]; });
+    for (std::size_t k : order) c.push_back({{"input", plan.tolerances[k].target}, {"share_of_variance", shares[st.mode][k]}});
+    st.j["contributions"] = c;
+    st.j["contribution_method"] = methods[st.mode];
+    st.j["regression_r2"] = r2s[st.mode];
+  }
+
+  // GUM budget at the GUM point, per mode.
+  std::ostringstream gum_md;
+  nlohmann::json gum_j = nlohmann::json::object();
+  const SampleRecord* g0 = nullptr;
+  std::map<std::int64_t, const SampleRecord*> gmap;
+  for (const auto& g : gum) gmap[g.index] = &g;
+  if (gmap.count(0)) g0 = gmap.at(0);
+  std::size_t gv = 0;  // the GUM point's validation index
+  for (std::size_t v = 0; v < vidx.size(); ++v)
+    if (vidx[v] == plan.gum_point) gv = v;
+  const bool gum_complete = plan.gum && g0 && int(gmap.size()) == GumTaskCount(plan);
+  std::vector<std::string> corner_lines;
+  if (gum_complete) {
+    const ValidationPoint& gp = plan.points[std::size_t(plan.gum_point)];
+    char head[256];
+    std::snprintf(head, sizeof head,
+                  "Output quantity: the signed error (kappa_hat - kappa)/kappa x 100 %% at validation point p%d "
+                  "(seed type %d, f = %.4g Hz, A = %.4g mm, kappa = %.4g g/cm2).\n\n",
+                  plan.gum_point, gp.seed_type, gp.f_hz, gp.amp_mm, gp.kappa);
+    gum_md << head;
+    for (const std::string& m : plan.modes) {
+      auto y_of = [&](const SampleRecord* r) { return m == "nominal" ? r->err_nominal_pct[gv] : r->err_factory_pct[gv]; };
+      const double y0 = y_of(g0);
+      std::vector<double> u(p), c(p), ui(p), ulot(p), uinst(p);
+      bool gum_ok = std::isfinite(y0);
+      for (std::size_t i = 0; i < p; ++i) {
+        const Tolerance& t = plan.tolerances[i];
+        u[i] = t.StandardUncertaintySi(plan.lots);
+        const double scale = t.relative ? std::fabs(t.nominal) : 1.0;
+        uinst[i] = t.instance.StandardUncertainty() * scale;
+        ulot[i] = t.lot.empty() ? 0.0 : plan.lots.at(t.lot).StandardUncertainty() * scale;
+        const SampleRecord* lo = gmap.at(std::int64_t(2 * i + 1));
+        const SampleRecord* hi = gmap.at(std::int64_t(2 * i + 2));
+        if (lo->status != "ok" || hi->status != "ok") gum_ok = false;
+        c[i] = u[i] > 0 ? (y_of(hi) - y_of(lo)) / (2 * u[i]) : 0.0;
+        ui[i] = std::fabs(c[i]) * u[i];
+      }
+      double uc2 = 0;
+      for (std::size_t i = 0; i < p; ++i) uc2 += ui[i] * ui[i];
+      for (std::size_t i = 0; i < p; ++i)
+        for (std::size_t k = i + 1; k < p; ++k) {
+          const Tolerance& a = plan.tolerances[i];
+          const Tolerance& b = plan.tolerances[k];
+          double cov = 0;
+          if (!a.lot.empty() && a.lot == b.lot) cov += ulot[i] * ulot[k];
+          if (!a.group.empty() && a.group == b.group) cov += plan.groups.at(a.group) * uinst[i] * uinst[k];
+          uc2 += 2 * c[i] * c[k] * cov;
+        }
+      const double uc = std::sqrt(std::max(0.0, uc2));
+      const double k95 = 1.959963984540054;  // all inputs Type B: nu_eff infinite
+      const double U = k95 * uc;
+      // The same quantity from the Monte Carlo samples.
+      std::vector<double> ymc;
+      for (const SampleRecord* r : ok) {
+        const double y = y_of(r);
+        if (!std::isnan(y)) ymc.push_back(y);
+      }
+      const double ylo = Percentile(ymc, 2.5), yhi = Percentile(ymc, 97.5);
+      const double l = uc > 0 ? std::floor(std::log10(uc)) - 1 : 0;  // u_c to 2 significant digits
+      const double delta = 0.5 * std::pow(10.0, l);
+      const double dlo = std::fabs(y0 - U - ylo), dhi = std::fabs(y0 + U - yhi);
+      const bool agree = dlo <= delta && dhi <= delta;
+      nlohmann::json jm = {{"y_pct", y0},       {"u_c_pct", uc},          {"k", k95},       {"U95_pct", U},
+                           {"mc_mean_pct", Mean(ymc)}, {"mc_sd_pct", Sd(ymc)}, {"mc_low_pct", ylo}, {"mc_high_pct", yhi},
+                           {"delta_pct", delta}, {"d_low_pct", dlo},       {"d_high_pct", dhi}, {"validated", agree},
+                           {"gum_runs_ok", gum_ok}};
+      // Per input budget + MC share at this point.
+      std::vector<std::vector<double>> xx;
+      std::vector<double> yy;
+      for (const SampleRecord* r : ok)
+        if (!std::isnan(y_of(r))) {
+          xx.push_back(r->values);
+          yy.push_back(y_of(r));
+        }
+      std::string meth;
+      double r2;
+      const auto mc_share = Contributions(xx, yy, &meth, &r2);
+      std::vector<std::size_t> order(p);
+      std::iota(order.begin(), order.end(), 0);
+      std::sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) { return ui[a] > ui[b]; });
+      gum_md << "#### Mode " << m << "\n\n"
+             << "| input | estimate (SI) | type | distribution | u(x_i) (SI) | c_i (%/SI) | u_i(y) (%) | share of u_c² | MC share of variance |\n"
+             << "|---|---:|---|---|---:|---:|---:|---:|---:|\n";
+      nlohmann::json rows = nlohmann::json::array();
+      for (std::size_t i : order) {
+        const Tolerance& t = plan.tolerances[i];
+        const char* dn = t.instance.dist == Dist::kUniform ? "uniform" : t.instance.dist == Dist::kNormal ? "normal" : "truncated normal";
+        std::string dist = std::string(dn) + (t.lot.empty() ? "" : " + lot " + t.lot) + (t.group.empty() ? "" : " (group " + t.group + ")");
+        gum_md << "| " << t.target << " | " << G(t.nominal, "%.6g") << " | B | " << dist << " | " << G(u[i], "%.4g") << " | "
+               << G(c[i], "%.4g") << " | " << G(ui[i], "%.4g") << " | " << G(uc2 > 0 ? ui[i] * ui[i] / uc2 * 100 : 0, "%.1f")
+               << " % | " << G(mc_share[i] * 100, "%.1f") << " % |\n";
+        rows.push_back({{"input", t.target}, {"u", u[i]}, {"c", c[i]}, {"u_y_pct", ui[i]}});
+      }
+      jm["budget"] = rows;
+      char line[900];
+      std::snprintf(line, sizeof line,
+                    "\ny = %.4g %%, u_c = %.3g %% (correlations from lots and groups included), nu_eff = infinite (all "
+                    "inputs Type B), k = 1.96, U(95 %%) = %.3g %%: GUM interval [%.4g, %.4g] %%. Monte Carlo (%zu samples): "
+                    "mean %.4g %%, sd %.3g %%, 95 %% interval [%.4g, %.4g] %%. JCGM 101 check with delta = %.2g %% "
+                    "(u_c to 2 significant digits): d_low = %.3g %%, d_high = %.3g %% -> **%s**%s\n\n",
+                    y0, uc, U, y0 - U, y0 + U, ymc.size(), Mean(ymc), Sd(ymc), ylo, yhi, delta, dlo, dhi,
+                    agree ? "GUM validated" : "GUM NOT validated: the linear budget disagrees with Monte Carlo",
+                    gum_ok ? "" : " (some GUM runs failed)");
+      gum_md << line;
+      gum_j[m] = jm;
+      // Capped worst-case corner (linear, from the sensitivities).
+      double wc = 0;
+      for (std::size_t i = 0; i < p; ++i) {
+        const Tolerance& t = plan.tolerances[i];
+        double lim = t.instance.Limit() + (t.lot.empty() ? 0.0 : plan.lots.at(t.lot).Limit());
+        if (t.relative) lim *= std::fabs(t.nominal);
+        wc += std::fabs(c[i]) * lim;
+      }
+      std::snprintf(line, sizeof line,
+                    "Mode %s, linear worst-case corner at p%d (every input at its limit in the direction that grows the error; "
+                    "normal inputs capped at 3 sigma): error in [%.4g, %.4g] %%.",
+                    m.c_str(), plan.gum_point, y0 - wc, y0 + wc);
+      corner_lines.push_back(line);
+    }
+  } else if (plan.gum) {
+    gum_md << "The GUM sensitivity runs are not complete in this result (they run with shard 0).\n\n";
+  }
+
+  // summary.json
+  nlohmann::json summary;
+  summary["seed"] = info.seed;
+  summary["samples"] = mc.size();
+  summary["samples_requested"] = info.samples;
+  summary["failed"] = failed;
+  summary["sampling"] = info.sampling;
+  summary["spec_pct"] = plan.spec_pct;
+  summary["error_definition"] = "worst |kappa_hat - kappa| / kappa x 100 over the validation points (% of reading)";
+  summary["validation_points"] = vidx.size();
+  summary["readings_per_sample"] = plan.points.size();
+  if (info.wall_s > 0) {
+    summary["wall_s"] = info.wall_s;
+  }
+  nlohmann::json by_mode = nlohmann::json::object();
+  for (auto& st : modes) by_mode[st.mode] = st.j;
+  if (!modes.empty()) {
+    for (const char* k : {"yield_pct", "yield_ci95_pct", "error_p50_pct", "error_p95_pct", "error_p99_pct", "mode"})
+      summary[k] = modes[0].j[k];
+  }
+  summary["modes"] = by_mode;
+  if (!gum_j.empty()) summary["gum"] = gum_j;
+  pipeline::WriteFileAtomically((fs::path(dir) / "summary.json").string(), summary.dump(2) + "\n");
+
+  // Plots.
+  std::vector<double> wa, wb;
+  std::string la, lb;
+  if (modes.size() > 0) wa = modes[0].worst, la = modes[0].mode + " calibration";
+  if (modes.size() > 1) wb = modes[1].worst, lb = modes[1].mode + " calibration";
+  pipeline::WriteFileAtomically((fs::path(dir) / "histogram.svg").string(), HistogramSvg(wa, wb, la, lb, plan.spec_pct));
+  for (const auto& st : modes) {
+    std::vector<std::pair<std::string, double>> rows;
+    for (std::size_t i = 0; i < p; ++i) rows.push_back({plan.tolerances[i].target, shares[st.mode][i]});
+    std::sort(rows.begin(), rows.end(), [](const auto& a, const auto& b) { return a.second > b.second; });
+    pipeline::WriteFileAtomically((fs::path(dir) / ("tornado_" + st.mode + ".svg")).string(),
+                                  TornadoSvg(rows, "Contribution to the worst-case error, " + st.mode + " calibration"));
+  }
+
+  // report.md
+  std::ostringstream md;
+  md << "# Monte Carlo tolerance analysis: " << plan.base.name << "\n\n"
+     << "Scene `" << plan.base.path << "`, master seed " << info.seed << ", " << mc.size() << " samples ("
+     << info.sampling << "), " << failed << " failed. Each sample is one built instrument read at " << vidx.size()
+     << " validation points (" << plan.points.size() << " readings with the factory reference loads).\n\n"
+     << "Error figures are **% of reading**: (kappa_hat - kappa)/kappa x 100 at a point; an instrument's error is the worst "
+        "|error| over its validation points. Spec: "
+     << plan.spec_pct << " %. Mode *nominal*: read through the nominal calibration tables (`" << plan.tables_dir
+     << "`). Mode *factory*: each instrument's own calibration at its operating setting from the reference loads";
+  for (double k : plan.factory_kappas) md << " " << k;
+  md << " g/cm2.\n\n| mode | samples | yield at spec | 95 % interval (Wilson) | p50 | p95 | p99 | max |\n|---|---:|---:|---|---:|---:|---:|---:|\n";
+  for (const auto& st : modes) {
+    const auto& j = st.j;
+    md << "| " << st.mode << " | " << st.evaluated << " | " << G(j["yield_pct"].get<double>(), "%.1f") << " % | ["
+       << G(j["yield_ci95_pct"][0].get<double>(), "%.1f") << ", " << G(j["yield_ci95_pct"][1].get<double>(), "%.1f") << "] % | "
+       << G(j["error_p50_pct"].get<double>(), "%.3g") << " % | " << G(j["error_p95_pct"].get<double>(), "%.3g") << " % | "
+       << G(j["error_p99_pct"].get<double>(), "%.3g") << " % | " << G(j["error_max_pct"].get<double>(), "%.3g") << " % |\n";
+  }
+  md << "\n![histogram of the worst-case error](histogram.svg)\n\n## Contribution ranking\n\n";
+  for (const auto& st : modes) {
+    md << "### " << st.mode << " calibration\n\nMethod: " << methods[st.mode];
+    if (std::isfinite(r2s[st.mode])) md << "; R² of the linear model " << G(r2s[st.mode], "%.3f");
+    md << ".\n\n![tornado " << st.mode << "](tornado_" << st.mode << ".svg)\n\n| rank | input | share of variance |\n|---:|---|---:|\n";
+    int rank = 0;
+    for (const auto& c : st.j["contributions"]) {
+      if (++rank > 10) break;
+      md << "| " << rank << " | " << c["input"].get<std::string>() << " | " << G(c["share_of_variance"].get<double>() * 100, "%.1f") << " % |\n";
+    }
+    md << "\n";
+  }
+  md << "## GUM budget (JCGM 100) beside Monte Carlo (JCGM 101)\n\n"
+     << "Sensitivity coefficients by central differences: two instruments per input, at nominal -/+ its standard "
+        "uncertainty, every other input nominal (same force and noise seeds).\n\n"
+     << gum_md.str() << "## Worst-case corners (capped)\n\n";
+  for (const auto& l : corner_lines) md << "- " << l << "\n";
+  for (const auto& st : modes) {
+    std::vector<const SampleRecord*> s;
+    for (const SampleRecord* r : ok) s.push_back(r);
+    auto w = [&](const SampleRecord* r) { return st.mode == "nominal" ? r->worst_nominal_pct : r->worst_factory_pct; };
+    std::sort(s.begin(), s.end(), [&](auto a, auto b) { return w(a) > w(b); });
+    if (s.size() > std::size_t(plan.corners)) s.resize(std::size_t(plan.corners));
+    md << "\nWorst " << s.size() << " instruments, mode " << st.mode << " (capped at montecarlo.corners = " << plan.corners
+       << "; inputs listed by their deviation in standard uncertainties):\n\n| sample | error | largest deviations |\n|---:|---:|---|\n";
+    for (const SampleRecord* r : s) {
+      std::vector<std::pair<double, std::size_t>> dev;
+      for (std::size_t i = 0; i < p; ++i) {
+        const double u = plan.tolerances[i].StandardUncertaintySi(plan.lots);
+        dev.push_back({u > 0 ? (r->values[i] - plan.tolerances[i].nominal) / u : 0.0, i});
+      }
+      std::sort(dev.begin(), dev.end(), [](auto a, auto b) { return std::fabs(a.first) > std::fabs(b.first); });
+      md << "| " << r->index << " | " << G(w(r), "%.3g") << " % | ";
+      for (std::size_t k = 0; k < std::min<std::size_t>(3, dev.size()); ++k)
+        md << (k ? ", " : "") << plan.tolerances[dev[k].second].target << " " << G(dev[k].first, "%+.2f") << " u";
+      md << " |\n";
+    }
+  }
+  md << "\nFiles: `samples.csv` (one row per sample: inputs, readings, per-point errors, status), `points.csv`, "
+        "`summary.json`, `results.sqlite` (the durable store).\n";
+  pipeline::WriteFileAtomically((fs::path(dir) / "report.md").string(), md.str());
+  return summary;
+}
+
+}  // namespace seedsim::montecarlo

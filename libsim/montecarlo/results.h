@@ -1,0 +1,52 @@
+// seedsim::montecarlo — statistics and the files of a Monte Carlo result:
+// samples.csv, points.csv, summary.json, report.md, histogram and tornado SVGs.
+//
+// Every error figure is % of reading: (κ̂ − κ)/κ × 100 at a validation point;
+// a sample's error is the worst |error| over its validation points.
+// Yield = share of samples (failed ones count as not passing) whose error is
+// ≤ spec_pct, with the Wilson score 95 % interval. Contribution ranking:
+// share of the variance of the sample error per toleranced input, from the
+// samples (squared standardised regression coefficients when there are at
+// least inputs + 10 samples, else squared correlation coefficients). GUM
+// (JCGM 100) budget of the signed error at one validation point from central
+// differences, checked against the Monte Carlo distribution of the same
+// quantity as JCGM 101 §8 asks (numerical tolerance from u_c to 2
+// significant digits).
+//
+// Thread-safety: pure functions of their inputs.
+#pragma once
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "montecarlo/sample.h"
+
+namespace seedsim::montecarlo {
+
+struct WilsonInterval {
+  double lo, hi;  // fractions
+};
+WilsonInterval Wilson(std::uint64_t passed, std::uint64_t n, double z = 1.959963984540054);
+
+// Linear-interpolated percentile (q in [0, 100]) of unsorted values.
+double Percentile(std::vector<double> v, double q);
+
+struct ResultInfo {
+  std::uint64_t seed = 0;
+  std::uint64_t samples = 0;   // requested
+  std::string sampling;
+  double wall_s = 0.0;         // of the run, if known (0: not reported)
+};
+
+// Writes the result files into dir and returns summary.json's object.
+nlohmann::json WriteResults(const MonteCarloPlan& plan, const ResultInfo& info, const std::vector<SampleRecord>& mc,
+                            const std::vector<SampleRecord>& gum, const std::string& dir);
+
+// One samples.csv row (no newline) and the header: exactly what the run stored.
+std::string SamplesCsvHeader(const MonteCarloPlan& plan);
+std::string SamplesCsvRow(const MonteCarloPlan& plan, const SampleRecord& r);
+
+}  // namespace seedsim::montecarlo

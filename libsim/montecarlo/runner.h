@@ -1,0 +1,80 @@
+// seedsim::montecarlo::RunMonteCarlo — the samples of one run (or shard),
+// computed by forked worker processes and committed to the Store.
+//
+// Workers: `jobs` child processes, each with its own pipeline and so its own
+// copy of libngspice, replaced after plan.recycle_every tasks (memory stays
+// flat whatever the run length). The parent never loads ngspice: it hands
+// out task indices, receives finished records and commits each in its own
+// transaction. A worker that dies (signal, exit) or stays silent longer than
+// plan.sample_timeout_s on one task is killed and replaced; its task is
+// retried once on a fresh worker and then recorded as failed with the reason.
+// A simulation error inside a worker is deterministic: recorded as failed at
+// once. Resuming: tasks already in the store are skipped, so the same
+// command after a kill loses and duplicates nothing.
+//
+// Which samples: index i in [0, samples) with i mod shard_count ==
+// shard_index; the GUM sensitivity runs belong to shard 0.
+//
+// Test-only hooks (environment, read by workers; never set them in production):
+//   SEEDSIM_TEST_CRASH_SAMPLES=3,5      the worker aborts when it starts sample 3 or 5
+//   SEEDSIM_TEST_CRASH_ONCE_DIR=DIR     ...only the first time (marker files in DIR)
+//   SEEDSIM_TEST_HANG_SAMPLES=4         the worker hangs (for the timeout path)
+//
+// Thread-safety: call from one thread; forks.
+#pragma once
+
+#include <cstdint>
+#include <functional>
+#include <map>
+#include <string>
+#include <vector>
+
+#include "montecarlo/sample.h"
+#include "montecarlo/tolerance.h"
+
+namespace seedsim::montecarlo {
+
+struct RunOptions {
+  std::string scene_path;
+  std::uint64_t seed = 1;
+  std::uint64_t samples = 100;
+  int jobs = 1;
+  int shard_index = 0, shard_count = 1;
+  std::string out_dir;             // results.sqlite lives here
+  std::string cache_dir;           // force cache shared by the workers (default out_dir/cache)
+  bool include_gum = true;         // this run also does the GUM runs (shard 0 only)
+  // Called after each committed task: done / total in this run, failed so far.
+  std::function<void(std::uint64_t done, std::uint64_t total, std::uint64_t failed)> progress;
+  std::function<void(const std::string&)> log;  // one line, no newline
+};
+
+struct RunSummary {
+  std::uint64_t already_done = 0;  // found in the store (resume)
+  std::uint64_t computed = 0;      // committed by this call
+  std::uint64_t failed = 0;        // of those
+  double wall_s = 0.0;
+};
+
+// Throws std::runtime_error when the store belongs to another run (different
+// scene, seed, sample count, sampling or shard), UsageError-like conditions as
+// std::invalid_argument.
+RunSummary RunMonteCarlo(const MonteCarloPlan& plan, const RunOptions& options);
+
+// The meta record a run writes (and a resume or merge must match).
+std::map<std::string, std::string> RunMeta(const MonteCarloPlan& plan, const RunOptions& options);
+
+}  // namespace seedsim::montecarlo
+
+namespace seedsim::montecarlo {
+
+// Order-independent merge of run directories (shards, MPI ranks) into
+// out_dir/results.sqlite: every input must be the same run (scene hash, seed,
+// samples, sampling); a sample present in several inputs must be identical
+// there (else std::runtime_error); it is stored once. Merging again into the
+// same out_dir adds only what is new. Returns the meta of the merged run.
+std::map<std::string, std::string> MergeRuns(const std::vector<std::string>& dirs, const std::string& out_dir);
+
+// The reproducible part of a record (everything but attempts and wall time).
+std::string ReproducibleRow(const SampleRecord& r);
+
+}  // namespace seedsim::montecarlo

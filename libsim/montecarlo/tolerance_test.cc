@@ -1,0 +1,108 @@
+#include "montecarlo/tolerance.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+
+namespace seedsim::montecarlo {
+
+namespace {
+std::string Write(const std::string& name, const std::string& text) {
+  const auto p = std::filesystem::temp_directory_path() / ("seedsim-tol-" + name + ".toml");
+  std::ofstream(p) << text;
+  return p.string();
+}
+const char* kBase = R"(
+[montecarlo]
+seed_types = [1]
+freqs_hz = [11]
+amps_mm = [4]
+kappas = [1.0]
+factory_kappas = [0.2, 1.8]
+[montecarlo.lots.r1pct]
+dist = "uniform"
+tol = 0.005
+[montecarlo.groups.sens]
+rho = 0.9
+[[tolerance]]
+target = "r.xchain.xdiff.r1"
+nominal = 100e3
+tol = 0.01
+lot = "r1pct"
+[[tolerance]]
+target = "v.xchain.xdiff.xu1.vos"
+kind = "absolute"
+nominal = 0
+dist = "truncnormal"
+tol = 4.5e-3
+sigma = 1.5e-3
+[[tolerance]]
+target = "sensors.mismatch.sensitivity_rel"
+kind = "absolute"
+dist = "normal"
+sigma = 0.004
+[[tolerance]]
+target = "sensors.sensitivity_v_per_n"
+tol = 0.01
+group = "sens"
+[[tolerance]]
+target = "sensors.tray_mass_kg"
+tol = 0.01
+group = "sens"
+)";
+}  // namespace
+
+TEST(Tolerance, LoadsAndDrawsWithinLimits) {
+  const MonteCarloPlan p = LoadMonteCarloPlan(Write("ok", kBase));
+  ASSERT_EQ(p.tolerances.size(), 5u);
+  EXPECT_EQ(p.points.size(), 3u);  // 1 validation + 2 references
+  EXPECT_DOUBLE_EQ(p.tolerances[3].nominal, p.base.sensor.sensitivity_v_per_n);
+  const int n = 400;
+  double corr_num = 0, s1 = 0, s2 = 0;
+  for (int i = 0; i < n; ++i) {
+    const auto v = DrawSample(p, 11, std::uint64_t(i), n);
+    EXPECT_LE(std::fabs(v[0] / 100e3 - 1), 0.015 + 1e-12);           // instance 1 % + lot 0.5 %
+    EXPECT_LE(std::fabs(v[1]), 4.5e-3);                             // truncated at the datasheet max
+    const double a = v[3] / p.tolerances[3].nominal - 1, b = v[4] / p.tolerances[4].nominal - 1;
+    EXPECT_LE(std::fabs(a), 0.01);
+    corr_num += a * b;
+    s1 += a * a;
+    s2 += b * b;
+  }
+  EXPECT_GT(corr_num / std::sqrt(s1 * s2), 0.7);  // correlation group rho = 0.9
+  // Same triple, same draw: sample 17 alone.
+  EXPECT_EQ(DrawSample(p, 11, 17, n), DrawSample(p, 11, 17, n));
+  EXPECT_NE(DrawSample(p, 11, 17, n), DrawSample(p, 12, 17, n));
+}
+
+TEST(Tolerance, StandardUncertainties) {
+  Deviation u{Dist::kUniform, 0.03, 0.01};
+  EXPECT_NEAR(u.StandardUncertainty(), 0.03 / std::sqrt(3.0), 1e-15);
+  Deviation t{Dist::kTruncNormal, 3.0, 1.0};
+  EXPECT_NEAR(t.StandardUncertainty(), 0.98658, 1e-4);  // sd of N(0,1) truncated at +-3
+  EXPECT_DOUBLE_EQ(t.FromUniform(0.5), 0.0);
+  EXPECT_NEAR(Deviation({Dist::kNormal, 0, 2.0}).FromUniform(0.975), 2 * 1.959963984540054, 1e-9);
+}
+
+TEST(Tolerance, BadEntriesNameFileLineAndKey) {
+  auto fails = [](const std::string& text, const std::string& what) {
+    try {
+      LoadMonteCarloPlan(Write("bad", text));
+    } catch (const scene::SceneError& e) {
+      EXPECT_NE(std::string(e.what()).find(what), std::string::npos) << e.what();
+      EXPECT_NE(std::string(e.what()).find("seedsim-tol-bad.toml:"), std::string::npos) << e.what();
+      return;
+    }
+    ADD_FAILURE() << "no error for " << what;
+  };
+  fails(std::string(kBase) + "[[tolerance]]\ntarget = \"r.xchain.xlpf.r1\"\ntol = 0.01\n", "needs a nominal");
+  fails(std::string(kBase) + "[[tolerance]]\ntarget = \"r.x; quit\"\nnominal = 1\ntol = 0.01\n", "tolerance.target");
+  fails(std::string(kBase) + "[[tolerance]]\ntarget = \"sensors.bogus\"\ntol = 0.01\n", "unknown target");
+  fails(std::string(kBase) + "[[tolerance]]\ntarget = \"c.xchain.xrc.c1\"\nnominal = 2.2e-6\ntol = 0.1\ndist = \"gauss\"\n", "tolerance.dist");
+  fails(std::string(kBase) + "[[tolerance]]\ntarget = \"c.xchain.xrc.c1\"\nnominal = 2.2e-6\ntol = 0.1\nlot = \"nope\"\n", "tolerance.lot");
+  fails(std::string(kBase) + "[montecarlo.extra]\n", "montecarlo.extra");
+}
+
+}  // namespace seedsim::montecarlo
