@@ -180,12 +180,17 @@ void RunMc(const McArgs& a) {
     MPI_Barrier(MPI_COMM_WORLD);
     double wall = s.wall_s, max_wall = 0;
     MPI_Reduce(&wall, &max_wall, 1, MPI_DOUBLE, MPI_MAX, 0, MPI_COMM_WORLD);
+    unsigned long long mine[3] = {s.computed, s.failed, s.already_done}, all[3] = {0, 0, 0};
+    MPI_Reduce(mine, all, 3, MPI_UNSIGNED_LONG_LONG, MPI_SUM, 0, MPI_COMM_WORLD);
     if (rank == 0) {
       std::vector<std::string> dirs;
       for (int r = 0; r < size; ++r)
         dirs.push_back((fs::path(a.out_dir) / ("rank-" + std::to_string(r) + "-of-" + std::to_string(size))).string());
       mc::MergeRuns(dirs, a.out_dir);
       s.wall_s = max_wall;
+      s.computed = all[0];
+      s.failed = all[1];
+      s.already_done = all[2];
     }
     MPI_Finalize();
     if (rank != 0) return;

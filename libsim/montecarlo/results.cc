@@ -192,6 +192,9 @@ std::string TornadoSvg(const std::vector<std::pair<std::string, double>>& rows, 
   return s.str();
 }
 
+// A number from a JSON value that may be null (NaN is stored as null).
+double Num(const nlohmann::json& j) { return j.is_number() ? j.get<double>() : NAN; }
+
 struct ModeStats {
   std::string mode;
   std::uint64_t n_ok = 0, passed = 0, evaluated = 0;
@@ -503,10 +506,10 @@ nlohmann::json WriteResults(const MonteCarloPlan& plan, const ResultInfo& info, 
   md << " g/cm2.\n\n| mode | samples | yield at spec | 95 % interval (Wilson) | p50 | p95 | p99 | max |\n|---|---:|---:|---|---:|---:|---:|---:|\n";
   for (const auto& st : modes) {
     const auto& j = st.j;
-    md << "| " << st.mode << " | " << st.evaluated << " | " << G(j["yield_pct"].get<double>(), "%.1f") << " % | ["
-       << G(j["yield_ci95_pct"][0].get<double>(), "%.1f") << ", " << G(j["yield_ci95_pct"][1].get<double>(), "%.1f") << "] % | "
-       << G(j["error_p50_pct"].get<double>(), "%.3g") << " % | " << G(j["error_p95_pct"].get<double>(), "%.3g") << " % | "
-       << G(j["error_p99_pct"].get<double>(), "%.3g") << " % | " << G(j["error_max_pct"].get<double>(), "%.3g") << " % |\n";
+    md << "| " << st.mode << " | " << st.evaluated << " | " << G(Num(j["yield_pct"]), "%.1f") << " % | ["
+       << G(Num(j["yield_ci95_pct"][0]), "%.1f") << ", " << G(Num(j["yield_ci95_pct"][1]), "%.1f") << "] % | "
+       << G(Num(j["error_p50_pct"]), "%.3g") << " % | " << G(Num(j["error_p95_pct"]), "%.3g") << " % | "
+       << G(Num(j["error_p99_pct"]), "%.3g") << " % | " << G(Num(j["error_max_pct"]), "%.3g") << " % |\n";
   }
   md << "\n![histogram of the worst-case error](histogram.svg)\n\n## Contribution ranking\n\n";
   for (const auto& st : modes) {
@@ -516,7 +519,7 @@ nlohmann::json WriteResults(const MonteCarloPlan& plan, const ResultInfo& info, 
     int rank = 0;
     for (const auto& c : st.j["contributions"]) {
       if (++rank > 10) break;
-      md << "| " << rank << " | " << c["input"].get<std::string>() << " | " << G(c["share_of_variance"].get<double>() * 100, "%.1f") << " % |\n";
+      md << "| " << rank << " | " << c["input"].get<std::string>() << " | " << G(Num(c["share_of_variance"]) * 100, "%.1f") << " % |\n";
     }
     md << "\n";
   }

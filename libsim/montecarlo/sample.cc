@@ -4,9 +4,31 @@
 #include <cmath>
 #include <filesystem>
 
+#include <Eigen/Dense>
+
 #include "calibration/fit.h"
 
 namespace seedsim::montecarlo {
+
+namespace {
+// The factory calibration curve: least squares of degree min(2, n - 1)
+// (through the points exactly for 2 or 3 loads).
+calibration::PolyFit FactoryFit(const std::vector<double>& x, const std::vector<double>& y) {
+  const int degree = std::min<int>(2, int(x.size()) - 1);
+  Eigen::MatrixXd a(Eigen::Index(x.size()), degree + 1);
+  Eigen::VectorXd b(Eigen::Index(x.size()));
+  for (std::size_t i = 0; i < x.size(); ++i) {
+    for (int k = 0; k <= degree; ++k) a(Eigen::Index(i), k) = std::pow(x[i], k);
+    b(Eigen::Index(i)) = y[i];
+  }
+  const Eigen::VectorXd c = a.colPivHouseholderQr().solve(b);
+  calibration::PolyFit f;
+  f.degree = degree;
+  f.n = int(x.size());
+  for (int k = 0; k <= degree; ++k) f.coef.push_back(c(k));
+  return f;
+}
+}  // namespace
 
 std::vector<int> ValidationPointIndices(const MonteCarloPlan& plan) {
   std::vector<int> v;
@@ -73,7 +95,7 @@ SampleRecord Evaluator::Evaluate(const std::vector<double>& values, std::uint64_
           y.push_back(rec.readings_v[i]);
         }
       if (x.size() >= 2) {
-        const calibration::PolyFit fit = calibration::FitPoly(x, y, std::min<int>(2, int(x.size()) - 1));
+        const calibration::PolyFit fit = FactoryFit(x, y);
         const double k = fit.Invert(reading, kmin, kmax);
         rec.err_factory_pct[v] = (k - p.kappa) / p.kappa * 100.0;
       }
