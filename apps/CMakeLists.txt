@@ -15,3 +15,11 @@ if(SEEDSIM_MPI)
   target_link_libraries(seedsim PRIVATE MPI::MPI_CXX)
   target_compile_definitions(seedsim PRIVATE SEEDSIM_WITH_MPI=1)
 endif()
+
+seedsim_test(cmd_montecarlo_test SOURCES seedsim/cmd_montecarlo_test.cc LIBS seedsim_montecarlo LABELS montecarlo)
+add_dependencies(cmd_montecarlo_test seedsim)
+target_compile_definitions(cmd_montecarlo_test PRIVATE SEEDSIM_BIN="$<TARGET_FILE:seedsim>"
+                           SEEDSIM_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
+if(SEEDSIM_MPI AND MPIEXEC_EXECUTABLE)
+  target_compile_definitions(cmd_montecarlo_test PRIVATE SEEDSIM_MPIRUN="${MPIEXEC_EXECUTABLE}")
+endif()

@@ -56,9 +56,9 @@ double Sd(const std::vector<double>& v) {
 
 // Share of variance of y per input column: squared standardised regression
 // coefficients (enough samples) or squared correlation coefficients.
-std::vector<double> Contributions(const std::vector<std::vector<double>>& x, const std::vector<double>& y,
+std::vector<double> Contributions(std::size_t p, const std::vector<std::vector<double>>& x, const std::vector<double>& y,
                                   std::string* method, double* r2) {
-  const std::size_t n = y.size(), p = x.empty() ? 0 : x[0].size();
+  const std::size_t n = y.size();
   std::vector<double> share(p, 0.0);
   *r2 = NAN;
   if (n < 3 || p == 0) {
@@ -320,7 +320,7 @@ nlohmann::json WriteResults(const MonteCarloPlan& plan, const ResultInfo& info, 
       x.push_back(X[i]);
       y.push_back(w);
     }
-    shares[st.mode] = Contributions(x, y, &methods[st.mode], &r2s[st.mode]);
+    shares[st.mode] = Contributions(p, x, y, &methods[st.mode], &r2s[st.mode]);
     nlohmann::json c = nlohmann::json::array();
     std::vector<std::size_t> order(p);
     std::iota(order.begin(), order.end(), 0);
@@ -407,7 +407,7 @@ nlohmann::json WriteResults(const MonteCarloPlan& plan, const ResultInfo& info, 
         }
       std::string meth;
       double r2;
-      const auto mc_share = Contributions(xx, yy, &meth, &r2);
+      const auto mc_share = Contributions(p, xx, yy, &meth, &r2);
       std::vector<std::size_t> order(p);
       std::iota(order.begin(), order.end(), 0);
       std::sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) { return ui[a] > ui[b]; });

@@ -2,11 +2,14 @@
 
 #include <algorithm>
 #include <cmath>
+#include <filesystem>
 #include <fstream>
 #include <set>
 #include <sstream>
 
 #include <toml++/toml.h>
+
+#include "circuit/data_dir.h"
 
 namespace seedsim::montecarlo {
 
@@ -238,6 +241,9 @@ MonteCarloPlan LoadMonteCarloPlan(const std::string& path) {
   if (p.HasMode("factory") && p.factory_kappas.size() < 2)
     r.Fail(mc->get("factory_kappas"), pre + "factory_kappas", "the factory calibration needs at least 2 reference loads");
   p.tables_dir = r.String(*mc, pre, "tables", p.tables_dir);
+  if (!p.tables_dir.empty() && p.tables_dir[0] != '/') p.tables_dir = circuit::DataPath(p.tables_dir);
+  if (p.HasMode("nominal") && !std::filesystem::exists(std::filesystem::path(p.tables_dir) / "calibration.csv"))
+    r.Fail(mc->get("tables"), pre + "tables", "no calibration.csv in " + p.tables_dir + " (the nominal calibration tables)");
   p.spec_pct = r.Number(*mc, pre, "spec_pct", p.spec_pct, 0.001, 100);
   p.sampling = r.String(*mc, pre, "sampling", "lhs", {"lhs", "mc"}) == "lhs" ? Sampling::kLatinHypercube : Sampling::kPlain;
   p.recycle_every = int(r.Integer(*mc, pre, "recycle_every", p.recycle_every, 1, 1000000));
