@@ -149,18 +149,25 @@ std::string HistogramSvg(const std::vector<double>& a, const std::vector<double>
   }
   s << "<line x1=\"" << L << "\" y1=\"" << T + ph << "\" x2=\"" << L + pw << "\" y2=\"" << T + ph << "\" stroke=\"black\"/>\n"
     << "<line x1=\"" << L << "\" y1=\"" << T << "\" x2=\"" << L << "\" y2=\"" << T + ph << "\" stroke=\"black\"/>\n";
-  for (int k = 0; k <= 5; ++k) {
-    const double v = hi * k / 5;
-    s << "<text x=\"" << X(v) << "\" y=\"" << T + ph + 16 << "\" text-anchor=\"middle\">" << G(v, "%.2g") << "</text>\n";
-    const double c = cmax * k / 5.0;
-    s << "<text x=\"" << L - 6 << "\" y=\"" << Y(c) + 4 << "\" text-anchor=\"end\">" << G(c, "%.3g") << "</text>\n";
-  }
+  // Axis ticks: a 1-2-5 step on x, whole instrument counts on y.
+  auto nice = [](double range) {
+    const double raw = range / 5, mag = std::pow(10.0, std::floor(std::log10(raw)));
+    for (double m : {1.0, 2.0, 5.0, 10.0})
+      if (m * mag >= raw) return m * mag;
+    return 10 * mag;
+  };
+  const double xs = nice(hi);
+  for (double v = 0; v <= hi + 1e-12; v += xs)
+    s << "<text x=\"" << X(v) << "\" y=\"" << T + ph + 16 << "\" text-anchor=\"middle\">" << G(v, "%.3g") << "</text>\n";
+  const int ys = std::max(1, int(std::ceil(cmax / 5.0)));
+  for (int c = 0; c <= cmax; c += ys)
+    s << "<text x=\"" << L - 6 << "\" y=\"" << Y(c) + 4 << "\" text-anchor=\"end\">" << c << "</text>\n";
   s << "<line x1=\"" << X(spec) << "\" y1=\"" << T << "\" x2=\"" << X(spec) << "\" y2=\"" << T + ph
     << "\" stroke=\"red\" stroke-dasharray=\"5,4\"/>\n"
-    << "<text x=\"" << X(spec) + 4 << "\" y=\"" << T + 12 << "\" fill=\"red\">spec " << G(spec, "%.3g") << " %</text>\n"
+    << "<text x=\"" << X(spec) - 4 << "\" y=\"" << T + ph - 8 << "\" fill=\"red\" text-anchor=\"end\">spec " << G(spec, "%.3g") << " %</text>\n"
     << "<text x=\"" << L + pw / 2 << "\" y=\"" << H - 12 << "\" text-anchor=\"middle\">worst |kappa_hat - kappa| / kappa over the validation points, %</text>\n"
     << "<text x=\"16\" y=\"" << T + ph / 2 << "\" text-anchor=\"middle\" transform=\"rotate(-90 16 " << T + ph / 2 << ")\">instruments</text>\n";
-  double lx = L + pw - 230;
+  double lx = L + pw - 190;
   if (!a.empty())
     s << "<rect x=\"" << lx << "\" y=\"" << T + 4 << "\" width=\"12\" height=\"12\" fill=\"#3b6fb6\"/><text x=\"" << lx + 16 << "\" y=\"" << T + 14 << "\">" << Esc(la) << "</text>\n";
   if (!b.empty())
@@ -187,7 +194,7 @@ std::string TornadoSvg(const std::vector<std::pair<std::string, double>>& rows, 
       << "<text x=\"" << L + w + 4 << "\" y=\"" << y + 15 << "\">" << G(rows[i].second * 100, "%.1f") << " %</text>\n";
   }
   s << "<line x1=\"" << L << "\" y1=\"" << T << "\" x2=\"" << L << "\" y2=\"" << T + row * double(n) << "\" stroke=\"black\"/>\n"
-    << "<text x=\"" << L + pw / 2 << "\" y=\"" << H - 12 << "\" text-anchor=\"middle\">share of the variance of the worst-case error</text>\n"
+    << "<text x=\"" << L + pw / 2 << "\" y=\"" << H - 12 << "\" text-anchor=\"middle\">share of the variance of the per-point errors</text>\n"
     << "</svg>\n";
   return s.str();
 }
@@ -311,16 +318,34 @@ nlohmann::json WriteResults(const MonteCarloPlan& plan, const ResultInfo& info, 
   std::map<std::string, std::vector<double>> shares;
   std::map<std::string, std::string> methods;
   std::map<std::string, double> r2s;
+  // On the signed per-point errors (the worst |error| is not linear in the
+  // inputs: a centred error's |.| hides every correlation), the shares of the
+  // points averaged with their error variances as weights.
   for (auto& st : modes) {
-    std::vector<std::vector<double>> x;
-    std::vector<double> y;
-    for (std::size_t i = 0; i < ok.size(); ++i) {
-      const double w = st.mode == "nominal" ? ok[i]->worst_nominal_pct : ok[i]->worst_factory_pct;
-      if (std::isnan(w)) continue;
-      x.push_back(X[i]);
-      y.push_back(w);
+    std::vector<double> agg(p, 0.0);
+    double wsum = 0, r2w = 0;
+    std::string method;
+    for (std::size_t v = 0; v < vidx.size(); ++v) {
+      std::vector<std::vector<double>> x;
+      std::vector<double> y;
+      for (std::size_t i = 0; i < ok.size(); ++i) {
+        const double e = st.mode == "nominal" ? ok[i]->err_nominal_pct[v] : ok[i]->err_factory_pct[v];
+        if (std::isnan(e)) continue;
+        x.push_back(X[i]);
+        y.push_back(e);
+      }
+      double r2 = NAN;
+      const auto sh = Contributions(p, x, y, &method, &r2);
+      const double var = y.size() > 1 ? Sd(y) * Sd(y) : 0.0;
+      if (!(var > 0)) continue;
+      for (std::size_t k = 0; k < p; ++k) agg[k] += var * sh[k];
+      wsum += var;
+      if (std::isfinite(r2)) r2w += var * r2;
     }
-    shares[st.mode] = Contributions(p, x, y, &methods[st.mode], &r2s[st.mode]);
+    for (double& a : agg) a = wsum > 0 ? a / wsum : 0.0;
+    shares[st.mode] = agg;
+    methods[st.mode] = method + ", on the signed error of each validation point, averaged over the points weighted by their error variance";
+    r2s[st.mode] = wsum > 0 && r2w > 0 ? r2w / wsum : NAN;
     nlohmann::json c = nlohmann::json::array();
     std::vector<std::size_t> order(p);
     std::iota(order.begin(), order.end(), 0);
@@ -489,7 +514,7 @@ nlohmann::json WriteResults(const MonteCarloPlan& plan, const ResultInfo& info, 
     for (std::size_t i = 0; i < p; ++i) rows.push_back({plan.tolerances[i].target, shares[st.mode][i]});
     std::sort(rows.begin(), rows.end(), [](const auto& a, const auto& b) { return a.second > b.second; });
     pipeline::WriteFileAtomically((fs::path(dir) / ("tornado_" + st.mode + ".svg")).string(),
-                                  TornadoSvg(rows, "Contribution to the worst-case error, " + st.mode + " calibration"));
+                                  TornadoSvg(rows, "Contribution to the measurement error, " + st.mode + " calibration"));
   }
 
   // report.md

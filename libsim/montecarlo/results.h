@@ -5,9 +5,11 @@
 // a sample's error is the worst |error| over its validation points.
 // Yield = share of samples (failed ones count as not passing) whose error is
 // ≤ spec_pct, with the Wilson score 95 % interval. Contribution ranking:
-// share of the variance of the sample error per toleranced input, from the
-// samples (squared standardised regression coefficients when there are at
-// least inputs + 10 samples, else squared correlation coefficients). GUM
+// share of the error variance per toleranced input, from the samples
+// (squared standardised regression coefficients when there are at least
+// inputs + 10 samples, else squared correlation coefficients), on each
+// validation point's signed error, averaged over the points with their error
+// variances as weights (|error| is not linear in the inputs). GUM
 // (JCGM 100) budget of the signed error at one validation point from central
 // differences, checked against the Monte Carlo distribution of the same
 // quantity as JCGM 101 §8 asks (numerical tolerance from u_c to 2

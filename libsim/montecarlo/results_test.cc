@@ -1,0 +1,106 @@
+// The statistics of a Monte Carlo result on records whose errors are known
+// functions of the drawn inputs (no simulation): Wilson interval,
+// percentiles, contribution ranking, GUM budget and its JCGM 101 check.
+#include "montecarlo/results.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+
+namespace seedsim::montecarlo {
+
+namespace {
+const std::string kScene = std::string(SEEDSIM_SOURCE_DIR) + "/libsim/montecarlo/testdata/small.toml";
+
+// A run where the error at the (only) validation point is y = f(inputs).
+nlohmann::json Synthetic(const MonteCarloPlan& plan, int n, double (*f)(const MonteCarloPlan&, const std::vector<double>&),
+                         const std::string& dir) {
+  std::vector<SampleRecord> mc, gum;
+  for (int i = 0; i < n; ++i) {
+    SampleRecord r;
+    r.index = i;
+    r.values = DrawSample(plan, 3, std::uint64_t(i), std::uint64_t(n));
+    r.readings_v.assign(plan.points.size(), 3.0);
+    const double y = f(plan, r.values);
+    r.err_nominal_pct = {y};
+    r.err_factory_pct = {0.5 * y};
+    r.worst_nominal_pct = std::fabs(y);
+    r.worst_factory_pct = std::fabs(0.5 * y);
+    mc.push_back(r);
+  }
+  for (int t = 0; t < GumTaskCount(plan); ++t) {
+    SampleRecord r;
+    r.index = t;
+    r.values = GumTaskValues(plan, t);
+    const double y = f(plan, r.values);
+    r.err_nominal_pct = {y};
+    r.err_factory_pct = {0.5 * y};
+    gum.push_back(r);
+  }
+  return WriteResults(plan, {3, std::uint64_t(n), "lhs", 0.0}, mc, gum, dir);
+}
+
+MonteCarloPlan PlanWithGum() {
+  std::string text;
+  {
+    std::ifstream in(kScene);
+    text.assign(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
+  }
+  text.replace(text.find("gum = false"), 11, "gum = true");
+  const auto path = std::filesystem::temp_directory_path() / "seedsim-results-test.toml";
+  std::ofstream(path) << text;
+  return LoadMonteCarloPlan(path.string());
+}
+}  // namespace
+
+TEST(Results, WilsonAndPercentiles) {
+  const WilsonInterval w = Wilson(10, 10);
+  EXPECT_NEAR(w.lo, 0.7225, 1e-4);  // 10/10: the interval still admits 72 %
+  EXPECT_DOUBLE_EQ(w.hi, 1.0);
+  const WilsonInterval h = Wilson(50, 100);
+  EXPECT_NEAR(h.lo, 0.4038, 1e-4);
+  EXPECT_NEAR(h.hi, 0.5962, 1e-4);
+  EXPECT_DOUBLE_EQ(Percentile({3, 1, 2}, 50), 2.0);
+  EXPECT_DOUBLE_EQ(Percentile({0, 10}, 95), 9.5);
+}
+
+TEST(Results, NormalDominatedBudgetIsValidatedAndRanked) {
+  const MonteCarloPlan plan = PlanWithGum();
+  const auto dir = std::filesystem::temp_directory_path() / "seedsim-results-normal";
+  // The op-amp offset (index 2, V) dominates: 1 mV -> 1 %; the rf resistor adds a little.
+  auto f = [](const MonteCarloPlan& p, const std::vector<double>& v) {
+    return 1000.0 * v[2] + 2.0 * (v[1] / p.tolerances[1].nominal - 1.0) * 100.0 * 0.1;
+  };
+  const nlohmann::json s = Synthetic(plan, 4000, f, dir.string());
+  const auto& g = s["gum"]["nominal"];
+  const double u_vos = plan.tolerances[2].StandardUncertaintySi(plan.lots) * 1000.0;
+  const double u_rf = plan.tolerances[1].StandardUncertaintySi(plan.lots) / plan.tolerances[1].nominal * 20.0;
+  EXPECT_NEAR(g["u_c_pct"].get<double>(), std::hypot(u_vos, u_rf), 1e-9);
+  EXPECT_NEAR(g["mc_sd_pct"].get<double>(), g["u_c_pct"].get<double>(), 0.03 * g["u_c_pct"].get<double>());
+  EXPECT_TRUE(g["validated"].get<bool>());
+  EXPECT_EQ(s["modes"]["nominal"]["contributions"][0]["input"], "v.xchain.xdiff.xu1.vos");
+  EXPECT_EQ(s["samples"], 4000);
+  EXPECT_TRUE(std::filesystem::exists(dir / "report.md"));
+  EXPECT_TRUE(std::filesystem::exists(dir / "tornado_factory.svg"));
+  std::filesystem::remove_all(dir);
+}
+
+TEST(Results, UniformDominatedBudgetIsFlagged) {
+  const MonteCarloPlan plan = PlanWithGum();
+  const auto dir = std::filesystem::temp_directory_path() / "seedsim-results-uniform";
+  // Only the sensor mismatch (uniform +-1 %) matters: the MC 95 % interval is
+  // +-0.95 tol, the GUM one +-1.96 tol/sqrt(3) = +-1.13 tol: JCGM 101 rejects it.
+  auto f = [](const MonteCarloPlan&, const std::vector<double>& v) { return 300.0 * v[3]; };
+  const nlohmann::json s = Synthetic(plan, 4000, f, dir.string());
+  EXPECT_FALSE(s["gum"]["nominal"]["validated"].get<bool>());
+  EXPECT_NEAR(s["gum"]["nominal"]["mc_high_pct"].get<double>(), 0.95 * 3.0, 0.02);
+  EXPECT_NEAR(s["yield_pct"].get<double>(), 100.0, 1e-9);  // |y| <= 3 % < 3.5 %
+  std::ifstream md(dir / "report.md");
+  const std::string text((std::istreambuf_iterator<char>(md)), std::istreambuf_iterator<char>());
+  EXPECT_NE(text.find("GUM NOT validated"), std::string::npos);
+  std::filesystem::remove_all(dir);
+}
+
+}  // namespace seedsim::montecarlo
