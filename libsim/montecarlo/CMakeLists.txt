@@ -11,5 +11,6 @@ target_link_libraries(seedsim_montecarlo PUBLIC seedsim_scene seedsim_circuit se
 
 seedsim_test(counter_rng_test SOURCES counter_rng_test.cc LIBS seedsim_montecarlo LABELS montecarlo)
 seedsim_test(tolerance_test SOURCES tolerance_test.cc LIBS seedsim_montecarlo LABELS montecarlo)
+target_compile_definitions(tolerance_test PRIVATE SEEDSIM_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
 seedsim_test(results_test SOURCES results_test.cc LIBS seedsim_montecarlo LABELS montecarlo)
 target_compile_definitions(results_test PRIVATE SEEDSIM_SOURCE_DIR="${CMAKE_SOURCE_DIR}")

@@ -246,7 +246,10 @@ std::string SamplesCsvRow(const MonteCarloPlan& plan, const SampleRecord& r) {
     if (c == ',' || c == '\n' || c == '"') c = ' ';
   std::string s = std::to_string(r.index) + "," + r.status + "," + reason;
   auto add = [&](const std::vector<double>& v, std::size_t n) {
-    for (std::size_t i = 0; i < n; ++i) s += "," + G(i < v.size() ? v[i] : NAN);
+    for (std::size_t i = 0; i < n; ++i) {
+      s += ',';
+      s += G(i < v.size() ? v[i] : NAN);
+    }
   };
   const std::size_t nv = ValidationPointIndices(plan).size();
   add(r.values, plan.tolerances.size());
@@ -417,10 +420,18 @@ nlohmann::json WriteResults(const MonteCarloPlan& plan, const ResultInfo& info, 
       const double l = uc > 0 ? std::floor(std::log10(uc)) - 1 : 0;  // u_c to 2 significant digits
       const double delta = 0.5 * std::pow(10.0, l);
       const double dlo = std::fabs(y0 - U - ylo), dhi = std::fabs(y0 + U - yhi);
-      const bool agree = dlo <= delta && dhi <= delta;
+      // The Monte Carlo endpoints are themselves uncertain: standard deviation
+      // of a 2.5 % / 97.5 % sample quantile, sqrt(p(1-p)/M)/f(y_p), with the
+      // density f from a normal of the Monte Carlo sd (conservative for LHS).
+      // JCGM 101 §7.9 wants 2 s_end <= delta before comparing.
+      const double s_end = ymc.size() > 1 ? std::sqrt(0.025 * 0.975 / double(ymc.size())) * Sd(ymc) / 0.05844094433345147 : INFINITY;
+      const bool agree = dlo <= delta && dhi <= delta && 2 * s_end <= delta;
+      const bool disagree = std::max(dlo, dhi) > delta + 2 * s_end;
+      const std::string verdict = agree ? "validated" : disagree ? "not validated" : "inconclusive";
       nlohmann::json jm = {{"y_pct", y0},       {"u_c_pct", uc},          {"k", k95},       {"U95_pct", U},
                            {"mc_mean_pct", Mean(ymc)}, {"mc_sd_pct", Sd(ymc)}, {"mc_low_pct", ylo}, {"mc_high_pct", yhi},
                            {"delta_pct", delta}, {"d_low_pct", dlo},       {"d_high_pct", dhi}, {"validated", agree},
+                           {"jcgm101", verdict}, {"mc_endpoint_sd_pct", s_end},
                            {"gum_runs_ok", gum_ok}};
       // Per input budget + MC share at this point.
       std::vector<std::vector<double>> xx;
@@ -450,14 +461,17 @@ nlohmann::json WriteResults(const MonteCarloPlan& plan, const ResultInfo& info, 
         rows.push_back({{"input", t.target}, {"u", u[i]}, {"c", c[i]}, {"u_y_pct", ui[i]}});
       }
       jm["budget"] = rows;
-      char line[900];
+      char line[1200];
       std::snprintf(line, sizeof line,
                     "\ny = %.4g %%, u_c = %.3g %% (correlations from lots and groups included), nu_eff = infinite (all "
                     "inputs Type B), k = 1.96, U(95 %%) = %.3g %%: GUM interval [%.4g, %.4g] %%. Monte Carlo (%zu samples): "
                     "mean %.4g %%, sd %.3g %%, 95 %% interval [%.4g, %.4g] %%. JCGM 101 check with delta = %.2g %% "
-                    "(u_c to 2 significant digits): d_low = %.3g %%, d_high = %.3g %% -> **%s**%s\n\n",
-                    y0, uc, U, y0 - U, y0 + U, ymc.size(), Mean(ymc), Sd(ymc), ylo, yhi, delta, dlo, dhi,
-                    agree ? "GUM validated" : "GUM NOT validated: the linear budget disagrees with Monte Carlo",
+                    "(u_c to 2 significant digits): d_low = %.3g %%, d_high = %.3g %%; standard deviation of the Monte Carlo "
+                    "endpoints %.3g %% -> **%s**%s\n\n",
+                    y0, uc, U, y0 - U, y0 + U, ymc.size(), Mean(ymc), Sd(ymc), ylo, yhi, delta, dlo, dhi, s_end,
+                    agree ? "GUM validated"
+                    : disagree ? "GUM NOT validated: the linear budget disagrees with Monte Carlo beyond the tolerance"
+                               : "inconclusive: the Monte Carlo run is too short to resolve the JCGM 101 tolerance (needs 2 s_end <= delta)",
                     gum_ok ? "" : " (some GUM runs failed)");
       gum_md << line;
       gum_j[m] = jm;
@@ -540,6 +554,8 @@ nlohmann::json WriteResults(const MonteCarloPlan& plan, const ResultInfo& info, 
   for (const auto& st : modes) {
     md << "### " << st.mode << " calibration\n\nMethod: " << methods[st.mode];
     if (std::isfinite(r2s[st.mode])) md << "; R² of the linear model " << G(r2s[st.mode], "%.3f");
+    md << ". With " << ok.size() << " samples a share below about " << G(ok.size() > 1 ? 400.0 / double(ok.size()) : 100.0, "%.2g")
+       << " % (4/N) cannot be told from zero: spurious correlations of that size are expected";
     md << ".\n\n![tornado " << st.mode << "](tornado_" << st.mode << ".svg)\n\n| rank | input | share of variance |\n|---:|---|---:|\n";
     int rank = 0;
     for (const auto& c : st.j["contributions"]) {

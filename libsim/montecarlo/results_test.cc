@@ -73,17 +73,27 @@ TEST(Results, NormalDominatedBudgetIsValidatedAndRanked) {
   auto f = [](const MonteCarloPlan& p, const std::vector<double>& v) {
     return 1000.0 * v[2] + 2.0 * (v[1] / p.tolerances[1].nominal - 1.0) * 100.0 * 0.1;
   };
-  const nlohmann::json s = Synthetic(plan, 4000, f, dir.string());
+  const nlohmann::json s = Synthetic(plan, 40000, f, dir.string());
   const auto& g = s["gum"]["nominal"];
   const double u_vos = plan.tolerances[2].StandardUncertaintySi(plan.lots) * 1000.0;
   const double u_rf = plan.tolerances[1].StandardUncertaintySi(plan.lots) / plan.tolerances[1].nominal * 20.0;
   EXPECT_NEAR(g["u_c_pct"].get<double>(), std::hypot(u_vos, u_rf), 1e-9);
   EXPECT_NEAR(g["mc_sd_pct"].get<double>(), g["u_c_pct"].get<double>(), 0.03 * g["u_c_pct"].get<double>());
-  EXPECT_TRUE(g["validated"].get<bool>());
+  EXPECT_TRUE(g["validated"].get<bool>()) << g.dump();
+  EXPECT_EQ(g["jcgm101"], "validated");
   EXPECT_EQ(s["modes"]["nominal"]["contributions"][0]["input"], "v.xchain.xdiff.xu1.vos");
-  EXPECT_EQ(s["samples"], 4000);
+  EXPECT_EQ(s["samples"], 40000);
   EXPECT_TRUE(std::filesystem::exists(dir / "report.md"));
   EXPECT_TRUE(std::filesystem::exists(dir / "tornado_factory.svg"));
+  std::filesystem::remove_all(dir);
+}
+
+TEST(Results, ShortRunIsInconclusive) {
+  const MonteCarloPlan plan = PlanWithGum();
+  const auto dir = std::filesystem::temp_directory_path() / "seedsim-results-short";
+  auto f = [](const MonteCarloPlan&, const std::vector<double>& v) { return 1000.0 * v[2]; };
+  const nlohmann::json s = Synthetic(plan, 40, f, dir.string());
+  EXPECT_EQ(s["gum"]["nominal"]["jcgm101"], "inconclusive");
   std::filesystem::remove_all(dir);
 }
 
@@ -95,6 +105,7 @@ TEST(Results, UniformDominatedBudgetIsFlagged) {
   auto f = [](const MonteCarloPlan&, const std::vector<double>& v) { return 300.0 * v[3]; };
   const nlohmann::json s = Synthetic(plan, 4000, f, dir.string());
   EXPECT_FALSE(s["gum"]["nominal"]["validated"].get<bool>());
+  EXPECT_EQ(s["gum"]["nominal"]["jcgm101"], "not validated");
   EXPECT_NEAR(s["gum"]["nominal"]["mc_high_pct"].get<double>(), 0.95 * 3.0, 0.02);
   EXPECT_NEAR(s["yield_pct"].get<double>(), 100.0, 1e-9);  // |y| <= 3 % < 3.5 %
   std::ifstream md(dir / "report.md");

@@ -106,3 +106,17 @@ TEST(Tolerance, BadEntriesNameFileLineAndKey) {
 }
 
 }  // namespace seedsim::montecarlo
+
+namespace seedsim::montecarlo {
+
+TEST(Tolerance, TheDefaultSceneLoads) {
+  const MonteCarloPlan p = LoadMonteCarloPlan(std::string(SEEDSIM_SOURCE_DIR) + "/scenes/montecarlo.toml");
+  EXPECT_EQ(p.points.size(), 2u * 3u * (3u + 3u));  // seed types x settings x (validation + reference loads)
+  EXPECT_GE(p.tolerances.size(), 30u);
+  int vos = 0;
+  for (const auto& t : p.tolerances) vos += t.target.find(".vos") != std::string::npos;
+  EXPECT_EQ(vos, 5);  // every op-amp instance
+  EXPECT_TRUE(p.HasMode("nominal") && p.HasMode("factory"));
+}
+
+}  // namespace seedsim::montecarlo
