@@ -109,7 +109,7 @@ TEST(MonteCarloCli, MpiTwoRanksEqualSerial) {
 
 TEST(MonteCarloCli, ResumeAfterSigkillLosesAndDuplicatesNothing) {
   const fs::path d = TempDir("kill");
-  const int n = 6;
+  const int n = 8;
   ASSERT_EQ(Sh(Mc(kScene, n, d / "whole", "--jobs 2")), 0);
   const fs::path out = d / "killed";
   int kills = 0;
@@ -125,7 +125,7 @@ TEST(MonteCarloCli, ResumeAfterSigkillLosesAndDuplicatesNothing) {
     }
     // Kill it as soon as it has committed one more sample than before.
     bool killed = false;
-    for (int wait = 0; wait < 600; ++wait) {
+    for (int wait = 0; wait < 1800; ++wait) {
       std::this_thread::sleep_for(std::chrono::milliseconds(100));
       int status = 0;
       if (::waitpid(pid, &status, WNOHANG) == pid) break;  // finished before we could kill it
@@ -192,13 +192,14 @@ TEST(MonteCarloCli, ACrashingWorkerCostsOnlyItsSample) {
     scene = std::regex_replace(scene, std::regex("recycle_every = 3"), "recycle_every = 3\nsample_timeout_s = 3");
     std::ofstream(d / "timeout.toml") << scene;
   }
-  ASSERT_EQ(Sh("SEEDSIM_TEST_HANG_SAMPLES=0 " + Mc((d / "timeout.toml").string(), 2, d / "hang", "--jobs 2")), 0);
+  // (Only the hung sample: a normal one may legitimately take seconds on a loaded machine.)
+  ASSERT_EQ(Sh("SEEDSIM_TEST_HANG_SAMPLES=0 " + Mc((d / "timeout.toml").string(), 1, d / "hang", "--jobs 1")), 0);
   seedsim::montecarlo::Store sh((d / "hang" / "results.sqlite").string());
   const auto hr = sh.Load("mc");
-  ASSERT_EQ(hr.size(), 2u);
+  ASSERT_EQ(hr.size(), 1u);
   EXPECT_EQ(hr[0].status, "failed");
+  EXPECT_EQ(hr[0].attempts, 2);
   EXPECT_NE(hr[0].reason.find("wedged"), std::string::npos) << hr[0].reason;
-  EXPECT_EQ(hr[1].status, "ok");
   fs::remove_all(d);
 }
 

@@ -159,7 +159,7 @@ std::string HistogramSvg(const std::vector<double>& a, const std::vector<double>
   const double xs = nice(hi);
   for (double v = 0; v <= hi + 1e-12; v += xs)
     s << "<text x=\"" << X(v) << "\" y=\"" << T + ph + 16 << "\" text-anchor=\"middle\">" << G(v, "%.3g") << "</text>\n";
-  const int ys = std::max(1, int(std::ceil(cmax / 5.0)));
+  const int ys = std::max(1, int(nice(double(cmax))));
   for (int c = 0; c <= cmax; c += ys)
     s << "<text x=\"" << L - 6 << "\" y=\"" << Y(c) + 4 << "\" text-anchor=\"end\">" << c << "</text>\n";
   s << "<line x1=\"" << X(spec) << "\" y1=\"" << T << "\" x2=\"" << X(spec) << "\" y2=\"" << T + ph
@@ -539,7 +539,7 @@ nlohmann::json WriteResults(const MonteCarloPlan& plan, const ResultInfo& info, 
      << " validation points (" << plan.points.size() << " readings with the factory reference loads).\n\n"
      << "Error figures are **% of reading**: (kappa_hat - kappa)/kappa x 100 at a point; an instrument's error is the worst "
         "|error| over its validation points. Spec: "
-     << plan.spec_pct << " %. Mode *nominal*: read through the nominal calibration tables (`" << plan.tables_dir
+     << plan.spec_pct << " %. Mode *nominal*: read through the nominal calibration tables (`" << plan.tables_label
      << "`). Mode *factory*: each instrument's own calibration at its operating setting from the reference loads";
   for (double k : plan.factory_kappas) md << " " << k;
   md << " g/cm2.\n\n| mode | samples | yield at spec | 95 % interval (Wilson) | p50 | p95 | p99 | max |\n|---|---:|---:|---|---:|---:|---:|---:|\n";

@@ -127,7 +127,7 @@ struct Worker {
 
 std::map<std::string, std::string> RunMeta(const MonteCarloPlan& plan, const RunOptions& o) {
   std::map<std::string, std::string> m;
-  m["scene_path"] = fs::absolute(o.scene_path).string();
+  m["scene_path"] = o.scene_path;  // as given (relative to where the run was started)
   m["scene_hash"] = plan.scene_text_hash;
   m["seed"] = std::to_string(o.seed);
   m["samples"] = std::to_string(o.samples);

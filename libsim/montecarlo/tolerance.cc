@@ -241,6 +241,7 @@ MonteCarloPlan LoadMonteCarloPlan(const std::string& path) {
   if (p.HasMode("factory") && p.factory_kappas.size() < 2)
     r.Fail(mc->get("factory_kappas"), pre + "factory_kappas", "the factory calibration needs at least 2 reference loads");
   p.tables_dir = r.String(*mc, pre, "tables", p.tables_dir);
+  p.tables_label = p.tables_dir;
   if (!p.tables_dir.empty() && p.tables_dir[0] != '/') p.tables_dir = circuit::DataPath(p.tables_dir);
   if (p.HasMode("nominal") && !std::filesystem::exists(std::filesystem::path(p.tables_dir) / "calibration.csv"))
     r.Fail(mc->get("tables"), pre + "tables", "no calibration.csv in " + p.tables_dir + " (the nominal calibration tables)");

@@ -79,7 +79,8 @@ struct MonteCarloPlan {
   std::vector<double> kappas = {0.5, 1.1, 1.6}; // validation loads, g/cm²
   std::vector<double> factory_kappas = {0.2, 1.0, 1.8};
   std::vector<std::string> modes = {"nominal", "factory"};
-  std::string tables_dir = "calibration";       // nominal calibration tables (mode "nominal")
+  std::string tables_dir = "calibration";       // nominal calibration tables (mode "nominal"), resolved
+  std::string tables_label = "calibration";     // as written in the scene
   double spec_pct = 3.5;
   Sampling sampling = Sampling::kLatinHypercube;
   int recycle_every = 25;                       // samples per worker process before it is replaced
