@@ -116,3 +116,28 @@ TEST(Reading, RisesMonotonicallyWithWeight) {
 
 }  // namespace
 }  // namespace seedsim::circuit
+
+namespace seedsim::circuit {
+namespace {
+
+// The prefixed overrides used by the Monte Carlo targets opamp.gbw and diode.is.
+TEST(Chain, ModelAndSubcircuitParameterOverrides) {
+  const double f = 11.0;
+  Drive d = MakeDrive(1.0, f, 8.0 / f);
+  ReadingOptions o;
+  o.freq_hz = f;
+  Chain chain;
+  const double plain = MeasureReading(chain, d.s1, d.s2, o).reading_v;
+  // The nominal values (models/opamp.lib gbw = 1 MHz, models/diode.lib is = 10 nA) change nothing.
+  chain.SetParams({{"param:opamp gbw", 1e6}, {"model:d1n4148:is", 1e-8}, {"r.xchain.xdiff.r1", 100e3}});
+  const double nominal = MeasureReading(chain, d.s1, d.s2, o).reading_v;
+  EXPECT_NEAR(nominal, plain, 2e-5);
+  // A hundred times the diode's leakage discharges the hold capacitor: the reading drops.
+  chain.SetParams({{"param:opamp gbw", 1e6}, {"model:d1n4148:is", 1e-6}, {"r.xchain.xdiff.r1", 100e3}});
+  const double leaky = MeasureReading(chain, d.s1, d.s2, o).reading_v;
+  EXPECT_LT(leaky, nominal - 1e-3);
+  EXPECT_THROW(chain.SetParams({{"model:d1n4148", 1.0}}), spice::SpiceError);
+}
+
+}  // namespace
+}  // namespace seedsim::circuit
