@@ -80,6 +80,9 @@ TEST(MonteCarloCli, SameResultsForOneAndTwoWorkersAndForShardsMerged) {
   // Merging again adds nothing twice.
   ASSERT_EQ(Sh(kBin + " merge " + (d / "sh0").string() + " --out " + (d / "m01").string()), 0);
   EXPECT_EQ(ref, Read(d / "m01" / "samples.csv"));
+  // Another seed in the same directory is refused (not mixed in).
+  EXPECT_EQ(Sh(kBin + " montecarlo " + kScene + " --samples 4 --seed 7 --out " + (d / "j1").string()), 2);
+  EXPECT_EQ(ref, Read(d / "j1" / "samples.csv"));
   // A run of another seed does not merge.
   EXPECT_EQ(Sh(kBin + " merge " + (d / "sh0").string() + " " + (d / "s6").string() + " --out " + (d / "bad").string()), 3);
 

@@ -153,7 +153,7 @@ RunSummary RunMonteCarlo(const MonteCarloPlan& plan, const RunOptions& opt) {
   if (!have.empty()) {
     for (const auto& [k, v] : want)
       if (k != "scene_path" && (!have.count(k) || have.at(k) != v))
-        throw std::runtime_error(o.out_dir + " holds a different run (" + k + " = " +
+        throw std::invalid_argument(o.out_dir + " holds a different run (" + k + " = " +
                                  (have.count(k) ? have.at(k) : "?") + ", this run: " + v +
                                  "); use another --out or the same command");
   } else {

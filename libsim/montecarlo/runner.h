@@ -55,9 +55,8 @@ struct RunSummary {
   double wall_s = 0.0;
 };
 
-// Throws std::runtime_error when the store belongs to another run (different
-// scene, seed, sample count, sampling or shard), UsageError-like conditions as
-// std::invalid_argument.
+// Throws std::invalid_argument for bad options and when the store belongs to
+// another run (different scene, seed, sample count, sampling or shard).
 RunSummary RunMonteCarlo(const MonteCarloPlan& plan, const RunOptions& options);
 
 // The meta record a run writes (and a resume or merge must match).
