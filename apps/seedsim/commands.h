@@ -16,5 +16,7 @@ void AddRunCommand(CLI::App& app);     // apps/seedsim/cmd_run.cc: one scene thr
 void AddCalibrateCommand(CLI::App& app);  // apps/seedsim/cmd_calibrate.cc: `calibrate` and `measure`
 void AddBenchCommand(CLI::App& app);   // apps/seedsim/cmd_bench.cc: run time against error of a reading
 void AddCacheCommand(CLI::App& app);      // apps/seedsim/cmd_cache.cc: `cache info` and `cache clear`
+void AddMonteCarloCommand(CLI::App& app);  // apps/seedsim/cmd_montecarlo.cc: Monte Carlo tolerance analysis
+void AddMergeCommand(CLI::App& app);       // apps/seedsim/cmd_merge.cc: merge Monte Carlo shards
 
 }  // namespace seedsim::app

@@ -37,6 +37,8 @@ int main(int argc, char** argv) {
   AddCalibrateCommand(app);
   AddBenchCommand(app);
   AddCacheCommand(app);
+  AddMonteCarloCommand(app);
+  AddMergeCommand(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

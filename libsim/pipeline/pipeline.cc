@@ -391,7 +391,7 @@ class Pipeline::Impl {
 
     // --- circuit result from the cache? --------------------------------------
     std::optional<Blob> circuit_blob;
-    if (need_circuit) circuit_blob = circuit_cache_.Get("circuit", circuit_key);
+    if (need_circuit && options_.cache_circuit) circuit_blob = circuit_cache_.Get("circuit", circuit_key);
     const bool need_sensors = (need_circuit && !circuit_blob) || s.want_sensor_csv;
     const bool need_force = need_sensors || s.want_force_csv;
 
@@ -411,19 +411,24 @@ class Pipeline::Impl {
       } else if (sma == 0.0) {
         force = EmptyTray(req);  // κ = 0: the empty-tray baseline, no seeds to simulate
       } else {
-        force = force_cache_.GetOrCompute(
-            force_key,
-            [&] {
-              Progress("  force: running the " + model + " model");
-              try {
-                return model == "full" ? dem::RunFullDem(req, options_.on_progress) : dem::RunReducedModel(req, Reduced());
-              } catch (const std::invalid_argument& e) {
-                // A request the model refuses (e.g. a patch smaller than its seeds allow) is a scene problem.
-                throw scene::SceneError(s.path, s.LineOf("force.model"), "force.model",
-                                        "the " + model + " force model cannot run this scene: " + e.what());
-              }
-            },
-            &hit);
+        auto compute = [&] {
+          Progress("  force: running the " + model + " model");
+          try {
+            return model == "full" ? dem::RunFullDem(req, options_.on_progress) : dem::RunReducedModel(req, Reduced());
+          } catch (const std::invalid_argument& e) {
+            // A request the model refuses (e.g. a patch smaller than its seeds allow) is a scene problem.
+            throw scene::SceneError(s.path, s.LineOf("force.model"), "force.model",
+                                    "the " + model + " force model cannot run this scene: " + e.what());
+          }
+        };
+        if (options_.store_forces) {
+          force = force_cache_.GetOrCompute(force_key, compute, &hit);
+        } else if (auto cached = force_cache_.Load(force_key)) {
+          force = std::move(*cached);
+          hit = true;
+        } else {
+          force = compute();
+        }
       }
       p.stages.push_back({"force", hit ? "reused" : "computed", Seconds(t0), force_key});
       p.seed_count = force.seed_count;
@@ -480,7 +485,7 @@ class Pipeline::Impl {
         circuit_blob->scalars["mean_force_n"] = p.mean_force_n;
         circuit_blob->scalars["seed_count"] = p.seed_count;
         circuit_blob->strings["force_range_note"] = p.range_note;
-        circuit_cache_.Put("circuit", circuit_key, *circuit_blob);
+        if (options_.cache_circuit) circuit_cache_.Put("circuit", circuit_key, *circuit_blob);
         p.stages.push_back({"circuit", "computed", Seconds(t0), circuit_key});
       }
       const Blob& b = *circuit_blob;

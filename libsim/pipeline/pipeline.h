@@ -77,6 +77,10 @@ class Pipeline {
     // with the running stage as the note; a full-DEM force run reports its
     // own task ("DEM settling", "DEM vibration"). Empty: no progress.
     progress::Callback on_progress;
+    // Monte Carlo (every reading unique): false = the circuit stage neither
+    // reads nor writes its cache, and computed force waveforms are not stored.
+    bool cache_circuit = true;
+    bool store_forces = true;
   };
   explicit Pipeline(Options options);
   ~Pipeline();
