@@ -193,7 +193,9 @@ TEST(StressConvergence, LadderEndsInAClearErrorNamingWhatWasTried) {
     std::printf("stress: singular supply: %s\n", m.substr(0, m.find('\n')).c_str());
     EXPECT_NE(m.find("recovery ladder"), std::string::npos) << m;
     EXPECT_NE(m.find("gmin/source stepping"), std::string::npos) << m;
-    EXPECT_NE(m.find("tmax 5e-05 s"), std::string::npos) << m;
+    char tmax[64];  // the last rung: a tenth of the scene's tmax
+    std::snprintf(tmax, sizeof tmax, "tmax %g s", s.tmax_s / 10);
+    EXPECT_NE(m.find(tmax), std::string::npos) << m;
   }
 }
 

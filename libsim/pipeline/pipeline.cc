@@ -303,6 +303,10 @@ class Pipeline::Impl {
       std::string lower = name;
       for (char& c : lower) c = char(std::tolower(static_cast<unsigned char>(c)));
       if (instances_.count(lower)) continue;
+      // "model:NAME:PARAM" and "param:SUBCKT PARAM" overrides are set by
+      // programs (Monte Carlo), never parsed from scene text (the scene
+      // grammar has no ':'); the engine checks each of their tokens.
+      if (lower.rfind("model:", 0) == 0 || lower.rfind("param:", 0) == 0) continue;
       // A few similar names help the user.
       std::string hint;
       int shown = 0;
