@@ -79,7 +79,7 @@ std::vector<Knob> Knobs() {
                  s.step_rel_tol = 2e-5;
                }});
   k.push_back({"circuit.reading_method", "fixed_point", [](S& s) { s.reading_method = "fixed_point"; }});
-  for (double v : {1e-4, 2e-6}) num("circuit.settle_tol_v", v, &S::settle_tol_v);
+  for (double v : {2e-5, 2e-6}) num("circuit.settle_tol_v", v, &S::settle_tol_v);
   for (double v : {1.0, 30.0}) num("circuit.coarse_factor", v, &S::coarse_factor);
   k.push_back({"circuit.warm_start", "false", [](S& s) { s.warm_start = false; }});
   k.push_back({"circuit.average_cycles", "4", [](S& s) { s.average_cycles = 4; }, true});
@@ -192,7 +192,9 @@ std::string ParetoSvg(const std::vector<Row>& rows) {
     const bool is_default = r.knob.knob == "default";
     const std::string colour = is_default ? "#d22" : r.pareto ? "#2a7" : "#567";
     s += "<circle cx=\"" + Fmt("%.1f", X(r.wall_s)) + "\" cy=\"" + Fmt("%.1f", Y(err(r))) + "\" r=\"" +
-         (is_default ? "6" : "4") + "\" fill=\"" + colour + "\"/>\n";
+         (is_default ? "6" : "4") + "\" " +
+         (r.knob.changes_inputs ? "fill=\"white\" stroke=\"" + colour + "\" stroke-width=\"1.5\"" : "fill=\"" + colour + "\"") +
+         "/>\n";
     s += "<text x=\"" + Fmt("%.1f", X(r.wall_s) + 6) + "\" y=\"" + Fmt("%.1f", Y(err(r)) - 5) +
          "\" font-size=\"10\" fill=\"" + colour + "\">" + std::to_string(index) + "</text>\n";
   }
@@ -201,7 +203,8 @@ std::string ParetoSvg(const std::vector<Row>& rows) {
   for (const auto& r : rows) {
     ++index;
     const double y = T + 12 + (index - 1) * 15.5;
-    std::string label = std::to_string(index) + " " + r.knob.knob + (r.knob.value.empty() ? "" : " = " + r.knob.value);
+    std::string label = std::to_string(index) + " " + r.knob.knob + (r.knob.value.empty() ? "" : " = " + r.knob.value) +
+                        (r.knob.changes_inputs ? " †" : "");
     if (label.size() > 42) label = label.substr(0, 41) + "…";
     s += "<text x=\"" + Fmt("%g", W - R + 10) + "\" y=\"" + Fmt("%.1f", y) + "\" font-size=\"10\" fill=\"" +
          (r.knob.knob == "default" ? "#d22" : r.pareto ? "#2a7" : "#567") + "\">" + label + "</text>\n";
@@ -297,10 +300,18 @@ void RunBench(const BenchArgs& a) {
                  row.headline_pct);
   }
 
+  // The front is over the rows that read the same inputs: a row that
+  // changes them (†) measures something else, not a cheaper way to the same
+  // reading.
   std::vector<analysis::ParetoPoint> pts;
-  for (const auto& r : rows) pts.push_back({r.wall_s, r.error_v});
+  std::vector<std::size_t> index;
+  for (std::size_t i = 0; i < rows.size(); ++i)
+    if (!rows[i].knob.changes_inputs) {
+      pts.push_back({rows[i].wall_s, rows[i].error_v});
+      index.push_back(i);
+    }
   const std::vector<bool> front = analysis::ParetoFront(pts);
-  for (std::size_t i = 0; i < rows.size(); ++i) rows[i].pareto = front[i];
+  for (std::size_t j = 0; j < index.size(); ++j) rows[index[j]].pareto = front[j];
   const Row& def = rows.front();
   const Row& before = rows[1];
 
@@ -323,7 +334,8 @@ void RunBench(const BenchArgs& a) {
   md += "Each row is the default reading with one knob changed. *error* is the largest |reading − reference| over the "
         "settings, the reference being the same inputs read at tight numerics (limiter 1e-6, reltol 1e-7, tmax 0.1 ms, "
         "shooting without coarse blocks, settle 1e-8 V). Rows marked † change the scene's inputs: they have their own "
-        "reference, and *shift* is how far their reading moves from the default's. *time* is the median wall time of "
+        "reference, *shift* is how far their reading moves from the default's, and they are left out of the Pareto "
+        "front (they measure something else, not a cheaper way to the same reading). *time* is the median wall time of "
         "one reading (force, sensors and circuit). The headline is the calibration's max held-out error (% of "
         "reading) on a small grid (seed #1, f {9, 13} Hz, A {3, 5} mm, 5 κ, 3 repeats).\n\n";
   md += "| # | knob | value | time (s) | time points | error (V) | shift (V) | headline (%) | Pareto |\n";
@@ -343,11 +355,11 @@ void RunBench(const BenchArgs& a) {
   } else {
     md += "The default is **not** on the Pareto front; rows that dominate it:";
     for (std::size_t j = 0; j < rows.size(); ++j)
-      if (rows[j].wall_s <= def.wall_s && rows[j].error_v <= def.error_v && j != 0)
+      if (rows[j].wall_s <= def.wall_s && rows[j].error_v <= def.error_v && j != 0 && !rows[j].knob.changes_inputs)
         md += " " + std::to_string(j + 1) + " (" + rows[j].knob.knob + " = " + rows[j].knob.value + ")";
     md += ". Timings on a shared 2-core machine are noisy at the 10–20 % level and the error of a row is measured "
           "on " + std::to_string(settings.size()) + " setting(s), so a row that dominates by less than that is within "
-          "the noise; a dominating row that changes the inputs (†) answers a different question.\n";
+          "the noise.\n";
   }
   pipeline::WriteFileAtomically((fs::path(a.out_dir) / "bench.md").string(), md);
   std::fprintf(stderr, "seedsim bench: %zu rows in %.0f s; default %s the Pareto front; %s\n", rows.size(),

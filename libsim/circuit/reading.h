@@ -59,9 +59,11 @@ struct ReadingOptions {
   int block_cycles = 4;
   int average_cycles = 4;     // reading = mean over the last this many cycles
   int max_cycles = 60;        // total simulated cycles before giving up
-  // kShooting: settled when the estimated remaining error is below this, V;
-  // kFixedPoint: when two successive blocks agree within it.
-  double settle_tol_v = 2e-5;
+  // kShooting: settled when the estimated remaining error is below this, V
+  // (the estimate is conservative: `seedsim bench` measures readings settled
+  // at 1e-4 within 10 µV of a tight reference); kFixedPoint: when two
+  // successive blocks agree within it.
+  double settle_tol_v = 1e-4;
   std::string envelope_vector = "v(out_env)";
   std::string envelope_input = "out_bias";          // node the peak detector follows
   std::string envelope_hold_node = "xchain.xenv.h"; // its hold capacitor; empty: none

@@ -72,7 +72,7 @@ const std::map<std::string, std::string> kKeys = {
     {"circuit.warm_start", "boolean; default true"},
     {"circuit.average_cycles", "integer; 2..64; default 4 (cycles per settling block; the reading is a block's mean)"},
     {"circuit.settle_max_cycles", "integer; 3..1000; default 60"},
-    {"circuit.settle_tol_v", "number, V; 1e-9..1; default 2e-5"},
+    {"circuit.settle_tol_v", "number, V; 1e-9..1; default 1e-4"},
     {"circuit.params", "table of name = number (SI): `alter` overrides, e.g. \"r.xchain.xdiff.r1\" = 10e3"},
     {"outputs.reading", "boolean; default true"},
     {"outputs.force_csv", "boolean; default false"},
@@ -387,7 +387,7 @@ Scene ParseScene(const std::string& text, const std::string& path) {
   s.warm_start = r.Bool("circuit.warm_start", true);
   s.average_cycles = int(r.Integer("circuit.average_cycles", 4, 2, 64));
   s.settle_max_cycles = int(r.Integer("circuit.settle_max_cycles", 60, 3, 1000));
-  s.settle_tol_v = r.Number("circuit.settle_tol_v", 2e-5, 1e-9, 1.0);
+  s.settle_tol_v = r.Number("circuit.settle_tol_v", 1e-4, 1e-9, 1.0);
   s.params = r.NumberTable("circuit.params");
   s.want_reading = r.Bool("outputs.reading", true);
   s.want_force_csv = r.Bool("outputs.force_csv", false);
