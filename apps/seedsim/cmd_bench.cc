@@ -23,6 +23,8 @@
 #include <nlohmann/json.hpp>
 
 #include "analysis/pareto.h"
+#include "progress/progress.h"
+#include "seedsim/output.h"
 #include "calibration/calibrate.h"
 #include "circuit/data_dir.h"
 #include "pipeline/content_cache.h"
@@ -251,6 +253,12 @@ void RunBench(const BenchArgs& a) {
   std::vector<Row> rows;
   std::vector<double> default_readings;
   const auto start = std::chrono::steady_clock::now();
+  // Progress in readings: every row's settings × repeats, then the headline
+  // calibrations counted as one unit each.
+  std::size_t headlines = 0;
+  for (const auto& k : knobs) headlines += (!a.quick || k.headline) ? 1 : 0;
+  progress::Reporter report(CliProgress(), "bench", double(knobs.size() * settings.size() * std::size_t(repeats) + headlines),
+                            "readings");
   for (std::size_t ki = 0; ki < knobs.size(); ++ki) {
     Row row{knobs[ki]};
     std::vector<double> walls, points;
@@ -267,6 +275,7 @@ void RunBench(const BenchArgs& a) {
         points.push_back(double(p.time_points));
         reading = p.reading_v;
         row.settled = row.settled && p.settled;
+        report.Advance(1.0, row.knob.knob + " " + row.knob.value);
       }
       row.error_v = std::max(row.error_v, std::fabs(reading - ref));
       if (ki == 0) default_readings.push_back(reading);
@@ -275,9 +284,6 @@ void RunBench(const BenchArgs& a) {
     row.wall_s = Median(walls);
     row.time_points = Median(points);
     rows.push_back(row);
-    std::fprintf(stderr, "seedsim bench: %zu/%zu %s %s: %.4f s, error %.2g V (%.0f s elapsed)\n", ki + 1, knobs.size(),
-                 row.knob.knob.c_str(), row.knob.value.c_str(), row.wall_s, row.error_v,
-                 std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count());
   }
 
   // Calibration headline on a small grid.
@@ -296,13 +302,13 @@ void RunBench(const BenchArgs& a) {
     co.jobs = jobs;
     co.cache_dir = "";
     row.headline_pct = calibration::Calibrate(p, co).max_error_pct;
-    std::fprintf(stderr, "seedsim bench: headline %s %s: %.3f %%\n", row.knob.knob.c_str(), row.knob.value.c_str(),
-                 row.headline_pct);
+    report.Advance(1.0, "headline " + row.knob.knob + " " + row.knob.value);
   }
 
   // The front is over the rows that read the same inputs: a row that
   // changes them (†) measures something else, not a cheaper way to the same
   // reading.
+  report.Finish();
   std::vector<analysis::ParetoPoint> pts;
   std::vector<std::size_t> index;
   for (std::size_t i = 0; i < rows.size(); ++i)

@@ -14,6 +14,7 @@
 #endif
 
 #include "montecarlo/results.h"
+#include "seedsim/output.h"
 #include "montecarlo/runner.h"
 #include "montecarlo/sample.h"
 #include "montecarlo/store.h"
@@ -157,7 +158,7 @@ void RunMc(const McArgs& a) {
   }
   const std::string label = a.mpi ? "montecarlo rank " + std::to_string(rank) : "montecarlo";
   McProgress bar("seedsim " + label, ::isatty(2) && !a.mpi);
-  o.progress = [&](std::uint64_t d, std::uint64_t t, std::uint64_t f) { bar.Update(d, t, f); };
+  if (!Quiet()) o.progress = [&](std::uint64_t d, std::uint64_t t, std::uint64_t f) { bar.Update(d, t, f); };
   o.log = [&](const std::string& s) {
     bar.Break();
     std::fprintf(stderr, "seedsim %s: %s\n", label.c_str(), s.c_str());
