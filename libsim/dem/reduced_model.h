@@ -1,5 +1,5 @@
 // seedsim::dem — reduced-order force model: the completely inelastic bouncing
-// bed (NOTES §3) with a fitted impact delay and impact spreading.
+// bed (the completely inelastic bouncing-bed model, models/reduced/README.md) with a fitted impact delay and impact spreading.
 //
 // The bed of mass M (N seeds, same N as the full DEM for the same patch) is a
 // point mass on the plate z = A sin ωt:
