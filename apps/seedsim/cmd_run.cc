@@ -39,7 +39,21 @@ nlohmann::json Summary(const scene::Scene& s, const pipeline::RunResult& r) {
                          {"seed_count", p.seed_count}, {"stages", stages}, {"files", p.files},
                          {"in_validated_range", p.in_validated_range}};
     if (!p.range_note.empty()) pj["range_note"] = p.range_note;
+    if (p.has_sensor_margins) {
+      pj["sensor_min_v"] = p.sensor_min_v;
+      pj["sensor_max_v"] = p.sensor_max_v;
+      pj["sensor_margin_low_v"] = p.sensor_margin_low_v;
+      pj["sensor_margin_high_v"] = p.sensor_margin_high_v;
+      pj["sensor_clipped_samples"] = p.sensor_clipped_samples;
+    }
+    if (!p.warnings.empty()) pj["warnings"] = p.warnings;
+    if (!p.stage_swing_v.empty()) {
+      nlohmann::json sw = nlohmann::json::object();
+      for (const auto& [node, mm] : p.stage_swing_v) sw[node] = {{"min_v", mm.first}, {"max_v", mm.second}};
+      pj["stage_swing_v"] = sw;
+    }
     if (p.has_reading) {
+      pj["time_points"] = p.time_points;
       pj["reading_v"] = p.reading_v;
       pj["settled"] = p.settled;
       pj["cycles_simulated"] = p.cycles_simulated;

@@ -46,6 +46,9 @@ constexpr double kBenchSensorBiasV = 2.5;
 using Clock = std::chrono::steady_clock;
 double Seconds(Clock::time_point since) { return std::chrono::duration<double>(Clock::now() - since).count(); }
 
+// The chain's stage outputs in the bench netlist, in signal order.
+constexpr const char* kStageNodes[] = {"out_diff", "out_lpf", "out_bias", "out_env", "out"};
+
 std::string Fmt(const char* fmt, double v) {
   char buf[64];
   std::snprintf(buf, sizeof buf, fmt, v);
@@ -488,6 +491,12 @@ class Pipeline::Impl {
         circuit_blob->scalars["weight_n"] = p.weight_n;
         circuit_blob->scalars["mean_force_n"] = p.mean_force_n;
         circuit_blob->scalars["seed_count"] = p.seed_count;
+        // The sensors' margins to the front-end rails, so a reused result reports them too.
+        circuit_blob->scalars["sensor1_min_v"] = sig.clip1.min_v;
+        circuit_blob->scalars["sensor1_max_v"] = sig.clip1.max_v;
+        circuit_blob->scalars["sensor2_min_v"] = sig.clip2.min_v;
+        circuit_blob->scalars["sensor2_max_v"] = sig.clip2.max_v;
+        circuit_blob->scalars["sensor_clipped_samples"] = double(sig.clip1.clipped_samples + sig.clip2.clipped_samples);
         circuit_blob->strings["force_range_note"] = p.range_note;
         if (options_.cache_circuit) circuit_cache_.Put("circuit", circuit_key, *circuit_blob);
         p.stages.push_back({"circuit", "computed", Seconds(t0), circuit_key});
@@ -500,6 +509,27 @@ class Pipeline::Impl {
       if (b.scalars.count("weight_n")) p.weight_n = b.scalars.at("weight_n");
       if (b.scalars.count("mean_force_n")) p.mean_force_n = b.scalars.at("mean_force_n");
       if (b.scalars.count("seed_count")) p.seed_count = int(b.scalars.at("seed_count"));
+      for (const char* node : kStageNodes)
+        if (b.scalars.count(std::string("stage_min_v:") + node))
+          p.stage_swing_v[node] = {b.scalars.at(std::string("stage_min_v:") + node),
+                                   b.scalars.at(std::string("stage_max_v:") + node)};
+      if (b.scalars.count("sensor1_min_v")) {
+        p.has_sensor_margins = true;
+        p.sensor_min_v = std::min(b.scalars.at("sensor1_min_v"), b.scalars.at("sensor2_min_v"));
+        p.sensor_max_v = std::max(b.scalars.at("sensor1_max_v"), b.scalars.at("sensor2_max_v"));
+        p.sensor_margin_low_v = p.sensor_min_v - s.rail_low_v;
+        p.sensor_margin_high_v = s.rail_high_v - p.sensor_max_v;
+        p.sensor_clipped_samples = long(b.scalars.at("sensor_clipped_samples"));
+        if (p.sensor_clipped_samples > 0) {
+          char m[256];
+          std::snprintf(m, sizeof m,
+                        "sensor front-end clipped %ld samples (outputs %.3g..%.3g V, rails %.3g..%.3g V): "
+                        "the scene is outside the front-end's linear range",
+                        p.sensor_clipped_samples, p.sensor_min_v, p.sensor_max_v, s.rail_low_v, s.rail_high_v);
+          p.warnings.push_back(m);
+          Warn(s.name + Fmt(" sma %.3g: ", sma) + m);
+        }
+      }
       if (s.want_spectra) {
         p.has_spectra = true;
         p.psi_deg = b.scalars.at("psi_deg");
@@ -520,9 +550,11 @@ class Pipeline::Impl {
       const auto t0 = Clock::now();
       p.has_reading = true;
       p.reading_v = circuit_blob->scalars.at("reading_v");
-      if (!p.settled)
-        std::fprintf(stderr, "seedsim: warning: %s sma %.3g: the chain output did not settle within %d cycles\n",
-                     s.name.c_str(), sma, s.settle_max_cycles);
+      if (!p.settled) {
+        const std::string m = "the chain output did not settle within " + std::to_string(s.settle_max_cycles) + " cycles";
+        p.warnings.push_back(m);
+        Warn(s.name + Fmt(" sma %.3g: ", sma) + m);
+      }
       p.stages.push_back({"measurement", "computed", Seconds(t0), ""});
     } else {
       p.stages.push_back({"measurement", "skipped", 0.0, ""});
@@ -598,6 +630,13 @@ class Pipeline::Impl {
     return w;
   }
 
+  void Warn(const std::string& m) const {
+    if (options_.on_warning)
+      options_.on_warning(m);
+    else
+      std::fprintf(stderr, "seedsim: warning: %s\n", m.c_str());
+  }
+
   const dem::ReducedParams& Reduced() {
     if (!reduced_params_) reduced_params_ = std::make_unique<dem::ReducedParams>(
                               dem::LoadReducedParams(dem::DefaultReducedParamsPath()));
@@ -609,7 +648,8 @@ class Pipeline::Impl {
     k.Add("S", p.sensitivity_v_per_n).Add("m", p.carried_mass_kg).Add("fn", p.natural_freq_hz)
         .Add("zeta", p.damping_ratio).Add("bias", p.output_bias_v).Add("zout", p.output_impedance_ohm)
         .Add("noise", p.noise_v_per_sqrt_hz).Add("noise_bw", s.noise_bandwidth_hz)
-        .Add("noise_seed", double(s.noise_seed)).Add("mm_S", s.mismatch_sensitivity_rel)
+        .Add("noise_seed", double(s.noise_seed)).Add("fe_bw", s.frontend_bandwidth_hz)
+        .Add("rail_lo", s.rail_low_v).Add("rail_hi", s.rail_high_v).Add("mm_S", s.mismatch_sensitivity_rel)
         .Add("mm_m", s.mismatch_mass_rel).Add("mm_fn", s.mismatch_natural_freq_rel)
         .Add("mm_phase", s.mismatch_phase_deg).Add("dir_z", s.direction[2]).Add("amp_mm", s.amp_mm)
         .Add("freq_hz", s.freq_hz);
@@ -620,6 +660,9 @@ class Pipeline::Impl {
                                                            s.mismatch_natural_freq_rel, s.mismatch_phase_deg, s.freq_hz);
     o.noise_bandwidth_hz = s.noise_bandwidth_hz;
     o.noise_seed = s.noise_seed;
+    o.frontend_bandwidth_hz = s.frontend_bandwidth_hz;
+    o.rail_low_v = s.rail_low_v;
+    o.rail_high_v = s.rail_high_v;
     o.sensor2.noise_v_per_sqrt_hz = s.sensor.noise_v_per_sqrt_hz;
     return o;
   }
@@ -707,6 +750,14 @@ class Pipeline::Impl {
     b.scalars["time_points"] = double(rr.time_points);
     b.scalars["circuit_wall_s"] = rr.wall_s;
     b.scalars["error_estimate_v"] = rr.error_estimate_v;
+    // Each stage's swing over the reading's block, for margins to the rails.
+    for (const char* node : kStageNodes) {
+      const std::string v = std::string("v(") + node + ")";
+      if (!rr.last_tran.has(v)) continue;
+      const auto [mn, mx] = std::minmax_element(rr.last_tran.at(v).real.begin(), rr.last_tran.at(v).real.end());
+      b.scalars[std::string("stage_min_v:") + node] = *mn;
+      b.scalars[std::string("stage_max_v:") + node] = *mx;
+    }
     const auto& time = rr.last_tran.at("time").real;
     if (!s.node_waveforms.empty()) {
       b.arrays["time"] = time;

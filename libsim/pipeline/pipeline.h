@@ -12,6 +12,7 @@
 // engine (a private copy of libngspice).
 #pragma once
 
+#include <functional>
 #include <map>
 #include <memory>
 #include <optional>
@@ -43,6 +44,16 @@ struct PointResult {
   int seed_count = 0;             // seeds in the DEM / reduced-model patch
   bool in_validated_range = true;
   std::string range_note;
+  // The sensor outputs against the front-end's rails (both sensors, before
+  // clipping), V; a clipped sensor makes the reading unreliable and adds a warning.
+  bool has_sensor_margins = false;
+  double sensor_min_v = 0.0, sensor_max_v = 0.0;
+  double sensor_margin_low_v = 0.0, sensor_margin_high_v = 0.0;
+  long sensor_clipped_samples = 0;
+  // Each stage output's (min, max) over the reading's last block, V, by node
+  // name (out_diff, out_lpf, out_bias, out_env, out); filled with a reading.
+  std::map<std::string, std::pair<double, double>> stage_swing_v;
+  std::vector<std::string> warnings;     // conditions that make this point's result doubtful
   // Spectra (when requested): phase of the seed force's fundamental against
   // the inertia force's, and the inertia residue after the difference amplifier.
   bool has_spectra = false;
@@ -77,6 +88,10 @@ class Pipeline {
     // with the running stage as the note; a full-DEM force run reports its
     // own task ("DEM settling", "DEM vibration"). Empty: no progress.
     progress::Callback on_progress;
+    // Warnings about a point's result (front-end clipping, a reading that
+    // did not settle), one line each, also kept in PointResult::warnings.
+    // Called from the thread running Run. Empty: written to standard error.
+    std::function<void(const std::string&)> on_warning;
     // Monte Carlo (every reading unique): false = the circuit stage neither
     // reads nor writes its cache, and computed force waveforms are not stored.
     bool cache_circuit = true;

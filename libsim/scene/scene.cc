@@ -56,6 +56,9 @@ const std::map<std::string, std::string> kKeys = {
     {"sensors.noise_v_per_sqrt_hz", "number, V/√Hz; 0..1e-3; default 0"},
     {"sensors.noise_bandwidth_hz", "number, Hz; 10..20000; default 2000"},
     {"sensors.noise_seed", "integer >= 0; default 1"},
+    {"sensors.frontend_bandwidth_hz", "number, Hz; 0 (unlimited) or 20..20000; default 200"},
+    {"sensors.rail_low_v", "number, V; -15..15; default 0.05"},
+    {"sensors.rail_high_v", "number, V; -15..15; default 4.95"},
     {"sensors.mismatch.sensitivity_rel", "number; -0.5..0.5; default 0"},
     {"sensors.mismatch.mass_rel", "number; -0.5..0.5; default 0"},
     {"sensors.mismatch.natural_freq_rel", "number; -0.5..0.5; default 0"},
@@ -371,6 +374,14 @@ Scene ParseScene(const std::string& text, const std::string& path) {
   s.sensor.noise_v_per_sqrt_hz = r.Number("sensors.noise_v_per_sqrt_hz", 0.0, 0.0, 1e-3);
   s.noise_bandwidth_hz = r.Number("sensors.noise_bandwidth_hz", 2000.0, 10, 20000);
   s.noise_seed = std::uint64_t(r.Integer("sensors.noise_seed", 1, 0, INT64_MAX));
+  s.frontend_bandwidth_hz = r.Number("sensors.frontend_bandwidth_hz", s.frontend_bandwidth_hz, 0, 20000);
+  if (s.frontend_bandwidth_hz != 0.0 && s.frontend_bandwidth_hz < 20.0)
+    r.Fail(root.at_path("sensors.frontend_bandwidth_hz").node(), "sensors.frontend_bandwidth_hz",
+           "must be 0 (unlimited) or >= 20 Hz");
+  s.rail_low_v = r.Number("sensors.rail_low_v", s.rail_low_v, -15, 15);
+  s.rail_high_v = r.Number("sensors.rail_high_v", s.rail_high_v, -15, 15);
+  if (!(s.rail_low_v < s.rail_high_v))
+    r.Fail(root.at_path("sensors.rail_high_v").node(), "sensors.rail_high_v", "must be above sensors.rail_low_v");
   s.mismatch_sensitivity_rel = r.Number("sensors.mismatch.sensitivity_rel", 0, -0.5, 0.5);
   s.mismatch_mass_rel = r.Number("sensors.mismatch.mass_rel", 0, -0.5, 0.5);
   s.mismatch_natural_freq_rel = r.Number("sensors.mismatch.natural_freq_rel", 0, -0.5, 0.5);

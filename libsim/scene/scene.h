@@ -65,6 +65,12 @@ struct Scene {
   double mismatch_phase_deg = 0.0;
   double noise_bandwidth_hz = 2000.0;
   std::uint64_t noise_seed = 1;
+  // The bridge amplifier (front-end) of each sensor: its bandwidth (2nd-order
+  // Butterworth, Hz; 0 = unlimited) and output swing limits on its 5 V
+  // supply (V); see sensors/sensor_pair.h.
+  double frontend_bandwidth_hz = 200.0;
+  double rail_low_v = 0.05;
+  double rail_high_v = 4.95;
 
   // [circuit]
   std::string bench_netlist = "netlists/chain_bench.cir";

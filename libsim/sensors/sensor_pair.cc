@@ -1,5 +1,6 @@
 #include "sensors/sensor_pair.h"
 
+#include <algorithm>
 #include <cmath>
 #include <numbers>
 #include <random>
@@ -81,6 +82,10 @@ SensorSignals SimulateSensors(const spice::Waveform& force, const Vibration& vib
     const double t = force.t0_s + double(i) * force.dt_s;
     accel[i] = -vib.amp_m * w * w * std::sin(w * t);  // d²/dt² of A sin(ωt)
   }
+  Check(o.frontend_bandwidth_hz == 0.0 || (o.frontend_bandwidth_hz > 0.0 && o.frontend_bandwidth_hz < 0.5 / force.dt_s),
+        "front-end bandwidth must be 0 (unlimited) or in (0, Nyquist)");
+  Check(o.rail_low_v < o.rail_high_v, "front-end rails need rail_low_v < rail_high_v");
+  // Deviation from the output bias, V, up to the front-end's band limit.
   auto sensor = [&](const SensorParams& p, bool with_seeds, bool with_noise, std::uint64_t stream) {
     Check(p.natural_freq_hz > 0 && p.damping_ratio > 0, "sensor natural frequency and damping must be > 0");
     std::vector<double> f(n);
@@ -90,7 +95,7 @@ SensorSignals SimulateSensors(const spice::Waveform& force, const Vibration& vib
     SecondOrderLowPass(f, force.dt_s, p.natural_freq_hz, p.damping_ratio);
     Delay(f, force.dt_s, p.delay_s);
     std::vector<double> v(n);
-    for (std::size_t i = 0; i < n; ++i) v[i] = p.output_bias_v + p.sensitivity_v_per_n * f[i];
+    for (std::size_t i = 0; i < n; ++i) v[i] = p.sensitivity_v_per_n * f[i];
     if (with_noise && p.noise_v_per_sqrt_hz > 0) {
       // White noise of density e_n sampled at fs has σ = e_n √(fs/2); then band-limited.
       std::mt19937_64 rng(o.noise_seed * 0x9E3779B97F4A7C15ull + stream);
@@ -101,15 +106,32 @@ SensorSignals SimulateSensors(const spice::Waveform& force, const Vibration& vib
       SecondOrderLowPass(noise, force.dt_s, o.noise_bandwidth_hz, std::sqrt(0.5));
       for (std::size_t i = 0; i < n; ++i) v[i] += noise[i];
     }
+    if (o.frontend_bandwidth_hz > 0.0) SecondOrderLowPass(v, force.dt_s, o.frontend_bandwidth_hz, std::sqrt(0.5));
+    return v;
+  };
+  // Adds the output bias and clips at the rails, counting what was clipped.
+  auto output = [&](std::vector<double> v, const SensorParams& p, ClipStats& c) {
+    c.min_v = 1e300;
+    c.max_v = -1e300;
+    for (double& x : v) {
+      x += p.output_bias_v;
+      c.min_v = std::min(c.min_v, x);
+      c.max_v = std::max(c.max_v, x);
+      if (x < o.rail_low_v || x > o.rail_high_v) {
+        ++c.clipped_samples;
+        x = std::clamp(x, o.rail_low_v, o.rail_high_v);
+      }
+    }
+    c.margin_low_v = c.min_v - o.rail_low_v;
+    c.margin_high_v = o.rail_high_v - c.max_v;
     return v;
   };
   SensorSignals s;
-  s.sensor1_v = {force.t0_s, force.dt_s, sensor(o.sensor1, true, true, 1)};
-  s.sensor2_v = {force.t0_s, force.dt_s, sensor(o.sensor2, false, true, 2)};
+  s.sensor1_v = {force.t0_s, force.dt_s, output(sensor(o.sensor1, true, true, 1), o.sensor1, s.clip1)};
+  s.sensor2_v = {force.t0_s, force.dt_s, output(sensor(o.sensor2, false, true, 2), o.sensor2, s.clip2)};
   std::vector<double> r1 = sensor(o.sensor1, false, false, 0), r2 = sensor(o.sensor2, false, false, 0);
   s.residual_inertia_v = {force.t0_s, force.dt_s, std::vector<double>(n)};
-  for (std::size_t i = 0; i < n; ++i)
-    s.residual_inertia_v.values[i] = (r1[i] - o.sensor1.output_bias_v) - (r2[i] - o.sensor2.output_bias_v);
+  for (std::size_t i = 0; i < n; ++i) s.residual_inertia_v.values[i] = r1[i] - r2[i];
   s.inertia_n = {force.t0_s, force.dt_s, std::vector<double>(n)};
   for (std::size_t i = 0; i < n; ++i) s.inertia_n.values[i] = o.sensor1.carried_mass_kg * accel[i];
   return s;

@@ -14,10 +14,13 @@
 // a residue ≈ (δS/S + δm/m) m a + (dynamic terms) that scales with A ω².
 //
 // Each sensor: force → second-order mechanical response (natural frequency
-// f_n, damping ζ; unit gain at DC) → bridge + front-end (sensitivity S in
-// V/N at the chain input, output bias, output impedance) → noise, which is
-// band-limited before it reaches ngspice (adaptive stepping chokes on white
-// noise).
+// f_n, damping ζ; unit gain at DC) → bridge + front-end amplifier
+// (sensitivity S in V/N at the chain input, its own noise, band-limited at
+// noise_bandwidth_hz) → the front-end's bandwidth (a 2nd-order Butterworth
+// at frontend_bandwidth_hz) → output bias → the front-end's output swing
+// limits (rails). The rails clip: a sensor driven beyond them loses the top
+// of its impacts, so the clipping is reported (SensorSignals::clip), never
+// silent. The output impedance is modelled in the bench netlist.
 //
 // Thread-safety: plain functions of their inputs; safe to call concurrently.
 #pragma once
@@ -44,6 +47,13 @@ struct SensorPairOptions {
   SensorParams sensor1;                // tray + seeds
   SensorParams sensor2;                // matched reference (dummy mass, no seeds)
   double noise_bandwidth_hz = 2000.0;  // noise is low-passed (2nd-order Butterworth) here, Hz
+  // The bridge amplifier's bandwidth: a 2nd-order Butterworth low-pass on
+  // its output (signal and noise), Hz; 0: unlimited (an ideal amplifier).
+  double frontend_bandwidth_hz = 0.0;
+  // The front-end's output swing (its own supply less its output stage's
+  // headroom), V. Outputs beyond are clipped and counted.
+  double rail_low_v = -1e9;
+  double rail_high_v = 1e9;
   bool include_gravity = true;         // static load m g on both sensors
   std::uint64_t noise_seed = 1;        // seed of the noise draws (sensor 2 uses a derived stream)
 };
@@ -59,6 +69,15 @@ struct Vibration {
   double amp_m = 4e-3;  // floor z = amp sin(2π f t) (along the sensing axis)
 };
 
+// How close a sensor output came to the front-end's rails.
+struct ClipStats {
+  double min_v = 0.0, max_v = 0.0;  // before clipping, V
+  double margin_low_v = 0.0;        // min_v − rail_low_v (negative: clipped), V
+  double margin_high_v = 0.0;       // rail_high_v − max_v (negative: clipped), V
+  std::size_t clipped_samples = 0;
+  bool clipped() const { return clipped_samples > 0; }
+};
+
 struct SensorSignals {
   spice::Waveform sensor1_v;     // voltage at the chain input, V
   spice::Waveform sensor2_v;
@@ -66,6 +85,7 @@ struct SensorSignals {
   // The inertia residue in (sensor1 − sensor2) without seeds or noise, V:
   // what a perfect difference amplifier would pass of the inertia force.
   spice::Waveform residual_inertia_v;
+  ClipStats clip1, clip2;        // sensor 1 and sensor 2 against the rails
 };
 
 // Turns the seeds' normal force F_n(t) (N, sampled uniformly; t = 0 is the

@@ -4,6 +4,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <complex>
 #include <numbers>
@@ -124,6 +125,76 @@ TEST(SensorPair, NoiseIsBandLimitedWithTheStatedDensity) {
   o.noise_seed = 43;
   SensorSignals other = SimulateSensors(zero, Vibration{11.0, 0.0}, o);
   EXPECT_NE(s.sensor1_v.values, other.sensor1_v.values);
+}
+
+}  // namespace
+}  // namespace seedsim::sensors
+
+namespace seedsim::sensors {
+namespace {
+
+// The front-end's bandwidth: a seed force at frequency f reaches sensor 1
+// attenuated by the cantilever's and the front-end's responses in series;
+// at the front-end's corner the Butterworth alone gives 1/√2.
+TEST(SensorFrontEnd, BandwidthIsASecondOrderButterworth) {
+  const double dt = 2e-5, f_fe = 200.0;
+  for (double f : {11.0, 200.0, 1000.0}) {
+    SensorPairOptions o;
+    o.include_gravity = false;
+    o.sensor1.carried_mass_kg = o.sensor2.carried_mass_kg = 0.0;  // seeds only
+    o.frontend_bandwidth_hz = f_fe;
+    spice::Waveform force{0.0, dt, Sine(f, dt, 100000)};
+    const SensorSignals s = SimulateSensors(force, {11.0, 0.0}, o);
+    std::vector<double> v = s.sensor1_v.values;
+    for (double& x : v) x -= o.sensor1.output_bias_v;
+    auto lowpass = [&](double f0, double zeta) {
+      const double r = std::tan(std::numbers::pi * f * dt) / std::tan(std::numbers::pi * f0 * dt);
+      return 1.0 / std::sqrt((1 - r * r) * (1 - r * r) + (2 * zeta * r) * (2 * zeta * r));
+    };
+    const double expected = o.sensor1.sensitivity_v_per_n * lowpass(o.sensor1.natural_freq_hz, o.sensor1.damping_ratio) *
+                            lowpass(f_fe, std::sqrt(0.5));
+    EXPECT_NEAR(Amplitude(v, dt, f, 1.0), expected, 0.01 * expected) << "f=" << f;
+    if (f == f_fe) EXPECT_NEAR(lowpass(f_fe, std::sqrt(0.5)), std::sqrt(0.5), 1e-9);
+  }
+}
+
+// Outputs beyond the rails are clipped and counted; the margins say by how
+// much, and the inertia residue (a linear figure) is not clipped.
+TEST(SensorFrontEnd, RailsClipAndReportTheirMargins) {
+  const double dt = 2e-5;
+  spice::Waveform force{0.0, dt, std::vector<double>(20000, 0.0)};
+  for (std::size_t i = 5000; i < 5050; ++i) force.values[i] = 200.0;  // a 1 ms, 200 N impact
+  SensorPairOptions o;
+  o.rail_low_v = 0.05;
+  o.rail_high_v = 4.95;
+  o.frontend_bandwidth_hz = 200.0;
+  const SensorSignals s = SimulateSensors(force, {11.0, 4e-3}, o);
+  EXPECT_GT(s.clip1.clipped_samples, 0u);
+  EXPECT_GT(s.clip1.max_v, 4.95);
+  EXPECT_NEAR(s.clip1.margin_high_v, 4.95 - s.clip1.max_v, 1e-12);
+  EXPECT_LT(s.clip1.margin_high_v, 0.0);
+  const double top = *std::max_element(s.sensor1_v.values.begin(), s.sensor1_v.values.end());
+  EXPECT_DOUBLE_EQ(top, 4.95);
+  EXPECT_EQ(s.clip2.clipped_samples, 0u);  // sensor 2 carries no seeds
+  EXPECT_GT(s.clip2.margin_high_v, 0.0);
+  EXPECT_GT(s.clip2.margin_low_v, 0.0);
+  // A tenth of the impact stays inside: nothing clipped, margins positive and exact.
+  for (double& x : force.values) x *= 0.1;
+  const SensorSignals q = SimulateSensors(force, {11.0, 4e-3}, o);
+  EXPECT_EQ(q.clip1.clipped_samples, 0u);
+  const double peak = *std::max_element(q.sensor1_v.values.begin(), q.sensor1_v.values.end());
+  EXPECT_DOUBLE_EQ(q.clip1.max_v, peak);
+  EXPECT_NEAR(q.clip1.margin_high_v, 4.95 - peak, 1e-12);
+  // The filtered impact is lower and later than the raw one would be.
+  o.frontend_bandwidth_hz = 0.0;
+  const SensorSignals raw = SimulateSensors(force, {11.0, 4e-3}, o);
+  EXPECT_GT(raw.clip1.max_v, q.clip1.max_v);
+  // Bad rails or bandwidth are refused.
+  o.rail_low_v = 5.0;
+  EXPECT_THROW(SimulateSensors(force, {11.0, 4e-3}, o), std::invalid_argument);
+  o.rail_low_v = 0.05;
+  o.frontend_bandwidth_hz = 30000.0;  // above Nyquist at 50 kHz
+  EXPECT_THROW(SimulateSensors(force, {11.0, 4e-3}, o), std::invalid_argument);
 }
 
 }  // namespace

@@ -809,12 +809,20 @@ void Engine::SetExternalSource(const std::string& name, Waveform waveform) {
   src.name = Lower(name);
   src.limiter = StepLimiter(std::move(waveform), impl_->options_.external_step_rel_tol,
                             impl_->options_.external_filter_tau_s);
+  bool replaced = false;
   for (auto& s : impl_->sources_)
     if (s.name == src.name) {
       s = std::move(src);
-      return;
+      replaced = true;
+      break;
     }
-  impl_->sources_.push_back(std::move(src));
+  if (!replaced) impl_->sources_.push_back(std::move(src));
+  if (impl_->options_.external_shared_tolerance) {
+    double range = 0.0;
+    for (const auto& s : impl_->sources_) range = std::max(range, s.limiter.range());
+    if (range > 0.0)
+      for (auto& s : impl_->sources_) s.limiter.set_tolerance(impl_->options_.external_step_rel_tol * range);
+  }
 }
 
 void Engine::SetExternalStepRelTol(double rel_tol) { impl_->options_.external_step_rel_tol = rel_tol; }

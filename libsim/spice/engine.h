@@ -129,9 +129,18 @@ class Engine {
     bool private_copy = true;
     // Step limiter for EXTERNAL sources: the allowed deviation between the
     // sampled waveform and the straight line ngspice integrates across one
-    // time step, relative to each waveform's peak-to-peak range. Smaller
-    // is more accurate and slower. 0 disables the limiter.
+    // time step, relative to a peak-to-peak range (see
+    // external_shared_tolerance). Smaller is more accurate and slower. 0
+    // disables the limiter.
     double external_step_rel_tol = 2e-4;
+    // true: every source's allowed deviation is rel_tol × the largest range
+    // of all the EXTERNAL sources set, one absolute tolerance in volts for
+    // the whole circuit. A source with a small swing (the reference sensor:
+    // inertia only) then no longer forces steps its own tiny noise demands
+    // while the other source tolerates deviations a hundred times larger:
+    // both feed the same circuit, whose output errors follow the absolute
+    // deviation at its inputs. false: each source relative to its own range.
+    bool external_shared_tolerance = true;
     // 0: the limiter bounds the chord deviation of every step (peak mode).
     // > 0: it bounds the chord error as seen through a first-order low-pass
     // of this time constant, s (filtered mode, spice/step_limiter.h): right

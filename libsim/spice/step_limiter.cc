@@ -30,6 +30,7 @@ StepLimiter::StepLimiter(Waveform waveform, double rel_tol, double filter_tau_s)
     auto [mn, mx] = std::minmax_element(v.begin(), v.end());
     range = *mx - *mn;
   }
+  range_ = range;
   tolerance_ = rel_tol * (range > 0.0 ? range : 1.0);
   if (filtered() && n >= 2 && h > 0.0) {
     prefix_.assign(n, 0.0);

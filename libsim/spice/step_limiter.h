@@ -80,6 +80,10 @@ class StepLimiter {
   double ChordDeviation(double t_s, double d_s) const;
 
   double tolerance() const { return tolerance_; }
+  // Replaces the allowed deviation (same units as the values; > 0).
+  void set_tolerance(double tolerance) { tolerance_ = tolerance; }
+  // max − min of the values (0 for an empty or constant waveform).
+  double range() const { return range_; }
   const Waveform& waveform() const { return waveform_; }
 
  private:
@@ -95,6 +99,7 @@ class StepLimiter {
   double area_ = 0.0;           // A at t_last_
   double t_last_ = 0.0;                     // |slope change| at sample i (unit/s); 0 at the ends
   double tolerance_ = 0.0;
+  double range_ = 0.0;
 };
 
 }  // namespace seedsim::spice
