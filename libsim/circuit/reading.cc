@@ -54,6 +54,16 @@ std::map<std::string, double> FinalState(const spice::AnalysisResult& tran) {
   return ic;
 }
 
+// Every node voltage at time point `index` of a run.
+std::map<std::string, double> StateAt(const spice::AnalysisResult& tran, std::size_t index) {
+  std::map<std::string, double> ic;
+  for (const auto& vec : tran.vectors) {
+    if (vec.unit != "V" || vec.is_complex || vec.real.size() <= index) continue;
+    ic[vec.name] = vec.real[index];
+  }
+  return ic;
+}
+
 std::string V(const std::string& node) { return "v(" + node + ")"; }
 
 ReadingResult MeasureShooting(Chain& chain, const spice::Waveform& s1, const spice::Waveform& s2,
@@ -171,6 +181,27 @@ ReadingResult MeasureShooting(Chain& chain, const spice::Waveform& s1, const spi
       // A coarse block only places the slow modes for the first fine one.
       coarse = --coarse_left > 0;
       if (!coarse) chain.SetAccuracy(fine);
+      if (!coarse && o.fine_tail_cycles > 0) {
+        // Hand the first fine block fast states at fine accuracy: replay
+        // the block's last cycles at fine accuracy from the coarse state at
+        // their start (the block's predecessor in the periodic state is its
+        // own tail). The slow modes are then set from the coarse block.
+        const int w = std::min(o.fine_tail_cycles, o.block_cycles - 1);
+        std::size_t k = 0;
+        while (k + 1 < t.size() && t[k] < block_s - w * period) ++k;
+        const double tail_s = block_s - t[k];
+        chain.SetInitialConditions(StateAt(block.tran, k));
+        spice::Waveform t1 = s1, t2 = s2;
+        t1.t0_s -= t[k];
+        t2.t0_s -= t[k];
+        Chain::Result tail = chain.Run(t1, t2, tail_s, std::min(period, tail_s), save);
+        account(tail, 0);
+        r.cycles_simulated += w;
+        next = FinalState(tail.tran);
+        if (debug)
+          std::fprintf(stderr, "shooting fine tail: %d cycles from t = %.6f s (%ld points, %.4f s)\n", w, t[k],
+                       tail.time_points, tail.wall_s);
+      }
       set_slow_modes(next, block.tran);
       chain.SetInitialConditions(next);
       if (debug)

@@ -55,7 +55,11 @@ struct ReadingOptions {
   // comes from a block at the chain's own accuracy.
   double coarse_factor = 10.0;
   double coarse_max_step_s = 2e-3;
-  int coarse_blocks = 2;            // coarse blocks before the first fine one  // tmax of the coarse runs (if above the chain's)
+  int coarse_blocks = 2;            // coarse blocks before the first fine one
+  // kShooting: after the last coarse block, replay its last this many cycles
+  // at fine accuracy before the first fine block, so that block starts from
+  // fast states as accurate as its own (0: start from the coarse block's end).
+  int fine_tail_cycles = 1;
   int block_cycles = 4;
   int average_cycles = 4;     // reading = mean over the last this many cycles
   int max_cycles = 60;        // total simulated cycles before giving up

@@ -386,6 +386,8 @@ class Pipeline::Impl {
         .Add("reading_method", s.reading_method)
         .Add("coarse_factor", s.coarse_factor)
         .Add("warm_cycles", s.warm_cycles)
+        .Add("fine_tail_cycles", s.fine_tail_cycles)
+        .Add("coarse_blocks", s.coarse_blocks)
         .Add("warm_start", s.warm_start ? 1.0 : 0.0)
         .Add("settle_max_cycles", s.settle_max_cycles)
         .Add("average_cycles", s.average_cycles)
@@ -708,6 +710,8 @@ class Pipeline::Impl {
                                                    : circuit::ReadingOptions::Method::kShooting;
     ro.coarse_factor = s.coarse_factor;
     ro.warm_cycles = s.warm_cycles;
+    ro.fine_tail_cycles = s.fine_tail_cycles;
+    ro.coarse_blocks = s.coarse_blocks;
     Progress("  circuit: ngspice transient");
     // Convergence recovery ladder: the scene's settings; then more gmin and
     // source stepping and iterations; then also a 10x smaller maximum step;

@@ -82,6 +82,8 @@ struct Scene {
   std::string reading_method = "shooting";     // periodic steady state: "shooting" or "fixed_point"
   double coarse_factor = 10.0;                 // shooting: looser accuracy of the warm-up and first block
   int warm_cycles = 2;                         // cycles of the warm-up
+  int coarse_blocks = 2;                       // shooting: coarse blocks before the first fine one
+  int fine_tail_cycles = 1;                    // shooting: fine replay of the last coarse block's tail
   bool warm_start = true;
   int average_cycles = 4;                      // cycles per block; the reading averages a block
   int settle_max_cycles = 60;                  // give up detecting settling after this many cycles
