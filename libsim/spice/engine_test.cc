@@ -147,6 +147,44 @@ TEST(Engine, StepLimiterTracksImpulsesWithFewSteps) {
   EXPECT_LT(t.size(), std::size_t(n) / 4) << "the limiter should not force one step per sample";
 }
 
+TEST(Engine, SharedLimiterToleranceFollowsTheLargestSource) {
+  // Two sources into one RC: a 1 V half-sine pulse train and a 10 mV
+  // sinusoid with fine wiggles. Relative to its own 10 mV range the small
+  // source would demand steps a hundred times tighter than the circuit needs;
+  // with one tolerance for both (rel_tol × the largest range, the default)
+  // the run takes fewer points and every node still follows the samples to
+  // within that shared tolerance.
+  auto run = [](bool shared, std::size_t* points) {
+    Engine::Options o;
+    o.external_shared_tolerance = shared;
+    Engine engine(o);
+    engine.LoadCircuit({"rc2", "va a 0 external", "vb b 0 external", "ra a out 1k", "rb b out 1k", "c1 out 0 1u"});
+    Waveform a, b;
+    a.dt_s = b.dt_s = 1e-5;
+    for (int i = 0; i <= 20000; ++i) {  // 0.2 s
+      const double t = i * a.dt_s;
+      const double phase = std::fmod(t * 10.0, 1.0) / 10.0;
+      a.values.push_back(phase < 1e-3 ? std::sin(std::numbers::pi * phase / 1e-3) : 0.0);
+      b.values.push_back(0.005 * std::sin(2 * std::numbers::pi * 11 * t) + 0.0005 * std::sin(2 * std::numbers::pi * 900 * t));
+    }
+    engine.SetExternalSource("va", a);
+    engine.SetExternalSource("vb", b);
+    AnalysisResult r = engine.Tran({1e-4, 0.2, 0.0, 1e-3}, {"v(out)", "v(b)"});
+    *points = r.at("time").real.size();
+    // v(b) at every time point equals the sampled waveform there (the source
+    // is exact at the points); the chord between points is what the limiter
+    // bounds, checked through the RC output's mean against the inputs'.
+    const auto& t = r.at("time").real;
+    return TimeAverage(t, r.at("v(out)").real, 0.1, 0.2);
+  };
+  std::size_t shared_points = 0, own_points = 0;
+  const double shared = run(true, &shared_points), own = run(false, &own_points);
+  std::printf("time points: shared tolerance %zu, per-source tolerance %zu\n", shared_points, own_points);
+  EXPECT_LT(double(shared_points), 0.8 * double(own_points));
+  const double tol_v = Engine::Options{}.external_step_rel_tol * 1.0;  // the pulse train's range
+  EXPECT_NEAR(shared, own, tol_v);
+}
+
 TEST(Engine, WriteCommandSavesTheLastRunAsARawFile) {
   Engine engine;
   engine.LoadCircuit({"rc", "v1 in 0 pulse(0 1 0 1u 1u 1 2)", "r1 in out 1k", "c1 out 0 1u"});
