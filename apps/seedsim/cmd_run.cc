@@ -47,6 +47,14 @@ nlohmann::json Summary(const scene::Scene& s, const pipeline::RunResult& r) {
       pj["sensor_clipped_samples"] = p.sensor_clipped_samples;
     }
     if (!p.warnings.empty()) pj["warnings"] = p.warnings;
+    if (p.scatter_cycles > 0) {
+      pj["scatter"] = {{"cycles_used", p.scatter_cycles},
+                       {"cycle_scatter_rel", p.cycle_scatter_rel},
+                       {"lag1_correlation", p.scatter_lag1},
+                       {"reading_scatter_rel", p.reading_scatter_rel},
+                       {"average_cycles_for_budget", p.average_cycles_for_budget},
+                       {"average_s_for_budget", p.average_s_for_budget}};
+    }
     if (!p.stage_swing_v.empty()) {
       nlohmann::json sw = nlohmann::json::object();
       for (const auto& [node, mm] : p.stage_swing_v) sw[node] = {{"min_v", mm.first}, {"max_v", mm.second}};

@@ -1,5 +1,7 @@
 #include "pipeline/pipeline.h"
 
+#include "analysis/scatter.h"
+
 #include <fcntl.h>
 #include <signal.h>
 #include <stdio.h>
@@ -493,6 +495,12 @@ class Pipeline::Impl {
         circuit_blob->scalars["weight_n"] = p.weight_n;
         circuit_blob->scalars["mean_force_n"] = p.mean_force_n;
         circuit_blob->scalars["seed_count"] = p.seed_count;
+        {
+          const analysis::CycleScatter sc = analysis::EstimateCycleScatter(seed_force, s.freq_hz);
+          circuit_blob->scalars["scatter_cycles"] = sc.cycles;
+          circuit_blob->scalars["cycle_scatter_rel"] = sc.cycle_rel;
+          circuit_blob->scalars["scatter_lag1"] = sc.lag1_correlation;
+        }
         // The sensors' margins to the front-end rails, so a reused result reports them too.
         circuit_blob->scalars["sensor1_min_v"] = sig.clip1.min_v;
         circuit_blob->scalars["sensor1_max_v"] = sig.clip1.max_v;
@@ -515,6 +523,18 @@ class Pipeline::Impl {
         if (b.scalars.count(std::string("stage_min_v:") + node))
           p.stage_swing_v[node] = {b.scalars.at(std::string("stage_min_v:") + node),
                                    b.scalars.at(std::string("stage_max_v:") + node)};
+      if (b.scalars.count("scatter_cycles")) {
+        p.scatter_cycles = int(b.scalars.at("scatter_cycles"));
+        p.cycle_scatter_rel = b.scalars.at("cycle_scatter_rel");
+        p.scatter_lag1 = b.scalars.at("scatter_lag1");
+        analysis::CycleScatter sc;
+        sc.cycles = p.scatter_cycles;
+        sc.cycle_rel = p.cycle_scatter_rel;
+        sc.lag1_correlation = p.scatter_lag1;
+        p.reading_scatter_rel = sc.RelativeScatter(s.average_cycles);
+        p.average_cycles_for_budget = sc.cycles >= 3 ? sc.CyclesForBudget(s.scatter_budget_rel) : 0;
+        p.average_s_for_budget = p.average_cycles_for_budget / s.freq_hz;
+      }
       if (b.scalars.count("sensor1_min_v")) {
         p.has_sensor_margins = true;
         p.sensor_min_v = std::min(b.scalars.at("sensor1_min_v"), b.scalars.at("sensor2_min_v"));

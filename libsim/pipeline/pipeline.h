@@ -53,6 +53,17 @@ struct PointResult {
   // Each stage output's (min, max) over the reading's last block, V, by node
   // name (out_diff, out_lpf, out_bias, out_env, out); filled with a reading.
   std::map<std::string, std::pair<double, double>> stage_swing_v;
+  // The reading's scatter from the bed's cycle-to-cycle momentum delivery
+  // (analysis/scatter.h), estimated from the force record's whole cycles:
+  // one cycle's relative scatter, the lag-one correlation, the relative
+  // scatter (1 σ, of the seed signal) of a reading averaging the scene's
+  // circuit.average_cycles, and the cycles a reading must average to meet
+  // circuit.scatter_budget_rel. scatter_cycles = 0: not estimated.
+  int scatter_cycles = 0;
+  double cycle_scatter_rel = 0.0, scatter_lag1 = 0.0;
+  double reading_scatter_rel = 0.0;
+  int average_cycles_for_budget = 0;
+  double average_s_for_budget = 0.0;  // the same as a time, s
   std::vector<std::string> warnings;     // conditions that make this point's result doubtful
   // Spectra (when requested): phase of the seed force's fundamental against
   // the inertia force's, and the inertia residue after the difference amplifier.

@@ -71,6 +71,7 @@ const std::map<std::string, std::string> kKeys = {
     {"circuit.reading_method", "string; \"shooting\" or \"fixed_point\"; default \"shooting\" (how the periodic steady state is found, libsim/circuit/reading.h)"},
     {"circuit.coarse_factor", "number; 1..1000; default 10 (shooting: the warm-up and first block run this much looser; 1: none)"},
     {"circuit.warm_cycles", "integer; 1..64; default 2 (cycles of the warm-up)"},
+    {"circuit.scatter_budget_rel", "number; 1e-5..0.5; default 0.003 (reading scatter an averaging time must meet, for average_cycles_for_budget)"},
     {"circuit.coarse_blocks", "integer; 0..8; default 2 (shooting: coarse blocks before the first fine one)"},
     {"circuit.fine_tail_cycles", "integer; 0..64; default 1 (shooting: cycles replayed at fine accuracy before the first fine block)"},
     {"circuit.method", "string; \"trap\" or \"gear\"; default \"trap\" (ngspice integration method)"},
@@ -397,6 +398,7 @@ Scene ParseScene(const std::string& text, const std::string& path) {
   s.reading_method = r.String("circuit.reading_method", "shooting", {"shooting", "fixed_point"});
   s.coarse_factor = r.Number("circuit.coarse_factor", 10.0, 1.0, 1000.0);
   s.warm_cycles = int(r.Integer("circuit.warm_cycles", 2, 1, 64));
+  s.scatter_budget_rel = r.Number("circuit.scatter_budget_rel", s.scatter_budget_rel, 1e-5, 0.5);
   s.coarse_blocks = int(r.Integer("circuit.coarse_blocks", s.coarse_blocks, 0, 8));
   s.fine_tail_cycles = int(r.Integer("circuit.fine_tail_cycles", s.fine_tail_cycles, 0, 64));
   s.warm_start = r.Bool("circuit.warm_start", true);

@@ -87,6 +87,7 @@ struct Scene {
   bool warm_start = true;
   int average_cycles = 4;                      // cycles per block; the reading averages a block
   int settle_max_cycles = 60;                  // give up detecting settling after this many cycles
+  double scatter_budget_rel = 0.003;           // reading scatter (1 σ, of the seed signal) an averaging time must meet
   double settle_tol_v = 1e-4;                  // settled when the reading's estimated remaining error is below this, V
   std::map<std::string, double> params;        // instance/model parameter overrides (alter)
 
