@@ -1,9 +1,12 @@
 // seedsim_dem_fit — fits the reduced-order force model to full-DEM runs and
 // writes models/reduced/params.json (+ fit_points.csv). See models/reduced/README.md.
 //
-// Training grid: seed types 1, 2 × f ∈ {9, 11, 13} Hz × A ∈ {3, 5} mm ×
-// κ ∈ {0.2, 1.0, 1.8} g/cm². Held-out validation points (libsim/dem/
-// reduced_test.cc) are deliberately off this grid.
+// Training grid: seed types 1, 2 × seven (f, A) settings from Γ = 1.46 to 3.40
+// (below) × κ ∈ {0.2, 1.0, 1.8} g/cm², one insertion seed (--seed, recorded
+// in the README), DEM warm-up until the bed is stationary. Each point's four
+// shape parameters are fitted separately and become one node of the model's
+// (Γ, κ) table. Held-out validation points (libsim/dem/reduced_test.cc) are
+// deliberately off this grid and use other insertion seeds.
 #include <CLI/CLI.hpp>
 #include <algorithm>
 #include <array>
@@ -37,31 +40,6 @@ double Cost(const ForceFeatures& m, const ForceFeatures& d) {
   return c;
 }
 
-// Least squares for 5 coefficients (normal equations, Gaussian elimination).
-// Weighted: points the model cannot represent (large per-point cost) weigh less.
-void Solve(const std::vector<std::array<double, 5>>& X, const std::vector<double>& y, const std::vector<double>& wt,
-           double out[5]) {
-  double A[5][6] = {};
-  for (size_t i = 0; i < X.size(); ++i)
-    for (int r = 0; r < 5; ++r) {
-      for (int c = 0; c < 5; ++c) A[r][c] += wt[i] * X[i][r] * X[i][c];
-      A[r][5] += wt[i] * X[i][r] * y[i];
-    }
-  for (int r = 0; r < 5; ++r) A[r][r] += 1e-12;
-  for (int p = 0; p < 5; ++p) {
-    int best = p;
-    for (int r = p + 1; r < 5; ++r)
-      if (std::fabs(A[r][p]) > std::fabs(A[best][p])) best = r;
-    for (int c = 0; c < 6; ++c) std::swap(A[p][c], A[best][c]);
-    for (int r = 0; r < 5; ++r) {
-      if (r == p) continue;
-      const double f = A[r][p] / A[p][p];
-      for (int c = p; c < 6; ++c) A[r][c] -= f * A[p][c];
-    }
-  }
-  for (int r = 0; r < 5; ++r) out[r] = A[r][5] / A[r][r];
-}
-
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -75,17 +53,18 @@ int main(int argc, char** argv) {
   app.add_option("--points", points, "per-point fit table to write");
   app.add_option("--cache", cache_dir, "force cache directory (DEM runs are reused)");
   app.add_option("--patch-mm", patch_mm, "patch side of the DEM runs");
-  app.add_option("--cycles", cycles, "written cycles per DEM run (after 2 warm-up cycles)");
+  app.add_option("--cycles", cycles, "written cycles per DEM run (after the warm-up)");
   app.add_option("--seed", seed, "insertion seed of the DEM runs");
   int jobs = 1, warmup = kWarmupUntilStationary;
   app.add_option("--jobs", jobs, "DEM runs in parallel (threads)")->check(CLI::Range(1, 16));
   app.add_option("--warmup-cycles", warmup, "DEM warm-up cycles; -1: until the bed is stationary (default)");
   int free_params = 4;
-  double gamma_max = 2.2, width_max = 1.5;
+  double gamma_max = 3.5, width_max = 8.0, delay_max = 10.0;
+  app.add_option("--delay-max-ms", delay_max, "largest |landing delay| allowed in the fit");
   app.add_option("--width-max-ms", width_max, "largest impact-pulse width allowed in the fit");
   app.add_option("--free", free_params, "fitted shape parameters per point: 2 (delay, width) or 4 (+ dip, recovery)")
       ->check(CLI::IsMember({2, 4}));
-  app.add_option("--gamma-max", gamma_max, "points with a larger Gamma are not fitted; the model is validated up to it");
+  app.add_option("--gamma-max", gamma_max, "points with a larger Gamma are not fitted");
   CLI11_PARSE(app, argc, argv);
 
   ForceCache cache(cache_dir);
@@ -183,7 +162,7 @@ int main(int argc, char** argv) {
     // (delay, width, dip, recovery) from the best grid point.
     auto shape_of = [&](const double x[4]) {
       ReducedShape s;
-      s.delay_s = std::clamp(x[0], -3.0, 3.0) * 1e-3;
+      s.delay_s = std::clamp(x[0], -delay_max, delay_max) * 1e-3;
       s.width_s = std::clamp(x[1], 0.1, width_max) * 1e-3;
       s.dip = std::clamp(x[2], 0.0, 0.95);
       s.recover_s = std::clamp(x[3], 0.2, 30.0) * 1e-3;
@@ -196,14 +175,14 @@ int main(int argc, char** argv) {
       if (x[2] > 0.95) pen += (x[2] - 0.95) * 10;
       if (x[3] < 0.2) pen += (0.2 - x[3]) * 10;
       if (x[3] > 30) pen += (x[3] - 30);
-      if (x[0] < -3) pen += (-3 - x[0]) * 10;
-      if (x[0] > 3) pen += (x[0] - 3) * 10;
+      if (x[0] < -delay_max) pen += (-delay_max - x[0]) * 10;
+      if (x[0] > delay_max) pen += (x[0] - delay_max) * 10;
       if (x[1] > width_max) pen += (x[1] - width_max) * 10;
       return Cost(Features(RunReducedShape(r, shape_of(x)), p.f, 1), p.dem) + pen;
     };
     double best = 1e300, bx[4] = {0, 0.5, 0, 1};
-    for (double d = -3; d <= 3 + 1e-9; d += 0.5)
-      for (double wd : {0.2, 0.5, 1.0, 2.0, 4.0})
+    for (double d = -delay_max; d <= delay_max + 1e-9; d += 1.0)
+      for (double wd : {0.2, 0.5, 1.0, 2.0, 4.0, 8.0})
         if (wd <= width_max)
         for (double dip : free_params == 4 ? std::vector<double>{0.0, 0.4, 0.8} : std::vector<double>{0.0})
           for (double tau : free_params == 4 ? std::vector<double>{3.0, 8.0, 15.0} : std::vector<double>{1.0}) {
@@ -291,31 +270,41 @@ int main(int argc, char** argv) {
                  p.type, p.f, p.a, p.k, p.gamma, hit ? "(cached)" : "(new)   ", p.dem.h[1], p.dem.h[2], p.dem.h[3],
                  p.dem.lp_peak, bd * 1e3, bw * 1e3, p.dip, p.recover * 1e3, best);
   }
+  // The table: one node per training point (Γ of its setting, κ), per seed type.
   ReducedParams params;
-  params.model_version = 3;
-  params.gamma_max = gamma_max;
+  params.model_version = 4;
+  params.kappa_nodes = {0.2, 1.0, 1.8};
+  for (const auto& p : pts)
+    if (p.type == 1 && p.gamma > 1.0 && p.gamma <= gamma_max) params.gamma_nodes.push_back(p.gamma);
+  std::sort(params.gamma_nodes.begin(), params.gamma_nodes.end());
+  params.gamma_nodes.erase(std::unique(params.gamma_nodes.begin(), params.gamma_nodes.end()), params.gamma_nodes.end());
+  params.gamma_max = params.gamma_nodes.back() * 1.001;  // the largest training Γ (13 Hz / 5 mm), rounding aside
   for (int s = 0; s < 2; ++s) {
-    std::vector<std::array<double, 5>> X;
-    std::vector<double> yd, yw, yp, yr, wt;
+    const size_t ng = params.gamma_nodes.size(), nk = params.kappa_nodes.size();
+    for (auto* t : {&params.delay_s[s], &params.width_s[s], &params.dip[s], &params.recover_s[s]})
+      t->assign(ng, std::vector<double>(nk, NAN));
     double sc = 0;
     int n = 0;
     for (const auto& p : pts) {
       if (p.type != s + 1 || p.gamma <= 1.0 || p.gamma > gamma_max) continue;
-      const double x = p.gamma - 2, y = p.k - 1;
-      X.push_back({1, x, y, x * x, x * y});
-      yd.push_back(p.delay);
-      wt.push_back(1.0 / (p.cost + 1e-3));  // cost 1e-3 ≈ 3 % rms feature error
-      yw.push_back(p.width);
-      yp.push_back(p.dip);
-      yr.push_back(p.recover);
+      const size_t gi = std::find(params.gamma_nodes.begin(), params.gamma_nodes.end(), p.gamma) - params.gamma_nodes.begin();
+      const size_t ki = std::find(params.kappa_nodes.begin(), params.kappa_nodes.end(), p.k) - params.kappa_nodes.begin();
+      if (gi >= ng || ki >= nk) continue;
+      params.delay_s[s][gi][ki] = p.delay;
+      params.width_s[s][gi][ki] = p.width;
+      params.dip[s][gi][ki] = p.dip;
+      params.recover_s[s][gi][ki] = p.recover;
       sc += p.scatter;
       ++n;
     }
-    Solve(X, yd, wt, params.delay_coef[s]);
-    Solve(X, yw, wt, params.width_coef[s]);
-    Solve(X, yp, wt, params.dip_coef[s]);
-    Solve(X, yr, wt, params.recover_coef[s]);
-    params.scatter[s] = sc / n;
+    for (size_t gi = 0; gi < ng; ++gi)
+      for (size_t ki = 0; ki < nk; ++ki)
+        if (std::isnan(params.delay_s[s][gi][ki])) {
+          std::fprintf(stderr, "no training point for seed type %d at Gamma %.4f kappa %.2f\n", s + 1, params.gamma_nodes[gi],
+                       params.kappa_nodes[ki]);
+          return 1;
+        }
+    params.scatter[s] = n > 0 ? sc / n : 0;
   }
   SaveReducedParams(params, out);
   // Errors of the regressed model on the training points.

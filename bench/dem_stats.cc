@@ -3,7 +3,7 @@
 // spread of the mean force over windows of n cycles, for several insertion
 // seeds. DEM runs go through the force cache, so a rerun is immediate.
 //
-//   build/bench/seedsim_dem_stats --type 1 --freq-hz 12.5 --amp-mm 4.5 --sma 0.6 \
+//   build/bench/seedsim_dem_stats --type 1 --freq-hz 12.5 --amp-mm 4.5 --sma 0.6
 //       --seeds 11,12,13 --cycles 8 --jobs 2 --cache build/dem_cache
 //
 // Phases are those of Harmonic() (force_model.h): the written window starts at

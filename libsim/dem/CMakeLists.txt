@@ -8,3 +8,4 @@ seedsim_test(dem_physics_test SOURCES contact_test.cc clump_test.cc LIBS seedsim
 seedsim_test(dem_bed_test SOURCES bed_test.cc LIBS seedsim_dem LABELS dem)
 seedsim_test(dem_cache_test SOURCES cache_test.cc LIBS seedsim_dem LABELS dem)
 seedsim_test(dem_reduced_test SOURCES reduced_test.cc LIBS seedsim_dem LABELS dem)
+seedsim_test(dem_warmup_test SOURCES warmup_test.cc LIBS seedsim_dem LABELS dem)

@@ -108,23 +108,43 @@ double Gamma(double freq_hz, double amp_m) {
   return amp_m * w * w / kGravity;
 }
 
+namespace {
+// Bracketing node index i and weight u in [0, 1] of x on increasing nodes
+// (x = (1 − u) n[i] + u n[i+1]); constant beyond the ends.
+void Bracket(const std::vector<double>& n, double x, size_t* i, double* u) {
+  if (n.size() < 2 || x <= n.front()) {
+    *i = 0;
+    *u = 0;
+    return;
+  }
+  if (x >= n.back()) {
+    *i = n.size() - 2;
+    *u = 1;
+    return;
+  }
+  size_t k = 0;
+  while (k + 2 < n.size() && x > n[k + 1]) ++k;
+  *i = k;
+  *u = (x - n[k]) / (n[k + 1] - n[k]);
+}
+}  // namespace
+
 ReducedShape ReducedParams::Shape(int seed_type, double gamma, double kappa) const {
   const int s = seed_type == 2 ? 1 : 0;
-  const double x = gamma - 2, y = kappa - 1;
-  const double basis[5] = {1, x, y, x * x, x * y};
   ReducedShape r;
-  r.delay_s = r.width_s = 0;
-  r.dip = r.recover_s = 0;
-  for (int k = 0; k < 5; ++k) {
-    r.delay_s += delay_coef[s][k] * basis[k];
-    r.width_s += width_coef[s][k] * basis[k];
-    r.dip += dip_coef[s][k] * basis[k];
-    r.recover_s += recover_coef[s][k] * basis[k];
-  }
-  r.width_s = std::clamp(r.width_s, 0.1e-3, 10e-3);
-  r.delay_s = std::clamp(r.delay_s, -5e-3, 20e-3);
-  r.dip = std::clamp(r.dip, 0.0, 0.95);
-  r.recover_s = std::clamp(r.recover_s, 0.2e-3, 30e-3);
+  if (gamma_nodes.empty() || kappa_nodes.empty()) throw std::runtime_error("reduced model: empty parameter table");
+  size_t gi = 0, ki = 0;
+  double gu = 0, ku = 0;
+  Bracket(gamma_nodes, gamma, &gi, &gu);
+  Bracket(kappa_nodes, kappa, &ki, &ku);
+  const size_t gj = std::min(gi + 1, gamma_nodes.size() - 1), kj = std::min(ki + 1, kappa_nodes.size() - 1);
+  auto at = [&](const std::vector<std::vector<double>>& t) {
+    return (1 - gu) * ((1 - ku) * t[gi][ki] + ku * t[gi][kj]) + gu * ((1 - ku) * t[gj][ki] + ku * t[gj][kj]);
+  };
+  r.delay_s = std::clamp(at(delay_s[s]), -15e-3, 20e-3);
+  r.width_s = std::clamp(at(width_s[s]), 0.1e-3, 10e-3);
+  r.dip = std::clamp(at(dip[s]), 0.0, 0.95);
+  r.recover_s = std::clamp(at(recover_s[s]), 0.2e-3, 30e-3);
   r.scatter = scatter[s];
   return r;
 }
@@ -278,6 +298,19 @@ ForceWaveform RunReducedModel(const ForceRequest& req, const ReducedParams& p) {
 
 std::string DefaultReducedParamsPath() { return circuit::DataPath("models/reduced/params.json"); }
 
+namespace {
+constexpr const char* kTableKeys[4] = {"delay_ms", "width_ms", "dip", "recover_ms"};
+constexpr double kTableScale[4] = {1e-3, 1e-3, 1, 1e-3};  // file unit → SI
+std::vector<std::vector<double>>* Table(ReducedParams& p, int s, int key) {
+  switch (key) {
+    case 0: return &p.delay_s[s];
+    case 1: return &p.width_s[s];
+    case 2: return &p.dip[s];
+    default: return &p.recover_s[s];
+  }
+}
+}  // namespace
+
 ReducedParams LoadReducedParams(const std::string& path) {
   std::ifstream in(path);
   if (!in) throw std::runtime_error("cannot read reduced-model parameters " + path);
@@ -286,6 +319,7 @@ ReducedParams LoadReducedParams(const std::string& path) {
     in >> j;
     ReducedParams p;
     p.model_version = j.at("model_version").get<int>();
+    if (p.model_version != 4) throw std::runtime_error("model_version " + std::to_string(p.model_version) + " (4 expected)");
     const auto& r = j.at("validated_range");
     p.f_min = r.at("f_hz")[0];
     p.f_max = r.at("f_hz")[1];
@@ -294,13 +328,30 @@ ReducedParams LoadReducedParams(const std::string& path) {
     p.k_min = r.at("sma_g_cm2")[0];
     p.k_max = r.at("sma_g_cm2")[1];
     p.gamma_max = r.at("gamma_max");
+    p.gamma_nodes = j.at("gamma_nodes").get<std::vector<double>>();
+    p.kappa_nodes = j.at("kappa_nodes").get<std::vector<double>>();
+    auto increasing = [](const std::vector<double>& v) {
+      if (v.empty()) return false;
+      for (size_t i = 1; i < v.size(); ++i)
+        if (!(v[i] > v[i - 1])) return false;
+      return true;
+    };
+    if (!increasing(p.gamma_nodes) || !increasing(p.kappa_nodes))
+      throw std::runtime_error("gamma_nodes and kappa_nodes must be non-empty and increasing");
     for (int s = 0; s < 2; ++s) {
       const auto& e = j.at("seed_types").at(std::to_string(s + 1));
-      for (int k = 0; k < 5; ++k) {
-        p.delay_coef[s][k] = e.at("delay_ms")[k].get<double>() * 1e-3;
-        p.width_coef[s][k] = e.at("width_ms")[k].get<double>() * 1e-3;
-        p.dip_coef[s][k] = e.at("dip")[k].get<double>();
-        p.recover_coef[s][k] = e.at("recover_ms")[k].get<double>() * 1e-3;
+      for (int key = 0; key < 4; ++key) {
+        auto& t = *Table(p, s, key);
+        t = e.at(kTableKeys[key]).get<std::vector<std::vector<double>>>();
+        if (t.size() != p.gamma_nodes.size()) throw std::runtime_error(std::string(kTableKeys[key]) + ": one row per gamma node expected");
+        for (auto& row : t) {
+          if (row.size() != p.kappa_nodes.size())
+            throw std::runtime_error(std::string(kTableKeys[key]) + ": one value per kappa node expected");
+          for (double& v : row) {
+            if (!std::isfinite(v)) throw std::runtime_error(std::string(kTableKeys[key]) + ": not a finite number");
+            v *= kTableScale[key];
+          }
+        }
       }
       p.scatter[s] = e.at("width_scatter_rel");
     }
@@ -314,24 +365,23 @@ ReducedParams LoadReducedParams(const std::string& path) {
 void SaveReducedParams(const ReducedParams& p, const std::string& path) {
   nlohmann::ordered_json j;
   j["model_version"] = p.model_version;
-  j["basis"] = "p = c0 + c1 (G-2) + c2 (kappa-1) + c3 (G-2)^2 + c4 (G-2)(kappa-1); G = A(2 pi f)^2/g, kappa in g/cm^2";
+  j["interpolation"] =
+      "bilinear in (Gamma, kappa) between the nodes, constant beyond; Gamma = A(2 pi f)^2/g, kappa in g/cm^2; "
+      "tables are [gamma node][kappa node]";
   j["validated_range"] = {{"f_hz", {p.f_min, p.f_max}},
                           {"amp_mm", {p.a_min_m * 1e3, p.a_max_m * 1e3}},
                           {"sma_g_cm2", {p.k_min, p.k_max}},
                           {"gamma_max", p.gamma_max}};
+  j["gamma_nodes"] = p.gamma_nodes;
+  j["kappa_nodes"] = p.kappa_nodes;
   for (int s = 0; s < 2; ++s) {
     nlohmann::ordered_json e;
-    std::vector<double> d(5), w(5), dp(5), rc(5);
-    for (int k = 0; k < 5; ++k) {
-      d[k] = p.delay_coef[s][k] * 1e3;
-      w[k] = p.width_coef[s][k] * 1e3;
-      dp[k] = p.dip_coef[s][k];
-      rc[k] = p.recover_coef[s][k] * 1e3;
+    for (int key = 0; key < 4; ++key) {
+      std::vector<std::vector<double>> t = *Table(const_cast<ReducedParams&>(p), s, key);
+      for (auto& row : t)
+        for (double& v : row) v /= kTableScale[key];
+      e[kTableKeys[key]] = t;
     }
-    e["delay_ms"] = d;
-    e["width_ms"] = w;
-    e["dip"] = dp;
-    e["recover_ms"] = rc;
     e["width_scatter_rel"] = p.scatter[s];
     j["seed_types"][std::to_string(s + 1)] = e;
   }

@@ -31,6 +31,7 @@
 #pragma once
 
 #include <string>
+#include <vector>
 
 #include "force_model.h"
 
@@ -44,15 +45,21 @@ struct ReducedShape {
   double scatter = 0;
 };
 
-// Fitted parameters: for each seed type, delay, width, dip and recovery time
-// as functions of Γ and κ: p = c0 + c1 (Γ − 2) + c2 (κ − 1) + c3 (Γ − 2)² + c4 (Γ − 2)(κ − 1),
-// plus a constant scatter; and the range the fit was validated on.
+// Fitted parameters (model version 4): for each seed type, delay, width, dip
+// and recovery time tabulated on a grid of nodes in (Γ, κ) — one node per
+// full-DEM training point — and interpolated bilinearly between them
+// (constant beyond the outer nodes), plus a per-type width scatter; and the
+// range the fit was validated on. A table instead of a polynomial: the bed's
+// regimes change sharply with Γ (flight onset, delayed landings, broadened
+// impacts from Γ ≈ 2.7, irregular and period-doubled landings near 3.4), which
+// a low-order polynomial in Γ cannot follow. Read-only after loading:
+// Shape() may be called from any number of threads.
 struct ReducedParams {
-  int model_version = 3;
-  double delay_coef[2][5] = {};  // seconds
-  double width_coef[2][5] = {};  // seconds
-  double dip_coef[2][5] = {};    // 1
-  double recover_coef[2][5] = {};  // seconds
+  int model_version = 4;
+  std::vector<double> gamma_nodes;  // increasing, 1 (dimensionless)
+  std::vector<double> kappa_nodes;  // increasing, g/cm²
+  // [seed type 0/1][gamma node][kappa node]
+  std::vector<std::vector<double>> delay_s[2], width_s[2], dip[2], recover_s[2];
   double scatter[2] = {0, 0};
   double f_min = 9, f_max = 13, a_min_m = 3e-3, a_max_m = 5e-3, k_min = 0.2, k_max = 1.8;
   double gamma_max = 1e9;  // validated only up to this Γ = A ω² / g
