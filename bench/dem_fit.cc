@@ -21,6 +21,7 @@
 
 #include "dem/force_cache.h"
 #include "dem/force_model.h"
+#include "dem/materials.h"
 #include "dem/reduced_model.h"
 
 using namespace seedsim::dem;
@@ -59,7 +60,7 @@ int main(int argc, char** argv) {
   app.add_option("--jobs", jobs, "DEM runs in parallel (threads)")->check(CLI::Range(1, 16));
   app.add_option("--warmup-cycles", warmup, "DEM warm-up cycles; -1: until the bed is stationary (default)");
   int free_params = 4;
-  double gamma_max = 3.5, width_max = 8.0, delay_max = 10.0;
+  double gamma_max = 3.5, width_max = 25.0, delay_max = 15.0;
   app.add_option("--delay-max-ms", delay_max, "largest |landing delay| allowed in the fit");
   app.add_option("--width-max-ms", width_max, "largest impact-pulse width allowed in the fit");
   app.add_option("--free", free_params, "fitted shape parameters per point: 2 (delay, width) or 4 (+ dip, recovery)")
@@ -74,6 +75,8 @@ int main(int argc, char** argv) {
     double f, a, k, gamma;
     ForceFeatures dem;
     double delay, width, dip, recover, cost, scatter;
+    double cycle_sd = 0, momentum_sd = 0;  // per-cycle impulse sd (DEM), fitted stored momentum, / (W T)
+    int warmup = 0;
   };
   std::vector<Point> pts;
   // Training settings (f Hz, A mm): Γ = 1.46, 1.63,
@@ -130,13 +133,26 @@ int main(int argc, char** argv) {
     return 1;
   }
   std::fprintf(tab, "seed_type,f_hz,amp_mm,sma_g_cm2,gamma,dem_h1_w,dem_h2_w,dem_h3_w,dem_lp_peak_w,"
-                    "delay_ms,width_ms,dip,recover_ms,cost,peak_scatter_rel,fit_h1_err,fit_h2_err,fit_h3_err,fit_lp_err\n");
-  for (auto& p : pts) {
+                    "delay_ms,width_ms,dip,recover_ms,cost,peak_scatter_rel,fit_h1_err,fit_h2_err,fit_h3_err,fit_lp_err,"
+                    "dem_arg1_deg,fit_arg1_err_deg,dem_warmup_cycles,dem_cycle_impulse_sd_rel,momentum_sd_rel\n");
+  // Per-point fits, `jobs` at a time (independent; each writes only its own Point).
+  auto fit_point = [&](Point& p) {
     ForceRequest r = RequestFor(p);
     r.seed = seed;
     bool hit = false;
     const ForceWaveform w = cache.GetOrCompute(ForceCache::KeyFor(r, "full", full_id), [&] { return RunFullDem(r); }, &hit);
     p.dem = Features(w, p.f, 1);
+    p.warmup = w.warmup_cycles;
+    // Spread of the per-cycle impulse (/ W T) over the written cycles.
+    auto cycle_sd = [&](const ForceWaveform& x) {
+      const int n = x.whole_cycles;
+      double m = 0, v = 0;
+      std::vector<double> j(n);
+      for (int c = 0; c < n; ++c) m += (j[c] = std::real(Harmonic(x, p.f, 0, c, 1)) / x.weight_n) / n;
+      for (double y : j) v += (y - m) * (y - m) / std::max(1, n - 1);
+      return std::sqrt(v);
+    };
+    p.cycle_sd = cycle_sd(w);
     // Cycle-to-cycle scatter of the sampled peak.
     {
       const int n = w.whole_cycles;
@@ -156,7 +172,7 @@ int main(int argc, char** argv) {
       p.cost = Cost(Features(RunReducedShape(r, ReducedShape{}), p.f, 1), p.dem);
       std::fprintf(stderr, "type %d f %4.1f A %.1f k %.1f G %.2f: %s DEM h1 %.3f lp %.3f (no flight) cost %.2e\n", p.type,
                    p.f, p.a, p.k, p.gamma, hit ? "(cached)" : "(new)   ", p.dem.h[1], p.dem.lp_peak, p.cost);
-      continue;
+      return;
     }
     // Coarse grid over (delay, width) with no dip, then Nelder–Mead over
     // (delay, width, dip, recovery) from the best grid point.
@@ -181,8 +197,8 @@ int main(int argc, char** argv) {
       return Cost(Features(RunReducedShape(r, shape_of(x)), p.f, 1), p.dem) + pen;
     };
     double best = 1e300, bx[4] = {0, 0.5, 0, 1};
-    for (double d = -delay_max; d <= delay_max + 1e-9; d += 1.0)
-      for (double wd : {0.2, 0.5, 1.0, 2.0, 4.0, 8.0})
+    for (double d = -delay_max; d <= delay_max + 1e-9; d += 1.5)
+      for (double wd : {0.2, 0.5, 1.0, 2.0, 4.0, 8.0, 16.0})
         if (wd <= width_max)
         for (double dip : free_params == 4 ? std::vector<double>{0.0, 0.4, 0.8} : std::vector<double>{0.0})
           for (double tau : free_params == 4 ? std::vector<double>{3.0, 8.0, 15.0} : std::vector<double>{1.0}) {
@@ -266,9 +282,26 @@ int main(int argc, char** argv) {
     p.dip = bs.dip;
     p.recover = bs.recover_s;
     p.cost = best;
+    {
+      // Stored momentum: the DEM's per-cycle impulse spread beyond the model's
+      // own (the period-2 alternation, if any): var = var_model + 2 sd_q².
+      ReducedShape det = bs;
+      det.scatter = 0;
+      const double sm = cycle_sd(RunReducedShape(r, det));
+      p.momentum_sd = std::sqrt(std::max(0.0, p.cycle_sd * p.cycle_sd - sm * sm) / 2);
+    }
     std::fprintf(stderr, "type %d f %4.1f A %.1f k %.1f G %.2f: %s DEM h1 %.3f h2 %.3f h3 %.3f lp %.3f -> delay %.3f ms width %.3f ms dip %.3f recover %.3f ms cost %.2e\n",
                  p.type, p.f, p.a, p.k, p.gamma, hit ? "(cached)" : "(new)   ", p.dem.h[1], p.dem.h[2], p.dem.h[3],
                  p.dem.lp_peak, bd * 1e3, bw * 1e3, p.dip, p.recover * 1e3, best);
+  };
+  {
+    std::atomic<size_t> next{0};
+    std::vector<std::thread> pool;
+    for (int j = 0; j < jobs; ++j)
+      pool.emplace_back([&] {
+        for (size_t i; (i = next++) < pts.size();) fit_point(pts[i]);
+      });
+    for (auto& t : pool) t.join();
   }
   // The table: one node per training point (Γ of its setting, κ), per seed type.
   ReducedParams params;
@@ -281,7 +314,7 @@ int main(int argc, char** argv) {
   params.gamma_max = params.gamma_nodes.back() * 1.001;  // the largest training Γ (13 Hz / 5 mm), rounding aside
   for (int s = 0; s < 2; ++s) {
     const size_t ng = params.gamma_nodes.size(), nk = params.kappa_nodes.size();
-    for (auto* t : {&params.delay_s[s], &params.width_s[s], &params.dip[s], &params.recover_s[s]})
+    for (auto* t : {&params.delay_s[s], &params.width_s[s], &params.dip[s], &params.recover_s[s], &params.momentum_sd[s]})
       t->assign(ng, std::vector<double>(nk, NAN));
     double sc = 0;
     int n = 0;
@@ -294,6 +327,7 @@ int main(int argc, char** argv) {
       params.width_s[s][gi][ki] = p.width;
       params.dip[s][gi][ki] = p.dip;
       params.recover_s[s][gi][ki] = p.recover;
+      params.momentum_sd[s][gi][ki] = p.momentum_sd;
       sc += p.scatter;
       ++n;
     }
@@ -314,14 +348,17 @@ int main(int argc, char** argv) {
     ReducedShape s = params.Shape(p.type, p.gamma, p.k);
     s.scatter = 0;
     const ForceFeatures m = Features(RunReducedShape(r, s), p.f, 1);
+    double darg = (m.phase[1] - p.dem.phase[1]) * 180 / kPi;
+    darg -= 360 * std::round(darg / 360);
     double e[4];
     for (int k = 1; k <= 3; ++k) e[k - 1] = (m.h[k] - p.dem.h[k]) / std::max(p.dem.h[k], 0.05);
     e[3] = m.lp_peak / p.dem.lp_peak - 1;
     if (p.gamma > 1.0 && p.gamma <= gamma_max)
       for (double x : e) worst = std::max(worst, std::fabs(x));
-    std::fprintf(tab, "%d,%.3f,%.3f,%.3f,%.4f,%.5f,%.5f,%.5f,%.5f,%.4f,%.4f,%.4f,%.4f,%.3e,%.4f,%.4f,%.4f,%.4f,%.4f\n", p.type, p.f,
-                 p.a, p.k, p.gamma, p.dem.h[1], p.dem.h[2], p.dem.h[3], p.dem.lp_peak, p.delay * 1e3, p.width * 1e3,
-                 p.dip, p.recover * 1e3, p.cost, p.scatter, e[0], e[1], e[2], e[3]);
+    std::fprintf(tab, "%d,%.3f,%.3f,%.3f,%.4f,%.5f,%.5f,%.5f,%.5f,%.4f,%.4f,%.4f,%.4f,%.3e,%.4f,%.4f,%.4f,%.4f,%.4f,%.2f,%.2f,%d,%.4f,%.4f\n",
+                 p.type, p.f, p.a, p.k, p.gamma, p.dem.h[1], p.dem.h[2], p.dem.h[3], p.dem.lp_peak, p.delay * 1e3,
+                 p.width * 1e3, p.dip, p.recover * 1e3, p.cost, p.scatter, e[0], e[1], e[2], e[3],
+                 p.dem.phase[1] * 180 / kPi, darg, p.warmup, p.cycle_sd, p.momentum_sd);
   }
   std::fclose(tab);
   std::fprintf(stderr, "wrote %s and %s; worst training error of the regressed model for 1 < Gamma <= %.2f: %.2f %%\n", out.c_str(),

@@ -142,10 +142,11 @@ ReducedShape ReducedParams::Shape(int seed_type, double gamma, double kappa) con
     return (1 - gu) * ((1 - ku) * t[gi][ki] + ku * t[gi][kj]) + gu * ((1 - ku) * t[gj][ki] + ku * t[gj][kj]);
   };
   r.delay_s = std::clamp(at(delay_s[s]), -15e-3, 20e-3);
-  r.width_s = std::clamp(at(width_s[s]), 0.1e-3, 10e-3);
+  r.width_s = std::clamp(at(width_s[s]), 0.1e-3, 30e-3);
   r.dip = std::clamp(at(dip[s]), 0.0, 0.95);
   r.recover_s = std::clamp(at(recover_s[s]), 0.2e-3, 30e-3);
   r.scatter = scatter[s];
+  r.momentum_sd = momentum_sd[s].empty() ? 0.0 : std::max(0.0, at(momentum_sd[s]));
   return r;
 }
 
@@ -230,9 +231,35 @@ ForceWaveform RunReducedShape(const ForceRequest& req, const ReducedShape& shape
   }
   double factor = 1;
   if (whole > 0 && P > 0) factor = (W * (t_whole - t0) - C) / P;
+  // Stored momentum (optional): landing k delivers J_k + q_{k−1} − q_k, with
+  // q_k the momentum the bed carries past landing k, independent normal draws
+  // of standard deviation momentum_sd × W T from their own stream of the
+  // request's seed, each bounded by 45 % of the smaller neighbouring impulse
+  // (so every impulse stays positive). The q terms telescope: a window's
+  // impulse differs from W × its length by the q at its two ends only, so the
+  // mean over n cycles scatters as 1/n, as the bed's stored momentum makes it.
+  std::vector<double> pulse_q(pulse_j.size() + 1, 0.0);  // q before landing k: pulse_q[k]
+  if (req.stored_momentum && shape.momentum_sd > 0 && pulse_j.size() > 1) {
+    Rng qrng(req.seed ^ 0x5107EDB0ull);
+    for (size_t k = 0; k + 1 < pulse_j.size(); ++k) {
+      const double bound = 0.45 * factor * std::min(pulse_j[k], pulse_j[k + 1]);
+      pulse_q[k + 1] = std::clamp(shape.momentum_sd * W * T * qrng.Normal(), -bound, bound);
+    }
+  }
+  double Pq = 0;  // change of the whole-cycle window's impulse from the q terms
+  for (size_t k = 0; k < pulse_t.size(); ++k) {
+    const double dq = pulse_q[k] - pulse_q[k + 1];
+    if (dq == 0) continue;
+    const double tl = pulse_t[k], wk = pulse_w[k];
+    auto cdf = [&](double t) {
+      const double u = std::clamp((t - tl) / wk, 0.0, 1.0);
+      return 0.5 * (1 - std::cos(kPi * u));
+    };
+    Pq += dq * (cdf(t_whole) - cdf(t0));
+  }
   out.range_note.clear();
   for (size_t k = 0; k < pulse_t.size(); ++k) {
-    const double tl = pulse_t[k], wk = pulse_w[k], J = pulse_j[k] * factor;
+    const double tl = pulse_t[k], wk = pulse_w[k], J = pulse_j[k] * factor + pulse_q[k] - pulse_q[k + 1];
     if (tl + wk < t0 || tl > t_end) continue;
     AddSegment(pulses, t0, R, tl, tl + wk, [&](double t) {
       const double u = std::clamp((t - tl) / wk, 0.0, 1.0);
@@ -266,7 +293,7 @@ ForceWaveform RunReducedShape(const ForceRequest& req, const ReducedShape& shape
   out.whole_cycles = whole;
   // Whole cycles: exact by construction. Shorter window: its own mean.
   if (whole > 0) {
-    out.mean_force_n = (C + P * factor) / (t_whole - t0);
+    out.mean_force_n = (C + P * factor + Pq) / (t_whole - t0);
   } else {
     double s = 0;
     for (long k = 0; k < nsamp; ++k) s += out.force_n[k];
@@ -299,14 +326,16 @@ ForceWaveform RunReducedModel(const ForceRequest& req, const ReducedParams& p) {
 std::string DefaultReducedParamsPath() { return circuit::DataPath("models/reduced/params.json"); }
 
 namespace {
-constexpr const char* kTableKeys[4] = {"delay_ms", "width_ms", "dip", "recover_ms"};
-constexpr double kTableScale[4] = {1e-3, 1e-3, 1, 1e-3};  // file unit → SI
+constexpr int kTables = 5;
+constexpr const char* kTableKeys[kTables] = {"delay_ms", "width_ms", "dip", "recover_ms", "momentum_sd_rel"};
+constexpr double kTableScale[kTables] = {1e-3, 1e-3, 1, 1e-3, 1};  // file unit → SI
 std::vector<std::vector<double>>* Table(ReducedParams& p, int s, int key) {
   switch (key) {
     case 0: return &p.delay_s[s];
     case 1: return &p.width_s[s];
     case 2: return &p.dip[s];
-    default: return &p.recover_s[s];
+    case 3: return &p.recover_s[s];
+    default: return &p.momentum_sd[s];
   }
 }
 }  // namespace
@@ -340,7 +369,7 @@ ReducedParams LoadReducedParams(const std::string& path) {
       throw std::runtime_error("gamma_nodes and kappa_nodes must be non-empty and increasing");
     for (int s = 0; s < 2; ++s) {
       const auto& e = j.at("seed_types").at(std::to_string(s + 1));
-      for (int key = 0; key < 4; ++key) {
+      for (int key = 0; key < kTables; ++key) {
         auto& t = *Table(p, s, key);
         t = e.at(kTableKeys[key]).get<std::vector<std::vector<double>>>();
         if (t.size() != p.gamma_nodes.size()) throw std::runtime_error(std::string(kTableKeys[key]) + ": one row per gamma node expected");
@@ -376,7 +405,7 @@ void SaveReducedParams(const ReducedParams& p, const std::string& path) {
   j["kappa_nodes"] = p.kappa_nodes;
   for (int s = 0; s < 2; ++s) {
     nlohmann::ordered_json e;
-    for (int key = 0; key < 4; ++key) {
+    for (int key = 0; key < kTables; ++key) {
       std::vector<std::vector<double>> t = *Table(const_cast<ReducedParams&>(p), s, key);
       for (auto& row : t)
         for (double& v : row) v /= kTableScale[key];

@@ -23,11 +23,17 @@
 //     the upper layers follow (the DEM's post-impact dip and second hump);
 //     the other 65 % joins the landing impulse;
 //   * scatter σ: cycle-to-cycle relative scatter of the pulse width (so of the
-//     peak), drawn from the request's seed; the pulse area is not scattered.
+//     peak), drawn from the request's seed; the pulse area is not scattered;
+//   * stored momentum (only with ForceRequest::stored_momentum): the bed
+//     carries momentum from one landing to the next, so single cycles deliver
+//     more or less than W T and the mean over n cycles scatters as 1/n, with
+//     the standard deviation per landing fitted to the full DEM.
 // Momentum balance is exact by construction: the impulses are rescaled by one
 // common factor so that the impulse over the whole cycles of the written
 // window equals M g × that time (the factor is ≈ 1 on the attractor and is
-// reported).
+// reported); with stored momentum, up to the momentum stored at the window's
+// two ends. Every function here is thread-safe (no shared state); the same
+// request and seed give the same numbers.
 #pragma once
 
 #include <string>
@@ -43,6 +49,7 @@ struct ReducedShape {
   double dip = 0;           // contact force right after landing is (1 − dip) × the in-contact law
   double recover_s = 1e-3;  // ... recovering linearly over recover_s; the missing momentum arrives as a hump
   double scatter = 0;
+  double momentum_sd = 0;   // stored momentum per landing, relative to W T (used if ForceRequest::stored_momentum)
 };
 
 // Fitted parameters (model version 4): for each seed type, delay, width, dip
@@ -60,6 +67,7 @@ struct ReducedParams {
   std::vector<double> kappa_nodes;  // increasing, g/cm²
   // [seed type 0/1][gamma node][kappa node]
   std::vector<std::vector<double>> delay_s[2], width_s[2], dip[2], recover_s[2];
+  std::vector<std::vector<double>> momentum_sd[2];  // relative to W T
   double scatter[2] = {0, 0};
   double f_min = 9, f_max = 13, a_min_m = 3e-3, a_max_m = 5e-3, k_min = 0.2, k_max = 1.8;
   double gamma_max = 1e9;  // validated only up to this Γ = A ω² / g
