@@ -331,6 +331,30 @@ int main(int argc, char** argv) {
       sc += p.scatter;
       ++n;
     }
+    // A node whose own fit stays poor (cost > 0.1, about 30 % rms feature
+    // error: thick beds at Γ >= 2.9, whose 8 DEM cycles of one seed are
+    // irregular, per-cycle impulse spread ~0.75 W T) takes the shape of the
+    // nearest well-fitted κ node at the same Γ; its stored momentum stays its own.
+    for (size_t gi = 0; gi < ng; ++gi)
+      for (size_t ki = 0; ki < nk; ++ki) {
+        const Point* self = nullptr;
+        for (const auto& p : pts)
+          if (p.type == s + 1 && p.gamma == params.gamma_nodes[gi] && p.k == params.kappa_nodes[ki]) self = &p;
+        if (!self || self->cost <= 0.1) continue;
+        const Point* best_p = nullptr;
+        for (const auto& p : pts)
+          if (p.type == s + 1 && p.gamma == params.gamma_nodes[gi] && p.cost <= 0.1 &&
+              (!best_p || std::fabs(p.k - self->k) < std::fabs(best_p->k - self->k)))
+            best_p = &p;
+        if (!best_p) continue;
+        const size_t kb = std::find(params.kappa_nodes.begin(), params.kappa_nodes.end(), best_p->k) - params.kappa_nodes.begin();
+        params.delay_s[s][gi][ki] = params.delay_s[s][gi][kb];
+        params.width_s[s][gi][ki] = params.width_s[s][gi][kb];
+        params.dip[s][gi][ki] = params.dip[s][gi][kb];
+        params.recover_s[s][gi][ki] = params.recover_s[s][gi][kb];
+        std::fprintf(stderr, "seed type %d Gamma %.3f kappa %.1f: own fit cost %.2e > 0.1, shape of kappa %.1f used\n", s + 1,
+                     params.gamma_nodes[gi], self->k, self->cost, best_p->k);
+      }
     for (size_t gi = 0; gi < ng; ++gi)
       for (size_t ki = 0; ki < nk; ++ki)
         if (std::isnan(params.delay_s[s][gi][ki])) {
