@@ -136,7 +136,14 @@ ReducedShape ReducedParams::Shape(int seed_type, double gamma, double kappa) con
   size_t gi = 0, ki = 0;
   double gu = 0, ku = 0;
   Bracket(gamma_nodes, gamma, &gi, &gu);
-  Bracket(kappa_nodes, kappa, &ki, &ku);
+  // κ on a logarithmic scale: the bed's behaviour changes fastest for thin
+  // beds (0.2 g/cm² is under two layers of seeds), and κ enters the physics
+  // as a ratio of thicknesses.
+  {
+    std::vector<double> ln_nodes(kappa_nodes.size());
+    for (size_t k = 0; k < ln_nodes.size(); ++k) ln_nodes[k] = std::log(kappa_nodes[k]);
+    Bracket(ln_nodes, std::log(std::max(kappa, 1e-6)), &ki, &ku);
+  }
   const size_t gj = std::min(gi + 1, gamma_nodes.size() - 1), kj = std::min(ki + 1, kappa_nodes.size() - 1);
   auto at = [&](const std::vector<std::vector<double>>& t) {
     return (1 - gu) * ((1 - ku) * t[gi][ki] + ku * t[gi][kj]) + gu * ((1 - ku) * t[gj][ki] + ku * t[gj][kj]);
