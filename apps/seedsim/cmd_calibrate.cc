@@ -94,24 +94,31 @@ void RunCalibrate(const CalibrateArgs& a) {
   folder->Commit();
   if (!a.tables_dir.empty()) {
     fs::create_directories(a.tables_dir);
-    for (const char* f : {"calibration.csv", "global.csv", "errors.csv", "readings.csv"})
+    for (const char* f : {"calibration.csv", "global.csv", "interpolation.csv", "errors.csv", "readings.csv"})
       pipeline::WriteFileAtomically((fs::path(a.tables_dir) / f).string(), ReadWhole(fs::path(a.out_dir) / f));
   }
   std::fprintf(stderr, "seedsim calibrate: headline error %.3f %% of reading (max), RMS %.3f %%; %zu readings in %.2f s; report %s\n",
                r.max_error_pct, r.rms_error_pct, r.readings.size(), r.wall_s, (fs::path(a.out_dir) / "report.md").c_str());
-  const bool failed = gate && !(r.max_error_pct <= a.max_error_pct);
+  std::fprintf(stderr, "seedsim calibrate: off grid (%zu adversarial settings): max error %.3f %% of reading (global model %.3f %%)\n",
+               r.adversarial.size(), r.offgrid_max_error_pct, r.global_offgrid_max_error_pct);
+  // The gate covers the on-grid headline and the off-grid settings (fixed and adversarial).
+  const bool failed = gate && !(r.gate_error_pct <= a.max_error_pct);
   if (a.json) {
     std::ifstream in(fs::path(a.out_dir) / "summary.json");
     nlohmann::json j = nlohmann::json::parse(in);
-    if (gate) j["gate"] = {{"max_error_pct", a.max_error_pct}, {"passed", !failed}};
+    if (gate)
+      j["gate"] = {{"max_error_pct", a.max_error_pct}, {"passed", !failed}, {"gate_error_pct", r.gate_error_pct},
+                   {"on_grid_error_pct", r.max_error_pct}, {"offgrid_error_pct", r.offgrid_max_error_pct}};
     j["readings_reused"] = r.readings_reused;
     std::printf("%s\n", j.dump().c_str());
   }
   if (failed) {
-    std::fprintf(stderr, "seedsim calibrate: GATE FAILED: headline error %.3f %% > %.3f %%\n", r.max_error_pct, a.max_error_pct);
+    std::fprintf(stderr, "seedsim calibrate: GATE FAILED: error %.3f %% > %.3f %% (on grid %.3f %%, off grid %.3f %%)\n",
+                 r.gate_error_pct, a.max_error_pct, r.max_error_pct, r.offgrid_max_error_pct);
     SetExitCode(kGateFailed);
   } else if (gate) {
-    std::fprintf(stderr, "seedsim calibrate: gate passed: %.3f %% <= %.3f %%\n", r.max_error_pct, a.max_error_pct);
+    std::fprintf(stderr, "seedsim calibrate: gate passed: %.3f %% <= %.3f %% (on grid %.3f %%, off grid %.3f %%)\n",
+                 r.gate_error_pct, a.max_error_pct, r.max_error_pct, r.offgrid_max_error_pct);
   }
 }
 
@@ -121,6 +128,7 @@ struct MeasureArgs {
   std::uint64_t seed = 1;
   std::string calibration_dir;
   std::string scene_path;
+  std::string force_model = "reduced";
   CacheArgs cache;
   bool extrapolate = false;
   bool json = false;
@@ -139,6 +147,8 @@ std::string Num(double v) {
 void RunMeasure(const MeasureArgs& a) {
   if (a.seed_type != 1 && a.seed_type != 2) throw UsageError("--seed-type must be 1 or 2");
   if (!(a.freq_hz > 0) || !(a.amp_mm > 0) || !(a.sma > 0)) throw UsageError("--freq-hz, --amp-mm and --sma-g-cm2 must be > 0");
+  if (a.force_model != "full" && a.force_model != "reduced")
+    throw UsageError("--force-model must be full or reduced, got \"" + a.force_model + "\"");
   const std::string dir = a.calibration_dir.empty() ? circuit::DataPath("calibration") : a.calibration_dir;
   const std::string scene_path = a.scene_path.empty() ? dir + "/default.toml" : a.scene_path;
   calibration::CommittedCalibration cal;
@@ -163,13 +173,21 @@ void RunMeasure(const MeasureArgs& a) {
   } catch (const scene::SceneError& e) {
     throw InputError(e.what());
   }
+  // The force model of this reading (the calibration itself stays as committed).
+  s.force_model = a.force_model;
   const calibration::Reading wanted{a.seed_type, a.freq_hz, a.amp_mm, a.sma, 0, false, a.seed, a.seed + 1000003};
   pipeline::Pipeline::Options po;
   po.out_dir = "";
   po.cache_dir = a.cache.Dir();
   po.cache_max_mb = a.cache.MaxMb();
+  if (a.force_model == "full") po.on_progress = CliProgress();  // the full DEM takes a while
   pipeline::Pipeline pipe(po);
-  const pipeline::PointResult p = pipe.Run(calibration::ReadingScene(s, wanted)).points.at(0);
+  pipeline::PointResult p;
+  try {
+    p = pipe.Run(calibration::ReadingScene(s, wanted)).points.at(0);
+  } catch (const scene::SceneError& e) {
+    throw InputError(e.what());
+  }
   std::string model;
   std::vector<std::string> notes;
   if (a.freq_hz < cal.f_min || a.freq_hz > cal.f_max || a.amp_mm < cal.a_min || a.amp_mm > cal.a_max)
@@ -185,12 +203,14 @@ void RunMeasure(const MeasureArgs& a) {
   }
   const double error_pct = (estimate - a.sma) / a.sma * 100.0;
   for (const auto& n : notes) std::fprintf(stderr, "seedsim measure: note: %s\n", n.c_str());
-  std::fprintf(stderr, "seedsim measure: reading %.6f V -> sma %.4f g/cm2 (true %.4f, error %.3f %%, %s model)\n", p.reading_v,
-               estimate, a.sma, error_pct, model.c_str());
+  std::fprintf(stderr, "seedsim measure: reading %.6f V -> sma %.4f g/cm2 (true %.4f, error %.3f %%, %s model, %s force model)\n",
+               p.reading_v, estimate, a.sma, error_pct, model.c_str(), a.force_model.c_str());
   if (a.json) {
     nlohmann::json j = {{"reading_v", p.reading_v}, {"sma_estimate_g_cm2", estimate}, {"sma_true_g_cm2", a.sma},
                         {"error_pct", error_pct}, {"calibration_model", model}, {"in_calibrated_range", notes.empty()},
-                        {"notes", notes}, {"seed", a.seed}, {"settled", p.settled}};
+                        {"notes", notes}, {"seed", a.seed}, {"settled", p.settled}, {"force_model", a.force_model},
+                        {"gamma", calibration::PeakAcceleration(a.freq_hz, a.amp_mm)},
+                        {"average_cycles", s.average_cycles}};
     AddVersionKeys(j);
     std::printf("%s\n", j.dump().c_str());
   }
@@ -223,6 +243,8 @@ void AddCalibrateCommand(CLI::App& app) {
   mc->add_option("--seed", m->seed, "force and noise seed")->capture_default_str();
   mc->add_option("--calibration", m->calibration_dir, "folder of the calibration tables (default: calibration/)");
   mc->add_option("--scene", m->scene_path, "scene giving sensors and circuit (default: the calibration scene)");
+  mc->add_option("--force-model", m->force_model, "force model of the reading: reduced (default) or full (the DEM)")
+      ->capture_default_str();
   AddCacheOptions(mc, m->cache);
   mc->add_flag("--extrapolate", m->extrapolate,
                "allow a true sma outside the calibrated range (up to 3 g/cm2; flagged in the output)");

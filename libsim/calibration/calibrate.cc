@@ -106,47 +106,58 @@ CalibrationResult Calibrate(const CalibrationPlan& plan, const CalibrateOptions&
       for (int rep = plan.fit_repeats; rep < plan.repeats; ++rep)
         for (double k : kappas) add(type, plan.offgrid_freqs_hz[i], plan.offgrid_amps_mm[i], k, rep, true);
 
-  // Workers: each owns a pipeline (and so an ngspice engine of its own).
-  std::atomic<std::size_t> next{0};
+  // The adversarial readings come after the fits (their settings depend on
+  // them); counted in the progress total from the start.
+  const bool any_interp = [&] {
+    return plan.freqs_hz.size() * plan.amps_mm.size() >= 3 && plan.adversarial_settings > 0;
+  }();
+  const double adversarial_total = any_interp ? double(plan.seed_types.size()) * plan.adversarial_settings *
+                                                    double(plan.repeats - plan.fit_repeats) * double(kappas.size())
+                                              : 0.0;
+  progress::Reporter report(options.on_progress, "calibrate", double(res.readings.size()) + adversarial_total,
+                            "readings");
   std::atomic<int> reused{0};
-  progress::Reporter report(options.on_progress, "calibrate", double(res.readings.size()), "readings");
-  std::exception_ptr failure;
-  std::mutex failure_mutex;
-  auto worker = [&] {
-    pipeline::Pipeline::Options po;
-    po.out_dir = "";
-    po.cache_dir = options.cache_dir;
-    po.cache_max_mb = options.cache_max_mb;
-    pipeline::Pipeline pipe(po);
-    while (true) {
-      const std::size_t i = next.fetch_add(1);
-      if (i >= res.readings.size()) return;
-      {
-        std::lock_guard<std::mutex> lock(failure_mutex);
-        if (failure) return;
+  // Workers: each owns a pipeline (and so an ngspice engine of its own).
+  auto run_readings = [&](std::size_t first) {
+    std::atomic<std::size_t> next{first};
+    std::exception_ptr failure;
+    std::mutex failure_mutex;
+    auto worker = [&] {
+      pipeline::Pipeline::Options po;
+      po.out_dir = "";
+      po.cache_dir = options.cache_dir;
+      po.cache_max_mb = options.cache_max_mb;
+      pipeline::Pipeline pipe(po);
+      while (true) {
+        const std::size_t i = next.fetch_add(1);
+        if (i >= res.readings.size()) return;
+        {
+          std::lock_guard<std::mutex> lock(failure_mutex);
+          if (failure) return;
+        }
+        Reading& r = res.readings[i];
+        const scene::Scene s = ReadingScene(plan.base, r);
+        try {
+          const pipeline::PointResult p = pipe.Run(s).points.at(0);
+          r.reading_v = p.reading_v;
+          r.settled = p.settled;
+          r.force_in_validated_range = p.in_validated_range;
+          for (const auto& st : p.stages)
+            if (st.stage == "circuit" && st.status == "reused") ++reused;
+        } catch (...) {
+          std::lock_guard<std::mutex> lock(failure_mutex);
+          if (!failure) failure = std::current_exception();
+          return;
+        }
+        report.Advance();
       }
-      Reading& r = res.readings[i];
-      const scene::Scene s = ReadingScene(plan.base, r);
-      try {
-        const pipeline::PointResult p = pipe.Run(s).points.at(0);
-        r.reading_v = p.reading_v;
-        r.settled = p.settled;
-        r.force_in_validated_range = p.in_validated_range;
-        for (const auto& st : p.stages)
-          if (st.stage == "circuit" && st.status == "reused") ++reused;
-      } catch (...) {
-        std::lock_guard<std::mutex> lock(failure_mutex);
-        if (!failure) failure = std::current_exception();
-        return;
-      }
-      report.Advance();
-    }
+    };
+    std::vector<std::thread> threads;
+    for (int j = 0; j < res.jobs; ++j) threads.emplace_back(worker);
+    for (auto& t : threads) t.join();
+    if (failure) std::rethrow_exception(failure);
   };
-  std::vector<std::thread> threads;
-  for (int j = 0; j < res.jobs; ++j) threads.emplace_back(worker);
-  for (auto& t : threads) t.join();
-  if (failure) std::rethrow_exception(failure);
-  report.Finish();
+  run_readings(0);
   res.readings_reused = reused.load();
 
   // Fits per setting, on the fitting repeats.
@@ -195,8 +206,80 @@ CalibrationResult Calibrate(const CalibrationPlan& plan, const CalibrateOptions&
   }
   res.rms_error_pct = count ? std::sqrt(sum_sq / count) : 0.0;
   res.rms_error_fs_pct = count ? std::sqrt(sum_sq_fs / count) : 0.0;
-  // The global model on held-out on-grid repeats and on the off-grid settings.
-  double off_ss = 0;
+
+  // The curve interpolation per seed type, from the settings' chosen curves.
+  for (int type : plan.seed_types) {
+    std::vector<CurveNode> nodes;
+    for (const SettingFit& sf : res.fits)
+      if (sf.seed_type == type) {
+        const PolyFit& c = sf.model.chosen();
+        nodes.push_back({sf.f_hz, sf.amp_mm, {c.coef[0], c.coef[1], c.degree == 2 ? c.coef[2] : 0.0}});
+      }
+    res.interp.push_back(nodes.size() >= 3 ? FitCurveInterpolator(nodes, kmin, kmax) : CurveInterpolator{});
+  }
+  // Adversarial settings: the error estimate's largest local maxima on a mesh
+  // over the calibrated rectangle, at least `adversarial_spacing` apart.
+  const double f_lo = *std::min_element(plan.freqs_hz.begin(), plan.freqs_hz.end());
+  const double f_hi = *std::max_element(plan.freqs_hz.begin(), plan.freqs_hz.end());
+  const double a_lo = *std::min_element(plan.amps_mm.begin(), plan.amps_mm.end());
+  const double a_hi = *std::max_element(plan.amps_mm.begin(), plan.amps_mm.end());
+  const std::size_t first_adversarial = res.readings.size();
+  if (any_interp) {
+    const int m = std::max(plan.adversarial_mesh, 3);
+    for (std::size_t t = 0; t < plan.seed_types.size(); ++t) {
+      const CurveInterpolator& ip = res.interp[t];
+      if (ip.empty()) continue;
+      struct Cand {
+        double est, f, a;
+      };
+      std::vector<Cand> mesh;
+      for (int i = 0; i < m; ++i)
+        for (int j = 0; j < m; ++j) {
+          // Mesh values rounded to 0.001 Hz / mm, so they read well and print exactly.
+          const double f = std::round((f_lo + (f_hi - f_lo) * i / (m - 1)) * 1000.0) / 1000.0;
+          const double a = std::round((a_lo + (a_hi - a_lo) * j / (m - 1)) * 1000.0) / 1000.0;
+          bool on_grid = false;
+          for (const CurveNode& n : ip.nodes) on_grid |= std::fabs(n.f_hz - f) < 1e-9 && std::fabs(n.amp_mm - a) < 1e-9;
+          if (!on_grid) mesh.push_back({ip.ErrorEstimatePct(f, a, kappas), f, a});
+        }
+      std::stable_sort(mesh.begin(), mesh.end(), [](const Cand& x, const Cand& y) { return x.est > y.est; });
+      int chosen = 0;
+      std::vector<Cand> picked;
+      for (const Cand& c : mesh) {
+        if (chosen >= plan.adversarial_settings) break;
+        bool near = false;
+        for (const Cand& p : picked) {
+          const double df = (c.f - p.f) / std::max(f_hi - f_lo, 1e-9), da = (c.a - p.a) / std::max(a_hi - a_lo, 1e-9);
+          near |= std::sqrt(df * df + da * da) < plan.adversarial_spacing;
+        }
+        if (near) continue;
+        picked.push_back(c);
+        ++chosen;
+        AdversarialSetting adv;
+        adv.seed_type = plan.seed_types[t];
+        adv.f_hz = c.f;
+        adv.amp_mm = c.a;
+        adv.gamma = PeakAcceleration(c.f, c.a);
+        adv.estimate_pct = c.est;
+        res.adversarial.push_back(adv);
+        for (int rep = plan.fit_repeats; rep < plan.repeats; ++rep)
+          for (double k : kappas) {
+            add(adv.seed_type, c.f, c.a, k, rep, true);
+            res.readings.back().adversarial = true;
+          }
+      }
+      // Fewer settings than asked for (a tiny mesh): the progress total still closes.
+      for (int k = chosen; k < plan.adversarial_settings; ++k)
+        report.Advance(double(plan.repeats - plan.fit_repeats) * double(kappas.size()));
+    }
+    run_readings(first_adversarial);
+  }
+  report.Finish();
+  res.readings_reused = reused.load();
+
+  // The global model on held-out on-grid repeats; the off-grid settings
+  // (fixed and adversarial) with the global model and the interpolation.
+  double off_ss = 0, goff_ss = 0;
   int off_n = 0;
   for (const Reading& r : res.readings) {
     if (r.repeat < plan.fit_repeats) continue;
@@ -204,16 +287,32 @@ CalibrationResult Calibrate(const CalibrationPlan& plan, const CalibrateOptions&
                                        plan.seed_types.begin());
     const double k_hat = res.global[gi].Invert(r.reading_v, r.f_hz, r.amp_mm, kmin, kmax);
     const double err = (k_hat - r.kappa) / r.kappa * 100.0;
-    if (r.offgrid) {
-      res.errors.push_back({r, k_hat, err, (k_hat - r.kappa) / kmax * 100.0, "global"});
-      res.offgrid_max_error_pct = std::max(res.offgrid_max_error_pct, std::fabs(err));
-      off_ss += err * err;
-      ++off_n;
-    } else {
+    if (!r.offgrid) {
       res.global_max_error_pct = std::max(res.global_max_error_pct, std::fabs(err));
+      continue;
     }
+    res.errors.push_back({r, k_hat, err, (k_hat - r.kappa) / kmax * 100.0, "global"});
+    res.global_offgrid_max_error_pct = std::max(res.global_offgrid_max_error_pct, std::fabs(err));
+    goff_ss += err * err;
+    double used_err = err;
+    if (!res.interp[gi].empty()) {
+      const double ki = res.interp[gi].Invert(r.reading_v, r.f_hz, r.amp_mm, kmin, kmax);
+      used_err = (ki - r.kappa) / r.kappa * 100.0;
+      res.errors.push_back({r, ki, used_err, (ki - r.kappa) / kmax * 100.0, "interp"});
+    }
+    for (AdversarialSetting& adv : res.adversarial)
+      if (r.adversarial && adv.seed_type == r.seed_type && adv.f_hz == r.f_hz && adv.amp_mm == r.amp_mm) {
+        adv.max_error_pct = std::max(adv.max_error_pct, std::fabs(used_err));
+        adv.global_max_error_pct = std::max(adv.global_max_error_pct, std::fabs(err));
+        res.adversarial_max_error_pct = std::max(res.adversarial_max_error_pct, std::fabs(used_err));
+      }
+    res.offgrid_max_error_pct = std::max(res.offgrid_max_error_pct, std::fabs(used_err));
+    off_ss += used_err * used_err;
+    ++off_n;
   }
   res.offgrid_rms_error_pct = off_n ? std::sqrt(off_ss / off_n) : 0.0;
+  res.global_offgrid_rms_error_pct = off_n ? std::sqrt(goff_ss / off_n) : 0.0;
+  res.gate_error_pct = std::max(res.max_error_pct, res.offgrid_max_error_pct);
   res.wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   return res;
 }

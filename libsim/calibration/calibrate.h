@@ -15,6 +15,7 @@
 #include <vector>
 
 #include "calibration/fit.h"
+#include "calibration/interp.h"
 #include "progress/progress.h"
 #include "scene/scene.h"
 
@@ -32,6 +33,14 @@ struct CalibrationPlan {
   std::vector<double> offgrid_freqs_hz = {9.5, 12.5};
   std::vector<double> offgrid_amps_mm = {3.5, 4.5};
   double band_level = 0.95;
+  // Adversarial off-grid validation: per seed type (with >= 3 settings), the
+  // settings where the curve interpolation's own error estimate is largest
+  // (its local maxima on a mesh of adversarial_mesh × adversarial_mesh points
+  // over the calibrated f × A rectangle, at least adversarial_spacing of the
+  // rectangle's side apart), read at the held-out repeats and every κ.
+  int adversarial_settings = 4;
+  int adversarial_mesh = 41;
+  double adversarial_spacing = 0.2;
 };
 
 // Reads a calibration scene: a scene file with an extra [calibration] table
@@ -47,6 +56,7 @@ struct Reading {
   double reading_v = 0.0;
   bool settled = false;
   bool force_in_validated_range = true;  // the force model's own validity flag
+  bool adversarial = false;              // an adversarial off-grid setting (offgrid is true too)
 };
 
 // The scene of one reading: `base` (sensors, circuit, force model) at the
@@ -66,7 +76,17 @@ struct PointError {
   double kappa_hat = 0.0;        // from the setting's curve (on grid) or the global model (off grid)
   double error_pct = 0.0;        // (κ̂ − κ)/κ × 100, % of reading
   double error_fs_pct = 0.0;     // (κ̂ − κ)/κ_max × 100, % of full scale
-  std::string model;             // "setting" or "global"
+  std::string model;             // "setting", "global" (the global (f, A) model) or "interp" (curve interpolation)
+};
+
+// An adversarial off-grid setting: where the interpolation's error estimate
+// peaks, with the errors of the readings made there.
+struct AdversarialSetting {
+  int seed_type = 1;
+  double f_hz = 0, amp_mm = 0, gamma = 0;
+  double estimate_pct = 0;         // the interpolation's error estimate (1 sd, % of reading, worst κ)
+  double max_error_pct = 0;        // interpolation, held-out readings, % of reading
+  double global_max_error_pct = 0; // the global (f, A) model on the same readings
 };
 
 struct CalibrationResult {
@@ -78,6 +98,15 @@ struct CalibrationResult {
   double max_error_fs_pct = 0.0, rms_error_fs_pct = 0.0;
   double offgrid_max_error_pct = 0.0, offgrid_rms_error_pct = 0.0;
   double global_max_error_pct = 0.0;     // global model on the on-grid held-out repeats
+  // Off grid: offgrid_* above are the model `seedsim measure` uses there (the
+  // curve interpolation when there is one, else the global model), over the
+  // fixed and the adversarial off-grid settings; these are the global model's.
+  double global_offgrid_max_error_pct = 0.0, global_offgrid_rms_error_pct = 0.0;
+  std::vector<CurveInterpolator> interp;          // per seed type (plan order); empty() with < 3 settings
+  std::vector<AdversarialSetting> adversarial;
+  double adversarial_max_error_pct = 0.0;         // interpolation at the adversarial settings
+  // What `--max-error` gates: the larger of the on-grid headline and the off-grid error.
+  double gate_error_pct = 0.0;
   double wall_s = 0.0;
   int jobs = 1;
   // Readings whose circuit result came from the cache (e.g. finished by an
@@ -114,17 +143,23 @@ struct CommittedCalibration {
   };
   std::vector<Curve> curves;
   std::vector<std::pair<int, GlobalModel>> global;  // per seed type
+  std::vector<std::pair<int, CurveInterpolator>> interp;  // per seed type (interpolation.csv; may be absent)
   double kappa_min = 0.2, kappa_max = 1.8, f_min = 9, f_max = 13, a_min = 3, a_max = 5;
-  // κ̂ for a reading: the setting's own curve on a grid point, else the global model.
+  // κ̂ for a reading: the setting's own curve on a grid point, else the curve
+  // interpolation ("interp") when interpolation.csv was read, else the global model.
   double Estimate(int seed_type, double f_hz, double amp_mm, double reading_v, std::string* model_used) const;
 };
-// Reads dir/calibration.csv and dir/global.csv (regular files, <= 16 MiB).
+// Reads dir/calibration.csv, dir/global.csv and, when present,
+// dir/interpolation.csv (regular files, <= 16 MiB).
 // Throws TableError (below) for a missing or malformed table.
 CommittedCalibration LoadCommittedCalibration(const std::string& dir);
-// The same on the two files' text; the names are used in errors.
+// The same on the files' text; the names are used in errors. An empty
+// interpolation_csv means none (off grid: the global model).
 CommittedCalibration ParseCommittedCalibration(const std::string& calibration_csv, const std::string& global_csv,
                                                const std::string& calibration_name = "calibration.csv",
-                                               const std::string& global_name = "global.csv");
+                                               const std::string& global_name = "global.csv",
+                                               const std::string& interpolation_csv = "",
+                                               const std::string& interpolation_name = "interpolation.csv");
 
 // A missing or malformed calibration table: the message names the file, the
 // line (1-based; 0 when the whole file is at fault) and the column.

@@ -94,7 +94,7 @@ TEST(Calibrate, RegeneratingReproducesTheCommittedTables) {
   o.cache_dir = (out / "cache").string();
   const CalibrationResult r = Calibrate(plan, o);
   WriteCalibrationOutputs(plan, r, out.string());
-  for (const char* f : {"calibration.csv", "global.csv", "errors.csv", "readings.csv"})
+  for (const char* f : {"calibration.csv", "global.csv", "interpolation.csv", "errors.csv", "readings.csv"})
     EXPECT_EQ(Slurp(out / f), Slurp(fs::path(dir) / f)) << f << " differs from the committed table; regenerate with "
                                                             "`seedsim calibrate calibration/default.toml --out "
                                                             "reports/calibration --tables calibration`";
@@ -128,10 +128,103 @@ TEST(CommittedCalibration, MalformedTableNamesFileLineAndColumn) {
   }
   fs::remove(d / "calibration.csv");
   EXPECT_THROW(LoadCommittedCalibration(d.string()), TableError);
-  // The committed tables load.
+  // The committed tables load, the curve interpolation with them.
   const CommittedCalibration c = LoadCommittedCalibration(DataDir() + "/calibration");
   EXPECT_FALSE(c.curves.empty());
   EXPECT_EQ(c.global.size(), 2u);
+  EXPECT_EQ(c.interp.size(), 2u);
+  std::string model;
+  c.Estimate(1, 10.5, 3.5, 3.3, &model);
+  EXPECT_EQ(model, "interp");
+  c.Estimate(1, 11, 4, 3.3, &model);
+  EXPECT_EQ(model, "setting");
+}
+
+TEST(CommittedCalibration, MalformedInterpolationTableNamesFileLineAndColumn) {
+  const fs::path d = Fresh("bad_interp");
+  fs::create_directories(d);
+  for (const char* f : {"calibration.csv", "global.csv"})
+    fs::copy_file(fs::path(DataDir()) / "calibration" / f, d / f);
+  const std::string header = "seed_type,kappa_node_g_cm2,kernel_nu,warp_delta,len_x,len_freq_hz,sd_scale\n";
+  auto expect_error = [&](const std::string& body, int line, const std::string& column) {
+    std::ofstream(d / "interpolation.csv") << header << body;
+    try {
+      LoadCommittedCalibration(d.string());
+      ADD_FAILURE() << "no error for " << body;
+    } catch (const TableError& e) {
+      EXPECT_EQ(e.file(), (d / "interpolation.csv").string());
+      EXPECT_EQ(e.line(), line) << e.what();
+      EXPECT_EQ(e.column(), column) << e.what();
+    }
+  };
+  expect_error("1,0.2,1.5,0.2,0.3,4,1\n1,1.0,1.5,0.2,0.3,4,1\n1,1.8,1.5,0.2,-0.3,4,1\n", 4, "len_x");
+  expect_error("1,0.2,1.5,0.2,0.3,4,1\n1,1.0,1.5,0.2,0.3,4,1\n", 3, "seed_type");         // a κ node missing
+  expect_error("1,0.2,2.0,0.2,0.3,4,1\n1,1.0,2.0,0.2,0.3,4,1\n1,1.8,2.0,0.2,0.3,4,1\n", 2, "kernel_nu");
+  expect_error("1,0.2,1.5,0.2,0.3,4,1\n1,1.0,1.5,0.2,0.3,4,1\n1,1.8,1.5,0.2,0.3,4x,1\n", 4, "len_freq_hz");
+  expect_error("1,0.2,1.5,0.2,0.3,4,1\n1,1.0,1.5,0.2,0.3,5,1\n1,1.8,1.5,0.2,0.3,4,1\n", 3, "len_freq_hz");
+  // Without interpolation.csv the global model serves off grid, as before.
+  fs::remove(d / "interpolation.csv");
+  std::string model;
+  LoadCommittedCalibration(d.string()).Estimate(1, 10.5, 3.5, 3.3, &model);
+  EXPECT_EQ(model, "global");
+}
+
+// A small real grid: the adversarial settings are the interpolation's
+// estimate maxima (off the grid, inside the rectangle, apart), read at the
+// held-out repeats; the gate figure covers them.
+TEST(Calibrate, AdversarialOffGridSettingsAreTheEstimateMaxima) {
+  CalibrationPlan plan = LoadCalibrationPlan(DataDir() + "/calibration/ci.toml");
+  plan.seed_types = {1};
+  plan.freqs_hz = {9, 11, 13};
+  plan.amps_mm = {3, 5};
+  plan.base.sma_g_cm2 = {0.2, 0.6, 1.0, 1.4, 1.8};
+  plan.repeats = 2;
+  plan.fit_repeats = 1;
+  plan.offgrid_freqs_hz = {};
+  plan.offgrid_amps_mm = {};
+  plan.adversarial_settings = 3;
+  CalibrateOptions o;
+  o.jobs = 2;
+  o.cache_dir = (Fresh("adv") / "cache").string();
+  const CalibrationResult r = Calibrate(plan, o);
+  ASSERT_EQ(r.interp.size(), 1u);
+  ASSERT_FALSE(r.interp[0].empty());
+  ASSERT_EQ(r.adversarial.size(), 3u);
+  int adversarial_readings = 0;
+  for (const Reading& x : r.readings) adversarial_readings += x.adversarial;
+  EXPECT_EQ(adversarial_readings, 3 * 5);
+  double mesh_max = 0;
+  for (int i = 0; i <= 40; ++i)
+    for (int j = 0; j <= 40; ++j) {
+      const double f = 9 + 0.1 * i, a = 3 + 0.05 * j;
+      mesh_max = std::max(mesh_max, r.interp[0].ErrorEstimatePct(f, a, plan.base.sma_g_cm2));
+    }
+  EXPECT_NEAR(r.adversarial[0].estimate_pct, mesh_max, 1e-9 * mesh_max);  // the first is the global maximum
+  double worst = 0;
+  for (std::size_t i = 0; i < r.adversarial.size(); ++i) {
+    const AdversarialSetting& a = r.adversarial[i];
+    EXPECT_GE(a.f_hz, 9);
+    EXPECT_LE(a.f_hz, 13);
+    EXPECT_GE(a.amp_mm, 3);
+    EXPECT_LE(a.amp_mm, 5);
+    EXPECT_FALSE((a.f_hz == 9 || a.f_hz == 11 || a.f_hz == 13) && (a.amp_mm == 3 || a.amp_mm == 5));
+    if (i > 0) EXPECT_LE(a.estimate_pct, r.adversarial[i - 1].estimate_pct);
+    EXPECT_GT(a.max_error_pct, 0.0);
+    worst = std::max(worst, a.max_error_pct);
+    std::printf("adversarial %g Hz %g mm (G %.3f): estimate %.3f %%, interp %.3f %%, global %.3f %%\n", a.f_hz, a.amp_mm,
+                a.gamma, a.estimate_pct, a.max_error_pct, a.global_max_error_pct);
+  }
+  EXPECT_EQ(r.adversarial_max_error_pct, worst);
+  EXPECT_EQ(r.offgrid_max_error_pct, worst);  // no fixed off-grid settings here
+  EXPECT_EQ(r.gate_error_pct, std::max(r.max_error_pct, worst));
+  // Each interp error row has its global twin (same reading).
+  int interp_rows = 0, global_rows = 0;
+  for (const PointError& e : r.errors) {
+    interp_rows += e.model == "interp";
+    global_rows += e.model == "global";
+  }
+  EXPECT_EQ(interp_rows, 15);
+  EXPECT_EQ(global_rows, 15);
 }
 
 }  // namespace

@@ -93,6 +93,74 @@ std::string CurvePlot(const CalibrationPlan& plan, const CalibrationResult& res,
   return plot::Stack({&curve, &resid});
 }
 
+// The off-grid section: the interpolation's kernel and leave-one-out figures,
+// the adversarial settings with their errors, and a map of the error estimate.
+std::string OffgridSection(const CalibrationPlan& plan, const CalibrationResult& res, const fs::path& d) {
+  const std::vector<double>& kappas = plan.base.sma_g_cm2;
+  std::ostringstream md;
+  md << "## Off grid: curve interpolation\n\n"
+     << "Between calibrated settings `seedsim measure` interpolates the settings' own curves in the bed's "
+        "coordinates: Γ = Aω²/g (through x = δ·asinh((Γ − 1)/δ), which resolves the flight onset at Γ = 1) and f, "
+        "by kriging (a Matérn kernel; the kernel, δ and both length scales chosen by leave-one-out over the "
+        "settings). The interpolation passes through every calibrated curve and gives its own error estimate (1 sd, "
+        "rescaled so the leave-one-out residuals are one sd in RMS). The off-grid validation settings are chosen "
+        "adversarially: the largest local maxima of that estimate on a "
+     << plan.adversarial_mesh << " × " << plan.adversarial_mesh << " mesh over the calibrated f × A rectangle, at least "
+     << G(plan.adversarial_spacing) << " of its side apart; each is read at the held-out repeats and every κ.\n\n"
+     << "| seed | kernel ν | δ | ℓ_x | ℓ_f (Hz) | sd scale | leave-one-out RMS / max, % of reading |\n"
+        "|---|---:|---:|---:|---:|---:|---:|\n";
+  for (std::size_t t = 0; t < plan.seed_types.size() && t < res.interp.size(); ++t) {
+    const CurveInterpolator& ip = res.interp[t];
+    if (ip.empty()) continue;
+    char buf[200];
+    std::snprintf(buf, sizeof buf, "| #%d | %.1f | %.3g | %.3g | %.3g | %.3g | %.3f / %.3f |\n", plan.seed_types[t], ip.nu,
+                  ip.warp_delta, ip.len_x, ip.len_freq_hz, ip.sd_scale, ip.loo_rms_error_pct, ip.loo_max_error_pct);
+    md << buf;
+  }
+  md << "\nLeave-one-out includes the rectangle's edge and corner settings, which are then extrapolated; between "
+        "settings the estimate is smaller.\n\n"
+     << "| seed | f (Hz) | A (mm) | Γ | estimate (1 sd), % | interpolation max error, % | global model max error, % |\n"
+        "|---|---:|---:|---:|---:|---:|---:|\n";
+  for (const AdversarialSetting& a : res.adversarial) {
+    char buf[200];
+    std::snprintf(buf, sizeof buf, "| #%d | %g | %g | %.3f | %.3f | %.3f | %.3f |\n", a.seed_type, a.f_hz, a.amp_mm, a.gamma,
+                  a.estimate_pct, a.max_error_pct, a.global_max_error_pct);
+    md << buf;
+  }
+  md << "\nFixed off-grid settings (`calibration.offgrid_*`) and every reading's error are in `errors.csv` (model "
+        "`interp` and `global`).\n\n";
+  const double f_lo = *std::min_element(plan.freqs_hz.begin(), plan.freqs_hz.end());
+  const double f_hi = *std::max_element(plan.freqs_hz.begin(), plan.freqs_hz.end());
+  const double a_lo = *std::min_element(plan.amps_mm.begin(), plan.amps_mm.end());
+  const double a_hi = *std::max_element(plan.amps_mm.begin(), plan.amps_mm.end());
+  const int m = 21;
+  std::vector<double> fv, av;
+  for (int i = 0; i < m; ++i) {
+    fv.push_back(f_lo + (f_hi - f_lo) * i / (m - 1));
+    av.push_back(a_lo + (a_hi - a_lo) * i / (m - 1));
+  }
+  for (std::size_t t = 0; t < plan.seed_types.size() && t < res.interp.size(); ++t) {
+    const CurveInterpolator& ip = res.interp[t];
+    if (ip.empty()) continue;
+    plot::Heatmap map({.title = "interpolation error estimate (1 sd, % of reading), seed #" + std::to_string(plan.seed_types[t]),
+                       .x_label = "f (Hz)",
+                       .y_label = "A (mm)",
+                       .colour_label = "estimate (% of reading)",
+                       .width_px = 640,
+                       .height_px = 420,
+                       .v_min = 0.0,
+                       .cell_format = ""},
+                      fv, av);
+    for (int i = 0; i < m; ++i)
+      for (int j = 0; j < m; ++j) map.Set(std::size_t(i), std::size_t(j), ip.ErrorEstimatePct(fv[std::size_t(i)], av[std::size_t(j)], kappas));
+    const std::string name = "interp_estimate_seed" + std::to_string(plan.seed_types[t]) + ".svg";
+    pipeline::WriteFileAtomically((d / name).string(), map.Svg());
+    md << "![" << name << "](" << name << ")\n";
+  }
+  md << "\n";
+  return md.str();
+}
+
 }  // namespace
 
 void WriteCalibrationOutputs(const CalibrationPlan& plan, const CalibrationResult& res, const std::string& dir) {
@@ -132,21 +200,38 @@ void WriteCalibrationOutputs(const CalibrationPlan& plan, const CalibrationResul
             << "," << G(res.global[t].residual_sd) << "\n";
     WriteFileAtomically((d / "global.csv").string(), s.str());
   }
+  // interpolation.csv: the curve interpolation's hyperparameters per seed type
+  // (its nodes are the seed type's curves in calibration.csv), one row per κ node.
+  {
+    std::ostringstream s;
+    s << "seed_type,kappa_node_g_cm2,kernel_nu,warp_delta,len_x,len_freq_hz,sd_scale,mean_v,process_sd_v,"
+         "loo_rms_error_pct,loo_max_error_pct\n";
+    for (std::size_t t = 0; t < plan.seed_types.size() && t < res.interp.size(); ++t) {
+      const CurveInterpolator& ip = res.interp[t];
+      if (ip.empty()) continue;
+      for (std::size_t j = 0; j < 3; ++j)
+        s << plan.seed_types[t] << "," << G(ip.kappa_nodes[j]) << "," << G(ip.nu) << "," << G(ip.warp_delta) << ","
+          << G(ip.len_x) << "," << G(ip.len_freq_hz) << "," << G(ip.sd_scale) << "," << G(ip.mean_v[j]) << ","
+          << G(ip.process_sd_v[j]) << "," << G(ip.loo_rms_error_pct) << "," << G(ip.loo_max_error_pct) << "\n";
+    }
+    WriteFileAtomically((d / "interpolation.csv").string(), s.str());
+  }
   // errors.csv and readings.csv
   {
     std::ostringstream s;
-    s << "seed_type,freq_hz,amp_mm,sma_g_cm2,repeat,offgrid,reading_v,sma_estimate_g_cm2,error_pct,error_fs_pct,model\n";
+    s << "seed_type,freq_hz,amp_mm,sma_g_cm2,repeat,offgrid,reading_v,sma_estimate_g_cm2,error_pct,error_fs_pct,model,"
+         "adversarial\n";
     for (const PointError& e : res.errors)
       s << e.reading.seed_type << "," << G(e.reading.f_hz) << "," << G(e.reading.amp_mm) << "," << G(e.reading.kappa)
         << "," << e.reading.repeat << "," << (e.reading.offgrid ? 1 : 0) << "," << G(e.reading.reading_v) << ","
-        << G(e.kappa_hat) << "," << G(e.error_pct) << "," << G(e.error_fs_pct) << "," << e.model << "\n";
+        << G(e.kappa_hat) << "," << G(e.error_pct) << "," << G(e.error_fs_pct) << "," << e.model << "," << (e.reading.adversarial ? 1 : 0) << "\n";
     WriteFileAtomically((d / "errors.csv").string(), s.str());
     std::ostringstream r;
-    r << "seed_type,freq_hz,amp_mm,sma_g_cm2,repeat,offgrid,force_seed,noise_seed,reading_v,settled\n";
+    r << "seed_type,freq_hz,amp_mm,sma_g_cm2,repeat,offgrid,force_seed,noise_seed,reading_v,settled,adversarial\n";
     for (const Reading& x : res.readings)
       r << x.seed_type << "," << G(x.f_hz) << "," << G(x.amp_mm) << "," << G(x.kappa) << "," << x.repeat << ","
         << (x.offgrid ? 1 : 0) << "," << x.force_seed << "," << x.noise_seed << "," << G(x.reading_v) << ","
-        << (x.settled ? 1 : 0) << "\n";
+        << (x.settled ? 1 : 0) << "," << (x.adversarial ? 1 : 0) << "\n";
     WriteFileAtomically((d / "readings.csv").string(), r.str());
   }
   // summary.json (the only output with wall time, worker count and versions)
@@ -158,6 +243,22 @@ void WriteCalibrationOutputs(const CalibrationPlan& plan, const CalibrationResul
     per_setting.push_back({{"seed_type", f.seed_type}, {"freq_hz", f.f_hz}, {"amp_mm", f.amp_mm},
                            {"model_degree", f.model.chosen_degree}, {"max_error_pct", f.max_error_pct},
                            {"rms_error_pct", f.rms_error_pct}, {"max_error_fs_pct", f.max_error_fs_pct}});
+  bool have_interp = false;
+  nlohmann::json interp_json = nlohmann::json::array();
+  for (std::size_t t = 0; t < plan.seed_types.size() && t < res.interp.size(); ++t) {
+    const CurveInterpolator& ip = res.interp[t];
+    if (ip.empty()) continue;
+    have_interp = true;
+    interp_json.push_back({{"seed_type", plan.seed_types[t]}, {"kernel_nu", ip.nu}, {"warp_delta", ip.warp_delta},
+                           {"len_x", ip.len_x}, {"len_freq_hz", ip.len_freq_hz}, {"sd_scale", ip.sd_scale},
+                           {"loo_rms_error_pct", ip.loo_rms_error_pct}, {"loo_max_error_pct", ip.loo_max_error_pct}});
+  }
+  const std::string offgrid_model = have_interp ? "interp" : "global";
+  nlohmann::json adversarial = nlohmann::json::array();
+  for (const AdversarialSetting& a : res.adversarial)
+    adversarial.push_back({{"seed_type", a.seed_type}, {"freq_hz", a.f_hz}, {"amp_mm", a.amp_mm}, {"gamma", a.gamma},
+                           {"estimate_pct", a.estimate_pct}, {"max_error_pct", a.max_error_pct},
+                           {"global_max_error_pct", a.global_max_error_pct}});
   int unsettled = 0, outside = 0;
   for (const Reading& r : res.readings) {
     unsettled += !r.settled;
@@ -172,6 +273,13 @@ void WriteCalibrationOutputs(const CalibrationPlan& plan, const CalibrationResul
       {"offgrid_max_error_pct", res.offgrid_max_error_pct},
       {"offgrid_rms_error_pct", res.offgrid_rms_error_pct},
       {"global_model_max_error_pct_on_grid", res.global_max_error_pct},
+      {"global_offgrid_max_error_pct", res.global_offgrid_max_error_pct},
+      {"global_offgrid_rms_error_pct", res.global_offgrid_rms_error_pct},
+      {"offgrid_model", offgrid_model},
+      {"adversarial_max_error_pct", res.adversarial_max_error_pct},
+      {"adversarial_settings", adversarial},
+      {"interpolation", interp_json},
+      {"gate_error_pct", res.gate_error_pct},
       {"worst_setting", worst ? nlohmann::json{{"seed_type", worst->seed_type}, {"freq_hz", worst->f_hz},
                                                {"amp_mm", worst->amp_mm}, {"max_error_pct", worst->max_error_pct}}
                               : nlohmann::json()},
@@ -203,8 +311,12 @@ void WriteCalibrationOutputs(const CalibrationPlan& plan, const CalibrationResul
      << "| RMS error, % of reading | " << G(res.rms_error_pct) << " |\n"
      << "| max error, % of full scale (" << G(kmax) << " g/cm²) | " << G(res.max_error_fs_pct) << " |\n"
      << "| global (f, A) model: max error on grid, % of reading | " << G(res.global_max_error_pct) << " |\n"
-     << "| global model at off-grid settings: max / RMS, % of reading | " << G(res.offgrid_max_error_pct) << " / "
-     << G(res.offgrid_rms_error_pct) << " |\n";
+     << "| off-grid settings (fixed and adversarial), " << (have_interp ? "curve interpolation" : "global model")
+     << ": max / RMS, % of reading | " << G(res.offgrid_max_error_pct) << " / " << G(res.offgrid_rms_error_pct) << " |\n"
+     << "| global model at the same off-grid settings: max / RMS, % of reading | " << G(res.global_offgrid_max_error_pct)
+     << " / " << G(res.global_offgrid_rms_error_pct) << " |\n"
+     << "| worst adversarial setting, % of reading | " << G(res.adversarial_max_error_pct) << " |\n"
+     << "| gate figure (larger of the headline and the off-grid max), % of reading | " << G(res.gate_error_pct) << " |\n";
   if (worst)
     md << "| worst setting | seed #" << worst->seed_type << ", " << G(worst->f_hz) << " Hz, " << G(worst->amp_mm)
        << " mm: " << G(worst->max_error_pct) << " % |\n";
@@ -262,8 +374,9 @@ void WriteCalibrationOutputs(const CalibrationPlan& plan, const CalibrationResul
     WriteFileAtomically((d / name).string(), map.Svg());
     md << "\n![" << name << "](" << name << ")\n\n";
   }
+  if (have_interp) md << OffgridSection(plan, res, d);
   md << "## Files\n\n`calibration.csv` (coefficients, bands, chosen model per setting), `global.csv` (global model "
-        "over f and A), `errors.csv` (every held-out and off-grid point), `readings.csv` (every reading with its "
+        "over f and A), `interpolation.csv` (the curve interpolation's kernel per seed type), `errors.csv` (every held-out and off-grid point), `readings.csv` (every reading with its "
         "seeds), `summary.json` (the figures above, wall time, worker count, versions).\n";
   WriteFileAtomically((d / "report.md").string(), md.str());
 }

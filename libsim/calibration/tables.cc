@@ -108,7 +108,9 @@ TableError::TableError(const std::string& file, int line, const std::string& col
       column_(column) {}
 
 CommittedCalibration ParseCommittedCalibration(const std::string& calibration_csv, const std::string& global_csv,
-                                               const std::string& calibration_name, const std::string& global_name) {
+                                               const std::string& calibration_name, const std::string& global_name,
+                                               const std::string& interpolation_csv,
+                                               const std::string& interpolation_name) {
   CommittedCalibration c;
   const CsvTable cal = ParseCsv(calibration_name, calibration_csv,
                                 {"seed_type", "freq_hz", "amp_mm", "model_degree", "c0_v", "c1_v_per_g_cm2",
@@ -145,12 +147,62 @@ CommittedCalibration ParseCommittedCalibration(const std::string& calibration_cs
     amax = std::max(amax, cv.amp_mm);
   }
   c.f_min = fmin, c.f_max = fmax, c.a_min = amin, c.a_max = amax;
+  if (!interpolation_csv.empty()) {
+    const CsvTable t = ParseCsv(interpolation_name, interpolation_csv,
+                                {"seed_type", "kappa_node_g_cm2", "kernel_nu", "warp_delta", "len_x", "len_freq_hz",
+                                 "sd_scale"});
+    std::map<int, std::vector<std::size_t>> rows;
+    for (std::size_t r = 0; r < t.rows.size(); ++r) rows[t.Int(r, 0, 1, 2)].push_back(r);
+    for (const auto& [type, rs] : rows) {
+      const std::size_t last = rs.back();
+      if (rs.size() != 3)
+        throw TableError(t.path, t.lines[last], "seed_type",
+                         "seed type " + std::to_string(type) + " has " + std::to_string(rs.size()) +
+                             " rows; expected 3 (one per kappa node)");
+      CurveInterpolator ip;
+      auto positive = [&](std::size_t r, std::size_t col) {
+        const double v = t.Num(r, col);
+        if (!(v > 0)) throw TableError(t.path, t.lines[r], t.header[col], "must be > 0, got \"" + t.Cell(r, col) + "\"");
+        return v;
+      };
+      ip.nu = t.Num(rs[0], 2);
+      ip.warp_delta = positive(rs[0], 3);
+      ip.len_x = positive(rs[0], 4);
+      ip.len_freq_hz = positive(rs[0], 5);
+      ip.sd_scale = positive(rs[0], 6);
+      if (ip.nu != 0.5 && ip.nu != 1.5 && ip.nu != 2.5)
+        throw TableError(t.path, t.lines[rs[0]], "kernel_nu", "must be 0.5, 1.5 or 2.5, got \"" + t.Cell(rs[0], 2) + "\"");
+      for (std::size_t j = 0; j < 3; ++j) {
+        const std::size_t r = rs[j];
+        ip.kappa_nodes[j] = positive(r, 1);
+        if (j > 0 && !(ip.kappa_nodes[j] > ip.kappa_nodes[j - 1]))
+          throw TableError(t.path, t.lines[r], "kappa_node_g_cm2", "kappa nodes must increase within a seed type");
+        for (std::size_t col = 2; col <= 6; ++col)
+          if (t.Num(r, col) != t.Num(rs[0], col))
+            throw TableError(t.path, t.lines[r], t.header[col], "differs from the seed type's first row");
+      }
+      for (const CommittedCalibration::Curve& cv : c.curves)
+        if (cv.seed_type == type)
+          ip.nodes.push_back({cv.f_hz, cv.amp_mm, {cv.coef[0], cv.coef[1], cv.degree == 2 ? cv.coef[2] : 0.0}});
+      try {
+        ip.Prepare();
+      } catch (const std::invalid_argument& e) {
+        throw TableError(t.path, t.lines[rs[0]], "seed_type",
+                         std::string("cannot interpolate the curves of ") + calibration_name + ": " + e.what());
+      }
+      c.interp.emplace_back(type, std::move(ip));
+    }
+  }
   return c;
 }
 
 CommittedCalibration LoadCommittedCalibration(const std::string& dir) {
-  const std::string cal = dir + "/calibration.csv", glob = dir + "/global.csv";
-  return ParseCommittedCalibration(ReadTableFile(cal), ReadTableFile(glob), cal, glob);
+  const std::string cal = dir + "/calibration.csv", glob = dir + "/global.csv", interp = dir + "/interpolation.csv";
+  std::error_code ec;
+  const bool have_interp = fs::exists(interp, ec);
+  std::string interp_text = have_interp ? ReadTableFile(interp) : std::string();
+  if (have_interp && interp_text.empty()) throw TableError(interp, 1, "", "empty file (expected a header line)");
+  return ParseCommittedCalibration(ReadTableFile(cal), ReadTableFile(glob), cal, glob, interp_text, interp);
 }
 
 double CommittedCalibration::Estimate(int seed_type, double f, double a, double reading, std::string* used) const {
@@ -161,6 +213,11 @@ double CommittedCalibration::Estimate(int seed_type, double f, double a, double 
       p.coef = cv.coef;
       if (used) *used = "setting";
       return p.Invert(reading, kappa_min, kappa_max);
+    }
+  for (const auto& [t, ip] : interp)
+    if (t == seed_type) {
+      if (used) *used = "interp";
+      return ip.Invert(reading, f, a, kappa_min, kappa_max);
     }
   for (const auto& [t, m] : global)
     if (t == seed_type) {

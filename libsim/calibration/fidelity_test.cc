@@ -1,0 +1,114 @@
+// End-to-end validation (issue 10, item 4): readings driven by the full DEM
+// (not the reduced model the calibration was built from) at held-out
+// settings across Γ, inverted through the committed tables
+// (calibration/*.csv) exactly as `seedsim measure --force-model full` does.
+//
+// The instrument promises 3.5 % of reading; the aim is 1.5 %. The test
+// asserts the promise and prints every figure (setting, Γ, seed, averaging,
+// error, and whether it meets the aim).
+//
+// Built twice from this file: fidelity_test (label `fidelity`, in the default
+// ctest set: two settings, one seed, the calibration's 8-cycle average) and
+// fidelity_long_test (labels `fidelity;fidelity_long`, excluded from CI:
+// six settings over Γ 0.98..3.4, three seeds, 8- and 32-cycle averages).
+#include <gtest/gtest.h>
+
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <string>
+#include <vector>
+
+#include "calibration/calibrate.h"
+#include "pipeline/pipeline.h"
+#include "scene/scene.h"
+
+namespace seedsim::calibration {
+namespace {
+
+constexpr double kPromisePct = 3.5;  // the instrument's promise, % of reading
+constexpr double kAimPct = 1.5;      // issue 10's aim
+
+std::string DataDir() {
+  const char* d = std::getenv("SEEDSIM_DATA_DIR");
+  return d ? d : ".";
+}
+
+struct Case {
+  int seed_type;
+  double f_hz, amp_mm, kappa;
+  std::uint64_t seed;
+  int average_cycles;
+};
+
+struct Outcome {
+  double reading_v = 0, kappa_hat = 0, error_pct = 0, wall_s = 0;
+  std::string model;
+  bool settled = false;
+};
+
+Outcome Measure(const CommittedCalibration& cal, const Case& c) {
+  scene::Scene s = scene::LoadScene(DataDir() + "/calibration/default.toml");
+  s.force_model = "full";
+  s.average_cycles = c.average_cycles;
+  // As `seedsim measure` draws them: force seed = --seed, noise seed = --seed + 1000003.
+  const Reading r{c.seed_type, c.f_hz, c.amp_mm, c.kappa, 0, false, c.seed, c.seed + 1000003};
+  pipeline::Pipeline::Options po;
+  po.out_dir = "";
+  po.cache_dir = "";  // every full-DEM run is made here, none reused
+  pipeline::Pipeline pipe(po);
+  const auto t0 = std::chrono::steady_clock::now();
+  const pipeline::PointResult p = pipe.Run(ReadingScene(s, r)).points.at(0);
+  Outcome o;
+  o.wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  o.reading_v = p.reading_v;
+  o.settled = p.settled;
+  o.kappa_hat = cal.Estimate(c.seed_type, c.f_hz, c.amp_mm, p.reading_v, &o.model);
+  o.error_pct = (o.kappa_hat - c.kappa) / c.kappa * 100.0;
+  return o;
+}
+
+void RunCases(const std::vector<Case>& cases) {
+  const CommittedCalibration cal = LoadCommittedCalibration(DataDir() + "/calibration");
+  std::printf("| seed | f (Hz) | A (mm) | Γ | κ (g/cm²) | force seed | averaged cycles | model | reading (V) | κ̂ | error %% | "
+              "≤ 1.5 %% | wall (s) |\n");
+  double worst = 0;
+  for (const Case& c : cases) {
+    const Outcome o = Measure(cal, c);
+    std::printf("| #%d | %g | %g | %.3f | %g | %llu | %d | %s | %.6f | %.4f | %+.3f | %s | %.1f |\n", c.seed_type, c.f_hz,
+                c.amp_mm, PeakAcceleration(c.f_hz, c.amp_mm), c.kappa, static_cast<unsigned long long>(c.seed),
+                c.average_cycles, o.model.c_str(), o.reading_v, o.kappa_hat, o.error_pct,
+                std::fabs(o.error_pct) <= kAimPct ? "yes" : "no", o.wall_s);
+    std::fflush(stdout);
+    EXPECT_TRUE(o.settled) << "reading did not settle";
+    EXPECT_LE(std::fabs(o.error_pct), kPromisePct)
+        << "seed #" << c.seed_type << " " << c.f_hz << " Hz " << c.amp_mm << " mm seed " << c.seed << ": full-DEM reading "
+        << o.reading_v << " V inverts to " << o.kappa_hat << " g/cm2 (true " << c.kappa << ")";
+    worst = std::max(worst, std::fabs(o.error_pct));
+  }
+  std::printf("worst |error| %.3f %% of reading: %s the 3.5 %% promise, %s the 1.5 %% aim\n", worst,
+              worst <= kPromisePct ? "meets" : "misses", worst <= kAimPct ? "meets" : "misses");
+}
+
+#ifndef SEEDSIM_FIDELITY_LONG
+// Short (CI): one on-grid setting with a force seed the calibration never
+// used, and one off-grid setting (through the curve interpolation).
+TEST(Fidelity, FullDemReadingsThroughTheCommittedTables) {
+  RunCases({{1, 11, 4, 1.0, 7, 8}, {1, 10.5, 3.5, 1.0, 7, 8}});
+}
+#else
+// Long (local, label fidelity_long): held-out settings across Γ 0.98..3.4,
+// three seeds, the calibration's 8-cycle average and a 32-cycle one.
+TEST(FidelityLong, FullDemReadingsAcrossGamma) {
+  std::vector<Case> cases;
+  const double settings[][2] = {{9, 3}, {9.6, 3.2}, {10.5, 3.5}, {11, 4}, {12.5, 4.5}, {13, 5}};
+  for (int cycles : {8, 32})
+    for (const auto& st : settings)
+      for (std::uint64_t seed : {1, 2, 3}) cases.push_back({1, st[0], st[1], 1.0, seed, cycles});
+  RunCases(cases);
+}
+#endif
+
+}  // namespace
+}  // namespace seedsim::calibration
