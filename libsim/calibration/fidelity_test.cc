@@ -8,7 +8,7 @@
 // error, and whether it meets the aim).
 //
 // Built twice from this file: fidelity_test (label `fidelity`, in the default
-// ctest set: two settings, one seed, the calibration's 8-cycle average) and
+// ctest set: two off-grid settings, one seed, the calibration's 8-cycle average) and
 // fidelity_long_test (labels `fidelity;fidelity_long`, excluded from CI:
 // six settings over Γ 0.98..3.4, three seeds, 8- and 32-cycle averages).
 #include <gtest/gtest.h>
@@ -92,10 +92,10 @@ void RunCases(const std::vector<Case>& cases) {
 }
 
 #ifndef SEEDSIM_FIDELITY_LONG
-// Short (CI): one on-grid setting with a force seed the calibration never
-// used, and one off-grid setting (through the curve interpolation).
+// Short (CI): two held-out settings (off the calibration grid, so through
+// the curve interpolation), Γ 1.55 and 2.83, one force seed, 8 cycles.
 TEST(Fidelity, FullDemReadingsThroughTheCommittedTables) {
-  RunCases({{1, 11, 4, 1.0, 7, 8}, {1, 10.5, 3.5, 1.0, 7, 8}});
+  RunCases({{1, 10.5, 3.5, 1.0, 7, 8}, {1, 12.5, 4.5, 1.0, 7, 8}});
 }
 #else
 // Long (local, label fidelity_long): held-out settings across Γ 0.98..3.4,
