@@ -10,7 +10,8 @@ seedsim_component(seedsim_calibration)
 target_link_libraries(seedsim_calibration PUBLIC seedsim_calfit seedsim_pipeline seedsim_progress PRIVATE seedsim_plot nlohmann_json::nlohmann_json Threads::Threads)
 seedsim_test(calibrate_test SOURCES calibrate_test.cc LIBS seedsim_calibration LABELS calibration)
 # End-to-end validation: full-DEM readings inverted through the committed tables
-# (short: label `fidelity`, in the default set; long: `fidelity_long`, excluded by CI).
+# (short: label `fidelity`, in the default set; long: label `fidelity_long`, which
+# apps/test.sh excludes; `ctest -L fidelity` matches both, `-L fidelity_long` the long one).
 seedsim_test(fidelity_test SOURCES fidelity_test.cc LIBS seedsim_calibration LABELS fidelity)
-seedsim_test(fidelity_long_test SOURCES fidelity_test.cc LIBS seedsim_calibration LABELS "fidelity;fidelity_long")
+seedsim_test(fidelity_long_test SOURCES fidelity_test.cc LIBS seedsim_calibration LABELS fidelity_long)
 target_compile_definitions(fidelity_long_test PRIVATE SEEDSIM_FIDELITY_LONG=1)

@@ -9,7 +9,7 @@
 //
 // Built twice from this file: fidelity_test (label `fidelity`, in the default
 // ctest set: two off-grid settings, one seed, the calibration's 8-cycle average) and
-// fidelity_long_test (labels `fidelity;fidelity_long`, excluded from CI:
+// fidelity_long_test (label `fidelity_long`, excluded from CI:
 // six settings over Γ 0.98..3.4, three seeds, 8- and 32-cycle averages).
 #include <gtest/gtest.h>
 
