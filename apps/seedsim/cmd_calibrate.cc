@@ -107,7 +107,7 @@ void RunCalibrate(const CalibrateArgs& a) {
     std::ifstream in(fs::path(a.out_dir) / "summary.json");
     nlohmann::json j = nlohmann::json::parse(in);
     if (gate)
-      j["gate"] = {{"max_error_pct", a.max_error_pct}, {"passed", !failed}, {"gate_error_pct", r.gate_error_pct},
+      j["gate"] = {{"max_error_pct", a.max_error_pct}, {"passed", !failed}, {"worst_error_pct", r.gate_error_pct},
                    {"on_grid_error_pct", r.max_error_pct}, {"offgrid_error_pct", r.offgrid_max_error_pct}};
     j["readings_reused"] = r.readings_reused;
     std::printf("%s\n", j.dump().c_str());
