@@ -23,21 +23,14 @@
 //     the upper layers follow (the DEM's post-impact dip and second hump);
 //     the other 65 % joins the landing impulse;
 //   * scatter σ: cycle-to-cycle relative scatter of the pulse width (so of the
-//     peak), drawn from the request's seed; the pulse area is not scattered;
-//   * stored momentum (only with ForceRequest::stored_momentum): the bed
-//     carries momentum from one landing to the next, so single cycles deliver
-//     more or less than W T and the mean over n cycles scatters as 1/n, with
-//     the standard deviation per landing fitted to the full DEM.
+//     peak), drawn from the request's seed; the pulse area is not scattered.
 // Momentum balance is exact by construction: the impulses are rescaled by one
 // common factor so that the impulse over the whole cycles of the written
 // window equals M g × that time (the factor is ≈ 1 on the attractor and is
-// reported); with stored momentum, up to the momentum stored at the window's
-// two ends. Every function here is thread-safe (no shared state); the same
-// request and seed give the same numbers.
+// reported).
 #pragma once
 
 #include <string>
-#include <vector>
 
 #include "force_model.h"
 
@@ -49,25 +42,17 @@ struct ReducedShape {
   double dip = 0;           // contact force right after landing is (1 − dip) × the in-contact law
   double recover_s = 1e-3;  // ... recovering linearly over recover_s; the missing momentum arrives as a hump
   double scatter = 0;
-  double momentum_sd = 0;   // stored momentum per landing, relative to W T (used if ForceRequest::stored_momentum)
 };
 
-// Fitted parameters (model version 4): for each seed type, delay, width, dip
-// and recovery time tabulated on a grid of nodes in (Γ, κ) — one node per
-// full-DEM training point — and interpolated bilinearly between them
-// (constant beyond the outer nodes), plus a per-type width scatter; and the
-// range the fit was validated on. A table instead of a polynomial: the bed's
-// regimes change sharply with Γ (flight onset, delayed landings, broadened
-// impacts from Γ ≈ 2.7, irregular and period-doubled landings near 3.4), which
-// a low-order polynomial in Γ cannot follow. Read-only after loading:
-// Shape() may be called from any number of threads.
+// Fitted parameters: for each seed type, delay, width, dip and recovery time
+// as functions of Γ and κ: p = c0 + c1 (Γ − 2) + c2 (κ − 1) + c3 (Γ − 2)² + c4 (Γ − 2)(κ − 1),
+// plus a constant scatter; and the range the fit was validated on.
 struct ReducedParams {
-  int model_version = 4;
-  std::vector<double> gamma_nodes;  // increasing, 1 (dimensionless)
-  std::vector<double> kappa_nodes;  // increasing, g/cm²
-  // [seed type 0/1][gamma node][kappa node]
-  std::vector<std::vector<double>> delay_s[2], width_s[2], dip[2], recover_s[2];
-  std::vector<std::vector<double>> momentum_sd[2];  // relative to W T
+  int model_version = 3;
+  double delay_coef[2][5] = {};  // seconds
+  double width_coef[2][5] = {};  // seconds
+  double dip_coef[2][5] = {};    // 1
+  double recover_coef[2][5] = {};  // seconds
   double scatter[2] = {0, 0};
   double f_min = 9, f_max = 13, a_min_m = 3e-3, a_max_m = 5e-3, k_min = 0.2, k_max = 1.8;
   double gamma_max = 1e9;  // validated only up to this Γ = A ω² / g
