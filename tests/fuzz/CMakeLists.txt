@@ -15,4 +15,4 @@ seedsim_fuzzer(fuzz_scene SOURCES fuzz_scene.cc ${L}/scene/scene.cc ${L}/scene/p
                LIBS tomlplusplus::tomlplusplus)
 seedsim_fuzzer(fuzz_param_name SOURCES fuzz_param_name.cc ${L}/scene/param_name.cc)
 seedsim_fuzzer(fuzz_calibration_tables SOURCES fuzz_calibration_tables.cc ${L}/calibration/tables.cc
-               ${L}/calibration/fit.cc LIBS GSL::gsl)
+               ${L}/calibration/fit.cc ${L}/calibration/interp.cc LIBS GSL::gsl)
