@@ -68,13 +68,14 @@ int CycleScatter::CyclesForBudget(double budget_rel, int max_cycles) const {
   int hi = 1;
   while (hi < max_cycles && RelativeScatter(hi) > budget_rel) hi *= 2;
   if (hi >= max_cycles) return max_cycles;
+  // hi meets the budget and hi / 2 does not (or hi = 1).
   int lo = hi / 2;
   if (lo < 1) return hi;
   while (hi - lo > 1) {
     const int mid = (lo + hi) / 2;
     (RelativeScatter(mid) > budget_rel ? lo : hi) = mid;
   }
-  return RelativeScatter(lo) <= budget_rel ? lo : hi;
+  return hi;
 }
 
 }  // namespace seedsim::analysis

@@ -45,15 +45,6 @@ void CheckOptions(const ReadingOptions& o) {
 
 // Every node voltage at the end of a run (node name -> V): the complete state
 // to continue from. Vectors saved with "all" carry bare node names.
-std::map<std::string, double> FinalState(const spice::AnalysisResult& tran) {
-  std::map<std::string, double> ic;
-  for (const auto& vec : tran.vectors) {
-    if (vec.unit != "V" || vec.is_complex || vec.real.empty()) continue;
-    ic[vec.name] = vec.real.back();
-  }
-  return ic;
-}
-
 // Every node voltage at time point `index` of a run.
 std::map<std::string, double> StateAt(const spice::AnalysisResult& tran, std::size_t index) {
   std::map<std::string, double> ic;
@@ -62,6 +53,11 @@ std::map<std::string, double> StateAt(const spice::AnalysisResult& tran, std::si
     ic[vec.name] = vec.real[index];
   }
   return ic;
+}
+
+std::map<std::string, double> FinalState(const spice::AnalysisResult& tran) {
+  const std::size_t n = tran.at("time").real.size();
+  return n ? StateAt(tran, n - 1) : std::map<std::string, double>{};
 }
 
 std::string V(const std::string& node) { return "v(" + node + ")"; }
@@ -195,8 +191,7 @@ ReadingResult MeasureShooting(Chain& chain, const spice::Waveform& s1, const spi
         t1.t0_s -= t[k];
         t2.t0_s -= t[k];
         Chain::Result tail = chain.Run(t1, t2, tail_s, std::min(period, tail_s), save);
-        account(tail, 0);
-        r.cycles_simulated += w;
+        account(tail, w);
         next = FinalState(tail.tran);
         if (debug)
           std::fprintf(stderr, "shooting fine tail: %d cycles from t = %.6f s (%ld points, %.4f s)\n", w, t[k],
