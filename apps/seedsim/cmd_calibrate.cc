@@ -201,12 +201,16 @@ void RunMeasure(const MeasureArgs& a) {
   } catch (const std::domain_error& e) {
     notes.push_back(std::string("reading cannot be inverted: ") + e.what());
   }
-  const double error_pct = (estimate - a.sma) / a.sma * 100.0;
+  // The truth is the bed's actual mass per area (whole seeds), as in the calibration.
+  const double truth = p.sma_bed_g_cm2 > 0 ? p.sma_bed_g_cm2 : a.sma;
+  const double error_pct = (estimate - truth) / truth * 100.0;
   for (const auto& n : notes) std::fprintf(stderr, "seedsim measure: note: %s\n", n.c_str());
-  std::fprintf(stderr, "seedsim measure: reading %.6f V -> sma %.4f g/cm2 (true %.4f, error %.3f %%, %s model, %s force model)\n",
-               p.reading_v, estimate, a.sma, error_pct, model.c_str(), a.force_model.c_str());
+  std::fprintf(stderr,
+               "seedsim measure: reading %.6f V -> sma %.4f g/cm2 (true %.4f: the bed's whole seeds for the requested "
+               "%.4f; error %.3f %%, %s model, %s force model)\n",
+               p.reading_v, estimate, truth, a.sma, error_pct, model.c_str(), a.force_model.c_str());
   if (a.json) {
-    nlohmann::json j = {{"reading_v", p.reading_v}, {"sma_estimate_g_cm2", estimate}, {"sma_true_g_cm2", a.sma},
+    nlohmann::json j = {{"reading_v", p.reading_v}, {"sma_estimate_g_cm2", estimate}, {"sma_true_g_cm2", truth}, {"sma_requested_g_cm2", a.sma},
                         {"error_pct", error_pct}, {"calibration_model", model}, {"in_calibrated_range", notes.empty()},
                         {"notes", notes}, {"seed", a.seed}, {"settled", p.settled}, {"force_model", a.force_model},
                         {"gamma", calibration::PeakAcceleration(a.freq_hz, a.amp_mm)},

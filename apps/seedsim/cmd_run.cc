@@ -35,7 +35,7 @@ nlohmann::json Summary(const scene::Scene& s, const pipeline::RunResult& r) {
       (st.status == "computed" ? run : st.status == "reused" ? reused : skipped).push_back(name);
       stages[st.stage] = {{"status", st.status}, {"wall_s", st.wall_s}};
     }
-    nlohmann::json pj = {{"sma_g_cm2", p.sma_g_cm2}, {"weight_n", p.weight_n}, {"mean_force_n", p.mean_force_n},
+    nlohmann::json pj = {{"sma_g_cm2", p.sma_g_cm2}, {"weight_n", p.weight_n}, {"sma_bed_g_cm2", p.sma_bed_g_cm2}, {"mean_force_n", p.mean_force_n},
                          {"seed_count", p.seed_count}, {"stages", stages}, {"files", p.files},
                          {"in_validated_range", p.in_validated_range}};
     if (!p.range_note.empty()) pj["range_note"] = p.range_note;

@@ -25,6 +25,7 @@ namespace fs = std::filesystem;
 
 const char* const kErrorDefinition =
     "maximum over the calibration grid (seed type x f x A x kappa) of |kappa_hat - kappa| / kappa x 100 %, "
+    "kappa the bed's actual seed mass per unit area (whole seeds, as a scale would weigh it), "
     "kappa_hat = g^-1(reading) from the setting's fitted curve, evaluated on repeat readings (independent "
     "force and sensor-noise seeds) that were not used for fitting";
 
@@ -142,6 +143,7 @@ CalibrationResult Calibrate(const CalibrationPlan& plan, const CalibrateOptions&
           r.reading_v = p.reading_v;
           r.settled = p.settled;
           r.force_in_validated_range = p.in_validated_range;
+          r.kappa_bed = p.sma_bed_g_cm2;
           for (const auto& st : p.stages)
             if (st.stage == "circuit" && st.status == "reused") ++reused;
         } catch (...) {
@@ -172,9 +174,9 @@ CalibrationResult Calibrate(const CalibrationPlan& plan, const CalibrateOptions&
         std::vector<double> x, y;
         for (const Reading& r : res.readings)
           if (SameSetting(r, type, f, a) && r.repeat < plan.fit_repeats) {
-            x.push_back(r.kappa);
+            x.push_back(r.TrueKappa());
             y.push_back(r.reading_v);
-            global_samples.push_back({f, a, r.kappa, r.reading_v});
+            global_samples.push_back({f, a, r.TrueKappa(), r.reading_v});
           }
         SettingFit sf{type, f, a, ChooseModel(x, y), 0, 0, 0};
         double ss = 0;
@@ -183,11 +185,12 @@ CalibrationResult Calibrate(const CalibrationPlan& plan, const CalibrateOptions&
           if (!SameSetting(r, type, f, a) || r.repeat < plan.fit_repeats) continue;
           PointError e{r, 0, 0, 0, "setting"};
           e.kappa_hat = sf.model.chosen().Invert(r.reading_v, kmin, kmax);
-          if (std::fabs(e.kappa_hat - r.kappa) > 0.1 * r.kappa)
+          const double truth = r.TrueKappa();
+          if (std::fabs(e.kappa_hat - truth) > 0.1 * truth)
             std::fprintf(stderr, "seedsim calibrate: outlier: seed #%d f %.4g Hz A %.4g mm kappa %.3g repeat %d: reading %.6f V -> %.4f%s\n",
                          type, f, a, r.kappa, r.repeat, r.reading_v, e.kappa_hat, r.settled ? "" : " (unsettled)");
-          e.error_pct = (e.kappa_hat - r.kappa) / r.kappa * 100.0;
-          e.error_fs_pct = (e.kappa_hat - r.kappa) / kmax * 100.0;
+          e.error_pct = (e.kappa_hat - truth) / truth * 100.0;
+          e.error_fs_pct = (e.kappa_hat - truth) / kmax * 100.0;
           sf.max_error_pct = std::max(sf.max_error_pct, std::fabs(e.error_pct));
           sf.max_error_fs_pct = std::max(sf.max_error_fs_pct, std::fabs(e.error_fs_pct));
           ss += e.error_pct * e.error_pct;
@@ -286,19 +289,20 @@ CalibrationResult Calibrate(const CalibrationPlan& plan, const CalibrateOptions&
     const std::size_t gi = std::size_t(std::find(plan.seed_types.begin(), plan.seed_types.end(), r.seed_type) -
                                        plan.seed_types.begin());
     const double k_hat = res.global[gi].Invert(r.reading_v, r.f_hz, r.amp_mm, kmin, kmax);
-    const double err = (k_hat - r.kappa) / r.kappa * 100.0;
+    const double truth = r.TrueKappa();
+    const double err = (k_hat - truth) / truth * 100.0;
     if (!r.offgrid) {
       res.global_max_error_pct = std::max(res.global_max_error_pct, std::fabs(err));
       continue;
     }
-    res.errors.push_back({r, k_hat, err, (k_hat - r.kappa) / kmax * 100.0, "global"});
+    res.errors.push_back({r, k_hat, err, (k_hat - truth) / kmax * 100.0, "global"});
     res.global_offgrid_max_error_pct = std::max(res.global_offgrid_max_error_pct, std::fabs(err));
     goff_ss += err * err;
     double used_err = err;
     if (!res.interp[gi].empty()) {
       const double ki = res.interp[gi].Invert(r.reading_v, r.f_hz, r.amp_mm, kmin, kmax);
-      used_err = (ki - r.kappa) / r.kappa * 100.0;
-      res.errors.push_back({r, ki, used_err, (ki - r.kappa) / kmax * 100.0, "interp"});
+      used_err = (ki - truth) / truth * 100.0;
+      res.errors.push_back({r, ki, used_err, (ki - truth) / kmax * 100.0, "interp"});
     }
     for (AdversarialSetting& adv : res.adversarial)
       if (r.adversarial && adv.seed_type == r.seed_type && adv.f_hz == r.f_hz && adv.amp_mm == r.amp_mm) {

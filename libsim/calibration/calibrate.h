@@ -57,6 +57,13 @@ struct Reading {
   bool settled = false;
   bool force_in_validated_range = true;  // the force model's own validity flag
   bool adversarial = false;              // an adversarial off-grid setting (offgrid is true too)
+  // The bed's actual seed mass per unit area (whole seeds), g/cm², from the
+  // reading (pipeline::PointResult::sma_bed_g_cm2); 0 until read. `kappa` is
+  // the requested value; the two differ by the rounding to whole seeds.
+  double kappa_bed = 0.0;
+  // The truth this reading is fitted and judged against: the bed's actual
+  // mass per area once known, else the requested κ.
+  double TrueKappa() const { return kappa_bed > 0 ? kappa_bed : kappa; }
 };
 
 // The scene of one reading: `base` (sensors, circuit, force model) at the
@@ -74,6 +81,7 @@ struct SettingFit {
 struct PointError {
   Reading reading;
   double kappa_hat = 0.0;        // from the setting's curve (on grid) or the global model (off grid)
+  // κ below is the bed's actual mass per area, Reading::TrueKappa().
   double error_pct = 0.0;        // (κ̂ − κ)/κ × 100, % of reading
   double error_fs_pct = 0.0;     // (κ̂ − κ)/κ_max × 100, % of full scale
   std::string model;             // "setting", "global" (the global (f, A) model) or "interp" (curve interpolation)

@@ -65,7 +65,10 @@ Outcome Measure(const CommittedCalibration& cal, const Case& c) {
   o.reading_v = p.reading_v;
   o.settled = p.settled;
   o.kappa_hat = cal.Estimate(c.seed_type, c.f_hz, c.amp_mm, p.reading_v, &o.model);
-  o.error_pct = (o.kappa_hat - c.kappa) / c.kappa * 100.0;
+  // Against the bed's actual mass per area (whole seeds), as the calibration is.
+  EXPECT_GT(p.sma_bed_g_cm2, 0.0);
+  const double truth = p.sma_bed_g_cm2 > 0 ? p.sma_bed_g_cm2 : c.kappa;
+  o.error_pct = (o.kappa_hat - truth) / truth * 100.0;
   return o;
 }
 

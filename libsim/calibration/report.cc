@@ -82,9 +82,9 @@ std::string CurvePlot(const CalibrationPlan& plan, const CalibrationResult& res,
       std::vector<double> px, py, pr;
       for (const Reading& r : res.readings)
         if (SameSetting(r, type, f, a) && r.repeat >= plan.fit_repeats) {
-          px.push_back(r.kappa);
+          px.push_back(r.TrueKappa());
           py.push_back(r.reading_v);
-          pr.push_back((r.reading_v - fit.Eval(r.kappa)) * 1e3);
+          pr.push_back((r.reading_v - fit.Eval(r.TrueKappa())) * 1e3);
         }
       curve.Points({"", px, py, colour, 3.0, ""});
       resid.Points({label, px, pr, colour, 3.0, ""});
@@ -220,18 +220,19 @@ void WriteCalibrationOutputs(const CalibrationPlan& plan, const CalibrationResul
   {
     std::ostringstream s;
     s << "seed_type,freq_hz,amp_mm,sma_g_cm2,repeat,offgrid,reading_v,sma_estimate_g_cm2,error_pct,error_fs_pct,model,"
-         "adversarial\n";
+         "adversarial,sma_bed_g_cm2\n";
     for (const PointError& e : res.errors)
       s << e.reading.seed_type << "," << G(e.reading.f_hz) << "," << G(e.reading.amp_mm) << "," << G(e.reading.kappa)
         << "," << e.reading.repeat << "," << (e.reading.offgrid ? 1 : 0) << "," << G(e.reading.reading_v) << ","
-        << G(e.kappa_hat) << "," << G(e.error_pct) << "," << G(e.error_fs_pct) << "," << e.model << "," << (e.reading.adversarial ? 1 : 0) << "\n";
+        << G(e.kappa_hat) << "," << G(e.error_pct) << "," << G(e.error_fs_pct) << "," << e.model << "," << (e.reading.adversarial ? 1 : 0) << ","
+        << G(e.reading.TrueKappa()) << "\n";
     WriteFileAtomically((d / "errors.csv").string(), s.str());
     std::ostringstream r;
-    r << "seed_type,freq_hz,amp_mm,sma_g_cm2,repeat,offgrid,force_seed,noise_seed,reading_v,settled,adversarial\n";
+    r << "seed_type,freq_hz,amp_mm,sma_g_cm2,repeat,offgrid,force_seed,noise_seed,reading_v,settled,adversarial,sma_bed_g_cm2\n";
     for (const Reading& x : res.readings)
       r << x.seed_type << "," << G(x.f_hz) << "," << G(x.amp_mm) << "," << G(x.kappa) << "," << x.repeat << ","
         << (x.offgrid ? 1 : 0) << "," << x.force_seed << "," << x.noise_seed << "," << G(x.reading_v) << ","
-        << (x.settled ? 1 : 0) << "," << (x.adversarial ? 1 : 0) << "\n";
+        << (x.settled ? 1 : 0) << "," << (x.adversarial ? 1 : 0) << "," << G(x.TrueKappa()) << "\n";
     WriteFileAtomically((d / "readings.csv").string(), r.str());
   }
   // summary.json (the only output with wall time, worker count and versions)
@@ -323,6 +324,37 @@ void WriteCalibrationOutputs(const CalibrationPlan& plan, const CalibrationResul
   md << "| unsettled readings | " << unsettled << " |\n"
      << "| readings outside the force model's validated range | " << outside << " of " << res.readings.size()
      << " |\n\n";
+  // The truth: the bed's actual mass per area, against the requested κ.
+  {
+    md << "## The true κ: whole seeds\n\nThe simulated bed holds whole seeds, so its mass per area differs from the "
+          "requested κ by the rounding to a whole number of seeds in the model's patch. Curves are fitted, and "
+          "errors taken, against the bed's actual mass per area (what a scale would weigh; column `sma_bed_g_cm2` "
+          "of `readings.csv` and `errors.csv`), not against the requested value. Requested → actual, "
+          "g/cm² (difference, %):\n\n| seed |";
+    for (double k : kappas) md << " " << G(k) << " |";
+    md << "\n|---|";
+    for (std::size_t i = 0; i < kappas.size(); ++i) md << "---:|";
+    md << "\n";
+    for (int type : plan.seed_types) {
+      md << "| #" << type << " |";
+      for (double k : kappas) {
+        double bed = 0;
+        for (const Reading& r : res.readings)
+          if (r.seed_type == type && r.kappa == k && r.kappa_bed > 0) {
+            bed = r.kappa_bed;
+            break;
+          }
+        char cell[64];
+        if (bed > 0)
+          std::snprintf(cell, sizeof cell, " %.4f (%+.2f) |", bed, (bed - k) / k * 100.0);
+        else
+          std::snprintf(cell, sizeof cell, " – |");
+        md << cell;
+      }
+      md << "\n";
+    }
+    md << "\n";
+  }
   md << "## Calibration curves\n\nReading (V) against κ (g/cm²) per amplitude: the chosen fit as a line, its "
      << G(plan.band_level * 100) << " % prediction band shaded, held-out readings as points; underneath, the "
         "held-out readings' residuals (mV) with the same band around zero. Chosen model per setting in "

@@ -65,6 +65,10 @@ SampleRecord Evaluator::Evaluate(const std::vector<double>& values, std::uint64_
   if (points.empty())
     for (std::size_t i = 0; i < np; ++i) points.push_back(int(i));
   rec.readings_v.assign(np, NAN);
+  // The truth per point: the bed's actual mass per area (whole seeds), as in
+  // the calibration; the requested κ where a point was not read.
+  std::vector<double> truth(np);
+  for (std::size_t i = 0; i < np; ++i) truth[i] = plan_.points[i].kappa;
   for (int i : points) {
     const ValidationPoint& p = plan_.points[std::size_t(i)];
     const std::uint64_t force_seed = CounterHash(plan_.force_seed, std::uint64_t(i), NameId("force")) >> 1;
@@ -72,6 +76,7 @@ SampleRecord Evaluator::Evaluate(const std::vector<double>& values, std::uint64_
     const scene::Scene s = InstrumentScene(plan_, values, p, force_seed, noise_seed);
     const pipeline::PointResult r = pipe_->Run(s).points.at(0);
     rec.readings_v[std::size_t(i)] = r.reading_v;
+    if (r.sma_bed_g_cm2 > 0) truth[std::size_t(i)] = r.sma_bed_g_cm2;
     if (!r.settled) ++rec.unsettled;
   }
   const std::vector<int> vidx = ValidationPointIndices(plan_);
@@ -84,19 +89,21 @@ SampleRecord Evaluator::Evaluate(const std::vector<double>& values, std::uint64_
     if (std::isnan(reading)) continue;
     if (have_nominal_) {
       const double k = nominal_.Estimate(p.seed_type, p.f_hz, p.amp_mm, reading, nullptr);
-      rec.err_nominal_pct[v] = (k - p.kappa) / p.kappa * 100.0;
+      const double kt = truth[std::size_t(vidx[v])];
+      rec.err_nominal_pct[v] = (k - kt) / kt * 100.0;
     }
     if (plan_.HasMode("factory")) {
       std::vector<double> x, y;
       for (std::size_t i = 0; i < np; ++i)
         if (plan_.points[i].factory_reference && plan_.points[i].setting == p.setting && !std::isnan(rec.readings_v[i])) {
-          x.push_back(plan_.points[i].kappa);
+          x.push_back(truth[i]);
           y.push_back(rec.readings_v[i]);
         }
       if (x.size() >= 2) {
         const calibration::PolyFit fit = FactoryFit(x, y);
         const double k = fit.Invert(reading, kmin, kmax);
-        rec.err_factory_pct[v] = (k - p.kappa) / p.kappa * 100.0;
+        const double kt = truth[std::size_t(vidx[v])];
+        rec.err_factory_pct[v] = (k - kt) / kt * 100.0;
       }
     }
   }

@@ -27,6 +27,7 @@
 #include "circuit/reading.h"
 #include "dem/force_cache.h"
 #include "dem/force_model.h"
+#include "dem/materials.h"
 #include "dem/reduced_model.h"
 #include "pipeline/cache_limit.h"
 #include "pipeline/content_cache.h"
@@ -55,6 +56,11 @@ std::string Fmt(const char* fmt, double v) {
   char buf[64];
   std::snprintf(buf, sizeof buf, fmt, v);
   return buf;
+}
+
+// The seed mass per unit area that weighs weight_n on area_cm2, g/cm².
+double BedSma(double weight_n, double area_cm2) {
+  return area_cm2 > 0 ? weight_n / dem::kGravity * 1e3 / area_cm2 : 0.0;
 }
 
 // Hash of every file under netlists/ and models/ (names and bytes): a change
@@ -469,6 +475,7 @@ class Pipeline::Impl {
       seed_force.values.resize(force.force_n.size());
       for (std::size_t i = 0; i < force.force_n.size(); ++i) seed_force.values[i] = force.force_n[i] * area_scale;
       p.weight_n = force.weight_n * area_scale;
+      p.sma_bed_g_cm2 = BedSma(p.weight_n, s.sensor_area_cm2);
       p.mean_force_n = force.mean_force_n * area_scale;
     }
 
@@ -516,7 +523,10 @@ class Pipeline::Impl {
         p.in_validated_range = b.scalars.at("force_in_validated_range") != 0.0;
         p.range_note = b.strings.count("force_range_note") ? b.strings.at("force_range_note") : "";
       }
-      if (b.scalars.count("weight_n")) p.weight_n = b.scalars.at("weight_n");
+      if (b.scalars.count("weight_n")) {
+        p.weight_n = b.scalars.at("weight_n");
+        p.sma_bed_g_cm2 = BedSma(p.weight_n, s.sensor_area_cm2);
+      }
       if (b.scalars.count("mean_force_n")) p.mean_force_n = b.scalars.at("mean_force_n");
       if (b.scalars.count("seed_count")) p.seed_count = int(b.scalars.at("seed_count"));
       for (const char* node : kStageNodes)

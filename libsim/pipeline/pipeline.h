@@ -40,6 +40,11 @@ struct PointResult {
   long time_points = 0;           // ngspice time points the reading took (all its runs)
   double reading_error_estimate_v = 0.0;  // the reading's own estimate of its remaining error, V
   double weight_n = 0.0;          // seeds carried by sensor 1, N
+  // The bed's actual seed mass per unit area, g/cm²: whole seeds (seed_count ×
+  // seed mass over the patch), so it differs from the requested sma_g_cm2 by
+  // the rounding to whole seeds (up to ±1.5 % on thin beds). It is what the
+  // instrument weighs, and the truth that calibration errors are taken against.
+  double sma_bed_g_cm2 = 0.0;
   double mean_force_n = 0.0;      // mean seed force on sensor 1 over whole cycles, N
   int seed_count = 0;             // seeds in the DEM / reduced-model patch
   bool in_validated_range = true;

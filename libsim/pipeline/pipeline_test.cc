@@ -12,6 +12,7 @@
 
 #include "circuit/chain.h"
 #include "circuit/reading.h"
+#include "dem/clump.h"
 #include "pipeline/content_cache.h"
 
 namespace seedsim::pipeline {
@@ -70,6 +71,30 @@ TEST(Pipeline, ForceOnlySceneNeverStartsNgspice) {
   std::string header;
   std::getline(csv, header);
   EXPECT_EQ(header, "t_s,floor_z_m,force_n,sensor_force_n");
+}
+
+// The bed holds whole seeds: its mass per area (the truth a reading is judged
+// against) is the seed count times the seed mass over the patch, which is not
+// the requested κ. A thin bed of the heavier-per-area seed #2 rounds to 30 seeds.
+TEST(Pipeline, BedSmaIsWholeSeedsNotTheRequestedValue) {
+  const fs::path dir = TempDir("bed_sma");
+  scene::Scene s = ReadingScene(11.0, 4.0, {0.2, 1.0});
+  s.seed_type = 2;
+  s.want_reading = false;
+  s.want_force_csv = true;
+  s.duration_s = 0.2;
+  RunResult r = Pipeline(DirOptions(dir)).Run(s);
+  ASSERT_EQ(r.points.size(), 2u);
+  const double patch_cm2 = s.patch_mm * s.patch_mm * 1e-2;
+  for (const PointResult& p : r.points) {
+    ASSERT_GT(p.seed_count, 0);
+    const double expected = p.seed_count * dem::SeedType(2).Mass() * 1e3 / patch_cm2;  // g/cm²
+    EXPECT_NEAR(p.sma_bed_g_cm2, expected, 1e-9 * expected) << "sma " << p.sma_g_cm2;
+    // Whole seeds: within half a seed of the request.
+    EXPECT_LE(std::fabs(p.sma_bed_g_cm2 - p.sma_g_cm2), 0.5 * dem::SeedType(2).Mass() * 1e3 / patch_cm2 + 1e-12);
+  }
+  // ... and at 0.2 g/cm² the rounding is more than 0.5 % of the request.
+  EXPECT_GT(std::fabs(r.points[0].sma_bed_g_cm2 - 0.2) / 0.2, 0.005) << r.points[0].sma_bed_g_cm2;
 }
 
 TEST(Pipeline, ReusesWhatItComputedAndWritesOnlyWhatWasAsked) {
