@@ -19,6 +19,7 @@
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
+#include <strings.h>
 #include <filesystem>
 #include <fstream>
 #include <mutex>
@@ -551,6 +552,7 @@ class Engine::Impl {
     timed_out_ = false;
     sync_calls_ = 0;
     for (auto& src : sources_) src.limiter.Restart(0.0);
+    source_by_name_ptr_.clear();
     const bool ok = RawCommand(analysis_cmd);
     in_analysis_ = false;
     if (!ok) HandleFatal(analysis_cmd);
@@ -670,21 +672,34 @@ class Engine::Impl {
   }
   static int OnBgThreadRunning(NG_BOOL, int, void*) { return 0; }
 
+  // The source called `name`, or null. ngspice asks for every EXTERNAL source
+  // at every Newton iteration with the instance's own name string, so the
+  // pointer is remembered (per analysis) and the comparison, without an
+  // allocation, is only made on a pointer not seen yet.
+  const ExternalSource* FindSource(const char* name) {
+    if (!name) return nullptr;
+    for (const auto& [ptr, index] : source_by_name_ptr_)
+      if (ptr == name) return &sources_[index];
+    for (std::size_t i = 0; i < sources_.size(); ++i)
+      if (strcasecmp(sources_[i].name.c_str(), name) == 0) {
+        source_by_name_ptr_.emplace_back(name, i);
+        return &sources_[i];
+      }
+    return nullptr;
+  }
+
   static int OnGetVsrcData(double* value, double t_s, char* name, int, void* user) {
     auto* self = static_cast<Impl*>(user);
-    const std::string key = Lower(name ? name : "");
-    for (const auto& src : self->sources_) {
-      if (src.name == key) {
-        if (self->timed_out_) {
-          // Watchdog fired: alternate wildly so Newton cannot converge and
-          // ngspice ends the run with "timestep too small".
-          self->poison_sign_ = -self->poison_sign_;
-          *value = 1e9 * self->poison_sign_;
-          return 0;
-        }
-        *value = src.waveform().At(t_s);
+    if (const ExternalSource* src = self->FindSource(name)) {
+      if (self->timed_out_) {
+        // Watchdog fired: alternate wildly so Newton cannot converge and
+        // ngspice ends the run with "timestep too small".
+        self->poison_sign_ = -self->poison_sign_;
+        *value = 1e9 * self->poison_sign_;
         return 0;
       }
+      *value = src->waveform().At(t_s);
+      return 0;
     }
     // Unknown source: hold it at zero and record the problem as an error so
     // the analysis fails with a clear message instead of a silent zero.
@@ -741,6 +756,9 @@ class Engine::Impl {
   std::vector<std::string> netlist_;
   bool circuit_loaded_ = false;
   std::vector<ExternalSource> sources_;
+  // FindSource's memory: ngspice's name pointer -> index into sources_.
+  // Cleared whenever sources_ changes and at the start of every analysis.
+  std::vector<std::pair<const char*, std::size_t>> source_by_name_ptr_;
 
   std::vector<std::string> log_;
   std::vector<std::string> errors_;
@@ -817,6 +835,7 @@ void Engine::SetExternalSource(const std::string& name, Waveform waveform) {
       break;
     }
   if (!replaced) impl_->sources_.push_back(std::move(src));
+  impl_->source_by_name_ptr_.clear();
   if (impl_->options_.external_shared_tolerance) {
     double range = 0.0;
     for (const auto& s : impl_->sources_) range = std::max(range, s.limiter.range());
@@ -828,7 +847,10 @@ void Engine::SetExternalSource(const std::string& name, Waveform waveform) {
 void Engine::SetExternalStepRelTol(double rel_tol) { impl_->options_.external_step_rel_tol = rel_tol; }
 void Engine::SetExternalFilterTau(double tau_s) { impl_->options_.external_filter_tau_s = tau_s; }
 
-void Engine::ClearExternalSources() { impl_->sources_.clear(); }
+void Engine::ClearExternalSources() {
+  impl_->sources_.clear();
+  impl_->source_by_name_ptr_.clear();
+}
 
 // Names pasted into alter/altermod/alterparam must stay names: letters,
 // digits and `_ . # : @ [ ] -` only (no spaces, ';', backticks, quotes,
