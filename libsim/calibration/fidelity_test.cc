@@ -17,6 +17,8 @@
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
+#include <filesystem>
+#include <fstream>
 #include <string>
 #include <vector>
 
@@ -29,6 +31,11 @@ namespace {
 
 constexpr double kPromisePct = 3.5;  // the instrument's promise, % of reading
 constexpr double kAimPct = 1.5;      // issue 10's aim
+#ifdef SEEDSIM_FIDELITY_LONG
+#define kTestName "fidelity_long_test"
+#else
+#define kTestName "fidelity_test"
+#endif
 
 std::string DataDir() {
   const char* d = std::getenv("SEEDSIM_DATA_DIR");
@@ -44,6 +51,7 @@ struct Case {
 
 struct Outcome {
   double reading_v = 0, kappa_hat = 0, error_pct = 0, wall_s = 0;
+  double kappa_bed = 0;  // the bed's actual mass per area (whole seeds), the truth
   std::string model;
   bool settled = false;
 };
@@ -68,21 +76,47 @@ Outcome Measure(const CommittedCalibration& cal, const Case& c) {
   // Against the bed's actual mass per area (whole seeds), as the calibration is.
   EXPECT_GT(p.sma_bed_g_cm2, 0.0);
   const double truth = p.sma_bed_g_cm2 > 0 ? p.sma_bed_g_cm2 : c.kappa;
+  o.kappa_bed = truth;
   o.error_pct = (o.kappa_hat - truth) / truth * 100.0;
   return o;
 }
 
+// Writes `text` to $SEEDSIM_FIDELITY_OUT/name when that folder is given
+// (.ci/run and the committed reports/fidelity/ use it); else nothing.
+void WriteOut(const std::string& name, const std::string& text) {
+  const char* dir = std::getenv("SEEDSIM_FIDELITY_OUT");
+  if (!dir || !*dir) return;
+  std::error_code ec;
+  std::filesystem::create_directories(dir, ec);
+  std::ofstream f(std::filesystem::path(dir) / name);
+  f << text;
+  EXPECT_TRUE(f.good()) << "cannot write " << dir << "/" << name;
+}
+
 void RunCases(const std::vector<Case>& cases) {
   const CommittedCalibration cal = LoadCommittedCalibration(DataDir() + "/calibration");
-  std::printf("| seed | f (Hz) | A (mm) | Γ | κ (g/cm²) | force seed | averaged cycles | model | reading (V) | κ̂ | error %% | "
-              "≤ 1.5 %% | wall (s) |\n");
+  std::string md =
+      "| seed | f (Hz) | A (mm) | Γ | κ asked (g/cm²) | κ bed (g/cm²) | force seed | averaged cycles | model | "
+      "reading (V) | κ̂ (g/cm²) | error, % of reading | ≤ 1.5 % | wall (s) |\n"
+      "|---|---:|---:|---:|---:|---:|---:|---:|---|---:|---:|---:|---|---:|\n";
+  std::string csv =
+      "seed_type,freq_hz,amp_mm,gamma,sma_g_cm2,sma_bed_g_cm2,force_seed,average_cycles,calibration_model,reading_v,"
+      "sma_estimate_g_cm2,error_pct,wall_s\n";
+  std::printf("%s", md.c_str());
   double worst = 0;
   for (const Case& c : cases) {
     const Outcome o = Measure(cal, c);
-    std::printf("| #%d | %g | %g | %.3f | %g | %llu | %d | %s | %.6f | %.4f | %+.3f | %s | %.1f |\n", c.seed_type, c.f_hz,
-                c.amp_mm, PeakAcceleration(c.f_hz, c.amp_mm), c.kappa, static_cast<unsigned long long>(c.seed),
-                c.average_cycles, o.model.c_str(), o.reading_v, o.kappa_hat, o.error_pct,
-                std::fabs(o.error_pct) <= kAimPct ? "yes" : "no", o.wall_s);
+    char row[512];
+    std::snprintf(row, sizeof row, "| #%d | %g | %g | %.3f | %g | %.4f | %llu | %d | %s | %.6f | %.4f | %+.3f | %s | %.1f |\n",
+                  c.seed_type, c.f_hz, c.amp_mm, PeakAcceleration(c.f_hz, c.amp_mm), c.kappa, o.kappa_bed,
+                  static_cast<unsigned long long>(c.seed), c.average_cycles, o.model.c_str(), o.reading_v, o.kappa_hat,
+                  o.error_pct, std::fabs(o.error_pct) <= kAimPct ? "yes" : "no", o.wall_s);
+    std::printf("%s", row);
+    md += row;
+    std::snprintf(row, sizeof row, "%d,%g,%g,%.6g,%g,%.8g,%llu,%d,%s,%.9g,%.8g,%.6g,%.3f\n", c.seed_type, c.f_hz, c.amp_mm,
+                  PeakAcceleration(c.f_hz, c.amp_mm), c.kappa, o.kappa_bed, static_cast<unsigned long long>(c.seed),
+                  c.average_cycles, o.model.c_str(), o.reading_v, o.kappa_hat, o.error_pct, o.wall_s);
+    csv += row;
     std::fflush(stdout);
     EXPECT_TRUE(o.settled) << "reading did not settle";
     EXPECT_LE(std::fabs(o.error_pct), kPromisePct)
@@ -90,8 +124,18 @@ void RunCases(const std::vector<Case>& cases) {
         << o.reading_v << " V inverts to " << o.kappa_hat << " g/cm2 (true " << c.kappa << ")";
     worst = std::max(worst, std::fabs(o.error_pct));
   }
-  std::printf("worst |error| %.3f %% of reading: %s the 3.5 %% promise, %s the 1.5 %% aim\n", worst,
-              worst <= kPromisePct ? "meets" : "misses", worst <= kAimPct ? "meets" : "misses");
+  char line[200];
+  std::snprintf(line, sizeof line, "worst |error| %.3f %% of reading: %s the 3.5 %% promise, %s the 1.5 %% aim\n", worst,
+                worst <= kPromisePct ? "meets" : "misses", worst <= kAimPct ? "meets" : "misses");
+  std::printf("%s", line);
+  WriteOut("fidelity.md",
+           "# Full-DEM readings through the committed calibration tables\n\n"
+           "Readings driven by the full DEM (not the reduced model the tables were built from), inverted exactly as "
+           "`seedsim measure --force-model full` does; the error is against the bed's actual mass per area (whole "
+           "seeds). Written by the ctest `" kTestName "` with SEEDSIM_FIDELITY_OUT set (wall times depend on the "
+           "machine and its load).\n\n" +
+               md + "\n" + line);
+  WriteOut("fidelity.csv", csv);
 }
 
 #ifndef SEEDSIM_FIDELITY_LONG

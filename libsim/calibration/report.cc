@@ -41,14 +41,14 @@ std::string CurvePlot(const CalibrationPlan& plan, const CalibrationResult& res,
   double x0 = 0, x1 = kmax * 1.04;
   plot::NiceRange(&x0, &x1, 6);
   plot::Chart curve({.title = "seed #" + std::to_string(type) + ", f = " + G(f) + " Hz",
-                     .x_label = "SMA κ (g/cm²)",
+                     .x_label = "SMA κ, the bed's actual (g/cm²)",
                      .y_label = "reading (V)",
                      .width_px = 640,
                      .height_px = 360,
                      .x_min = x0,
                      .x_max = x1});
   plot::Chart resid({.title = "residuals of held-out readings (reading − fit)",
-                     .x_label = "SMA κ (g/cm²)",
+                     .x_label = "SMA κ, the bed's actual (g/cm²)",
                      .y_label = "residual (mV)",
                      .width_px = 640,
                      .height_px = 220,
@@ -407,6 +407,11 @@ void WriteCalibrationOutputs(const CalibrationPlan& plan, const CalibrationResul
     md << "\n![" << name << "](" << name << ")\n\n";
   }
   if (have_interp) md << OffgridSection(plan, res, d);
+  md << "## End-to-end validation with the full DEM\n\nThese tables come from readings driven by the reduced "
+        "force model. Readings driven by the full DEM at held-out settings, inverted through the committed tables "
+        "(`seedsim measure --force-model full`), are the ctest `fidelity_test` (label `fidelity`, in CI; its table "
+        "is committed in `reports/fidelity/fidelity.md`) and `fidelity_long_test` (label `fidelity_long`, Γ "
+        "0.98–3.4, three seeds, 8- and 32-cycle averages, hours of DEM; run locally).\n\n";
   md << "## Files\n\n`calibration.csv` (coefficients, bands, chosen model per setting), `global.csv` (global model "
         "over f and A), `interpolation.csv` (the curve interpolation's kernel per seed type), `errors.csv` (every held-out and off-grid point), `readings.csv` (every reading with its "
         "seeds), `summary.json` (the figures above, wall time, worker count, versions).\n";
