@@ -64,9 +64,10 @@ std::vector<Knob> Knobs() {
     k.push_back({name, buf, [=](S& s) { s.*field = v; }});
   };
   k.push_back({"default", "", [](S&) {}, false, true});
-  k.push_back({"before", "fixed_point, step_rel_tol 1e-3, settle_tol_v 1e-4",
+  k.push_back({"before", "fixed_point, step_rel_tol 1e-3, settle_tol_v 1e-4, warm_start",
                [](S& s) {
                  s.reading_method = "fixed_point";
+                 s.warm_start = true;
                  s.step_rel_tol = 1e-3;
                  s.settle_tol_v = 1e-4;
                },
@@ -99,6 +100,7 @@ void Tighten(scene::Scene& s) {
   s.limiter_tau_s = 0.0;
   s.reading_method = "shooting";
   s.coarse_factor = 1.0;
+  s.warm_start = true;  // without coarse blocks the warm-up places the fast states
   s.settle_tol_v = 1e-8;
   s.settle_max_cycles = 200;
 }

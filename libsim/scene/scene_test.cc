@@ -2,6 +2,7 @@
 #include "scene/scene.h"
 
 #include <gtest/gtest.h>
+#include <unistd.h>
 
 #include <filesystem>
 #include <cstdlib>
@@ -11,7 +12,9 @@ namespace seedsim::scene {
 namespace {
 
 std::string Write(const std::string& name, const std::string& text) {
-  const auto dir = std::filesystem::temp_directory_path() / "seedsim_scene_test";
+  // One folder per process: ctest runs the cases of this file as parallel
+  // processes, and they all write bad.toml.
+  const auto dir = std::filesystem::temp_directory_path() / ("seedsim_scene_test_" + std::to_string(::getpid()));
   std::filesystem::create_directories(dir);
   const auto path = dir / name;
   std::ofstream(path) << text;
