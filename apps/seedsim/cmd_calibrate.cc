@@ -210,7 +210,11 @@ void RunMeasure(const MeasureArgs& a) {
                         {"error_pct", error_pct}, {"calibration_model", model}, {"in_calibrated_range", notes.empty()},
                         {"notes", notes}, {"seed", a.seed}, {"settled", p.settled}, {"force_model", a.force_model},
                         {"gamma", calibration::PeakAcceleration(a.freq_hz, a.amp_mm)},
-                        {"average_cycles", s.average_cycles}};
+                        {"average_cycles", p.average_cycles}, {"average_s", p.average_s},
+                        {"averaging", p.averaging}, {"reading_scatter_rel", p.reading_scatter_rel},
+                        {"scatter_budget_rel", p.scatter_budget_rel}, {"budget_met", p.budget_met},
+                        {"average_cycles_for_budget", p.average_cycles_for_budget},
+                        {"average_s_for_budget", p.average_s_for_budget}};
     AddVersionKeys(j);
     std::printf("%s\n", j.dump().c_str());
   }

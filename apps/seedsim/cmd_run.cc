@@ -53,7 +53,17 @@ nlohmann::json Summary(const scene::Scene& s, const pipeline::RunResult& r) {
                        {"lag1_correlation", p.scatter_lag1},
                        {"reading_scatter_rel", p.reading_scatter_rel},
                        {"average_cycles_for_budget", p.average_cycles_for_budget},
-                       {"average_s_for_budget", p.average_s_for_budget}};
+                       {"average_s_for_budget", p.average_s_for_budget},
+                       {"averaging", p.averaging},
+                       {"average_cycles", p.average_cycles},
+                       {"average_s", p.average_s},
+                       {"scatter_budget_rel", p.scatter_budget_rel},
+                       {"budget_met", p.budget_met}};
+    }
+    if (p.has_reading) {
+      pj["averaging"] = p.averaging;
+      pj["average_cycles"] = p.average_cycles;
+      pj["average_s"] = p.average_s;
     }
     if (!p.stage_swing_v.empty()) {
       nlohmann::json sw = nlohmann::json::object();

@@ -41,6 +41,8 @@ namespace {
 // Version of the circuit-stage cache layout and of the reading procedure:
 // bump when MeasureReading or the stored fields change.
 constexpr int kCircuitStageVersion = 3;  // 2: force figures stored with the result; 3: shooting reading
+// Version of the auto-averaging choice (pilot record, cycle rule), keyed in auto mode only.
+constexpr int kAutoAveragingVersion = 1;
 // The bench netlist adds the sensors' 2.5 V front-end bias itself; the
 // EXTERNAL sources carry the rest of each sensor's output.
 constexpr double kBenchSensorBiasV = 2.5;
@@ -248,6 +250,16 @@ class Pipeline::Impl {
     for (double& v : in.sensor2_v.values) v -= kBenchSensorBiasV;
     return in;
   }
+  analysis::CycleScatter PilotScatter(const scene::Scene& s, double sma) {
+    const std::string model = s.force_model == "cached" ? "reduced" : s.force_model;
+    dem::ForceRequest req = ForceRequestFor(s, sma);
+    req.duration_s = PilotCycles(s) / s.freq_hz;
+    bool hit = false;
+    const dem::ForceWaveform pilot = GetForce(s, req, ForceKeyFor(s, req, model), model, &hit, model == "full");
+    const double area_scale = (s.sensor_area_cm2 * 1e-4) / (s.patch_mm * s.patch_mm * 1e-6);
+    return analysis::EstimateCycleScatter(ScaledForce(pilot, area_scale), s.freq_hz);
+  }
+
  public:
   std::string write_dir_;  // see Pipeline::WriteInto
 
@@ -264,6 +276,10 @@ class Pipeline::Impl {
            "a direction other than [0, 0, 1] needs force.model = \"full\" (the reduced model is fitted for "
            "vertical vibration only; \"" + s.force_model + "\" given)");
     if (!NeedsCircuit(s)) return;
+    if (s.averaging == "auto" && s.duration_s > 0.0)
+      fail("force.duration_s", Fmt("%.6g s given", s.duration_s) +
+                                   ", but with circuit.averaging = \"auto\" it must be 0 (auto): the force record's length follows the cycles the reading averages "
+                                   "(circuit.scatter_pilot_cycles, circuit.max_average_cycles)");
     if (s.duration_s > 0.0) {
       const double needed = CircuitCycles(s) / s.freq_hz;
       if (s.duration_s + 1e-12 < needed)
@@ -351,6 +367,89 @@ class Pipeline::Impl {
     return std::max(s.warm_cycles, s.average_cycles);
   }
 
+  // Whole cycles of the auto-averaging pilot record (at least what the circuit replays at the scene's average_cycles).
+  static int PilotCycles(const scene::Scene& s) { return std::max(s.scatter_pilot_cycles, CircuitCycles(s)); }
+
+  // Auto averaging: the fewest cycles whose scatter meets the budget, within
+  // [average_cycles, max_average_cycles]; without an estimate (fewer than 3
+  // cycles) the scene's average_cycles.
+  static int AutoAverageCycles(const analysis::CycleScatter& sc, const scene::Scene& s) {
+    return Pipeline::AutoAverageCycles(sc, s);
+  }
+
+  // The force cache key of `req` under the scene's force model; "cached":
+  // whichever model already computed this request (the full DEM first).
+  std::string ForceKeyFor(const scene::Scene& s, const dem::ForceRequest& req, const std::string& model) const {
+    std::string key = dem::ForceCache::KeyFor(req, model, ForceModelId(model));
+    if (s.force_model == "cached") {
+      const std::string full_key = dem::ForceCache::KeyFor(req, "full", ForceModelId("full"));
+      if (force_cache_.Load(full_key)) key = full_key;
+    }
+    return key;
+  }
+
+  // The force record of `req` (key from ForceKeyFor): from the cache, the
+  // empty tray for κ = 0, or the scene's model.
+  // store = false: a computed record is not written to the cache (pilot
+  // records of the cheap reduced model: megabytes each, recomputed in a
+  // fraction of a second).
+  dem::ForceWaveform GetForce(const scene::Scene& s, const dem::ForceRequest& req, const std::string& key,
+                              const std::string& model, bool* hit, bool store = true) {
+    *hit = false;
+    if (s.force_model == "cached") {
+      auto cached = force_cache_.Load(key);
+      if (!cached)
+        throw scene::SceneError(s.path, 0, "force.model",
+                                "\"cached\" but no cached force waveform matches this scene (key " + key +
+                                    "); run it once with model = \"full\" or \"reduced\"");
+      *hit = true;
+      return std::move(*cached);
+    }
+    if (req.sma_g_cm2 == 0.0) return EmptyTray(req);  // κ = 0: the empty-tray baseline, no seeds to simulate
+    auto compute = [&] {
+      Progress("  force: running the " + model + " model");
+      try {
+        return model == "full" ? dem::RunFullDem(req, options_.on_progress) : dem::RunReducedModel(req, Reduced());
+      } catch (const std::invalid_argument& e) {
+        // A request the model refuses (e.g. a patch smaller than its seeds allow) is a scene problem.
+        throw scene::SceneError(s.path, s.LineOf("force.model"), "force.model",
+                                "the " + model + " force model cannot run this scene: " + e.what());
+      }
+    };
+    if (options_.store_forces && store) return force_cache_.GetOrCompute(key, compute, hit);
+    if (auto cached = force_cache_.Load(key)) {
+      *hit = true;
+      return std::move(*cached);
+    }
+    return compute();
+  }
+
+  // The patch force scaled to the tray area carried by sensor 1, as a waveform.
+  static spice::Waveform ScaledForce(const dem::ForceWaveform& force, double area_scale) {
+    spice::Waveform w;
+    w.dt_s = 1.0 / force.sample_hz;
+    w.t0_s = force.t_s.empty() ? 0.0 : force.t_s.front();
+    w.values.resize(force.force_n.size());
+    for (std::size_t i = 0; i < force.force_n.size(); ++i) w.values[i] = force.force_n[i] * area_scale;
+    return w;
+  }
+
+  // The first `cycles` whole cycles of a record (as many samples as a record
+  // of that duration has), its mean force over them.
+  static dem::ForceWaveform FirstCycles(const dem::ForceWaveform& w, double freq_hz, int cycles) {
+    dem::ForceWaveform out = w;
+    const std::size_t n = std::min(w.force_n.size(), std::size_t(std::llround(cycles / freq_hz * w.sample_hz)));
+    out.t_s.resize(std::min(n, out.t_s.size()));
+    out.floor_z_m.resize(std::min(n, out.floor_z_m.size()));
+    out.force_n.resize(n);
+    if (!out.sensor_n.empty()) out.sensor_n.resize(std::min(n, out.sensor_n.size()));
+    out.whole_cycles = cycles;
+    double sum = 0.0;
+    for (double f : out.force_n) sum += f;
+    if (n > 0) out.mean_force_n = sum / double(n);
+    return out;
+  }
+
   std::string ForceModelId(const std::string& model) const {
     if (model == "full") return "full-v" + std::to_string(dem::kFullModelVersion);
     const std::string path = dem::DefaultReducedParamsPath();
@@ -364,19 +463,23 @@ class Pipeline::Impl {
     const fs::path out_dir = write_dir_.empty() ? final_dir : fs::path(write_dir_);
     auto named = [&](const std::string& path) { return (final_dir / fs::path(path).filename()).string(); };
     const bool need_circuit = NeedsCircuit(s);
+    p.averaging = s.averaging == "auto" && need_circuit ? "auto" : "fixed";
+    p.scatter_budget_rel = s.scatter_budget_rel;
 
     // --- keys (cheap: no stage has to run to know them) ---------------------
-    const dem::ForceRequest req = ForceRequestFor(s, sma);
     const std::string model = s.force_model == "cached" ? "reduced" : s.force_model;
-    std::string force_key = dem::ForceCache::KeyFor(req, model, ForceModelId(model));
-    if (s.force_model == "cached") {
-      // "cached": whichever model already computed this request.
-      const std::string full_key = dem::ForceCache::KeyFor(req, "full", ForceModelId("full"));
-      if (force_cache_.Load(full_key)) force_key = full_key;
-    }
+    // Auto averaging: the circuit result is a function of the pilot force
+    // record (its key) and the averaging keys; the record the reading uses is
+    // known only once the pilot's scatter has chosen the cycles.
+    const bool auto_avg = s.averaging == "auto" && need_circuit;
+    dem::ForceRequest pilot_req = ForceRequestFor(s, sma);
+    pilot_req.duration_s = PilotCycles(s) / s.freq_hz;
+    const std::string pilot_key = auto_avg ? ForceKeyFor(s, pilot_req, model) : std::string();
+    dem::ForceRequest req = ForceRequestFor(s, sma);
+    std::string force_key = auto_avg ? std::string() : ForceKeyFor(s, req, model);
     KeyBuilder ck;
     ck.Add("version", kCircuitStageVersion)
-        .Add("force", force_key)
+        .Add("force", auto_avg ? pilot_key : force_key)
         .Add("files", NeedsCircuit(s) ? CircuitFilesHash(Bench(s).path, Bench(s).files) : std::string())
         .Add("bench", s.bench_netlist)
         .Add("sensor_area_cm2", s.sensor_area_cm2)
@@ -394,6 +497,12 @@ class Pipeline::Impl {
         .Add("settle_max_cycles", s.settle_max_cycles)
         .Add("average_cycles", s.average_cycles)
         .Add("settle_tol_v", s.settle_tol_v);
+    if (auto_avg)  // only in auto mode, so fixed-mode entries keep their keys
+      ck.Add("averaging", s.averaging)
+          .Add("version_auto", kAutoAveragingVersion)
+          .Add("scatter_budget_rel", s.scatter_budget_rel)
+          .Add("max_average_cycles", s.max_average_cycles)
+          .Add("scatter_pilot_cycles", s.scatter_pilot_cycles);
     AddSensorKey(ck, s);
     for (const auto& [name, v] : s.params) ck.Add("param:" + name, v);
     for (const auto& v : s.node_waveforms) ck.Add("node", v);
@@ -403,45 +512,56 @@ class Pipeline::Impl {
     // --- circuit result from the cache? --------------------------------------
     std::optional<Blob> circuit_blob;
     if (need_circuit && options_.cache_circuit) circuit_blob = circuit_cache_.Get("circuit", circuit_key);
+    if (circuit_blob && auto_avg && !circuit_blob->scalars.count("averaged_cycles")) circuit_blob.reset();
     const bool need_sensors = (need_circuit && !circuit_blob) || s.want_sensor_csv;
     const bool need_force = need_sensors || s.want_force_csv;
+    const double area_scale = (s.sensor_area_cm2 * 1e-4) / (s.patch_mm * s.patch_mm * 1e-6);
+
+    // --- averaging: the cycles the reading averages ------------------------------
+    // Fixed: the scene's. Auto: the fewest meeting the scatter budget on the
+    // pilot record's estimate (or the cached result's choice).
+    int averaged_cycles = s.average_cycles;
+    analysis::CycleScatter pilot_scatter;
+    std::optional<dem::ForceWaveform> pilot;
+    double pilot_wall_s = 0.0;
+    bool pilot_hit = false;
+    if (auto_avg) {
+      if (circuit_blob) {
+        averaged_cycles = int(circuit_blob->scalars.at("averaged_cycles"));
+      } else {
+        const auto t0 = Clock::now();
+        Progress("  force: pilot record for the scatter estimate");
+        pilot = GetForce(s, pilot_req, pilot_key, model, &pilot_hit, model == "full");
+        pilot_scatter = analysis::EstimateCycleScatter(ScaledForce(*pilot, area_scale), s.freq_hz);
+        averaged_cycles = AutoAverageCycles(pilot_scatter, s);
+        pilot_wall_s = Seconds(t0);
+      }
+    }
+    // The circuit stage's scene: the scene with the cycles actually averaged.
+    scene::Scene rs = s;
+    rs.average_cycles = averaged_cycles;
+    p.average_cycles = averaged_cycles;
+    p.average_s = averaged_cycles / s.freq_hz;
+    if (auto_avg) {
+      req = ForceRequestFor(rs, sma);
+      // The reading's record: the pilot's first cycles when they cover what
+      // the circuit replays, else a record of its own of that length.
+      force_key = CircuitCycles(rs) <= PilotCycles(s) ? pilot_key : ForceKeyFor(s, req, model);
+    }
 
     // --- force ----------------------------------------------------------------
     dem::ForceWaveform force;
     if (need_force) {
       const auto t0 = Clock::now();
       bool hit = false;
-      if (s.force_model == "cached") {
-        auto cached = force_cache_.Load(force_key);
-        if (!cached)
-          throw scene::SceneError(s.path, 0, "force.model",
-                                  "\"cached\" but no cached force waveform matches this scene (key " + force_key +
-                                      "); run it once with model = \"full\" or \"reduced\"");
-        force = std::move(*cached);
-        hit = true;
-      } else if (sma == 0.0) {
-        force = EmptyTray(req);  // κ = 0: the empty-tray baseline, no seeds to simulate
+      if (auto_avg && force_key == pilot_key) {
+        if (!pilot) pilot = GetForce(s, pilot_req, pilot_key, model, &pilot_hit, model == "full");
+        force = FirstCycles(*pilot, s.freq_hz, CircuitCycles(rs));
+        hit = pilot_hit;
       } else {
-        auto compute = [&] {
-          Progress("  force: running the " + model + " model");
-          try {
-            return model == "full" ? dem::RunFullDem(req, options_.on_progress) : dem::RunReducedModel(req, Reduced());
-          } catch (const std::invalid_argument& e) {
-            // A request the model refuses (e.g. a patch smaller than its seeds allow) is a scene problem.
-            throw scene::SceneError(s.path, s.LineOf("force.model"), "force.model",
-                                    "the " + model + " force model cannot run this scene: " + e.what());
-          }
-        };
-        if (options_.store_forces) {
-          force = force_cache_.GetOrCompute(force_key, compute, &hit);
-        } else if (auto cached = force_cache_.Load(force_key)) {
-          force = std::move(*cached);
-          hit = true;
-        } else {
-          force = compute();
-        }
+        force = GetForce(s, req, force_key, model, &hit);
       }
-      p.stages.push_back({"force", hit ? "reused" : "computed", Seconds(t0), force_key});
+      p.stages.push_back({"force", hit ? "reused" : "computed", Seconds(t0) + pilot_wall_s, force_key});
       p.seed_count = force.seed_count;
       p.in_validated_range = force.in_validated_range;
       p.range_note = force.range_note;
@@ -460,8 +580,7 @@ class Pipeline::Impl {
                                    Fmt("%.9g", force.t_s[i]) + " s)");
       }
     }
-    // Scale the patch force to the tray area carried by sensor 1.
-    const double area_scale = (s.sensor_area_cm2 * 1e-4) / (s.patch_mm * s.patch_mm * 1e-6);
+    // Scale the patch force to the tray area carried by sensor 1 (area_scale).
     spice::Waveform seed_force;
     if (need_force) {
       seed_force.dt_s = 1.0 / force.sample_hz;
@@ -489,14 +608,17 @@ class Pipeline::Impl {
       if (circuit_blob) {
         p.stages.push_back({"circuit", "reused", Seconds(t0), circuit_key});
       } else {
-        circuit_blob = RunCircuit(s, sig, seed_force, vib);
+        circuit_blob = RunCircuit(rs, sig, seed_force, vib);
         circuit_blob->scalars["force_in_validated_range"] = p.in_validated_range ? 1.0 : 0.0;
         // The force figures, so a reused circuit result reports them too.
         circuit_blob->scalars["weight_n"] = p.weight_n;
         circuit_blob->scalars["mean_force_n"] = p.mean_force_n;
         circuit_blob->scalars["seed_count"] = p.seed_count;
         {
-          const analysis::CycleScatter sc = analysis::EstimateCycleScatter(seed_force, s.freq_hz);
+          // Auto: the pilot's estimate (what chose the cycles); fixed: the record's own cycles.
+          const analysis::CycleScatter sc =
+              auto_avg ? pilot_scatter : analysis::EstimateCycleScatter(seed_force, s.freq_hz);
+          if (auto_avg) circuit_blob->scalars["averaged_cycles"] = averaged_cycles;
           circuit_blob->scalars["scatter_cycles"] = sc.cycles;
           circuit_blob->scalars["cycle_scatter_rel"] = sc.cycle_rel;
           circuit_blob->scalars["scatter_lag1"] = sc.lag1_correlation;
@@ -531,9 +653,18 @@ class Pipeline::Impl {
         sc.cycles = p.scatter_cycles;
         sc.cycle_rel = p.cycle_scatter_rel;
         sc.lag1_correlation = p.scatter_lag1;
-        p.reading_scatter_rel = sc.RelativeScatter(s.average_cycles);
+        p.reading_scatter_rel = sc.RelativeScatter(averaged_cycles);
         p.average_cycles_for_budget = sc.cycles >= 3 ? sc.CyclesForBudget(s.scatter_budget_rel) : 0;
         p.average_s_for_budget = p.average_cycles_for_budget / s.freq_hz;
+        p.budget_met = sc.cycles >= 3 && p.reading_scatter_rel <= s.scatter_budget_rel;
+        if (auto_avg && !p.budget_met) {
+          const std::string m = Fmt("the reading's scatter %.3g %% of the seed signal", 100 * p.reading_scatter_rel) +
+                                Fmt(" misses the budget of %.3g %%", 100 * s.scatter_budget_rel) + " at the cap of " +
+                                std::to_string(s.max_average_cycles) + " cycles (circuit.max_average_cycles; " +
+                                std::to_string(p.average_cycles_for_budget) + " would meet it)";
+          p.warnings.push_back(m);
+          Warn(s.name + Fmt(" sma %.3g: ", sma) + m);
+        }
       }
       if (b.scalars.count("sensor1_min_v")) {
         p.has_sensor_margins = true;
@@ -878,5 +1009,13 @@ Pipeline::ChainInputs Pipeline::ChainInputsFor(const scene::Scene& scene, double
   return impl_->ChainInputsFor(scene, sma_g_cm2);
 }
 void Pipeline::WriteInto(std::string dir) { impl_->write_dir_ = std::move(dir); }
+analysis::CycleScatter Pipeline::PilotScatter(const scene::Scene& scene, double sma_g_cm2) {
+  return impl_->PilotScatter(scene, sma_g_cm2);
+}
+int Pipeline::AutoAverageCycles(const analysis::CycleScatter& sc, const scene::Scene& s) {
+  if (sc.cycles < 3) return s.average_cycles;
+  return std::clamp(sc.CyclesForBudget(s.scatter_budget_rel, s.max_average_cycles), s.average_cycles,
+                    s.max_average_cycles);
+}
 
 }  // namespace seedsim::pipeline

@@ -19,6 +19,7 @@
 #include <string>
 #include <vector>
 
+#include "analysis/scatter.h"
 #include "progress/progress.h"
 #include "scene/scene.h"
 
@@ -64,6 +65,17 @@ struct PointResult {
   double reading_scatter_rel = 0.0;
   int average_cycles_for_budget = 0;
   double average_s_for_budget = 0.0;  // the same as a time, s
+  // The averaging the reading used: "fixed" (circuit.average_cycles) or
+  // "auto" (circuit.averaging: the fewest cycles within [average_cycles,
+  // max_average_cycles] meeting the budget on a pilot record's estimate of
+  // scatter_pilot_cycles; scatter_cycles is then the pilot's). average_cycles
+  // and average_s are what the reading averaged; budget_met: its
+  // reading_scatter_rel is within scatter_budget_rel.
+  std::string averaging = "fixed";
+  int average_cycles = 0;
+  double average_s = 0.0;
+  double scatter_budget_rel = 0.0;
+  bool budget_met = false;
   std::vector<std::string> warnings;     // conditions that make this point's result doubtful
   // Spectra (when requested): phase of the seed force's fundamental against
   // the inertia force's, and the inertia residue after the difference amplifier.
@@ -125,6 +137,16 @@ class Pipeline {
     double weight_n = 0.0;  // seeds carried by sensor 1
   };
   ChainInputs ChainInputsFor(const scene::Scene& scene, double sma_g_cm2);
+
+  // The estimate auto averaging chooses its cycles from: the cycle scatter
+  // (analysis/scatter.h) of the seed force on sensor 1 over a pilot record
+  // of circuit.scatter_pilot_cycles whole cycles (at least the cycles the
+  // circuit replays) of `scene` at κ = sma_g_cm2, from the scene's force
+  // model through the force cache. Any averaging mode.
+  analysis::CycleScatter PilotScatter(const scene::Scene& scene, double sma_g_cm2);
+  // The cycles auto averaging picks for that estimate: the fewest meeting
+  // circuit.scatter_budget_rel, within [average_cycles, max_average_cycles].
+  static int AutoAverageCycles(const analysis::CycleScatter& scatter, const scene::Scene& scene);
 
  private:
   class Impl;

@@ -204,6 +204,96 @@ TEST(Pipeline, EveryExampleSceneRuns) {
   EXPECT_GE(n, 4);
 }
 
+// Auto averaging on the real reduced model and ngspice: 13 Hz / 5 mm (Γ 3.4)
+// lands unevenly from cycle to cycle, 11 Hz / 4 mm (Γ 1.9) almost evenly.
+TEST(Pipeline, AutoAveragingPicksMoreCyclesForANoisierForceAndMeetsTheBudget) {
+  const fs::path dir = TempDir("auto_avg");
+  Pipeline pipe(DirOptions(dir));
+  auto run = [&](double f, double a, const std::string& averaging, int max_cycles = 256) {
+    scene::Scene s = ReadingScene(f, a, {1.0});
+    s.averaging = averaging;
+    s.max_average_cycles = max_cycles;
+    return pipe.Run(s).points.at(0);
+  };
+  const PointResult calm = run(11.0, 4.0, "auto"), noisy = run(13.0, 5.0, "auto");
+  for (const PointResult* p : {&calm, &noisy}) {
+    EXPECT_EQ(p->averaging, "auto");
+    EXPECT_GE(p->scatter_cycles, 127);  // the pilot's whole cycles, not the record's
+    EXPECT_TRUE(p->budget_met);
+    EXPECT_LE(p->reading_scatter_rel, 0.003);
+    EXPECT_GE(p->average_cycles, 4);  // never fewer than circuit.average_cycles
+    EXPECT_NEAR(p->average_s, p->average_cycles / (p == &calm ? 11.0 : 13.0), 1e-12);
+    EXPECT_TRUE(p->settled);
+    // The reading really averaged those cycles: shooting runs several blocks of them.
+    EXPECT_GE(p->cycles_simulated, 3 * p->average_cycles);
+  }
+  EXPECT_GT(noisy.cycle_scatter_rel, 3 * calm.cycle_scatter_rel);
+  EXPECT_GT(noisy.average_cycles, calm.average_cycles);
+  // The fewest that meet the budget: one cycle fewer would not (above the minimum).
+  ASSERT_GT(noisy.average_cycles, 4);
+  analysis::CycleScatter sc;
+  sc.cycles = noisy.scatter_cycles;
+  sc.cycle_rel = noisy.cycle_scatter_rel;
+  sc.lag1_correlation = noisy.scatter_lag1;
+  EXPECT_GT(sc.RelativeScatter(noisy.average_cycles - 1), 0.003);
+  EXPECT_NEAR(sc.RelativeScatter(noisy.average_cycles), noisy.reading_scatter_rel, 1e-15);
+  // Fixed mode at the same setting averages its 4 cycles and misses the budget there.
+  const PointResult fixed = run(13.0, 5.0, "fixed");
+  EXPECT_EQ(fixed.averaging, "fixed");
+  EXPECT_EQ(fixed.average_cycles, 4);
+  EXPECT_NE(fixed.reading_v, noisy.reading_v);
+  // A cap below what the budget needs: the cap, and the miss is reported.
+  const PointResult capped = run(13.0, 5.0, "auto", 6);
+  EXPECT_EQ(capped.average_cycles, 6);
+  EXPECT_FALSE(capped.budget_met);
+  EXPECT_GT(capped.reading_scatter_rel, 0.003);
+  ASSERT_FALSE(capped.warnings.empty());
+  EXPECT_NE(capped.warnings.back().find("max_average_cycles"), std::string::npos);
+}
+
+TEST(Pipeline, AutoAveragingIsReproducibleAndReusedFromTheCache) {
+  scene::Scene s = ReadingScene(13.0, 5.0, {0.6, 1.4});
+  s.averaging = "auto";
+  s.force_seed = 7;
+  const fs::path d1 = TempDir("auto_rep1"), d2 = TempDir("auto_rep2");
+  const RunResult a = Pipeline(DirOptions(d1)).Run(s);
+  const RunResult b = Pipeline(DirOptions(d2)).Run(s);  // a cache of its own: computed again
+  const RunResult c = Pipeline(DirOptions(d1)).Run(s);  // the first cache: reused
+  ASSERT_EQ(a.points.size(), 2u);
+  for (std::size_t i = 0; i < 2; ++i) {
+    EXPECT_EQ(Statuses(b.points[i])["circuit"], "computed");
+    EXPECT_EQ(Statuses(c.points[i])["circuit"], "reused");
+    for (const RunResult* r : {&b, &c}) {
+      EXPECT_EQ(r->points[i].average_cycles, a.points[i].average_cycles);
+      EXPECT_EQ(r->points[i].reading_v, a.points[i].reading_v);  // bit-identical
+      EXPECT_EQ(r->points[i].cycle_scatter_rel, a.points[i].cycle_scatter_rel);
+      EXPECT_EQ(r->points[i].reading_scatter_rel, a.points[i].reading_scatter_rel);
+      EXPECT_EQ(r->points[i].budget_met, a.points[i].budget_met);
+    }
+  }
+  // A budget change changes the choice, so it is part of the circuit key.
+  s.scatter_budget_rel = 0.0015;
+  const RunResult tight = Pipeline(DirOptions(d1)).Run(s);
+  EXPECT_EQ(Statuses(tight.points[1])["circuit"], "computed");
+  EXPECT_GT(tight.points[1].average_cycles, a.points[1].average_cycles);
+  EXPECT_EQ(Pipeline::AutoAverageCycles(Pipeline(DirOptions(d1)).PilotScatter(s, 1.4), s),
+            tight.points[1].average_cycles);
+}
+
+TEST(Pipeline, AutoAveragingRefusesAFixedForceDuration) {
+  const fs::path dir = TempDir("auto_duration");
+  const scene::Scene s = scene::ParseScene("[circuit]\naveraging = \"auto\"\n[force]\nduration_s = 2.0\n", "auto.toml");
+  try {
+    Pipeline(DirOptions(dir)).Run(s);
+    ADD_FAILURE() << "no error";
+  } catch (const scene::SceneError& e) {
+    EXPECT_EQ(e.key(), "force.duration_s");
+    EXPECT_EQ(e.line(), 4);
+    EXPECT_NE(std::string(e.what()).find("auto.toml:4: key 'force.duration_s'"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("circuit.averaging"), std::string::npos) << e.what();
+  }
+}
+
 TEST(Pipeline, MissingNetlistIsASceneError) {
   scene::Scene s = ReadingScene(11.0, 4.0, {1.0});
   s.bench_netlist = "netlists/no_such_bench.cir";

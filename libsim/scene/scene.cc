@@ -72,6 +72,9 @@ const std::map<std::string, std::string> kKeys = {
     {"circuit.coarse_factor", "number; 1..1000; default 10 (shooting: the warm-up and first block run this much looser; 1: none)"},
     {"circuit.warm_cycles", "integer; 1..64; default 2 (cycles of the warm-up)"},
     {"circuit.scatter_budget_rel", "number; 1e-5..0.5; default 0.003 (reading scatter an averaging time must meet, for average_cycles_for_budget)"},
+    {"circuit.averaging", "string; \"fixed\" or \"auto\"; default \"fixed\" (auto: the reading averages the fewest cycles, at least average_cycles and at most max_average_cycles, whose scatter meets scatter_budget_rel, estimated from a pilot force record)"},
+    {"circuit.max_average_cycles", "integer; 2..4096, >= average_cycles; default 256 (auto averaging: the most cycles a reading averages)"},
+    {"circuit.scatter_pilot_cycles", "integer; 16..4096; default 128 (auto averaging: whole cycles of the pilot force record the scatter is estimated from)"},
     {"circuit.coarse_blocks", "integer; 0..8; default 2 (shooting: coarse blocks before the first fine one)"},
     {"circuit.fine_tail_cycles", "integer; 0..64; default 1 (shooting: cycles replayed at fine accuracy before the first fine block)"},
     {"circuit.method", "string; \"trap\" or \"gear\"; default \"trap\" (ngspice integration method)"},
@@ -404,6 +407,13 @@ Scene ParseScene(const std::string& text, const std::string& path) {
   s.warm_start = r.Bool("circuit.warm_start", true);
   s.average_cycles = int(r.Integer("circuit.average_cycles", 4, 2, 64));
   s.settle_max_cycles = int(r.Integer("circuit.settle_max_cycles", 60, 3, 1000));
+  s.averaging = r.String("circuit.averaging", s.averaging, {"fixed", "auto"});
+  s.max_average_cycles = int(r.Integer("circuit.max_average_cycles", s.max_average_cycles, 2, 4096));
+  if (s.max_average_cycles < s.average_cycles)
+    r.Fail(root.at_path("circuit.max_average_cycles").node(), "circuit.max_average_cycles",  // the default is >= 64
+           "value (" + std::to_string(s.max_average_cycles) +
+               ") must be at least circuit.average_cycles (" + std::to_string(s.average_cycles) + ")");
+  s.scatter_pilot_cycles = int(r.Integer("circuit.scatter_pilot_cycles", s.scatter_pilot_cycles, 16, 4096));
   s.settle_tol_v = r.Number("circuit.settle_tol_v", 1e-4, 1e-9, 1.0);
   s.params = r.NumberTable("circuit.params");
   s.want_reading = r.Bool("outputs.reading", true);

@@ -88,6 +88,13 @@ struct Scene {
   int average_cycles = 4;                      // cycles per block; the reading averages a block
   int settle_max_cycles = 60;                  // give up detecting settling after this many cycles
   double scatter_budget_rel = 0.003;           // reading scatter (1 σ, of the seed signal) an averaging time must meet
+  // "fixed": the reading averages average_cycles. "auto": the pipeline
+  // estimates the scatter from a pilot force record of scatter_pilot_cycles
+  // and averages the fewest cycles meeting scatter_budget_rel, within
+  // [average_cycles, max_average_cycles] (pipeline/pipeline.h).
+  std::string averaging = "fixed";
+  int max_average_cycles = 256;
+  int scatter_pilot_cycles = 128;
   double settle_tol_v = 1e-4;                  // settled when the reading's estimated remaining error is below this, V
   std::map<std::string, double> params;        // instance/model parameter overrides (alter)
 

@@ -83,6 +83,26 @@ TEST(Scene, OutOfRange) {
   ExpectError("[seed]\ntype = 3\n", 2, "seed.type", {"out of range [1, 2]"});
 }
 
+TEST(Scene, AveragingKeys) {
+  const Scene d = LoadScene(Write("avg_default.toml", "[bed]\nsma_g_cm2 = 0.6\n"));
+  EXPECT_EQ(d.averaging, "fixed");  // committed calibration tables stay valid
+  EXPECT_EQ(d.max_average_cycles, 256);
+  EXPECT_EQ(d.scatter_pilot_cycles, 128);
+  const Scene s = LoadScene(Write("avg.toml", "[circuit]\naveraging = \"auto\"\nmax_average_cycles = 32\n"
+                                              "scatter_pilot_cycles = 64\n"));
+  EXPECT_EQ(s.averaging, "auto");
+  EXPECT_EQ(s.max_average_cycles, 32);
+  EXPECT_EQ(s.scatter_pilot_cycles, 64);
+  ExpectError("[circuit]\naverage_cycles = 8\naveraging = \"sometimes\"\n", 3, "circuit.averaging",
+              {"\"sometimes\" not allowed", "\"fixed\"", "\"auto\""});
+  ExpectError("[circuit]\naverage_cycles = 8\nmax_average_cycles = 6\n", 3, "circuit.max_average_cycles",
+              {"at least circuit.average_cycles (8)"});
+  ExpectError("[circuit]\n\nmax_average_cycles = 5000\n", 3, "circuit.max_average_cycles", {"out of range [2, 4096]"});
+  ExpectError("[circuit]\nscatter_pilot_cycles = 4\n", 2, "circuit.scatter_pilot_cycles",
+              {"out of range [16, 4096]", "pilot"});
+  ExpectError("[circuit]\naveraging = 1\n", 2, "circuit.averaging", {"wrong type integer"});
+}
+
 TEST(Scene, DisallowedValueListsAllowedOnes) {
   ExpectError("[force]\nmodel = \"edem\"\n", 2, "force.model", {"\"full\"", "\"reduced\"", "\"cached\""});
 }
