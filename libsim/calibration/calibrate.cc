@@ -17,6 +17,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "analysis/scatter.h"
 #include "pipeline/pipeline.h"
 
 namespace seedsim::calibration {
@@ -48,6 +49,14 @@ bool SameSetting(const Reading& r, int type, double f, double a) {
 }
 
 }  // namespace
+
+double SettingAveraging::RelativeScatter(int n_cycles) const {
+  analysis::CycleScatter sc;
+  sc.cycles = pilot_cycles * pilot_records;
+  sc.cycle_rel = cycle_scatter_rel;
+  sc.lag1_correlation = lag1_correlation;
+  return sc.RelativeScatter(n_cycles);
+}
 
 CalibrationPlan LoadCalibrationPlan(const std::string& path) {
   CalibrationPlan p;
@@ -117,6 +126,10 @@ CalibrationResult Calibrate(const CalibrationPlan& plan, const CalibrateOptions&
   progress::Reporter report(options.on_progress, "calibrate", double(res.readings.size()) + adversarial_total,
                             "readings");
   std::atomic<int> reused{0};
+  // Pilot records of the averaging study: the scene's force model, but the
+  // reduced model in place of the full DEM (its pilots would take hours).
+  scene::Scene pilot_base = plan.base;
+  if (pilot_base.force_model == "full") pilot_base.force_model = "reduced";
   // Workers: each owns a pipeline (and so an ngspice engine of its own).
   auto run_readings = [&](std::size_t first) {
     std::atomic<std::size_t> next{first};
@@ -142,6 +155,22 @@ CalibrationResult Calibrate(const CalibrationPlan& plan, const CalibrateOptions&
           r.reading_v = p.reading_v;
           r.settled = p.settled;
           r.force_in_validated_range = p.in_validated_range;
+          r.average_cycles = p.average_cycles;
+          // The averaging study's pilot estimate (on grid): auto averaging made it
+          // for the reading; fixed averaging takes a pilot of its own.
+          if (!r.offgrid) {
+            analysis::CycleScatter sc;
+            if (p.averaging == "auto") {
+              sc.cycles = p.scatter_cycles;
+              sc.cycle_rel = p.cycle_scatter_rel;
+              sc.lag1_correlation = p.scatter_lag1;
+            } else {
+              sc = pipe.PilotScatter(ReadingScene(pilot_base, r), r.kappa);
+            }
+            r.pilot_cycles = sc.cycles;
+            r.pilot_cycle_scatter_rel = sc.cycle_rel;
+            r.pilot_lag1_correlation = sc.lag1_correlation;
+          }
           for (const auto& st : p.stages)
             if (st.stage == "circuit" && st.status == "reused") ++reused;
         } catch (...) {
@@ -273,6 +302,57 @@ CalibrationResult Calibrate(const CalibrationPlan& plan, const CalibrateOptions&
         report.Advance(double(plan.repeats - plan.fit_repeats) * double(kappas.size()));
     }
     run_readings(first_adversarial);
+  }
+  // The averaging study: per on-grid setting and κ, the pilot records'
+  // scatter estimates at every repeat's force seed (taken with the readings).
+  {
+    res.scatter_budget_rel = plan.base.scatter_budget_rel;
+    for (int type : plan.seed_types)
+      for (double f : plan.freqs_hz)
+        for (double a : plan.amps_mm) {
+          SettingAveraging best;
+          bool any = false;
+          int min_cycles = 0, rmin = 0, rmax = 0;
+          for (double k : kappas) {
+            SettingAveraging sa;
+            sa.seed_type = type;
+            sa.f_hz = f;
+            sa.amp_mm = a;
+            sa.gamma = PeakAcceleration(f, a);
+            sa.kappa_g_cm2 = k;
+            double sq = 0, rho = 0;
+            for (const Reading& r : res.readings) {
+              if (!SameSetting(r, type, f, a) || r.kappa != k) continue;
+              rmin = rmin ? std::min(rmin, r.average_cycles) : r.average_cycles;
+              rmax = std::max(rmax, r.average_cycles);
+              if (r.pilot_cycles < 3) continue;
+              ++sa.pilot_records;
+              sa.pilot_cycles = r.pilot_cycles;
+              sq += r.pilot_cycle_scatter_rel * r.pilot_cycle_scatter_rel;
+              rho += r.pilot_lag1_correlation;
+            }
+            if (sa.pilot_records == 0) continue;
+            sa.cycle_scatter_rel = std::sqrt(sq / sa.pilot_records);
+            sa.lag1_correlation = rho / sa.pilot_records;
+            sa.fixed_scatter_rel = sa.RelativeScatter(plan.base.average_cycles);
+            analysis::CycleScatter pooled;
+            pooled.cycles = sa.pilot_cycles * sa.pilot_records;
+            pooled.cycle_rel = sa.cycle_scatter_rel;
+            pooled.lag1_correlation = sa.lag1_correlation;
+            sa.cycles_for_budget = pooled.CyclesForBudget(res.scatter_budget_rel);
+            sa.seconds_for_budget = sa.cycles_for_budget / f;
+            min_cycles = any ? std::min(min_cycles, sa.cycles_for_budget) : sa.cycles_for_budget;
+            if (!any || sa.cycles_for_budget > best.cycles_for_budget ||
+                (sa.cycles_for_budget == best.cycles_for_budget && sa.fixed_scatter_rel > best.fixed_scatter_rel))
+              best = sa;
+            any = true;
+          }
+          if (!any) continue;
+          best.min_cycles_for_budget = min_cycles;
+          best.readings_cycles_min = rmin;
+          best.readings_cycles_max = rmax;
+          res.averaging.push_back(best);
+        }
   }
   report.Finish();
   res.readings_reused = reused.load();

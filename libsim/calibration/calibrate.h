@@ -57,6 +57,11 @@ struct Reading {
   bool settled = false;
   bool force_in_validated_range = true;  // the force model's own validity flag
   bool adversarial = false;              // an adversarial off-grid setting (offgrid is true too)
+  int average_cycles = 0;                // cycles the reading averaged (circuit.averaging)
+  // On grid: the cycle scatter of a pilot force record at this reading's
+  // setting, κ and force seed (Pipeline::PilotScatter); pilot_cycles = 0: none.
+  int pilot_cycles = 0;
+  double pilot_cycle_scatter_rel = 0.0, pilot_lag1_correlation = 0.0;
 };
 
 // The scene of one reading: `base` (sensors, circuit, force model) at the
@@ -89,6 +94,27 @@ struct AdversarialSetting {
   double global_max_error_pct = 0; // the global (f, A) model on the same readings
 };
 
+// How long a reading must average at one calibrated setting to meet the
+// scatter budget (circuit.scatter_budget_rel): the cycle scatter of pilot
+// force records (Pipeline::PilotScatter, one per repeat's force seed) pooled
+// per κ, at the κ that needs the most cycles.
+struct SettingAveraging {
+  int seed_type = 1;
+  double f_hz = 0, amp_mm = 0, gamma = 0;
+  double kappa_g_cm2 = 0;          // the κ needing the most cycles
+  int pilot_records = 0;           // pooled at that κ
+  int pilot_cycles = 0;            // whole cycles per record
+  double cycle_scatter_rel = 0;    // pooled: √(mean of the records' squares)
+  double lag1_correlation = 0;     // pooled: mean of the records'
+  double fixed_scatter_rel = 0;    // 1 σ at the scene's circuit.average_cycles
+  int cycles_for_budget = 0;       // the fewest cycles meeting the budget (at most 4096)
+  double seconds_for_budget = 0;
+  int min_cycles_for_budget = 0;   // over the setting's κ
+  int readings_cycles_min = 0, readings_cycles_max = 0;  // what the setting's readings averaged
+  // Scatter of an n-cycle reading (1 σ, relative) from the pooled estimate.
+  double RelativeScatter(int n_cycles) const;
+};
+
 struct CalibrationResult {
   std::vector<Reading> readings;
   std::vector<SettingFit> fits;
@@ -105,6 +131,8 @@ struct CalibrationResult {
   std::vector<CurveInterpolator> interp;          // per seed type (plan order); empty() with < 3 settings
   std::vector<AdversarialSetting> adversarial;
   double adversarial_max_error_pct = 0.0;         // interpolation at the adversarial settings
+  std::vector<SettingAveraging> averaging;        // per on-grid setting, in fit order
+  double scatter_budget_rel = 0.003;              // the scene's circuit.scatter_budget_rel
   // What `--max-error` gates: the larger of the on-grid headline and the off-grid error.
   double gate_error_pct = 0.0;
   double wall_s = 0.0;

@@ -4,6 +4,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
@@ -81,6 +82,71 @@ TEST(Calibrate, SameNumbersWhateverTheWorkerCount) {
   // Each repeat draws its own seeds: the repeats differ.
   EXPECT_NE(a.readings[0].force_seed, a.readings[4].force_seed);
   EXPECT_NE(a.readings[0].reading_v, a.readings[4].reading_v);
+}
+
+// Auto averaging through the calibration: the cycles each reading chose, the
+// readings and the averaging study are the same for 1 and 2 workers, and the
+// report carries the averaging section.
+TEST(Calibrate, AutoAveragingAndTheAveragingStudyWhateverTheWorkerCount) {
+  CalibrationPlan plan = LoadCalibrationPlan(DataDir() + "/calibration/ci.toml");
+  plan.seed_types = {1};
+  plan.freqs_hz = {11, 13};
+  plan.amps_mm = {5};
+  plan.base.sma_g_cm2 = {0.2, 0.8, 1.4, 1.8};
+  plan.base.averaging = "auto";
+  plan.repeats = 2;
+  plan.fit_repeats = 1;
+  plan.offgrid_freqs_hz = {};
+  plan.offgrid_amps_mm = {};
+  plan.adversarial_settings = 0;
+  CalibrateOptions one, two;
+  one.jobs = 1;
+  one.cache_dir = (Fresh("auto1") / "cache").string();
+  two.jobs = 2;
+  two.cache_dir = (Fresh("auto2") / "cache").string();
+  const CalibrationResult a = Calibrate(plan, one), b = Calibrate(plan, two);
+  ASSERT_EQ(a.readings.size(), b.readings.size());
+  int longer = 0;
+  for (std::size_t i = 0; i < a.readings.size(); ++i) {
+    EXPECT_EQ(a.readings[i].average_cycles, b.readings[i].average_cycles) << "reading " << i;
+    EXPECT_EQ(a.readings[i].reading_v, b.readings[i].reading_v) << "reading " << i;
+    EXPECT_GE(a.readings[i].average_cycles, plan.base.average_cycles);
+    longer += a.readings[i].average_cycles > plan.base.average_cycles;
+  }
+  EXPECT_GT(longer, 0);  // 13 Hz / 5 mm (Γ 3.4) needs more than the fixed 4 cycles
+  ASSERT_EQ(a.averaging.size(), 2u);
+  ASSERT_EQ(b.averaging.size(), 2u);
+  for (std::size_t i = 0; i < 2; ++i) {
+    const SettingAveraging &x = a.averaging[i], &y = b.averaging[i];
+    EXPECT_EQ(x.cycle_scatter_rel, y.cycle_scatter_rel);
+    EXPECT_EQ(x.cycles_for_budget, y.cycles_for_budget);
+    EXPECT_EQ(x.pilot_records, 2);
+    EXPECT_GE(x.pilot_cycles, 127);
+    // The budget point: the fewest cycles within the budget.
+    EXPECT_LE(x.RelativeScatter(x.cycles_for_budget), plan.base.scatter_budget_rel);
+    if (x.cycles_for_budget > 1) {
+      EXPECT_GT(x.RelativeScatter(x.cycles_for_budget - 1), plan.base.scatter_budget_rel);
+    }
+    EXPECT_NEAR(x.seconds_for_budget, x.cycles_for_budget / x.f_hz, 1e-12);
+    EXPECT_LE(x.min_cycles_for_budget, x.cycles_for_budget);
+    EXPECT_GE(x.readings_cycles_min, plan.base.average_cycles);
+    EXPECT_LE(x.readings_cycles_min, x.readings_cycles_max);
+  }
+  EXPECT_EQ(a.averaging[1].f_hz, 13.0);
+  EXPECT_GT(a.averaging[1].cycles_for_budget, a.averaging[0].cycles_for_budget);
+  const fs::path ra = Fresh("auto_report1"), rb = Fresh("auto_report2");
+  WriteCalibrationOutputs(plan, a, ra.string());
+  WriteCalibrationOutputs(plan, b, rb.string());
+  for (const char* f : {"report.md", "averaging.csv", "averaging_seed1.svg"}) EXPECT_EQ(Slurp(ra / f), Slurp(rb / f)) << f;
+  const std::string md = Slurp(ra / "report.md");
+  EXPECT_NE(md.find("## Averaging time"), std::string::npos);
+  EXPECT_NE(md.find("![averaging_seed1.svg](averaging_seed1.svg)"), std::string::npos);
+  const std::string csv = Slurp(ra / "averaging.csv");
+  EXPECT_EQ(csv.substr(0, csv.find('\n')),
+            "seed_type,freq_hz,amp_mm,gamma,sma_g_cm2,pilot_records,pilot_cycles,cycle_scatter_rel,lag1_correlation,"
+            "fixed_average_cycles,fixed_scatter_rel,scatter_budget_rel,cycles_for_budget,average_s_for_budget,"
+            "min_cycles_for_budget,readings_average_cycles_min,readings_average_cycles_max");
+  EXPECT_EQ(std::count(csv.begin(), csv.end(), '\n'), 3);
 }
 
 // Regenerates the committed tables (the full default grid, ~5 minutes on 2

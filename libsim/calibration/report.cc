@@ -161,6 +161,117 @@ std::string OffgridSection(const CalibrationPlan& plan, const CalibrationResult&
   return md.str();
 }
 
+// Reading scatter against averaging time per setting of one seed type
+// (log–log), with the budget as a line and each setting's budget point marked.
+std::string AveragingPlot(const CalibrationPlan& plan, const CalibrationResult& res, int type) {
+  constexpr double kYMinPct = 1e-3;  // lines below this (settings without flight) are left off
+  const double budget_pct = res.scatter_budget_rel * 100.0;
+  double t_max = 10.0, y_max = budget_pct * 3;
+  for (const SettingAveraging& sa : res.averaging)
+    if (sa.seed_type == type) {
+      t_max = std::max(t_max, 3.0 * sa.seconds_for_budget);
+      y_max = std::max(y_max, sa.RelativeScatter(1) * 100.0);
+    }
+  t_max = std::pow(10.0, std::ceil(std::log10(t_max)));
+  const double t_min = 0.05;
+  plot::Chart c({.title = "reading scatter against averaging time, seed #" + std::to_string(type),
+                 .x_label = "averaging time (s)",
+                 .y_label = "reading scatter, 1 σ (% of seed signal)",
+                 .width_px = 780,
+                 .height_px = 460,
+                 .log_x = true,
+                 .log_y = true,
+                 .x_min = t_min,
+                 .x_max = t_max,
+                 .y_min = kYMinPct,
+                 .y_max = std::pow(10.0, std::ceil(std::log10(y_max)))});
+  const char* dashes[] = {"", "7,3", "2,2", "9,3,2,3", "4,4"};
+  c.Line({"budget " + G(budget_pct) + " %", {t_min, t_max}, {budget_pct, budget_pct}, "#000000", 1.2, "1,3"});
+  for (std::size_t fi = 0; fi < plan.freqs_hz.size(); ++fi)
+    for (std::size_t ai = 0; ai < plan.amps_mm.size(); ++ai)
+      for (const SettingAveraging& sa : res.averaging) {
+        if (sa.seed_type != type || sa.f_hz != plan.freqs_hz[fi] || sa.amp_mm != plan.amps_mm[ai]) continue;
+        std::vector<double> x, y;
+        int last = 0;
+        for (int i = 0; i <= 80; ++i) {
+          const int n = int(std::lround(std::pow(10.0, std::log10(t_max * sa.f_hz) * i / 80.0)));
+          if (n <= last || n / sa.f_hz < t_min) continue;
+          last = n;
+          const double s = sa.RelativeScatter(n) * 100.0;
+          if (s < kYMinPct) break;
+          x.push_back(n / sa.f_hz);
+          y.push_back(s);
+        }
+        if (x.empty()) continue;  // below the chart (no flight): in the table
+        const std::string colour = plot::Colour(int(fi));
+        char label[96];
+        std::snprintf(label, sizeof label, "%g Hz, %g mm (Γ %.2f)", sa.f_hz, sa.amp_mm, sa.gamma);
+        c.Line({label, x, y, colour, 1.6, dashes[ai % 5]});
+        if (sa.cycles_for_budget > 1)  // a setting within the budget at one cycle: no dot at the line's start
+          c.Points({"", {sa.seconds_for_budget}, {sa.RelativeScatter(sa.cycles_for_budget) * 100.0}, colour, 3.0, ""});
+      }
+  return c.Svg();
+}
+
+// The averaging section: per setting, how long a reading must average to meet
+// the scatter budget, as a table and a plot per seed type.
+std::string AveragingSection(const CalibrationPlan& plan, const CalibrationResult& res, const fs::path& d) {
+  std::ostringstream md;
+  const double budget_pct = res.scatter_budget_rel * 100.0;
+  md << "## Averaging time\n\n"
+     << "A reading scatters from one averaging window to the next because the bed delivers its momentum unevenly "
+        "from cycle to cycle. Per setting and κ, pilot force records (the "
+     << (plan.base.force_model == "full" && plan.base.averaging != "auto" ? "reduced model standing in for the full DEM"
+                                                                           : plan.base.force_model + " model")
+     << ", " << plan.base.scatter_pilot_cycles << " cycles at each repeat's force seed) give one cycle's relative scatter "
+        "of the force's first harmonic and its lag-one correlation ρ (pooled over the repeats); an n-cycle reading "
+        "then scatters by s(n) = σ₁·√(v(n)/n), v(n) the AR(1) variance factor (`libsim/analysis/scatter.h`), as a "
+        "fraction of the seed signal (the reading above the empty tray), which is also its relative error in κ. The "
+        "table gives, at the κ that needs the longest averaging, the fewest cycles and the time a real instrument "
+        "must average to stay within the budget of "
+     << G(budget_pct) << " % (1 σ, `circuit.scatter_budget_rel`); this calibration's readings averaged "
+     << (plan.base.averaging == "auto" ? "the cycles `circuit.averaging = \"auto\"` chose (last column)"
+                                      : std::to_string(plan.base.average_cycles) + " cycles (`circuit.average_cycles`)")
+     << ". Per-setting figures are in `averaging.csv`.\n\n"
+     << "| seed | f (Hz) | A (mm) | Γ | worst κ (g/cm²) | cycle scatter, % | lag-1 ρ | scatter at "
+     << plan.base.average_cycles << " cycles, % | cycles for budget | seconds for budget | cycles over κ | readings averaged |\n"
+        "|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n";
+  double worst_s = 0;
+  const SettingAveraging* worst = nullptr;
+  for (const SettingAveraging& sa : res.averaging) {
+    char buf[320];
+    std::snprintf(buf, sizeof buf, "| #%d | %g | %g | %.2f | %g | %.3g | %.2f | %.3g | %d | %.2f | %d–%d | %d–%d |\n",
+                  sa.seed_type, sa.f_hz, sa.amp_mm, sa.gamma, sa.kappa_g_cm2, sa.cycle_scatter_rel * 100.0,
+                  sa.lag1_correlation, sa.fixed_scatter_rel * 100.0, sa.cycles_for_budget, sa.seconds_for_budget,
+                  sa.min_cycles_for_budget, sa.cycles_for_budget, sa.readings_cycles_min, sa.readings_cycles_max);
+    md << buf;
+    if (!worst || sa.seconds_for_budget > worst_s) {
+      worst = &sa;
+      worst_s = sa.seconds_for_budget;
+    }
+  }
+  if (worst) {
+    char buf[320];
+    std::snprintf(buf, sizeof buf,
+                  "\nThe longest averaging is needed at seed #%d, %g Hz, %g mm (Γ %.2f): %d cycles, %.2f s. A reading "
+                  "averaged for less scatters by more than the budget; `circuit.averaging = \"auto\"` picks these "
+                  "cycles per reading.\n\n",
+                  worst->seed_type, worst->f_hz, worst->amp_mm, worst->gamma, worst->cycles_for_budget,
+                  worst->seconds_for_budget);
+    md << buf;
+  }
+  md << "Scatter (1 σ, % of the seed signal) against averaging time, one line per setting (colour: f, dash: A); "
+        "dots: where a setting that needs more than one cycle meets the budget; dotted black: the budget. Settings whose one-cycle scatter is below "
+        "0.001 % (no flight, Γ < 1) are in the table only.\n\n";
+  for (int type : plan.seed_types) {
+    const std::string name = "averaging_seed" + std::to_string(type) + ".svg";
+    pipeline::WriteFileAtomically((d / name).string(), AveragingPlot(plan, res, type));
+    md << "![" << name << "](" << name << ")\n";
+  }
+  md << "\n";
+  return md.str();
+}
+
 }  // namespace
 
 void WriteCalibrationOutputs(const CalibrationPlan& plan, const CalibrationResult& res, const std::string& dir) {
@@ -234,6 +345,20 @@ void WriteCalibrationOutputs(const CalibrationPlan& plan, const CalibrationResul
         << (x.settled ? 1 : 0) << "," << (x.adversarial ? 1 : 0) << "\n";
     WriteFileAtomically((d / "readings.csv").string(), r.str());
   }
+  // averaging.csv: how long a reading must average per setting (AveragingSection).
+  {
+    std::ostringstream s;
+    s << "seed_type,freq_hz,amp_mm,gamma,sma_g_cm2,pilot_records,pilot_cycles,cycle_scatter_rel,lag1_correlation,"
+         "fixed_average_cycles,fixed_scatter_rel,scatter_budget_rel,cycles_for_budget,average_s_for_budget,"
+         "min_cycles_for_budget,readings_average_cycles_min,readings_average_cycles_max\n";
+    for (const SettingAveraging& a : res.averaging)
+      s << a.seed_type << "," << G(a.f_hz) << "," << G(a.amp_mm) << "," << G(a.gamma) << "," << G(a.kappa_g_cm2) << ","
+        << a.pilot_records << "," << a.pilot_cycles << "," << G(a.cycle_scatter_rel) << "," << G(a.lag1_correlation)
+        << "," << plan.base.average_cycles << "," << G(a.fixed_scatter_rel) << "," << G(res.scatter_budget_rel) << ","
+        << a.cycles_for_budget << "," << G(a.seconds_for_budget) << "," << a.min_cycles_for_budget << ","
+        << a.readings_cycles_min << "," << a.readings_cycles_max << "\n";
+    WriteFileAtomically((d / "averaging.csv").string(), s.str());
+  }
   // summary.json (the only output with wall time, worker count and versions)
   const SettingFit* worst = nullptr;
   for (const SettingFit& f : res.fits)
@@ -259,6 +384,15 @@ void WriteCalibrationOutputs(const CalibrationPlan& plan, const CalibrationResul
     adversarial.push_back({{"seed_type", a.seed_type}, {"freq_hz", a.f_hz}, {"amp_mm", a.amp_mm}, {"gamma", a.gamma},
                            {"estimate_pct", a.estimate_pct}, {"max_error_pct", a.max_error_pct},
                            {"global_max_error_pct", a.global_max_error_pct}});
+  nlohmann::json averaging_json = {{"mode", plan.base.averaging},
+                                   {"scatter_budget_rel", res.scatter_budget_rel},
+                                   {"per_setting", nlohmann::json::array()}};
+  for (const SettingAveraging& a : res.averaging)
+    averaging_json["per_setting"].push_back(
+        {{"seed_type", a.seed_type}, {"freq_hz", a.f_hz}, {"amp_mm", a.amp_mm}, {"gamma", a.gamma},
+         {"sma_g_cm2", a.kappa_g_cm2}, {"cycle_scatter_rel", a.cycle_scatter_rel},
+         {"lag1_correlation", a.lag1_correlation}, {"cycles_for_budget", a.cycles_for_budget},
+         {"average_s_for_budget", a.seconds_for_budget}});
   int unsettled = 0, outside = 0;
   for (const Reading& r : res.readings) {
     unsettled += !r.settled;
@@ -280,6 +414,7 @@ void WriteCalibrationOutputs(const CalibrationPlan& plan, const CalibrationResul
       {"adversarial_settings", adversarial},
       {"interpolation", interp_json},
       {"gate_error_pct", res.gate_error_pct},
+      {"averaging", averaging_json},
       {"worst_setting", worst ? nlohmann::json{{"seed_type", worst->seed_type}, {"freq_hz", worst->f_hz},
                                                {"amp_mm", worst->amp_mm}, {"max_error_pct", worst->max_error_pct}}
                               : nlohmann::json()},
@@ -375,9 +510,10 @@ void WriteCalibrationOutputs(const CalibrationPlan& plan, const CalibrationResul
     md << "\n![" << name << "](" << name << ")\n\n";
   }
   if (have_interp) md << OffgridSection(plan, res, d);
+  if (!res.averaging.empty()) md << AveragingSection(plan, res, d);
   md << "## Files\n\n`calibration.csv` (coefficients, bands, chosen model per setting), `global.csv` (global model "
         "over f and A), `interpolation.csv` (the curve interpolation's kernel per seed type), `errors.csv` (every held-out and off-grid point), `readings.csv` (every reading with its "
-        "seeds), `summary.json` (the figures above, wall time, worker count, versions).\n";
+        "seeds), `averaging.csv` (the averaging time per setting), `summary.json` (the figures above, wall time, worker count, versions).\n";
   WriteFileAtomically((d / "report.md").string(), md.str());
 }
 
