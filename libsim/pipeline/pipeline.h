@@ -131,7 +131,8 @@ class Pipeline {
   // What a reading of `scene` at κ = sma_g_cm2 feeds the chain: the two
   // sensors' force-proportional voltages (the bench adds the sensors' bias),
   // V, from the scene's force model (through the force cache) and sensors.
-  // For checks of the circuit stage against other simulators.
+  // For checks of the circuit stage against other simulators (the record of
+  // fixed averaging, circuit.average_cycles, in either averaging mode).
   struct ChainInputs {
     spice::Waveform sensor1_v, sensor2_v;
     double weight_n = 0.0;  // seeds carried by sensor 1

@@ -1,6 +1,8 @@
 // Scene parsing: defaults, values, and each kind of bad scene with its message.
 #include "scene/scene.h"
 
+#include <unistd.h>
+
 #include <gtest/gtest.h>
 
 #include <filesystem>
@@ -11,7 +13,8 @@ namespace seedsim::scene {
 namespace {
 
 std::string Write(const std::string& name, const std::string& text) {
-  const auto dir = std::filesystem::temp_directory_path() / "seedsim_scene_test";
+  // One folder per process: ctest runs the tests of this file in parallel processes.
+  const auto dir = std::filesystem::temp_directory_path() / ("seedsim_scene_test_" + std::to_string(::getpid()));
   std::filesystem::create_directories(dir);
   const auto path = dir / name;
   std::ofstream(path) << text;
