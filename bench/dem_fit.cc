@@ -11,6 +11,8 @@
 #include <complex>
 #include <cstdio>
 #include <string>
+#include <thread>
+#include <atomic>
 #include <vector>
 
 
@@ -75,6 +77,9 @@ int main(int argc, char** argv) {
   app.add_option("--patch-mm", patch_mm, "patch side of the DEM runs");
   app.add_option("--cycles", cycles, "written cycles per DEM run (after 2 warm-up cycles)");
   app.add_option("--seed", seed, "insertion seed of the DEM runs");
+  int jobs = 1, warmup = kWarmupUntilStationary;
+  app.add_option("--jobs", jobs, "DEM runs in parallel (threads)")->check(CLI::Range(1, 16));
+  app.add_option("--warmup-cycles", warmup, "DEM warm-up cycles; -1: until the bed is stationary (default)");
   int free_params = 4;
   double gamma_max = 2.2, width_max = 1.5;
   app.add_option("--width-max-ms", width_max, "largest impact-pulse width allowed in the fit");
@@ -92,10 +97,16 @@ int main(int argc, char** argv) {
     double delay, width, dip, recover, cost, scatter;
   };
   std::vector<Point> pts;
+  // Training settings (f Hz, A mm): Γ = 1.46, 1.63,
+  // 2.04, 2.43, 2.72, 2.90, 3.40 — the flight onset, the delayed landings, the
+  // broadened impacts from Γ ≈ 2.7 and the irregular / period-doubled
+  // landings near 3.4. The held-out validation settings (libsim/dem/
+  // reduced_test.cc) lie between them.
+  const double settings[][2] = {{11, 3}, {9, 5}, {13, 3}, {11, 5}, {13, 4}, {12, 5}, {13, 5}};
   for (int type : {1, 2})
-    for (double f : {9.0, 11.0, 13.0})
-      for (double a : {3.0, 5.0})
-        for (double k : {0.2, 1.0, 1.8}) pts.push_back({type, f, a, k, Gamma(f, a * 1e-3), {}, 0, 0, 0, 0, 0, 0});
+    for (const auto& fa : settings)
+      for (double k : {0.2, 1.0, 1.8})
+        pts.push_back({type, fa[0], fa[1], k, Gamma(fa[0], fa[1] * 1e-3), {}, 0, 0, 0, 0, 0, 0});
   // The force request of one fit point (the DEM runs and the model checks share it).
   auto RequestFor = [&](const Point& p) {
     ForceRequest r;
@@ -105,8 +116,34 @@ int main(int argc, char** argv) {
     r.sma_g_cm2 = p.k;
     r.patch_m = patch_mm * 1e-3;
     r.duration_s = cycles / p.f;
+    r.warmup_cycles = warmup;
     return r;
   };
+  // Full-DEM runs first, `jobs` at a time (each run is independent and
+  // deterministic, so the order does not matter); Γ <= 1 needs none.
+  {
+    // Largest Γ first (the longest runs), so a pool of `jobs` ends together.
+    std::vector<size_t> order(pts.size());
+    for (size_t i = 0; i < order.size(); ++i) order[i] = i;
+    std::stable_sort(order.begin(), order.end(), [&](size_t x, size_t y) { return pts[x].gamma > pts[y].gamma; });
+    std::atomic<size_t> next{0};
+    std::vector<std::thread> pool;
+    for (int j = 0; j < jobs; ++j)
+      pool.emplace_back([&] {
+        for (size_t o; (o = next++) < pts.size();) {
+          const size_t i = order[o];
+          if (pts[i].gamma <= 1.0) continue;
+          ForceRequest r = RequestFor(pts[i]);
+          r.seed = seed;
+          bool hit = false;
+          const ForceWaveform w = cache.GetOrCompute(ForceCache::KeyFor(r, "full", full_id), [&] { return RunFullDem(r); }, &hit);
+          std::fprintf(stderr, "DEM type %d f %4.1f A %.1f k %.1f: %s warm-up %d cycles%s, %.0f s\n", pts[i].type, pts[i].f,
+                       pts[i].a, pts[i].k, hit ? "cached" : "new", w.warmup_cycles,
+                       w.warmup_stationary ? "" : " (cap)", w.wall_s);
+        }
+      });
+    for (auto& t : pool) t.join();
+  }
 
   std::FILE* tab = std::fopen(points.c_str(), "w");
   if (!tab) {

@@ -50,6 +50,9 @@ std::string ForceCache::KeyFor(const ForceRequest& r, const std::string& model, 
     k << ";spheres=" << r.spheres_per_seed << ";dtf=" << G17(r.dt_fraction) << ";warmup=" << r.warmup_cycles
       << ";dir=" << G17(r.direction[0]) << "," << G17(r.direction[1]) << "," << G17(r.direction[2])
       << ";sensor=" << r.sensor;
+    if (r.warmup_cycles == kWarmupUntilStationary)
+      k << ";warmup_max=" << r.warmup_max_cycles << ";warmup_com_tol=" << G17(r.warmup_com_tol_rel)
+        << ";warmup_impulse_tol=" << G17(r.warmup_impulse_tol_rel);
     if (r.sensor)
       for (double b : r.sensor_box) k << "," << G17(b);
   }
@@ -71,7 +74,9 @@ static nlohmann::json Scalars(const ForceWaveform& w) {
           {"settle_wall_s", w.settle_wall_s}, {"vibrate_wall_s", w.vibrate_wall_s},
           {"vibrate_sim_s", w.vibrate_sim_s}, {"vibrate_sphere_steps_per_s", w.vibrate_sphere_steps_per_s},
           {"bed_height_m", w.bed_height_m}, {"in_validated_range", w.in_validated_range},
-          {"range_note", w.range_note},     {"balance_factor", w.balance_factor}};
+          {"range_note", w.range_note},     {"balance_factor", w.balance_factor},
+          {"warmup_cycles", w.warmup_cycles}, {"warmup_stationary", w.warmup_stationary},
+          {"warmup_com_m", w.warmup_com_m}, {"warmup_impulse_rel", w.warmup_impulse_rel}};
 }
 
 void ForceCache::Store(const std::string& key, const ForceWaveform& w) const {
@@ -180,6 +185,11 @@ std::optional<ForceWaveform> ForceCache::Load(const std::string& key) const {
     w.in_validated_range = h.at("in_validated_range");
     w.range_note = h.at("range_note");
     w.balance_factor = h.at("balance_factor");
+    // Entries written before the warm-up was reported: fixed warm-up, figures unknown.
+    w.warmup_cycles = h.value("warmup_cycles", 0);
+    w.warmup_stationary = h.value("warmup_stationary", true);
+    w.warmup_com_m = h.value("warmup_com_m", std::vector<double>{});
+    w.warmup_impulse_rel = h.value("warmup_impulse_rel", std::vector<double>{});
   } catch (const std::exception&) {
     return bad();
   }

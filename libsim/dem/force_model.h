@@ -11,6 +11,9 @@
 
 namespace seedsim::dem {
 
+// ForceRequest::warmup_cycles value asking for a warm-up until the bed is stationary.
+constexpr int kWarmupUntilStationary = -1;
+
 struct ForceRequest {
   int seed_type = 1;         // 1 or 2
   double freq_hz = 11;       // f
@@ -24,7 +27,14 @@ struct ForceRequest {
   int spheres_per_seed = 5;  // sub-spheres per clump (1: single sphere)
   int threads = 1;           // 1 or 2; results do not depend on it
   double dt_fraction = 0.2;  // of the Rayleigh time of the smallest sub-sphere
-  int warmup_cycles = 2;     // vibrated but not written (lets the bed reach steady state)
+  // Warm-up: vibrated cycles that are not written. kWarmupUntilStationary (the
+  // default): whole cycles until the bed is stationary (criterion in
+  // RunFullDem's comment below), at least 4 and at most warmup_max_cycles;
+  // >= 0: exactly that many cycles (the earlier fixed behaviour).
+  int warmup_cycles = kWarmupUntilStationary;
+  int warmup_max_cycles = 12;         // cap of the stationary warm-up, cycles (>= 4)
+  double warmup_com_tol_rel = 0.05;   // centre-of-mass criterion, relative to the bed's COM height
+  double warmup_impulse_tol_rel = 0.10;  // impulse criterion, relative to the weight × 2 cycles
   double direction[3] = {0, 0, 1};  // unit vector of the tray motion
   // Optional sensor footprint (fractions of the patch side, [x0,x1)×[y0,y1)).
   bool sensor = false;
@@ -57,6 +67,11 @@ struct ForceWaveform {
   double vibrate_sim_s = 0;          // simulated vibrated time
   double vibrate_sphere_steps_per_s = 0;
   double bed_height_m = 0;           // settled: mean body z × 2 (rough)
+  int warmup_cycles = 0;             // warm-up cycles actually run before the written window
+  bool warmup_stationary = true;     // stationary warm-up: criterion met (false: stopped at the cap);
+                                     // fixed warm-up: always true (not checked)
+  std::vector<double> warmup_com_m;  // per warm-up cycle: time-mean height of the bed's centre of mass, m
+  std::vector<double> warmup_impulse_rel;  // per warm-up cycle: impulse on the tray / (weight × period)
   // Reduced model.
   bool in_validated_range = true;
   double balance_factor = 1;        // common impulse factor enforcing mean = weight
@@ -64,7 +79,21 @@ struct ForceWaveform {
 };
 
 // Full multi-sphere DEM (dem_world.h). Throws std::invalid_argument for bad
-// requests and std::runtime_error if the DEM fails.
+// requests and std::runtime_error if the DEM fails. Thread-safe: concurrent
+// calls share nothing (each builds its own World).
+//
+// Stationary warm-up (warmup_cycles = kWarmupUntilStationary): the vibration
+// starts from the settled bed; after every whole cycle k >= 4 the last four
+// cycles are split into two halves of two cycles (two cycles, so a
+// period-2 bed compares like with like), with z̄ the time-mean height of the
+// bed's centre of mass above the tray's mean position and j the impulse on the
+// tray divided by weight × period, averaged over each half. The bed is
+// stationary when both
+//   |z̄(last half) − z̄(first half)| <= warmup_com_tol_rel × z̄(last half)  (+ 0.05 mm floor)
+//   |j(last half) − j(first half)|  <= warmup_impulse_tol_rel, and |j(4 cycles) − 1| <= 2 warmup_impulse_tol_rel
+// hold; the written window then starts at that cycle boundary. At
+// warmup_max_cycles it stops anyway (warmup_stationary = false). The cycles run
+// and the per-cycle z̄ and j are reported in the result.
 // `on_progress` (may be empty) receives two tasks in simulated time, unit
 // "ms simulated": "DEM settling" (total: the settling time limit; it usually
 // ends earlier) and "DEM vibration" (total: warm-up + written window).

@@ -33,7 +33,16 @@ void CheckRequest(const ForceRequest& r) {
   if (!(r.duration_s > 0 && r.duration_s <= 1000)) throw std::invalid_argument("duration must be in (0, 1000] s");
   if (!(r.patch_m > 0 && r.patch_m <= 0.5)) throw std::invalid_argument("patch must be in (0, 500] mm");
   if (!(r.sample_hz >= 1e3 && r.sample_hz <= 1e6)) throw std::invalid_argument("sample rate out of range");
-  if (r.warmup_cycles < 0) throw std::invalid_argument("warm-up cycles must be >= 0");
+  if (r.warmup_cycles < 0 && r.warmup_cycles != kWarmupUntilStationary)
+    throw std::invalid_argument("warm-up cycles must be >= 0, or kWarmupUntilStationary");
+  if (r.warmup_cycles > 10000) throw std::invalid_argument("warm-up cycles must be <= 10000");
+  if (r.warmup_cycles == kWarmupUntilStationary) {
+    if (!(r.warmup_max_cycles >= 4 && r.warmup_max_cycles <= 10000))
+      throw std::invalid_argument("warm-up cap must be in [4, 10000] cycles");
+    if (!(r.warmup_com_tol_rel > 0 && r.warmup_com_tol_rel < 1) ||
+        !(r.warmup_impulse_tol_rel > 0 && r.warmup_impulse_tol_rel < 1))
+      throw std::invalid_argument("warm-up tolerances must be in (0, 1)");
+  }
   const double dn = std::sqrt(r.direction[0] * r.direction[0] + r.direction[1] * r.direction[1] +
                               r.direction[2] * r.direction[2]);
   if (!(std::fabs(dn - 1) < 1e-6)) throw std::invalid_argument("direction must be a unit vector");
@@ -154,15 +163,79 @@ ForceWaveform RunFullDem(const ForceRequest& req, const progress::Callback& on_p
     s.y1 = req.sensor_box[3] * L;
     world.SetSensorArea(s);
   }
-  const double t_rec = fm.t_start + req.warmup_cycles / req.freq_hz;
+  const double T = 1.0 / req.freq_hz;
+  const double weight = n * tmpl.mass * kGravity;
+  const bool until_stationary = req.warmup_cycles == kWarmupUntilStationary;
+  const int warm_max = until_stationary ? req.warmup_max_cycles : req.warmup_cycles;
+  const int whole = static_cast<int>(std::floor(req.duration_s * req.freq_hz + 1e-9));
+  // Progress total: the written window plus the warm-up (its cap when stationary).
+  progress::Reporter vibration(on_progress, "DEM vibration", (warm_max * T + req.duration_s) * 1e3, "ms simulated");
+  long step_count = 0;
+
+  // Warm-up, cycle by cycle: per-cycle impulse (the step straddling a cycle
+  // boundary split exactly) and time-mean centre-of-mass height.
+  int warm = 0;
+  bool stationary = !until_stationary;
+  double last_t0 = -1, last_f[2] = {0, 0};  // the step that crossed the end of the warm-up
+  double carry_j = 0, carry_z = 0, carry_t = 0;  // share of the straddling step in the next cycle
+  while (warm < warm_max) {
+    const double cyc_a = fm.t_start + warm / req.freq_hz, cyc_b = fm.t_start + (warm + 1) / req.freq_hz;
+    double j = carry_j, zsum = carry_z, zt = carry_t;
+    carry_j = carry_z = carry_t = 0;
+    while (world.time() < cyc_b) {
+      if (++step_count % 256 == 0) vibration.Set((world.time() - fm.t_start) * 1e3);
+      const double t0 = world.time();
+      world.Step();
+      last_t0 = t0;
+      last_f[0] = world.last_floor_force();
+      last_f[1] = world.last_sensor_force();
+      const double zc = world.MeanZ();
+      const double a = std::max(t0, cyc_a), b = std::min(t0 + dt, cyc_b);
+      if (b > a) {
+        j += last_f[0] * (b - a);
+        zsum += zc * (b - a);
+        zt += b - a;
+      }
+      if (t0 + dt > cyc_b) {
+        const double over = t0 + dt - cyc_b;
+        carry_j = last_f[0] * over;
+        carry_z = zc * over;
+        carry_t = over;
+      }
+    }
+    out.warmup_impulse_rel.push_back(j / (weight * T));
+    out.warmup_com_m.push_back(zt > 0 ? zsum / zt : world.MeanZ());
+    ++warm;
+    if (until_stationary && warm >= 4) {
+      const auto& z = out.warmup_com_m;
+      const auto& ji = out.warmup_impulse_rel;
+      const size_t k = z.size();
+      const double za = 0.5 * (z[k - 4] + z[k - 3]), zb = 0.5 * (z[k - 2] + z[k - 1]);
+      const double ja = 0.5 * (ji[k - 4] + ji[k - 3]), jb = 0.5 * (ji[k - 2] + ji[k - 1]);
+      const bool com_ok = std::fabs(zb - za) <= req.warmup_com_tol_rel * std::fabs(zb) + 0.05e-3;
+      const bool imp_ok = std::fabs(jb - ja) <= req.warmup_impulse_tol_rel &&
+                          std::fabs(0.5 * (ja + jb) - 1) <= 2 * req.warmup_impulse_tol_rel;
+      if (com_ok && imp_ok) {
+        stationary = true;
+        break;
+      }
+    }
+  }
+  out.warmup_cycles = warm;
+  out.warmup_stationary = stationary;
+
+  const double t_rec = fm.t_start + warm / req.freq_hz;  // as before for a fixed warm-up (bit-identical)
   // The written window is rounded up to whole samples.
   const double t_end = t_rec + std::ceil(req.duration_s * req.sample_hz - 1e-9) / req.sample_hz;
-  const int whole = static_cast<int>(std::floor(req.duration_s * req.freq_hz + 1e-9));
   const double t_cyc_end = t_rec + whole / req.freq_hz;
   ForceRecorder rec(req.sample_hz, t_rec, 2);
   double impulse = 0;
-  progress::Reporter vibration(on_progress, "DEM vibration", (t_end - fm.t_start) * 1e3, "ms simulated");
-  long step_count = 0;
+  // The step that crossed t_rec: its part after t_rec is written.
+  if (last_t0 >= 0 && last_t0 + dt > t_rec) {
+    rec.Add(last_t0, dt, last_f);
+    const double a = t_rec, b = std::min(last_t0 + dt, whole > 0 ? t_cyc_end : t_end);
+    if (b > a) impulse += last_f[0] * (b - a);
+  }
   while (world.time() < t_end) {
     if (++step_count % 256 == 0) vibration.Set((world.time() - fm.t_start) * 1e3);
     const double t0 = world.time();
@@ -172,7 +245,7 @@ ForceWaveform RunFullDem(const ForceRequest& req, const progress::Callback& on_p
     const double a = std::max(t0, t_rec), b = std::min(t0 + dt, whole > 0 ? t_cyc_end : t_end);
     if (b > a) impulse += f[0] * (b - a);
   }
-  vibration.Set((t_end - fm.t_start) * 1e3);
+  vibration.Set((warm_max * T + req.duration_s) * 1e3);
   vibration.Finish();
   const auto wall1 = std::chrono::steady_clock::now();
 
@@ -185,7 +258,7 @@ ForceWaveform RunFullDem(const ForceRequest& req, const progress::Callback& on_p
   const double w = 2 * kPi * req.freq_hz;
   for (size_t k = 0; k < ns; ++k) {
     out.t_s[k] = (k + 0.5) / req.sample_hz;
-    out.floor_z_m[k] = req.direction[2] * req.amp_m * std::sin(w * (out.t_s[k] + req.warmup_cycles / req.freq_hz));
+    out.floor_z_m[k] = req.direction[2] * req.amp_m * std::sin(w * (out.t_s[k] + warm / req.freq_hz));
   }
   out.seed_count = n;
   out.seed_mass_kg = n * tmpl.mass;
