@@ -30,7 +30,7 @@ struct ForceArgs {
   uint64_t seed = 0;
   double patch_mm = 20, sample_hz = 20000;
   bool json = false;
-  int spheres = 5, threads = 1, warmup = 2;
+  int spheres = 5, threads = 1, warmup = -1;
   double dt_fraction = 0.2;
   std::vector<double> direction, sensor;
 };
@@ -50,7 +50,7 @@ void Run(const ForceArgs& a, CLI::App* cmd) {
   if (a.threads != 1 && a.threads != 2) throw UsageError("--threads must be 1 or 2");
   if (a.spheres < 1 || a.spheres > 64) throw UsageError("--spheres must be in 1..64");
   if (!(a.dt_fraction > 0)) throw UsageError("--dt-fraction must be > 0");
-  if (a.warmup < 0) throw UsageError("--warmup-cycles must be >= 0");
+  if (a.warmup < -1) throw UsageError("--warmup-cycles must be >= 0, or -1 (until the bed is stationary)");
   if (a.out.empty()) throw UsageError("--out must name a file");
 
   dem::ForceRequest r;
@@ -122,6 +122,9 @@ void Run(const ForceArgs& a, CLI::App* cmd) {
     return;
   }
   if (!w.in_validated_range) std::cerr << "seedsim force: WARNING: " << w.range_note << "\n";
+  if (a.model == "full")
+    std::cerr << "seedsim force: warm-up " << w.warmup_cycles << " cycles"
+              << (w.warmup_stationary ? "" : " (stopped at the cap, bed not yet stationary)") << "\n";
   try {
     dem::WriteCsv(w, a.out);
   } catch (const std::exception& e) {
@@ -159,6 +162,8 @@ void Run(const ForceArgs& a, CLI::App* cmd) {
       j["dt_s"] = w.dt_s;
       j["steps"] = w.steps;
       j["settle_s"] = w.settle_s;
+      j["warmup_cycles"] = w.warmup_cycles;
+      j["warmup_stationary"] = w.warmup_stationary;
       j["threads"] = a.threads;
     } else {
       j["in_validated_range"] = w.in_validated_range;
@@ -191,7 +196,7 @@ void AddForceCommand(CLI::App& app) {
   cmd->add_option("--spheres", args->spheres, "full model: sub-spheres per seed (default 5; 1 = single sphere)");
   cmd->add_option("--threads", args->threads, "full model: threads, 1 or 2 (results identical)");
   cmd->add_option("--dt-fraction", args->dt_fraction, "full model: time step as a fraction of the Rayleigh time (default 0.2, max 1)");
-  cmd->add_option("--warmup-cycles", args->warmup, "full model: vibrated cycles before the written window (default 2)");
+  cmd->add_option("--warmup-cycles", args->warmup, "full model: vibrated cycles before the written window; -1 (default): until the bed is stationary");
   cmd->add_option("--direction", args->direction, "full model: direction of the tray motion x,y,z (default 0,0,1)")->delimiter(',');
   cmd->add_option("--sensor", args->sensor, "full model: sensor footprint x0,x1,y0,y1 (fractions of the patch)")->delimiter(',');
   cmd->add_option("--params", args->params_path, "reduced model: parameter file (default models/reduced/params.json)");

@@ -364,6 +364,7 @@ class Pipeline::Impl {
     r.sample_hz = s.sample_hz;
     r.spheres_per_seed = s.spheres_per_seed;
     r.threads = s.dem_threads;
+    r.warmup_cycles = s.warmup_cycles;
     for (int k = 0; k < 3; ++k) r.direction[k] = s.direction[std::size_t(k)];
     return r;
   }

@@ -47,6 +47,7 @@ const std::map<std::string, std::string> kKeys = {
     {"force.seed", "integer >= 0; default 1"},
     {"force.spheres_per_seed", "integer; 1..20; default 5"},
     {"force.threads", "integer; 1..2; default 1"},
+    {"force.warmup_cycles", "integer; -1..64; default -1 (full DEM: cycles before the written window; -1 until the bed is stationary)"},
     {"sensors.sensitivity_v_per_n", "number, V/N; 1e-4..10; default 0.02 (20 mV/N, netlists/README.md)"},
     {"sensors.tray_mass_kg", "number, kg; 0..10; default 0.1"},
     {"sensors.natural_freq_hz", "number, Hz; 50..20000; default 800"},
@@ -371,6 +372,7 @@ Scene ParseScene(const std::string& text, const std::string& path) {
   s.force_seed = std::uint64_t(r.Integer("force.seed", 1, 0, INT64_MAX));
   s.spheres_per_seed = int(r.Integer("force.spheres_per_seed", 5, 1, 20));
   s.dem_threads = int(r.Integer("force.threads", 1, 1, 2));
+  s.warmup_cycles = int(r.Integer("force.warmup_cycles", -1, -1, 64));
   s.sensor.sensitivity_v_per_n = r.Number("sensors.sensitivity_v_per_n", s.sensor.sensitivity_v_per_n, 1e-4, 10);
   s.sensor.carried_mass_kg = r.Number("sensors.tray_mass_kg", s.sensor.carried_mass_kg, 0.0, 10.0);
   s.sensor.natural_freq_hz = r.Number("sensors.natural_freq_hz", s.sensor.natural_freq_hz, 50, 20000);

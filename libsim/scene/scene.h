@@ -56,6 +56,9 @@ struct Scene {
   std::uint64_t force_seed = 1;
   int spheres_per_seed = 5;
   int dem_threads = 1;
+  // Full DEM: vibrated cycles before the written window; -1 = until the bed
+  // is stationary (dem/force_model.h), which is the default.
+  int warmup_cycles = -1;
 
   // [sensors], [sensors.mismatch]
   sensors::SensorParams sensor;                // nominal; sensor 2 = nominal with mismatch
