@@ -4,6 +4,7 @@ add_library(seedsim_dem STATIC
 seedsim_component(seedsim_dem)
 target_link_libraries(seedsim_dem PUBLIC Threads::Threads seedsim_datadir seedsim_progress PRIVATE nlohmann_json::nlohmann_json)
 
+seedsim_test(dem_warmup_test SOURCES warmup_test.cc LIBS seedsim_dem LABELS dem)
 seedsim_test(dem_physics_test SOURCES contact_test.cc clump_test.cc LIBS seedsim_dem LABELS dem)
 seedsim_test(dem_bed_test SOURCES bed_test.cc LIBS seedsim_dem LABELS dem)
 seedsim_test(dem_cache_test SOURCES cache_test.cc LIBS seedsim_dem LABELS dem)
