@@ -244,11 +244,8 @@ class Pipeline::Impl {
         sma == 0.0 ? EmptyTray(req) : force_cache_.GetOrCompute(key, [&] {
           return model == "full" ? dem::RunFullDem(req) : dem::RunReducedModel(req, Reduced());
         });
-    const double area_scale = (s.sensor_area_cm2 * 1e-4) / (s.patch_mm * s.patch_mm * 1e-6);
-    spice::Waveform seed_force;
-    seed_force.dt_s = 1.0 / force.sample_hz;
-    seed_force.t0_s = force.t_s.empty() ? 0.0 : force.t_s.front();
-    for (double f : force.force_n) seed_force.values.push_back(f * area_scale);
+    const double area_scale = AreaScale(s);
+    const spice::Waveform seed_force = ScaledForce(force, area_scale);
     const sensors::Vibration vib{s.freq_hz, s.amp_mm * 1e-3 * s.direction[2]};
     const sensors::SensorSignals sig = sensors::SimulateSensors(seed_force, vib, SensorOptions(s));
     Pipeline::ChainInputs in{sig.sensor1_v, sig.sensor2_v, force.weight_n * area_scale};
@@ -258,12 +255,10 @@ class Pipeline::Impl {
   }
   analysis::CycleScatter PilotScatter(const scene::Scene& s, double sma) {
     const std::string model = s.force_model == "cached" ? "reduced" : s.force_model;
-    dem::ForceRequest req = ForceRequestFor(s, sma);
-    req.duration_s = PilotCycles(s) / s.freq_hz;
+    const dem::ForceRequest req = PilotRequest(s, sma);
     bool hit = false;
     const dem::ForceWaveform pilot = GetForce(s, req, ForceKeyFor(s, req, model), model, &hit, model == "full");
-    const double area_scale = (s.sensor_area_cm2 * 1e-4) / (s.patch_mm * s.patch_mm * 1e-6);
-    return analysis::EstimateCycleScatter(ScaledForce(pilot, area_scale), s.freq_hz);
+    return analysis::EstimateCycleScatter(ScaledForce(pilot, AreaScale(s)), s.freq_hz);
   }
 
  public:
@@ -377,11 +372,16 @@ class Pipeline::Impl {
   // Whole cycles of the auto-averaging pilot record (at least what the circuit replays at the scene's average_cycles).
   static int PilotCycles(const scene::Scene& s) { return std::max(s.scatter_pilot_cycles, CircuitCycles(s)); }
 
-  // Auto averaging: the fewest cycles whose scatter meets the budget, within
-  // [average_cycles, max_average_cycles]; without an estimate (fewer than 3
-  // cycles) the scene's average_cycles.
-  static int AutoAverageCycles(const analysis::CycleScatter& sc, const scene::Scene& s) {
-    return Pipeline::AutoAverageCycles(sc, s);
+  // The auto-averaging pilot's force request: the scene's, PilotCycles long.
+  dem::ForceRequest PilotRequest(const scene::Scene& s, double sma) const {
+    dem::ForceRequest req = ForceRequestFor(s, sma);
+    req.duration_s = PilotCycles(s) / s.freq_hz;
+    return req;
+  }
+
+  // Patch force -> force on the tray area carried by sensor 1.
+  static double AreaScale(const scene::Scene& s) {
+    return (s.sensor_area_cm2 * 1e-4) / (s.patch_mm * s.patch_mm * 1e-6);
   }
 
   // The force cache key of `req` under the scene's force model; "cached":
@@ -479,8 +479,7 @@ class Pipeline::Impl {
     // record (its key) and the averaging keys; the record the reading uses is
     // known only once the pilot's scatter has chosen the cycles.
     const bool auto_avg = s.averaging == "auto" && need_circuit;
-    dem::ForceRequest pilot_req = ForceRequestFor(s, sma);
-    pilot_req.duration_s = PilotCycles(s) / s.freq_hz;
+    const dem::ForceRequest pilot_req = PilotRequest(s, sma);
     const std::string pilot_key = auto_avg ? ForceKeyFor(s, pilot_req, model) : std::string();
     dem::ForceRequest req = ForceRequestFor(s, sma);
     std::string force_key = auto_avg ? std::string() : ForceKeyFor(s, req, model);
@@ -522,7 +521,7 @@ class Pipeline::Impl {
     if (circuit_blob && auto_avg && !circuit_blob->scalars.count("averaged_cycles")) circuit_blob.reset();
     const bool need_sensors = (need_circuit && !circuit_blob) || s.want_sensor_csv;
     const bool need_force = need_sensors || s.want_force_csv;
-    const double area_scale = (s.sensor_area_cm2 * 1e-4) / (s.patch_mm * s.patch_mm * 1e-6);
+    const double area_scale = AreaScale(s);
 
     // --- averaging: the cycles the reading averages ------------------------------
     // Fixed: the scene's. Auto: the fewest meeting the scatter budget on the
@@ -540,7 +539,7 @@ class Pipeline::Impl {
         Progress("  force: pilot record for the scatter estimate");
         pilot = GetForce(s, pilot_req, pilot_key, model, &pilot_hit, model == "full");
         pilot_scatter = analysis::EstimateCycleScatter(ScaledForce(*pilot, area_scale), s.freq_hz);
-        averaged_cycles = AutoAverageCycles(pilot_scatter, s);
+        averaged_cycles = Pipeline::AutoAverageCycles(pilot_scatter, s);
         pilot_wall_s = Seconds(t0);
       }
     }
@@ -590,10 +589,7 @@ class Pipeline::Impl {
     // Scale the patch force to the tray area carried by sensor 1 (area_scale).
     spice::Waveform seed_force;
     if (need_force) {
-      seed_force.dt_s = 1.0 / force.sample_hz;
-      seed_force.t0_s = force.t_s.empty() ? 0.0 : force.t_s.front();
-      seed_force.values.resize(force.force_n.size());
-      for (std::size_t i = 0; i < force.force_n.size(); ++i) seed_force.values[i] = force.force_n[i] * area_scale;
+      seed_force = ScaledForce(force, area_scale);
       p.weight_n = force.weight_n * area_scale;
       p.sma_bed_g_cm2 = BedSma(p.weight_n, s.sensor_area_cm2);
       p.mean_force_n = force.mean_force_n * area_scale;
