@@ -1,9 +1,12 @@
 // seedsim_dem_fit — fits the reduced-order force model to full-DEM runs and
 // writes models/reduced/params.json (+ fit_points.csv). See models/reduced/README.md.
 //
-// Training grid: seed types 1, 2 × f ∈ {9, 11, 13} Hz × A ∈ {3, 5} mm ×
-// κ ∈ {0.2, 1.0, 1.8} g/cm². Held-out validation points (libsim/dem/
-// reduced_test.cc) are deliberately off this grid.
+// Training grid: seed types 1, 2 × seven (f, A) settings from Γ = 1.46 to 3.40
+// (below) × κ ∈ {0.2, 1.0, 1.8} g/cm², one insertion seed (--seed, recorded
+// in the README), DEM warm-up until the bed is stationary. Each point's four
+// shape parameters are fitted separately and become one node of the model's
+// (Γ, κ) table. Held-out validation points (libsim/dem/reduced_test.cc) are
+// deliberately off this grid and use other insertion seeds.
 #include <CLI/CLI.hpp>
 #include <algorithm>
 #include <array>
@@ -18,6 +21,7 @@
 
 #include "dem/force_cache.h"
 #include "dem/force_model.h"
+#include "dem/materials.h"
 #include "dem/reduced_model.h"
 
 using namespace seedsim::dem;
@@ -37,31 +41,6 @@ double Cost(const ForceFeatures& m, const ForceFeatures& d) {
   return c;
 }
 
-// Least squares for 5 coefficients (normal equations, Gaussian elimination).
-// Weighted: points the model cannot represent (large per-point cost) weigh less.
-void Solve(const std::vector<std::array<double, 5>>& X, const std::vector<double>& y, const std::vector<double>& wt,
-           double out[5]) {
-  double A[5][6] = {};
-  for (size_t i = 0; i < X.size(); ++i)
-    for (int r = 0; r < 5; ++r) {
-      for (int c = 0; c < 5; ++c) A[r][c] += wt[i] * X[i][r] * X[i][c];
-      A[r][5] += wt[i] * X[i][r] * y[i];
-    }
-  for (int r = 0; r < 5; ++r) A[r][r] += 1e-12;
-  for (int p = 0; p < 5; ++p) {
-    int best = p;
-    for (int r = p + 1; r < 5; ++r)
-      if (std::fabs(A[r][p]) > std::fabs(A[best][p])) best = r;
-    for (int c = 0; c < 6; ++c) std::swap(A[p][c], A[best][c]);
-    for (int r = 0; r < 5; ++r) {
-      if (r == p) continue;
-      const double f = A[r][p] / A[p][p];
-      for (int c = p; c < 6; ++c) A[r][c] -= f * A[p][c];
-    }
-  }
-  for (int r = 0; r < 5; ++r) out[r] = A[r][5] / A[r][r];
-}
-
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -75,17 +54,18 @@ int main(int argc, char** argv) {
   app.add_option("--points", points, "per-point fit table to write");
   app.add_option("--cache", cache_dir, "force cache directory (DEM runs are reused)");
   app.add_option("--patch-mm", patch_mm, "patch side of the DEM runs");
-  app.add_option("--cycles", cycles, "written cycles per DEM run (after 2 warm-up cycles)");
+  app.add_option("--cycles", cycles, "written cycles per DEM run (after the warm-up)");
   app.add_option("--seed", seed, "insertion seed of the DEM runs");
   int jobs = 1, warmup = kWarmupUntilStationary;
   app.add_option("--jobs", jobs, "DEM runs in parallel (threads)")->check(CLI::Range(1, 16));
   app.add_option("--warmup-cycles", warmup, "DEM warm-up cycles; -1: until the bed is stationary (default)");
   int free_params = 4;
-  double gamma_max = 2.2, width_max = 1.5;
+  double gamma_max = 3.5, width_max = 25.0, delay_max = 15.0;
+  app.add_option("--delay-max-ms", delay_max, "largest |landing delay| allowed in the fit");
   app.add_option("--width-max-ms", width_max, "largest impact-pulse width allowed in the fit");
   app.add_option("--free", free_params, "fitted shape parameters per point: 2 (delay, width) or 4 (+ dip, recovery)")
       ->check(CLI::IsMember({2, 4}));
-  app.add_option("--gamma-max", gamma_max, "points with a larger Gamma are not fitted; the model is validated up to it");
+  app.add_option("--gamma-max", gamma_max, "points with a larger Gamma are not fitted");
   CLI11_PARSE(app, argc, argv);
 
   ForceCache cache(cache_dir);
@@ -95,6 +75,9 @@ int main(int argc, char** argv) {
     double f, a, k, gamma;
     ForceFeatures dem;
     double delay, width, dip, recover, cost, scatter;
+    double cycle_sd = 0, momentum_sd = 0;  // per-cycle impulse sd (DEM), fitted stored momentum, / (W T)
+    double width_scatter = 0, model_lp_cv = 0;  // fitted σ; the model's per-cycle low-passed peak scatter with it
+    int warmup = 0;
   };
   std::vector<Point> pts;
   // Training settings (f Hz, A mm): Γ = 1.46, 1.63,
@@ -151,13 +134,27 @@ int main(int argc, char** argv) {
     return 1;
   }
   std::fprintf(tab, "seed_type,f_hz,amp_mm,sma_g_cm2,gamma,dem_h1_w,dem_h2_w,dem_h3_w,dem_lp_peak_w,"
-                    "delay_ms,width_ms,dip,recover_ms,cost,peak_scatter_rel,fit_h1_err,fit_h2_err,fit_h3_err,fit_lp_err\n");
-  for (auto& p : pts) {
+                    "delay_ms,width_ms,dip,recover_ms,cost,peak_scatter_rel,fit_h1_err,fit_h2_err,fit_h3_err,fit_lp_err,"
+                    "dem_arg1_deg,fit_arg1_err_deg,dem_warmup_cycles,dem_cycle_impulse_sd_rel,momentum_sd_rel,"
+                    "width_scatter_rel,dem_lp_peak_cv,model_lp_peak_cv\n");
+  // Per-point fits, `jobs` at a time (independent; each writes only its own Point).
+  auto fit_point = [&](Point& p) {
     ForceRequest r = RequestFor(p);
     r.seed = seed;
     bool hit = false;
     const ForceWaveform w = cache.GetOrCompute(ForceCache::KeyFor(r, "full", full_id), [&] { return RunFullDem(r); }, &hit);
     p.dem = Features(w, p.f, 1);
+    p.warmup = w.warmup_cycles;
+    // Spread of the per-cycle impulse (/ W T) over the written cycles.
+    auto cycle_sd = [&](const ForceWaveform& x) {
+      const int n = x.whole_cycles;
+      double m = 0, v = 0;
+      std::vector<double> j(n);
+      for (int c = 0; c < n; ++c) m += (j[c] = std::real(Harmonic(x, p.f, 0, c, 1)) / x.weight_n) / n;
+      for (double y : j) v += (y - m) * (y - m) / std::max(1, n - 1);
+      return std::sqrt(v);
+    };
+    p.cycle_sd = cycle_sd(w);
     // Cycle-to-cycle scatter of the sampled peak.
     {
       const int n = w.whole_cycles;
@@ -177,13 +174,13 @@ int main(int argc, char** argv) {
       p.cost = Cost(Features(RunReducedShape(r, ReducedShape{}), p.f, 1), p.dem);
       std::fprintf(stderr, "type %d f %4.1f A %.1f k %.1f G %.2f: %s DEM h1 %.3f lp %.3f (no flight) cost %.2e\n", p.type,
                    p.f, p.a, p.k, p.gamma, hit ? "(cached)" : "(new)   ", p.dem.h[1], p.dem.lp_peak, p.cost);
-      continue;
+      return;
     }
     // Coarse grid over (delay, width) with no dip, then Nelder–Mead over
     // (delay, width, dip, recovery) from the best grid point.
     auto shape_of = [&](const double x[4]) {
       ReducedShape s;
-      s.delay_s = std::clamp(x[0], -3.0, 3.0) * 1e-3;
+      s.delay_s = std::clamp(x[0], -delay_max, delay_max) * 1e-3;
       s.width_s = std::clamp(x[1], 0.1, width_max) * 1e-3;
       s.dip = std::clamp(x[2], 0.0, 0.95);
       s.recover_s = std::clamp(x[3], 0.2, 30.0) * 1e-3;
@@ -196,14 +193,14 @@ int main(int argc, char** argv) {
       if (x[2] > 0.95) pen += (x[2] - 0.95) * 10;
       if (x[3] < 0.2) pen += (0.2 - x[3]) * 10;
       if (x[3] > 30) pen += (x[3] - 30);
-      if (x[0] < -3) pen += (-3 - x[0]) * 10;
-      if (x[0] > 3) pen += (x[0] - 3) * 10;
+      if (x[0] < -delay_max) pen += (-delay_max - x[0]) * 10;
+      if (x[0] > delay_max) pen += (x[0] - delay_max) * 10;
       if (x[1] > width_max) pen += (x[1] - width_max) * 10;
       return Cost(Features(RunReducedShape(r, shape_of(x)), p.f, 1), p.dem) + pen;
     };
     double best = 1e300, bx[4] = {0, 0.5, 0, 1};
-    for (double d = -3; d <= 3 + 1e-9; d += 0.5)
-      for (double wd : {0.2, 0.5, 1.0, 2.0, 4.0})
+    for (double d = -delay_max; d <= delay_max + 1e-9; d += 1.5)
+      for (double wd : {0.2, 0.5, 1.0, 2.0, 4.0, 8.0, 16.0})
         if (wd <= width_max)
         for (double dip : free_params == 4 ? std::vector<double>{0.0, 0.4, 0.8} : std::vector<double>{0.0})
           for (double tau : free_params == 4 ? std::vector<double>{3.0, 8.0, 15.0} : std::vector<double>{1.0}) {
@@ -287,35 +284,143 @@ int main(int argc, char** argv) {
     p.dip = bs.dip;
     p.recover = bs.recover_s;
     p.cost = best;
+    {
+      // Stored momentum: the DEM's per-cycle impulse spread beyond the model's
+      // own (the period-2 alternation, if any): var = var_model + 2 sd_q².
+      ReducedShape det = bs;
+      det.scatter = 0;
+      const double sm = cycle_sd(RunReducedShape(r, det));
+      p.momentum_sd = std::sqrt(std::max(0.0, p.cycle_sd * p.cycle_sd - sm * sm) / 2);
+    }
     std::fprintf(stderr, "type %d f %4.1f A %.1f k %.1f G %.2f: %s DEM h1 %.3f h2 %.3f h3 %.3f lp %.3f -> delay %.3f ms width %.3f ms dip %.3f recover %.3f ms cost %.2e\n",
                  p.type, p.f, p.a, p.k, p.gamma, hit ? "(cached)" : "(new)   ", p.dem.h[1], p.dem.h[2], p.dem.h[3],
                  p.dem.lp_peak, bd * 1e3, bw * 1e3, p.dip, p.recover * 1e3, best);
+  };
+  {
+    std::atomic<size_t> next{0};
+    std::vector<std::thread> pool;
+    for (int j = 0; j < jobs; ++j)
+      pool.emplace_back([&] {
+        for (size_t i; (i = next++) < pts.size();) fit_point(pts[i]);
+      });
+    for (auto& t : pool) t.join();
   }
+  // The table: one node per training point (Γ of its setting, κ), per seed type.
   ReducedParams params;
-  params.model_version = 3;
-  params.gamma_max = gamma_max;
+  params.model_version = 5;
+  params.kappa_nodes = {0.2, 1.0, 1.8};
+  for (const auto& p : pts)
+    if (p.type == 1 && p.gamma > 1.0 && p.gamma <= gamma_max) params.gamma_nodes.push_back(p.gamma);
+  std::sort(params.gamma_nodes.begin(), params.gamma_nodes.end());
+  params.gamma_nodes.erase(std::unique(params.gamma_nodes.begin(), params.gamma_nodes.end()), params.gamma_nodes.end());
+  params.gamma_max = params.gamma_nodes.back() * 1.001;  // the largest training Γ (13 Hz / 5 mm), rounding aside
   for (int s = 0; s < 2; ++s) {
-    std::vector<std::array<double, 5>> X;
-    std::vector<double> yd, yw, yp, yr, wt;
-    double sc = 0;
-    int n = 0;
+    const size_t ng = params.gamma_nodes.size(), nk = params.kappa_nodes.size();
+    for (auto* t : {&params.delay_s[s], &params.width_s[s], &params.dip[s], &params.recover_s[s], &params.momentum_sd[s],
+                    &params.width_scatter[s]})
+      t->assign(ng, std::vector<double>(nk, NAN));
     for (const auto& p : pts) {
       if (p.type != s + 1 || p.gamma <= 1.0 || p.gamma > gamma_max) continue;
-      const double x = p.gamma - 2, y = p.k - 1;
-      X.push_back({1, x, y, x * x, x * y});
-      yd.push_back(p.delay);
-      wt.push_back(1.0 / (p.cost + 1e-3));  // cost 1e-3 ≈ 3 % rms feature error
-      yw.push_back(p.width);
-      yp.push_back(p.dip);
-      yr.push_back(p.recover);
-      sc += p.scatter;
-      ++n;
+      const size_t gi = std::find(params.gamma_nodes.begin(), params.gamma_nodes.end(), p.gamma) - params.gamma_nodes.begin();
+      const size_t ki = std::find(params.kappa_nodes.begin(), params.kappa_nodes.end(), p.k) - params.kappa_nodes.begin();
+      if (gi >= ng || ki >= nk) continue;
+      params.delay_s[s][gi][ki] = p.delay;
+      params.width_s[s][gi][ki] = p.width;
+      params.dip[s][gi][ki] = p.dip;
+      params.recover_s[s][gi][ki] = p.recover;
+      params.momentum_sd[s][gi][ki] = p.momentum_sd;
+      params.width_scatter[s][gi][ki] = 0;  // fitted below, with the node's final shape
     }
-    Solve(X, yd, wt, params.delay_coef[s]);
-    Solve(X, yw, wt, params.width_coef[s]);
-    Solve(X, yp, wt, params.dip_coef[s]);
-    Solve(X, yr, wt, params.recover_coef[s]);
-    params.scatter[s] = sc / n;
+    // A node whose own fit stays poor (cost > 0.1, about 30 % rms feature
+    // error: thick beds at Γ >= 2.9, whose 8 DEM cycles of one seed are
+    // irregular, per-cycle impulse spread ~0.75 W T) takes the shape of the
+    // nearest well-fitted κ node at the same Γ; its stored momentum stays its own.
+    for (size_t gi = 0; gi < ng; ++gi)
+      for (size_t ki = 0; ki < nk; ++ki) {
+        const Point* self = nullptr;
+        for (const auto& p : pts)
+          if (p.type == s + 1 && p.gamma == params.gamma_nodes[gi] && p.k == params.kappa_nodes[ki]) self = &p;
+        if (!self || self->cost <= 0.1) continue;
+        const Point* best_p = nullptr;
+        for (const auto& p : pts)
+          if (p.type == s + 1 && p.gamma == params.gamma_nodes[gi] && p.cost <= 0.1 &&
+              (!best_p || std::fabs(p.k - self->k) < std::fabs(best_p->k - self->k)))
+            best_p = &p;
+        if (!best_p) continue;
+        const size_t kb = std::find(params.kappa_nodes.begin(), params.kappa_nodes.end(), best_p->k) - params.kappa_nodes.begin();
+        params.delay_s[s][gi][ki] = params.delay_s[s][gi][kb];
+        params.width_s[s][gi][ki] = params.width_s[s][gi][kb];
+        params.dip[s][gi][ki] = params.dip[s][gi][kb];
+        params.recover_s[s][gi][ki] = params.recover_s[s][gi][kb];
+        std::fprintf(stderr, "seed type %d Gamma %.3f kappa %.1f: own fit cost %.2e > 0.1, shape of kappa %.1f used\n", s + 1,
+                     params.gamma_nodes[gi], self->k, self->cost, best_p->k);
+      }
+    for (size_t gi = 0; gi < ng; ++gi)
+      for (size_t ki = 0; ki < nk; ++ki)
+        if (std::isnan(params.delay_s[s][gi][ki])) {
+          std::fprintf(stderr, "no training point for seed type %d at Gamma %.4f kappa %.2f\n", s + 1, params.gamma_nodes[gi],
+                       params.kappa_nodes[ki]);
+          return 1;
+        }
+  }
+  // Width scatter σ per node, with the node's final shape (a node may have
+  // taken a neighbour's shape above) and its stored momentum. The circuit's envelope detector sees the
+  // per-cycle maximum of the low-passed force, so σ is chosen to give the
+  // model's per-cycle 40 Hz low-passed peak the DEM's relative scatter
+  // (measured on the model over 2 × 48 cycles with fixed draws, so the search
+  // sees a smooth function of σ; bisection on [0, 0.8]).
+  {
+    auto fit_scatter = [&](Point& p) {
+      if (p.gamma <= 1.0 || p.gamma > gamma_max) return;
+      ForceRequest lr = RequestFor(p);
+      lr.duration_s = 48 / p.f;
+      // With the node's stored momentum on: the width scatter supplies only
+      // the part of the DEM's peak scatter that the momentum the bed carries
+      // from landing to landing does not already give (thick beds at high Γ:
+      // all of it comes from there, and σ is 0).
+      lr.stored_momentum = true;
+      ReducedShape base = params.Shape(p.type, p.gamma, p.k);
+      auto cv_of = [&](double sigma) {
+        ReducedShape sh = base;
+        sh.scatter = sigma;
+        double c = 0;
+        for (uint64_t sd : {1, 2}) {
+          lr.seed = sd;
+          c += Features(RunReducedShape(lr, sh), p.f, 1).lp_peak_cv / 2;
+        }
+        return c;
+      };
+      const double target = p.dem.lp_peak_cv;
+      double lo = 0, hi = 0.8;
+      if (cv_of(lo) >= target) {
+        hi = 0;
+      } else if (cv_of(hi) <= target) {
+        lo = hi;
+      } else {
+        for (int it = 0; it < 14; ++it) {
+          const double mid = 0.5 * (lo + hi);
+          (cv_of(mid) < target ? lo : hi) = mid;
+        }
+      }
+      p.width_scatter = 0.5 * (lo + hi);
+      p.model_lp_cv = cv_of(p.width_scatter);
+      std::fprintf(stderr, "type %d f %4.1f A %.1f k %.1f: low-passed peak scatter DEM %.4f, model %.4f with width scatter %.3f\n",
+                   p.type, p.f, p.a, p.k, target, p.model_lp_cv, p.width_scatter);
+    };
+    std::atomic<size_t> next{0};
+    std::vector<std::thread> pool;
+    for (int j = 0; j < jobs; ++j)
+      pool.emplace_back([&] {
+        for (size_t i; (i = next++) < pts.size();) fit_scatter(pts[i]);
+      });
+    for (auto& t : pool) t.join();
+    for (const auto& p : pts) {
+      if (p.gamma <= 1.0 || p.gamma > gamma_max) continue;
+      const int s = p.type - 1;
+      const size_t gi = std::find(params.gamma_nodes.begin(), params.gamma_nodes.end(), p.gamma) - params.gamma_nodes.begin();
+      const size_t ki = std::find(params.kappa_nodes.begin(), params.kappa_nodes.end(), p.k) - params.kappa_nodes.begin();
+      if (gi < params.gamma_nodes.size() && ki < params.kappa_nodes.size()) params.width_scatter[s][gi][ki] = p.width_scatter;
+    }
   }
   SaveReducedParams(params, out);
   // Errors of the regressed model on the training points.
@@ -325,14 +430,18 @@ int main(int argc, char** argv) {
     ReducedShape s = params.Shape(p.type, p.gamma, p.k);
     s.scatter = 0;
     const ForceFeatures m = Features(RunReducedShape(r, s), p.f, 1);
+    double darg = (m.phase[1] - p.dem.phase[1]) * 180 / kPi;
+    darg -= 360 * std::round(darg / 360);
     double e[4];
     for (int k = 1; k <= 3; ++k) e[k - 1] = (m.h[k] - p.dem.h[k]) / std::max(p.dem.h[k], 0.05);
     e[3] = m.lp_peak / p.dem.lp_peak - 1;
     if (p.gamma > 1.0 && p.gamma <= gamma_max)
       for (double x : e) worst = std::max(worst, std::fabs(x));
-    std::fprintf(tab, "%d,%.3f,%.3f,%.3f,%.4f,%.5f,%.5f,%.5f,%.5f,%.4f,%.4f,%.4f,%.4f,%.3e,%.4f,%.4f,%.4f,%.4f,%.4f\n", p.type, p.f,
-                 p.a, p.k, p.gamma, p.dem.h[1], p.dem.h[2], p.dem.h[3], p.dem.lp_peak, p.delay * 1e3, p.width * 1e3,
-                 p.dip, p.recover * 1e3, p.cost, p.scatter, e[0], e[1], e[2], e[3]);
+    std::fprintf(tab, "%d,%.3f,%.3f,%.3f,%.4f,%.5f,%.5f,%.5f,%.5f,%.4f,%.4f,%.4f,%.4f,%.3e,%.4f,%.4f,%.4f,%.4f,%.4f,%.2f,%.2f,%d,%.4f,%.4f,%.4f,%.4f,%.4f\n",
+                 p.type, p.f, p.a, p.k, p.gamma, p.dem.h[1], p.dem.h[2], p.dem.h[3], p.dem.lp_peak, p.delay * 1e3,
+                 p.width * 1e3, p.dip, p.recover * 1e3, p.cost, p.scatter, e[0], e[1], e[2], e[3],
+                 p.dem.phase[1] * 180 / kPi, darg, p.warmup, p.cycle_sd, p.momentum_sd, p.width_scatter, p.dem.lp_peak_cv,
+                 p.model_lp_cv);
   }
   std::fclose(tab);
   std::fprintf(stderr, "wrote %s and %s; worst training error of the regressed model for 1 < Gamma <= %.2f: %.2f %%\n", out.c_str(),

@@ -3,7 +3,7 @@
 // spread of the mean force over windows of n cycles, for several insertion
 // seeds. DEM runs go through the force cache, so a rerun is immediate.
 //
-//   build/bench/seedsim_dem_stats --type 1 --freq-hz 12.5 --amp-mm 4.5 --sma 0.6 \
+//   build/bench/seedsim_dem_stats --type 1 --freq-hz 12.5 --amp-mm 4.5 --sma 0.6
 //       --seeds 11,12,13 --cycles 8 --jobs 2 --cache build/dem_cache
 //
 // Phases are those of Harmonic() (force_model.h): the written window starts at
@@ -58,7 +58,7 @@ int main(int argc, char** argv) {
   std::vector<uint64_t> seeds{11, 12, 13};
   std::vector<int> windows{1, 2, 4};
   std::string cache_dir = "build/dem_cache", params_path;
-  bool no_full = false;
+  bool no_full = false, stored = false;
   app.add_option("--type", type)->check(CLI::IsMember({1, 2}));
   app.add_option("--freq-hz", f);
   app.add_option("--amp-mm", a_mm);
@@ -73,6 +73,7 @@ int main(int argc, char** argv) {
   app.add_option("--cache", cache_dir);
   app.add_option("--params", params_path, "reduced-model parameters (default: the data folder's)");
   app.add_flag("--no-full", no_full, "reduced model only");
+  app.add_flag("--stored-momentum", stored, "reduced model with stored momentum (ForceRequest::stored_momentum)");
   CLI11_PARSE(app, argc, argv);
 
   ForceCache cache(cache_dir);
@@ -133,7 +134,9 @@ int main(int argc, char** argv) {
   }
   const ReducedParams p = LoadReducedParams(params_path.empty() ? DefaultReducedParamsPath() : params_path);
   for (uint64_t seed : seeds) {
-    const ForceWaveform w = RunReducedModel(req(seed), p);
+    ForceRequest r = req(seed);
+    r.stored_momentum = stored;
+    const ForceWaveform w = RunReducedModel(r, p);
     const Stats s = Measure(w, f, windows);
     std::printf("%-8s %6llu %-6s %8.4f %9.2f %9.4f", "reduced", static_cast<unsigned long long>(seed), "", s.h1, s.arg1_deg,
                 s.mean_rel);

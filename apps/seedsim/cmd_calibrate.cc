@@ -1,4 +1,4 @@
-// `seedsim calibrate SCENE.toml --out DIR [--tables DIR] [--max-error PCT] [--jobs N] [--json]`
+// `seedsim calibrate SCENE.toml --out DIR [--tables DIR] [--max-error PCT [--max-offgrid-error PCT]] [--jobs N] [--json]`
 // and `seedsim measure ...`: the calibration job and one simulated reading
 // inverted with the committed calibration.
 #include <unistd.h>
@@ -39,6 +39,8 @@ struct CalibrateArgs {
   std::string tables_dir;
   double max_error_pct = 0.0;
   bool max_error_given = false;
+  double max_offgrid_error_pct = 0.0;  // a tighter bound for the off-grid settings (issue 10's 1.5 % aim)
+  bool max_offgrid_error_given = false;
   int jobs = 0;
   CacheArgs cache;
   bool jobs_given = false;
@@ -50,6 +52,10 @@ void RunCalibrate(const CalibrateArgs& a) {
   const bool gate = a.max_error_given;
   if (gate && !(std::isfinite(a.max_error_pct) && a.max_error_pct > 0.0))
     throw UsageError("--max-error must be a finite number > 0 (percent), got " + std::to_string(a.max_error_pct));
+  if (a.max_offgrid_error_given && !gate) throw UsageError("--max-offgrid-error needs --max-error");
+  if (a.max_offgrid_error_given && !(std::isfinite(a.max_offgrid_error_pct) && a.max_offgrid_error_pct > 0.0))
+    throw UsageError("--max-offgrid-error must be a finite number > 0 (percent), got " +
+                     std::to_string(a.max_offgrid_error_pct));
   const int cores = int(std::max(1u, std::thread::hardware_concurrency()));
   if (a.jobs_given && (a.jobs < 1 || a.jobs > kMaxJobs))
     throw UsageError("--jobs must be 1.." + std::to_string(kMaxJobs) + ", got " + std::to_string(a.jobs));
@@ -102,23 +108,32 @@ void RunCalibrate(const CalibrateArgs& a) {
   std::fprintf(stderr, "seedsim calibrate: off grid (%zu adversarial settings): max error %.3f %% of reading (global model %.3f %%)\n",
                r.adversarial.size(), r.offgrid_max_error_pct, r.global_offgrid_max_error_pct);
   // The gate covers the on-grid headline and the off-grid settings (fixed and adversarial).
-  const bool failed = gate && !(r.gate_error_pct <= a.max_error_pct);
+  // With --max-offgrid-error the off-grid settings must also meet that (tighter) bound.
+  const bool offgrid_failed = a.max_offgrid_error_given && !(r.offgrid_max_error_pct <= a.max_offgrid_error_pct);
+  const bool failed = gate && (!(r.gate_error_pct <= a.max_error_pct) || offgrid_failed);
   if (a.json) {
     std::ifstream in(fs::path(a.out_dir) / "summary.json");
     nlohmann::json j = nlohmann::json::parse(in);
     if (gate)
       j["gate"] = {{"max_error_pct", a.max_error_pct}, {"passed", !failed}, {"worst_error_pct", r.gate_error_pct},
                    {"on_grid_error_pct", r.max_error_pct}, {"offgrid_error_pct", r.offgrid_max_error_pct}};
+    if (gate && a.max_offgrid_error_given) j["gate"]["max_offgrid_error_pct"] = a.max_offgrid_error_pct;
     j["readings_reused"] = r.readings_reused;
     std::printf("%s\n", j.dump().c_str());
   }
   if (failed) {
     std::fprintf(stderr, "seedsim calibrate: GATE FAILED: error %.3f %% > %.3f %% (on grid %.3f %%, off grid %.3f %%)\n",
                  r.gate_error_pct, a.max_error_pct, r.max_error_pct, r.offgrid_max_error_pct);
+    if (offgrid_failed)
+      std::fprintf(stderr, "seedsim calibrate: GATE FAILED: off grid %.3f %% > %.3f %% (--max-offgrid-error)\n",
+                   r.offgrid_max_error_pct, a.max_offgrid_error_pct);
     SetExitCode(kGateFailed);
   } else if (gate) {
     std::fprintf(stderr, "seedsim calibrate: gate passed: %.3f %% <= %.3f %% (on grid %.3f %%, off grid %.3f %%)\n",
                  r.gate_error_pct, a.max_error_pct, r.max_error_pct, r.offgrid_max_error_pct);
+    if (a.max_offgrid_error_given)
+      std::fprintf(stderr, "seedsim calibrate: off-grid gate passed: %.3f %% <= %.3f %%\n", r.offgrid_max_error_pct,
+                   a.max_offgrid_error_pct);
   }
 }
 
@@ -233,11 +248,14 @@ void AddCalibrateCommand(CLI::App& app) {
   cmd->add_option("--out", args->out_dir, "report folder")->required();
   cmd->add_option("--tables", args->tables_dir, "also copy the CSV tables here (e.g. calibration/)");
   cmd->add_option("--max-error", args->max_error_pct, "gate: exit 5 if the headline error exceeds PCT (%, finite, > 0)");
+  cmd->add_option("--max-offgrid-error", args->max_offgrid_error_pct,
+                  "gate (with --max-error): exit 5 also if the worst off-grid setting exceeds PCT (%, finite, > 0)");
   cmd->add_option("--jobs", args->jobs, "worker threads, 1..256, at most the cores (default: all cores)");
   AddCacheOptions(cmd, args->cache);
   cmd->add_flag("--json", args->json, "print summary.json on standard output");
   cmd->callback([args, cmd] {
     args->max_error_given = cmd->count("--max-error") > 0;
+    args->max_offgrid_error_given = cmd->count("--max-offgrid-error") > 0;
     args->jobs_given = cmd->count("--jobs") > 0;
     RunCalibrate(*args);
   });

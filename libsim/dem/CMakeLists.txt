@@ -9,3 +9,7 @@ seedsim_test(dem_physics_test SOURCES contact_test.cc clump_test.cc LIBS seedsim
 seedsim_test(dem_bed_test SOURCES bed_test.cc LIBS seedsim_dem LABELS dem)
 seedsim_test(dem_cache_test SOURCES cache_test.cc LIBS seedsim_dem LABELS dem)
 seedsim_test(dem_reduced_test SOURCES reduced_test.cc LIBS seedsim_dem LABELS dem)
+option(SEEDSIM_LONG_TESTS "register the long reduced-vs-full-DEM validation (label dem_long)" OFF)
+if(SEEDSIM_LONG_TESTS)
+  seedsim_test(dem_reduced_long_test SOURCES reduced_long_test.cc LIBS seedsim_dem LABELS dem_long)
+endif()

@@ -23,6 +23,11 @@ struct ForceRequest {
   uint64_t seed = 1;         // random insertion / reduced-model scatter
   double patch_m = 0.02;     // side of the square periodic patch
   double sample_hz = 20000;  // output rate; each sample is the interval average
+  // Reduced model only: let the bed carry momentum from one landing to the
+  // next (reduced_model.h), so windows of a few cycles scatter around the
+  // weight as the full DEM's do. Off by default: the calibration's readings
+  // average only a few cycles (see models/reduced/README.md).
+  bool stored_momentum = false;
   // Full model only.
   int spheres_per_seed = 5;  // sub-spheres per clump (1: single sphere)
   int threads = 1;           // 1 or 2; results do not depend on it

@@ -108,24 +108,52 @@ double Gamma(double freq_hz, double amp_m) {
   return amp_m * w * w / kGravity;
 }
 
+namespace {
+// Bracketing node index i and weight u in [0, 1] of x on increasing nodes
+// (x = (1 − u) n[i] + u n[i+1]); constant beyond the ends.
+void Bracket(const std::vector<double>& n, double x, size_t* i, double* u) {
+  if (n.size() < 2 || x <= n.front()) {
+    *i = 0;
+    *u = 0;
+    return;
+  }
+  if (x >= n.back()) {
+    *i = n.size() - 2;
+    *u = 1;
+    return;
+  }
+  size_t k = 0;
+  while (k + 2 < n.size() && x > n[k + 1]) ++k;
+  *i = k;
+  *u = (x - n[k]) / (n[k + 1] - n[k]);
+}
+}  // namespace
+
 ReducedShape ReducedParams::Shape(int seed_type, double gamma, double kappa) const {
   const int s = seed_type == 2 ? 1 : 0;
-  const double x = gamma - 2, y = kappa - 1;
-  const double basis[5] = {1, x, y, x * x, x * y};
   ReducedShape r;
-  r.delay_s = r.width_s = 0;
-  r.dip = r.recover_s = 0;
-  for (int k = 0; k < 5; ++k) {
-    r.delay_s += delay_coef[s][k] * basis[k];
-    r.width_s += width_coef[s][k] * basis[k];
-    r.dip += dip_coef[s][k] * basis[k];
-    r.recover_s += recover_coef[s][k] * basis[k];
+  if (gamma_nodes.empty() || kappa_nodes.empty()) throw std::runtime_error("reduced model: empty parameter table");
+  size_t gi = 0, ki = 0;
+  double gu = 0, ku = 0;
+  Bracket(gamma_nodes, gamma, &gi, &gu);
+  // κ on a logarithmic scale: the bed's behaviour changes fastest for thin
+  // beds (0.2 g/cm² is under two layers of seeds), and κ enters the physics
+  // as a ratio of thicknesses.
+  {
+    std::vector<double> ln_nodes(kappa_nodes.size());
+    for (size_t k = 0; k < ln_nodes.size(); ++k) ln_nodes[k] = std::log(kappa_nodes[k]);
+    Bracket(ln_nodes, std::log(std::max(kappa, 1e-6)), &ki, &ku);
   }
-  r.width_s = std::clamp(r.width_s, 0.1e-3, 10e-3);
-  r.delay_s = std::clamp(r.delay_s, -5e-3, 20e-3);
-  r.dip = std::clamp(r.dip, 0.0, 0.95);
-  r.recover_s = std::clamp(r.recover_s, 0.2e-3, 30e-3);
-  r.scatter = scatter[s];
+  const size_t gj = std::min(gi + 1, gamma_nodes.size() - 1), kj = std::min(ki + 1, kappa_nodes.size() - 1);
+  auto at = [&](const std::vector<std::vector<double>>& t) {
+    return (1 - gu) * ((1 - ku) * t[gi][ki] + ku * t[gi][kj]) + gu * ((1 - ku) * t[gj][ki] + ku * t[gj][kj]);
+  };
+  r.delay_s = std::clamp(at(delay_s[s]), -15e-3, 20e-3);
+  r.width_s = std::clamp(at(width_s[s]), 0.1e-3, 30e-3);
+  r.dip = std::clamp(at(dip[s]), 0.0, 0.95);
+  r.recover_s = std::clamp(at(recover_s[s]), 0.2e-3, 30e-3);
+  r.scatter = width_scatter[s].empty() ? 0.0 : std::max(0.0, at(width_scatter[s]));
+  r.momentum_sd = momentum_sd[s].empty() ? 0.0 : std::max(0.0, at(momentum_sd[s]));
   return r;
 }
 
@@ -210,9 +238,35 @@ ForceWaveform RunReducedShape(const ForceRequest& req, const ReducedShape& shape
   }
   double factor = 1;
   if (whole > 0 && P > 0) factor = (W * (t_whole - t0) - C) / P;
+  // Stored momentum (optional): landing k delivers J_k + q_{k−1} − q_k, with
+  // q_k the momentum the bed carries past landing k, independent normal draws
+  // of standard deviation momentum_sd × W T from their own stream of the
+  // request's seed, each bounded by 45 % of the smaller neighbouring impulse
+  // (so every impulse stays positive). The q terms telescope: a window's
+  // impulse differs from W × its length by the q at its two ends only, so the
+  // mean over n cycles scatters as 1/n, as the bed's stored momentum makes it.
+  std::vector<double> pulse_q(pulse_j.size() + 1, 0.0);  // q before landing k: pulse_q[k]
+  if (req.stored_momentum && shape.momentum_sd > 0 && pulse_j.size() > 1) {
+    Rng qrng(req.seed ^ 0x5107EDB0ull);
+    for (size_t k = 0; k + 1 < pulse_j.size(); ++k) {
+      const double bound = 0.45 * factor * std::min(pulse_j[k], pulse_j[k + 1]);
+      pulse_q[k + 1] = std::clamp(shape.momentum_sd * W * T * qrng.Normal(), -bound, bound);
+    }
+  }
+  double Pq = 0;  // change of the whole-cycle window's impulse from the q terms
+  for (size_t k = 0; k < pulse_t.size(); ++k) {
+    const double dq = pulse_q[k] - pulse_q[k + 1];
+    if (dq == 0) continue;
+    const double tl = pulse_t[k], wk = pulse_w[k];
+    auto cdf = [&](double t) {
+      const double u = std::clamp((t - tl) / wk, 0.0, 1.0);
+      return 0.5 * (1 - std::cos(kPi * u));
+    };
+    Pq += dq * (cdf(t_whole) - cdf(t0));
+  }
   out.range_note.clear();
   for (size_t k = 0; k < pulse_t.size(); ++k) {
-    const double tl = pulse_t[k], wk = pulse_w[k], J = pulse_j[k] * factor;
+    const double tl = pulse_t[k], wk = pulse_w[k], J = pulse_j[k] * factor + pulse_q[k] - pulse_q[k + 1];
     if (tl + wk < t0 || tl > t_end) continue;
     AddSegment(pulses, t0, R, tl, tl + wk, [&](double t) {
       const double u = std::clamp((t - tl) / wk, 0.0, 1.0);
@@ -246,7 +300,7 @@ ForceWaveform RunReducedShape(const ForceRequest& req, const ReducedShape& shape
   out.whole_cycles = whole;
   // Whole cycles: exact by construction. Shorter window: its own mean.
   if (whole > 0) {
-    out.mean_force_n = (C + P * factor) / (t_whole - t0);
+    out.mean_force_n = (C + P * factor + Pq) / (t_whole - t0);
   } else {
     double s = 0;
     for (long k = 0; k < nsamp; ++k) s += out.force_n[k];
@@ -278,6 +332,23 @@ ForceWaveform RunReducedModel(const ForceRequest& req, const ReducedParams& p) {
 
 std::string DefaultReducedParamsPath() { return circuit::DataPath("models/reduced/params.json"); }
 
+namespace {
+constexpr int kTables = 6;
+constexpr const char* kTableKeys[kTables] = {"delay_ms", "width_ms", "dip", "recover_ms", "momentum_sd_rel",
+                                             "width_scatter_rel"};
+constexpr double kTableScale[kTables] = {1e-3, 1e-3, 1, 1e-3, 1, 1};  // file unit → SI
+std::vector<std::vector<double>>* Table(ReducedParams& p, int s, int key) {
+  switch (key) {
+    case 0: return &p.delay_s[s];
+    case 1: return &p.width_s[s];
+    case 2: return &p.dip[s];
+    case 3: return &p.recover_s[s];
+    case 4: return &p.momentum_sd[s];
+    default: return &p.width_scatter[s];
+  }
+}
+}  // namespace
+
 ReducedParams LoadReducedParams(const std::string& path) {
   std::ifstream in(path);
   if (!in) throw std::runtime_error("cannot read reduced-model parameters " + path);
@@ -286,6 +357,7 @@ ReducedParams LoadReducedParams(const std::string& path) {
     in >> j;
     ReducedParams p;
     p.model_version = j.at("model_version").get<int>();
+    if (p.model_version != 5) throw std::runtime_error("model_version " + std::to_string(p.model_version) + " (5 expected)");
     const auto& r = j.at("validated_range");
     p.f_min = r.at("f_hz")[0];
     p.f_max = r.at("f_hz")[1];
@@ -294,15 +366,31 @@ ReducedParams LoadReducedParams(const std::string& path) {
     p.k_min = r.at("sma_g_cm2")[0];
     p.k_max = r.at("sma_g_cm2")[1];
     p.gamma_max = r.at("gamma_max");
+    p.gamma_nodes = j.at("gamma_nodes").get<std::vector<double>>();
+    p.kappa_nodes = j.at("kappa_nodes").get<std::vector<double>>();
+    auto increasing = [](const std::vector<double>& v) {
+      if (v.empty()) return false;
+      for (size_t i = 1; i < v.size(); ++i)
+        if (!(v[i] > v[i - 1])) return false;
+      return true;
+    };
+    if (!increasing(p.gamma_nodes) || !increasing(p.kappa_nodes))
+      throw std::runtime_error("gamma_nodes and kappa_nodes must be non-empty and increasing");
     for (int s = 0; s < 2; ++s) {
       const auto& e = j.at("seed_types").at(std::to_string(s + 1));
-      for (int k = 0; k < 5; ++k) {
-        p.delay_coef[s][k] = e.at("delay_ms")[k].get<double>() * 1e-3;
-        p.width_coef[s][k] = e.at("width_ms")[k].get<double>() * 1e-3;
-        p.dip_coef[s][k] = e.at("dip")[k].get<double>();
-        p.recover_coef[s][k] = e.at("recover_ms")[k].get<double>() * 1e-3;
+      for (int key = 0; key < kTables; ++key) {
+        auto& t = *Table(p, s, key);
+        t = e.at(kTableKeys[key]).get<std::vector<std::vector<double>>>();
+        if (t.size() != p.gamma_nodes.size()) throw std::runtime_error(std::string(kTableKeys[key]) + ": one row per gamma node expected");
+        for (auto& row : t) {
+          if (row.size() != p.kappa_nodes.size())
+            throw std::runtime_error(std::string(kTableKeys[key]) + ": one value per kappa node expected");
+          for (double& v : row) {
+            if (!std::isfinite(v)) throw std::runtime_error(std::string(kTableKeys[key]) + ": not a finite number");
+            v *= kTableScale[key];
+          }
+        }
       }
-      p.scatter[s] = e.at("width_scatter_rel");
     }
     p.source = path;
     return p;
@@ -314,25 +402,23 @@ ReducedParams LoadReducedParams(const std::string& path) {
 void SaveReducedParams(const ReducedParams& p, const std::string& path) {
   nlohmann::ordered_json j;
   j["model_version"] = p.model_version;
-  j["basis"] = "p = c0 + c1 (G-2) + c2 (kappa-1) + c3 (G-2)^2 + c4 (G-2)(kappa-1); G = A(2 pi f)^2/g, kappa in g/cm^2";
+  j["interpolation"] =
+      "bilinear in (Gamma, kappa) between the nodes, constant beyond; Gamma = A(2 pi f)^2/g, kappa in g/cm^2; "
+      "tables are [gamma node][kappa node]";
   j["validated_range"] = {{"f_hz", {p.f_min, p.f_max}},
                           {"amp_mm", {p.a_min_m * 1e3, p.a_max_m * 1e3}},
                           {"sma_g_cm2", {p.k_min, p.k_max}},
                           {"gamma_max", p.gamma_max}};
+  j["gamma_nodes"] = p.gamma_nodes;
+  j["kappa_nodes"] = p.kappa_nodes;
   for (int s = 0; s < 2; ++s) {
     nlohmann::ordered_json e;
-    std::vector<double> d(5), w(5), dp(5), rc(5);
-    for (int k = 0; k < 5; ++k) {
-      d[k] = p.delay_coef[s][k] * 1e3;
-      w[k] = p.width_coef[s][k] * 1e3;
-      dp[k] = p.dip_coef[s][k];
-      rc[k] = p.recover_coef[s][k] * 1e3;
+    for (int key = 0; key < kTables; ++key) {
+      std::vector<std::vector<double>> t = *Table(const_cast<ReducedParams&>(p), s, key);
+      for (auto& row : t)
+        for (double& v : row) v /= kTableScale[key];
+      e[kTableKeys[key]] = t;
     }
-    e["delay_ms"] = d;
-    e["width_ms"] = w;
-    e["dip"] = dp;
-    e["recover_ms"] = rc;
-    e["width_scatter_rel"] = p.scatter[s];
     j["seed_types"][std::to_string(s + 1)] = e;
   }
   std::ofstream out(path);
@@ -366,9 +452,13 @@ ForceFeatures Features(const ForceWaveform& w, double f, int first_cycle) {
     const int c = static_cast<int>(std::floor((n + 0.5) / R * f));
     if (c < total) cyc_max[c] = std::max(cyc_max[c], y);
   }
-  double s = 0;
+  const int n = total - first_cycle;
+  double s = 0, ss = 0;
   for (int c = first_cycle; c < total; ++c) s += cyc_max[c];
-  F.lp_peak = s / (total - first_cycle) / w.weight_n;
+  const double mean = s / n;
+  for (int c = first_cycle; c < total; ++c) ss += (cyc_max[c] - mean) * (cyc_max[c] - mean);
+  F.lp_peak = mean / w.weight_n;
+  F.lp_peak_cv = n > 1 && mean > 0 ? std::sqrt(ss / (n - 1)) / mean : 0.0;
   return F;
 }
 

@@ -24,13 +24,23 @@
 //     the other 65 % joins the landing impulse;
 //   * scatter σ: cycle-to-cycle relative scatter of the pulse width (so of the
 //     peak), drawn from the request's seed; the pulse area is not scattered.
+//     Tabulated per (Γ, κ) node and fitted so that the per-cycle maximum of
+//     the 40 Hz low-passed force (what the circuit's envelope detector sees)
+//     scatters from cycle to cycle as much as the full DEM's does;
+//   * stored momentum (only with ForceRequest::stored_momentum): the bed
+//     carries momentum from one landing to the next, so single cycles deliver
+//     more or less than W T and the mean over n cycles scatters as 1/n, with
+//     the standard deviation per landing fitted to the full DEM.
 // Momentum balance is exact by construction: the impulses are rescaled by one
 // common factor so that the impulse over the whole cycles of the written
 // window equals M g × that time (the factor is ≈ 1 on the attractor and is
-// reported).
+// reported); with stored momentum, up to the momentum stored at the window's
+// two ends. Every function here is thread-safe (no shared state); the same
+// request and seed give the same numbers.
 #pragma once
 
 #include <string>
+#include <vector>
 
 #include "force_model.h"
 
@@ -42,18 +52,26 @@ struct ReducedShape {
   double dip = 0;           // contact force right after landing is (1 − dip) × the in-contact law
   double recover_s = 1e-3;  // ... recovering linearly over recover_s; the missing momentum arrives as a hump
   double scatter = 0;
+  double momentum_sd = 0;   // stored momentum per landing, relative to W T (used if ForceRequest::stored_momentum)
 };
 
-// Fitted parameters: for each seed type, delay, width, dip and recovery time
-// as functions of Γ and κ: p = c0 + c1 (Γ − 2) + c2 (κ − 1) + c3 (Γ − 2)² + c4 (Γ − 2)(κ − 1),
-// plus a constant scatter; and the range the fit was validated on.
+// Fitted parameters (model version 5): for each seed type, delay, width, dip
+// and recovery time tabulated on a grid of nodes in (Γ, κ) — one node per
+// full-DEM training point — and interpolated bilinearly between them
+// (constant beyond the outer nodes), with the width scatter σ tabulated the same way; and the
+// range the fit was validated on. A table instead of a polynomial: the bed's
+// regimes change sharply with Γ (flight onset, delayed landings, broadened
+// impacts from Γ ≈ 2.7, irregular and period-doubled landings near 3.4), which
+// a low-order polynomial in Γ cannot follow. Read-only after loading:
+// Shape() may be called from any number of threads.
 struct ReducedParams {
-  int model_version = 3;
-  double delay_coef[2][5] = {};  // seconds
-  double width_coef[2][5] = {};  // seconds
-  double dip_coef[2][5] = {};    // 1
-  double recover_coef[2][5] = {};  // seconds
-  double scatter[2] = {0, 0};
+  int model_version = 5;
+  std::vector<double> gamma_nodes;  // increasing, 1 (dimensionless)
+  std::vector<double> kappa_nodes;  // increasing, g/cm²
+  // [seed type 0/1][gamma node][kappa node]
+  std::vector<std::vector<double>> delay_s[2], width_s[2], dip[2], recover_s[2];
+  std::vector<std::vector<double>> momentum_sd[2];  // relative to W T
+  std::vector<std::vector<double>> width_scatter[2];  // relative pulse-width scatter σ, 1
   double f_min = 9, f_max = 13, a_min_m = 3e-3, a_max_m = 5e-3, k_min = 0.2, k_max = 1.8;
   double gamma_max = 1e9;  // validated only up to this Γ = A ω² / g
   std::string source;  // file it came from
@@ -79,6 +97,7 @@ struct ForceFeatures {
   double h[4] = {0, 0, 0, 0};    // |c_k| / W, k = 0..3 (h[0] = mean / W)
   double phase[4] = {0, 0, 0, 0};
   double lp_peak = 0;            // / W
+  double lp_peak_cv = 0;         // cycle-to-cycle relative standard deviation of those maxima, 1
 };
 ForceFeatures Features(const ForceWaveform& w, double freq_hz, int first_cycle = 1);
 

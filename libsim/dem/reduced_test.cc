@@ -9,6 +9,7 @@
 
 #include "dem/force_model.h"
 #include "dem/reduced_model.h"
+#include "dem/reduced_validation.h"
 
 namespace seedsim::dem {
 namespace {
@@ -91,6 +92,62 @@ TEST(Reduced, ReportsRequestsOutsideTheValidatedRange) {
   const ForceWaveform a_out = RunReducedModel(Req(2, 11, 2, 1.0, 2), p);
   EXPECT_FALSE(a_out.in_validated_range);
   EXPECT_NEAR(a_out.mean_force_n / a_out.weight_n, 1.0, 1e-12);  // still balanced
+  const ForceWaveform g_out = RunReducedModel(Req(1, 13, 5.5, 1.0, 2), p);  // Γ = 3.74
+  EXPECT_FALSE(g_out.in_validated_range);
+  EXPECT_NE(g_out.range_note.find("Gamma"), std::string::npos) << g_out.range_note;
+}
+
+TEST(Reduced, TheWholeCalibrationGridIsInTheValidatedRange) {
+  // calibration/default.toml: f 9, 9.5, 10..13 Hz × A 3, 3.5, 4, 5 mm × κ 0.2..1.8 g/cm², both seed types.
+  const ReducedParams p = LoadReducedParams(DefaultReducedParamsPath());
+  int flagged = 0;
+  for (int type : {1, 2})
+    for (double f : {9.0, 9.5, 10.0, 11.0, 12.0, 13.0})
+      for (double a : {3.0, 3.5, 4.0, 5.0})
+        for (double k : {0.2, 0.6, 1.0, 1.4, 1.8}) {
+          const ForceWaveform w = RunReducedModel(Req(type, f, a, k, 4), p);
+          flagged += !w.in_validated_range;
+          EXPECT_TRUE(w.in_validated_range) << w.range_note;
+        }
+  EXPECT_EQ(flagged, 0);
+}
+
+TEST(Reduced, StoredMomentumScattersShortWindowsAndTelescopes) {
+  // 12.5 Hz: whole cycles are whole samples, so window means from the samples are exact.
+  ReducedShape s;
+  s.delay_s = 0.4e-3;
+  s.width_s = 0.9e-3;
+  s.momentum_sd = 0.15;
+  ForceRequest r = Req(1, 12.5, 4.0, 1.0, 400, 5);
+  const ForceWaveform off = RunReducedShape(r, s);
+  EXPECT_NEAR(off.mean_force_n / off.weight_n, 1.0, 1e-12);  // off by default: exact balance
+  r.stored_momentum = true;
+  const ForceWaveform on = RunReducedShape(r, s), again = RunReducedShape(r, s);
+  EXPECT_EQ(on.force_n, again.force_n);  // same seed, same numbers
+  r.seed = 6;
+  EXPECT_NE(RunReducedShape(r, s).force_n, on.force_n);
+  for (double x : on.force_n) ASSERT_GE(x, -1e-9 * on.weight_n);  // impulses stay positive
+  // The reported mean is the samples' mean over the whole cycles.
+  EXPECT_NEAR(on.mean_force_n, std::real(Harmonic(on, 12.5, 0, 0, on.whole_cycles)), 1e-9 * on.weight_n);
+  // Per-cycle impulse scatters by about sqrt(2) sd; windows of n cycles by about sqrt(2) sd / n.
+  auto window_sd = [&](int n) {
+    std::vector<double> m;
+    for (int a = 0; a + n <= on.whole_cycles; a += n) m.push_back(std::real(Harmonic(on, 12.5, 0, a, n)) / on.weight_n);
+    return validation::Sd(m);
+  };
+  const double sd1 = window_sd(1), sd4 = window_sd(4), sd16 = window_sd(16);
+  std::printf("stored momentum 0.15: window sd n=1 %.4f n=4 %.4f n=16 %.4f\n", sd1, sd4, sd16);
+  EXPECT_NEAR(sd1, std::sqrt(2.0) * 0.15, 0.2 * std::sqrt(2.0) * 0.15);
+  EXPECT_NEAR(sd4 * 4 / sd1, 1.0, 0.3);
+  EXPECT_NEAR(sd16 * 16 / sd1, 1.0, 0.4);
+  EXPECT_NEAR(on.mean_force_n / on.weight_n, 1.0, 4 * 0.15 / on.whole_cycles);
+}
+
+TEST(ReducedVsFullHighGamma, IrregularLandingsAtGamma3p1) {
+  // Held out: 12.5 Hz / 5 mm (Γ = 3.14) lies between the training settings
+  // 12 Hz / 5 mm (2.90) and 13 Hz / 5 mm (3.40); κ = 0.3 is not a training κ;
+  // insertion seeds 31–33 are not the fit's (2024). Longer: reduced_long_test.cc.
+  validation::ExpectAgreement({2, 12.5, 5.0, 0.3}, {31, 32, 33}, 8, 0.03, 5.0, 0.03, 0.35);
 }
 
 // Held-out points: NOT on the fitting grid (f ∈ {9,11,13}, A ∈ {3,5}, κ ∈ {0.2,1,1.8})

@@ -373,9 +373,16 @@ class Pipeline::Impl {
   static int PilotCycles(const scene::Scene& s) { return std::max(s.scatter_pilot_cycles, CircuitCycles(s)); }
 
   // The auto-averaging pilot's force request: the scene's, PilotCycles long.
+  // The pilot stands for what the bed delivers from window to window: with
+  // the reduced model, the momentum the bed carries from landing to landing
+  // is on (dem::ForceRequest::stored_momentum, fitted to the full DEM), so the
+  // scatter estimate and the averaging time follow the DEM's statistics. (The
+  // full DEM carries its own.) A fixed-mode reading's own record keeps it off:
+  // the calibration curves are those of the expected reading.
   dem::ForceRequest PilotRequest(const scene::Scene& s, double sma) const {
     dem::ForceRequest req = ForceRequestFor(s, sma);
     req.duration_s = PilotCycles(s) / s.freq_hz;
+    req.stored_momentum = true;
     return req;
   }
 

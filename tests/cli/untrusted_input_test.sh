@@ -164,6 +164,13 @@ done
 check gate-line-passed 0 "gate passed: [0-9.]+ % <= 50" -- calibrate tiny.toml --out cal --cache "$CACHE" --max-error 50
 check gate-line-failed 5 "GATE FAILED" -- calibrate tiny.toml --out cal --cache "$CACHE" --max-error 0.000001
 check gate-json 0 '"gate":\{"max_error_pct":50' -- calibrate tiny.toml --out cal --cache "$CACHE" --max-error 50 --json
+for bad in -1 nan 0; do
+  check "max-offgrid-error-$bad" 2 "max-offgrid-error" -- calibrate tiny.toml --out cal --cache "$CACHE" --max-error 50 "--max-offgrid-error=$bad"
+done
+check offgrid-gate-needs-max-error 2 "needs --max-error" -- calibrate tiny.toml --out cal --cache "$CACHE" --max-offgrid-error 5
+# A loose headline bound but an impossible off-grid bound fails on the off-grid settings alone.
+check offgrid-gate-failed 5 "off grid [0-9.]+ % > 0.000001 % \(--max-offgrid-error\)" -- calibrate tiny.toml --out cal --cache "$CACHE" --max-error 50 --max-offgrid-error 0.000001
+check offgrid-gate-passed 0 "off-grid gate passed" -- calibrate tiny.toml --out cal --cache "$CACHE" --max-error 50 --max-offgrid-error 50
 
 # --- 4. caches that cannot lie ------------------------------------------------
 C2="$T/cache2"
