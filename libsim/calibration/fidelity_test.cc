@@ -145,11 +145,14 @@ TEST(Fidelity, FullDemReadingsThroughTheCommittedTables) {
   RunCases({{1, 10.5, 3.5, 1.0, 7, 8}, {1, 12.5, 4.5, 1.0, 7, 8}});
 }
 #else
-// Long (local, label fidelity_long): held-out settings across Γ 0.98..3.4,
-// three seeds, the calibration's 8-cycle average and a 32-cycle one.
+// Long (local, label fidelity_long): settings across Γ 0.98..3.4 (off the
+// calibration grid but for 9/3, 11/4 and 13/5, the grid's corners and
+// centre), three seeds, the calibration's 8-cycle average and a 32-cycle
+// one: at high Γ the bed's momentum delivery wanders from window to window,
+// and a real instrument must average longer there.
 TEST(FidelityLong, FullDemReadingsAcrossGamma) {
   std::vector<Case> cases;
-  const double settings[][2] = {{9, 3}, {9.6, 3.2}, {10.5, 3.5}, {11, 4}, {12.5, 4.5}, {13, 5}};
+  const double settings[][2] = {{9, 3}, {9.6, 3.2}, {10.5, 3.5}, {11, 4}, {12.5, 4.5}, {12.8, 4.9}, {13, 5}};
   for (int cycles : {8, 32})
     for (const auto& st : settings)
       for (std::uint64_t seed : {1, 2, 3}) cases.push_back({1, st[0], st[1], 1.0, seed, cycles});

@@ -129,7 +129,7 @@ TEST(ForceCache, KeyCoversEveryInput) {
   vary([](ForceRequest& r) { r.direction[0] = 0.1; });
   vary([](ForceRequest& r) { r.sensor = true; });
   add(base, "full", "full-v2");
-  add(base, "reduced", "reduced-v1-abc");
+  add(base, "reduced", "reduced-v1.1-abc");
   EXPECT_EQ(keys.size(), static_cast<size_t>(n + 2));
   // Threads do not change the numbers, so they are not part of the key.
   ForceRequest t = base;

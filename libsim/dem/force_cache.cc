@@ -223,7 +223,7 @@ std::string ReducedModelId(const std::string& params_path, int model_version) {
   std::ifstream in(params_path, std::ios::binary);
   const std::string s((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
   char b[64];
-  std::snprintf(b, sizeof b, "reduced-v%d-%016llx", model_version,
+  std::snprintf(b, sizeof b, "reduced-v%d.%d-%016llx", model_version, kReducedCodeRevision,
                 static_cast<unsigned long long>(Fnv1a64(s.data(), s.size())));
   return b;
 }

@@ -28,6 +28,11 @@
 namespace seedsim::dem {
 
 constexpr int kFullModelVersion = 2;  // 2: bodies numbered bottom to top at insertion
+// Revision of the reduced model's generator code, part of its id beside the
+// parameter file's version and hash: bump it when a code change alters the
+// waveforms for the same parameters (2: shape tapered to the rigid bed's
+// between Γ = 1 and the lowest node).
+constexpr int kReducedCodeRevision = 2;
 
 uint64_t Fnv1a64(const void* data, size_t n, uint64_t h = 1469598103934665603ull);
 

@@ -154,6 +154,21 @@ ReducedShape ReducedParams::Shape(int seed_type, double gamma, double kappa) con
   r.recover_s = std::clamp(at(recover_s[s]), 0.2e-3, 30e-3);
   r.scatter = width_scatter[s].empty() ? 0.0 : std::max(0.0, at(width_scatter[s]));
   r.momentum_sd = momentum_sd[s].empty() ? 0.0 : std::max(0.0, at(momentum_sd[s]));
+  // Between the flight onset (Γ = 1) and the lowest node, taper every shape
+  // parameter linearly to the rigid bed's (no delay, the narrowest pulse, no
+  // dip, no stored momentum, no scatter): as Γ → 1⁺ the flight and its
+  // landing vanish, so the dilated-bed corrections must too. Holding the
+  // lowest node's values instead (version 4) switched a full post-impact dip
+  // on at Γ = 1⁺, and readings at 9 Hz / 3.1–3.2 mm (Γ 1.01–1.04) fell up to
+  // 4.6 mV below the full DEM's.
+  if (gamma < gamma_nodes.front() && gamma_nodes.front() > 1.0) {
+    const double u = std::clamp((gamma - 1.0) / (gamma_nodes.front() - 1.0), 0.0, 1.0);
+    r.delay_s *= u;
+    r.width_s = 0.1e-3 + u * (r.width_s - 0.1e-3);
+    r.dip *= u;
+    r.scatter *= u;
+    r.momentum_sd *= u;
+  }
   return r;
 }
 
