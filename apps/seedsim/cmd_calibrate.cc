@@ -122,8 +122,9 @@ void RunCalibrate(const CalibrateArgs& a) {
     std::printf("%s\n", j.dump().c_str());
   }
   if (failed) {
-    std::fprintf(stderr, "seedsim calibrate: GATE FAILED: error %.3f %% > %.3f %% (on grid %.3f %%, off grid %.3f %%)\n",
-                 r.gate_error_pct, a.max_error_pct, r.max_error_pct, r.offgrid_max_error_pct);
+    if (!(r.gate_error_pct <= a.max_error_pct))
+      std::fprintf(stderr, "seedsim calibrate: GATE FAILED: error %.3f %% > %.3f %% (on grid %.3f %%, off grid %.3f %%)\n",
+                   r.gate_error_pct, a.max_error_pct, r.max_error_pct, r.offgrid_max_error_pct);
     if (offgrid_failed)
       std::fprintf(stderr, "seedsim calibrate: GATE FAILED: off grid %.3f %% > %.3f %% (--max-offgrid-error)\n",
                    r.offgrid_max_error_pct, a.max_offgrid_error_pct);

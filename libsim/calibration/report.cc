@@ -223,6 +223,9 @@ std::string AveragingSection(const CalibrationPlan& plan, const CalibrationResul
         "from cycle to cycle. Per setting and κ, pilot force records (the "
      << (plan.base.force_model == "full" && plan.base.averaging != "auto" ? "reduced model standing in for the full DEM"
                                                                            : plan.base.force_model + " model")
+     << (plan.base.force_model == "full" && plan.base.averaging == "auto"
+             ? ""
+             : ", with the momentum the bed carries from landing to landing, fitted to the full DEM")
      << ", " << plan.base.scatter_pilot_cycles << " cycles at each repeat's force seed) give one cycle's relative scatter "
         "of the force's first harmonic and its lag-one correlation ρ (pooled over the repeats); an n-cycle reading "
         "then scatters by s(n) = σ₁·√(v(n)/n), v(n) the AR(1) variance factor (`libsim/analysis/scatter.h`), as a "
@@ -442,6 +445,13 @@ void WriteCalibrationOutputs(const CalibrationPlan& plan, const CalibrationResul
      << " readings (" << plan.repeats << " repeats per point; repeats 0.." << plan.fit_repeats - 1
      << " fit, the rest held out). Wall time, worker count and versions are in `summary.json`.\n\n"
      << "**Measurement error** (our definition; the paper gives none): " << kErrorDefinition << ".\n\n"
+     << (plan.base.force_model == "reduced" && plan.base.averaging != "auto"
+             ? "With the reduced force model and fixed averaging, each reading is that of the *expected* force: the "
+               "momentum the bed carries from one landing to the next (its window-to-window fluctuation) is left out "
+               "of the readings, so these errors are those of the curves, the chain and the sensor noise. What the "
+               "bed's fluctuation adds, and how long an instrument must average to keep it small, is in "
+               "[Averaging time](#averaging-time).\n\n"
+             : "")
      << "| figure | value |\n|---|---:|\n"
      << "| headline: max error, % of reading (held-out repeats, on grid) | " << G(res.max_error_pct) << " |\n"
      << "| RMS error, % of reading | " << G(res.rms_error_pct) << " |\n"
