@@ -41,6 +41,17 @@ double Cost(const ForceFeatures& m, const ForceFeatures& d) {
   return c;
 }
 
+// Spread of the per-cycle impulse (/ W T) over the written whole cycles.
+double cycle_sd_of(const ForceWaveform& x, double f) {
+  const int n = x.whole_cycles;
+  if (n < 2) return 0;
+  double m = 0, v = 0;
+  std::vector<double> j(n);
+  for (int c = 0; c < n; ++c) m += (j[c] = std::real(Harmonic(x, f, 0, c, 1)) / x.weight_n) / n;
+  for (double y : j) v += (y - m) * (y - m) / (n - 1);
+  return std::sqrt(v);
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -50,12 +61,18 @@ int main(int argc, char** argv) {
   double patch_mm = 20;
   int cycles = 8;
   uint64_t seed = 2024;
+  // Extra insertion seeds for the scatter targets at high Γ (the shapes come
+  // from --seed alone): one 8-cycle record is too short to pin a scatter down.
+  std::vector<uint64_t> scatter_seeds{2025, 2026};
+  double scatter_gamma_min = 2.3;
   app.add_option("--out", out, "parameter file to write");
   app.add_option("--points", points, "per-point fit table to write");
   app.add_option("--cache", cache_dir, "force cache directory (DEM runs are reused)");
   app.add_option("--patch-mm", patch_mm, "patch side of the DEM runs");
   app.add_option("--cycles", cycles, "written cycles per DEM run (after the warm-up)");
   app.add_option("--seed", seed, "insertion seed of the DEM runs");
+  app.add_option("--scatter-seeds", scatter_seeds, "extra insertion seeds pooled into the scatter targets (Gamma >= --scatter-gamma-min)");
+  app.add_option("--scatter-gamma-min", scatter_gamma_min, "smallest Gamma whose scatter targets pool the extra seeds");
   int jobs = 1, warmup = kWarmupUntilStationary;
   app.add_option("--jobs", jobs, "DEM runs in parallel (threads)")->check(CLI::Range(1, 16));
   app.add_option("--warmup-cycles", warmup, "DEM warm-up cycles; -1: until the bed is stationary (default)");
@@ -77,6 +94,9 @@ int main(int argc, char** argv) {
     double delay, width, dip, recover, cost, scatter;
     double cycle_sd = 0, momentum_sd = 0;  // per-cycle impulse sd (DEM), fitted stored momentum, / (W T)
     double width_scatter = 0, model_lp_cv = 0;  // fitted σ; the model's per-cycle low-passed peak scatter with it
+    double jitter = 0, model_cycle_sd = 0;     // fitted landing jitter, s; the model's per-cycle impulse sd with it
+    double target_cycle_sd = 0, target_lp_cv = 0;  // the scatter targets: DEM figures pooled over the seeds
+    int target_seeds = 1;
     int warmup = 0;
   };
   std::vector<Point> pts;
@@ -136,7 +156,8 @@ int main(int argc, char** argv) {
   std::fprintf(tab, "seed_type,f_hz,amp_mm,sma_g_cm2,gamma,dem_h1_w,dem_h2_w,dem_h3_w,dem_lp_peak_w,"
                     "delay_ms,width_ms,dip,recover_ms,cost,peak_scatter_rel,fit_h1_err,fit_h2_err,fit_h3_err,fit_lp_err,"
                     "dem_arg1_deg,fit_arg1_err_deg,dem_warmup_cycles,dem_cycle_impulse_sd_rel,momentum_sd_rel,"
-                    "width_scatter_rel,dem_lp_peak_cv,model_lp_peak_cv\n");
+                    "width_scatter_rel,dem_lp_peak_cv,model_lp_peak_cv,landing_jitter_ms,model_cycle_impulse_sd_rel,"
+                    "target_cycle_impulse_sd_rel,target_lp_peak_cv,target_seeds\n");
   // Per-point fits, `jobs` at a time (independent; each writes only its own Point).
   auto fit_point = [&](Point& p) {
     ForceRequest r = RequestFor(p);
@@ -317,7 +338,7 @@ int main(int argc, char** argv) {
   for (int s = 0; s < 2; ++s) {
     const size_t ng = params.gamma_nodes.size(), nk = params.kappa_nodes.size();
     for (auto* t : {&params.delay_s[s], &params.width_s[s], &params.dip[s], &params.recover_s[s], &params.momentum_sd[s],
-                    &params.width_scatter[s]})
+                    &params.width_scatter[s], &params.landing_jitter_s[s]})
       t->assign(ng, std::vector<double>(nk, NAN));
     for (const auto& p : pts) {
       if (p.type != s + 1 || p.gamma <= 1.0 || p.gamma > gamma_max) continue;
@@ -328,7 +349,9 @@ int main(int argc, char** argv) {
       params.width_s[s][gi][ki] = p.width;
       params.dip[s][gi][ki] = p.dip;
       params.recover_s[s][gi][ki] = p.recover;
-      params.momentum_sd[s][gi][ki] = p.momentum_sd;
+      // The area transfer is not used (see the scatter pass below): the jitter carries the stored momentum.
+      params.momentum_sd[s][gi][ki] = 0;
+      params.landing_jitter_s[s][gi][ki] = 0;  // fitted below
       params.width_scatter[s][gi][ki] = 0;  // fitted below, with the node's final shape
     }
     // A node whose own fit stays poor (cost > 0.1, about 30 % rms feature
@@ -370,16 +393,116 @@ int main(int argc, char** argv) {
   // (measured on the model over 2 × 48 cycles with fixed draws, so the search
   // sees a smooth function of σ; bisection on [0, 0.8]).
   {
+    // Scatter targets: the DEM's per-cycle impulse sd and low-passed peak
+    // scatter, averaged over --seed and, from --scatter-gamma-min, the
+    // --scatter-seeds (DEM runs `jobs` at a time, through the cache).
+    for (auto& p : pts) {
+      p.target_cycle_sd = p.cycle_sd;
+      p.target_lp_cv = p.dem.lp_peak_cv;
+    }
+    {
+      std::vector<std::pair<size_t, uint64_t>> extra;
+      for (size_t i = 0; i < pts.size(); ++i)
+        if (pts[i].gamma >= scatter_gamma_min && pts[i].gamma <= gamma_max)
+          for (uint64_t sd : scatter_seeds) extra.push_back({i, sd});
+      std::vector<double> ex_sd(extra.size()), ex_cv(extra.size());
+      std::atomic<size_t> next{0};
+      std::vector<std::thread> pool;
+      for (int j = 0; j < jobs; ++j)
+        pool.emplace_back([&] {
+          for (size_t e; (e = next++) < extra.size();) {
+            const Point& p = pts[extra[e].first];
+            ForceRequest r = RequestFor(p);
+            r.seed = extra[e].second;
+            bool hit = false;
+            const ForceWaveform w =
+                cache.GetOrCompute(ForceCache::KeyFor(r, "full", full_id), [&] { return RunFullDem(r); }, &hit);
+            ex_sd[e] = cycle_sd_of(w, p.f);
+            ex_cv[e] = Features(w, p.f, 1).lp_peak_cv;
+            std::fprintf(stderr, "scatter DEM type %d f %4.1f A %.1f k %.1f seed %llu: %s, cycle sd %.4f, low-passed peak scatter %.4f\n",
+                         p.type, p.f, p.a, p.k, static_cast<unsigned long long>(r.seed), hit ? "cached" : "new", ex_sd[e],
+                         ex_cv[e]);
+          }
+        });
+      for (auto& t : pool) t.join();
+      for (size_t e = 0; e < extra.size(); ++e) {
+        Point& p = pts[extra[e].first];
+        p.target_cycle_sd += ex_sd[e];
+        p.target_lp_cv += ex_cv[e];
+        ++p.target_seeds;
+      }
+      for (auto& p : pts) {
+        p.target_cycle_sd /= p.target_seeds;
+        p.target_lp_cv /= p.target_seeds;
+      }
+    }
     auto fit_scatter = [&](Point& p) {
       if (p.gamma <= 1.0 || p.gamma > gamma_max) return;
       ForceRequest lr = RequestFor(p);
       lr.duration_s = 48 / p.f;
-      // With the node's stored momentum on: the width scatter supplies only
-      // the part of the DEM's peak scatter that the momentum the bed carries
-      // from landing to landing does not already give (thick beds at high Γ:
-      // all of it comes from there, and σ is 0).
       lr.stored_momentum = true;
       ReducedShape base = params.Shape(p.type, p.gamma, p.k);
+      // 1. Landing jitter: the stored momentum as irregular landing times, so
+      // that the model's per-cycle impulse spreads as the DEM's (width scatter
+      // off; bisection on [0, T/4]). Passing momentum between landings
+      // instead (the area transfer) would make the low-passed peak scatter
+      // ten times more than the DEM's at high Γ (13 Hz / 5 mm, κ 1.0: DEM
+      // 0.023, area transfer 0.27).
+      {
+        auto sd_of = [&](double jit) {
+          ReducedShape sh = base;
+          sh.scatter = 0;
+          sh.momentum_sd = 0;
+          sh.landing_jitter_s = jit;
+          double c = 0;
+          for (uint64_t sd : {1, 2}) {
+            lr.seed = sd;
+            c += cycle_sd_of(RunReducedShape(lr, sh), p.f) / 2;
+          }
+          return c;
+        };
+        double lo = 0, hi = 0.25 / p.f;
+        if (sd_of(lo) >= p.target_cycle_sd) {
+          hi = 0;
+        } else if (sd_of(hi) <= p.target_cycle_sd) {
+          lo = hi;
+        } else {
+          for (int it = 0; it < 14; ++it) {
+            const double mid = 0.5 * (lo + hi);
+            (sd_of(mid) < p.target_cycle_sd ? lo : hi) = mid;
+          }
+        }
+        p.jitter = 0.5 * (lo + hi);
+        // ... but no more than keeps the model's low-passed peak scatter
+        // within the DEM's: a narrow impulse (low Γ) far from the cycle
+        // boundaries needs a large shift to move any impulse across them, and
+        // that shift moves the peak against the contact force's sinusoid.
+        auto lp_of = [&](double jit) {
+          ReducedShape sh = base;
+          sh.scatter = 0;
+          sh.momentum_sd = 0;
+          sh.landing_jitter_s = jit;
+          double c = 0;
+          for (uint64_t sd : {1, 2}) {
+            lr.seed = sd;
+            c += Features(RunReducedShape(lr, sh), p.f, 1).lp_peak_cv / 2;
+          }
+          return c;
+        };
+        if (p.jitter > 0 && lp_of(p.jitter) > p.target_lp_cv) {
+          double a = 0, b = p.jitter;
+          for (int it = 0; it < 14; ++it) {
+            const double mid = 0.5 * (a + b);
+            (lp_of(mid) <= p.target_lp_cv ? a : b) = mid;
+          }
+          p.jitter = a;
+        }
+        p.model_cycle_sd = sd_of(p.jitter);
+        base.landing_jitter_s = p.jitter;
+        base.momentum_sd = 0;
+      }
+      // 2. Width scatter, with that jitter on: σ supplies the part of the
+      // DEM's low-passed peak scatter the jitter does not already give.
       auto cv_of = [&](double sigma) {
         ReducedShape sh = base;
         sh.scatter = sigma;
@@ -390,7 +513,7 @@ int main(int argc, char** argv) {
         }
         return c;
       };
-      const double target = p.dem.lp_peak_cv;
+      const double target = p.target_lp_cv;
       double lo = 0, hi = 0.8;
       if (cv_of(lo) >= target) {
         hi = 0;
@@ -404,8 +527,10 @@ int main(int argc, char** argv) {
       }
       p.width_scatter = 0.5 * (lo + hi);
       p.model_lp_cv = cv_of(p.width_scatter);
-      std::fprintf(stderr, "type %d f %4.1f A %.1f k %.1f: low-passed peak scatter DEM %.4f, model %.4f with width scatter %.3f\n",
-                   p.type, p.f, p.a, p.k, target, p.model_lp_cv, p.width_scatter);
+      std::fprintf(stderr,
+                   "type %d f %4.1f A %.1f k %.1f: cycle impulse sd DEM %.4f, model %.4f with landing jitter %.3f ms; "
+                   "low-passed peak scatter DEM %.4f, model %.4f with width scatter %.3f\n",
+                   p.type, p.f, p.a, p.k, p.target_cycle_sd, p.model_cycle_sd, p.jitter * 1e3, target, p.model_lp_cv, p.width_scatter);
     };
     std::atomic<size_t> next{0};
     std::vector<std::thread> pool;
@@ -419,7 +544,10 @@ int main(int argc, char** argv) {
       const int s = p.type - 1;
       const size_t gi = std::find(params.gamma_nodes.begin(), params.gamma_nodes.end(), p.gamma) - params.gamma_nodes.begin();
       const size_t ki = std::find(params.kappa_nodes.begin(), params.kappa_nodes.end(), p.k) - params.kappa_nodes.begin();
-      if (gi < params.gamma_nodes.size() && ki < params.kappa_nodes.size()) params.width_scatter[s][gi][ki] = p.width_scatter;
+      if (gi < params.gamma_nodes.size() && ki < params.kappa_nodes.size()) {
+        params.width_scatter[s][gi][ki] = p.width_scatter;
+        params.landing_jitter_s[s][gi][ki] = p.jitter;
+      }
     }
   }
   SaveReducedParams(params, out);
@@ -437,11 +565,11 @@ int main(int argc, char** argv) {
     e[3] = m.lp_peak / p.dem.lp_peak - 1;
     if (p.gamma > 1.0 && p.gamma <= gamma_max)
       for (double x : e) worst = std::max(worst, std::fabs(x));
-    std::fprintf(tab, "%d,%.3f,%.3f,%.3f,%.4f,%.5f,%.5f,%.5f,%.5f,%.4f,%.4f,%.4f,%.4f,%.3e,%.4f,%.4f,%.4f,%.4f,%.4f,%.2f,%.2f,%d,%.4f,%.4f,%.4f,%.4f,%.4f\n",
+    std::fprintf(tab, "%d,%.3f,%.3f,%.3f,%.4f,%.5f,%.5f,%.5f,%.5f,%.4f,%.4f,%.4f,%.4f,%.3e,%.4f,%.4f,%.4f,%.4f,%.4f,%.2f,%.2f,%d,%.4f,%.4f,%.4f,%.4f,%.4f,%.4f,%.4f,%.4f,%.4f,%d\n",
                  p.type, p.f, p.a, p.k, p.gamma, p.dem.h[1], p.dem.h[2], p.dem.h[3], p.dem.lp_peak, p.delay * 1e3,
                  p.width * 1e3, p.dip, p.recover * 1e3, p.cost, p.scatter, e[0], e[1], e[2], e[3],
                  p.dem.phase[1] * 180 / kPi, darg, p.warmup, p.cycle_sd, p.momentum_sd, p.width_scatter, p.dem.lp_peak_cv,
-                 p.model_lp_cv);
+                 p.model_lp_cv, p.jitter * 1e3, p.model_cycle_sd, p.target_cycle_sd, p.target_lp_cv, p.target_seeds);
   }
   std::fclose(tab);
   std::fprintf(stderr, "wrote %s and %s; worst training error of the regressed model for 1 < Gamma <= %.2f: %.2f %%\n", out.c_str(),

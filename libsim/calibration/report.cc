@@ -225,7 +225,8 @@ std::string AveragingSection(const CalibrationPlan& plan, const CalibrationResul
                                                                            : plan.base.force_model + " model")
      << (plan.base.force_model == "full" && plan.base.averaging == "auto"
              ? ""
-             : ", with the momentum the bed carries from landing to landing, fitted to the full DEM")
+             : ", with the bed's fluctuation fitted to the full DEM: the impact's width scatter and the momentum "
+               "carried across cycles as irregular landings")
      << ", " << plan.base.scatter_pilot_cycles << " cycles at each repeat's force seed) give one cycle's relative scatter "
         "of the force's first harmonic and its lag-one correlation ρ (pooled over the repeats); an n-cycle reading "
         "then scatters by s(n) = σ₁·√(v(n)/n), v(n) the AR(1) variance factor (`libsim/analysis/scatter.h`), as a "
@@ -446,11 +447,11 @@ void WriteCalibrationOutputs(const CalibrationPlan& plan, const CalibrationResul
      << " fit, the rest held out). Wall time, worker count and versions are in `summary.json`.\n\n"
      << "**Measurement error** (our definition; the paper gives none): " << kErrorDefinition << ".\n\n"
      << (plan.base.force_model == "reduced" && plan.base.averaging != "auto"
-             ? "With the reduced force model and fixed averaging, each reading is that of the *expected* force: the "
-               "momentum the bed carries from one landing to the next (its window-to-window fluctuation) is left out "
-               "of the readings, so these errors are those of the curves, the chain and the sensor noise. What the "
-               "bed's fluctuation adds, and how long an instrument must average to keep it small, is in "
-               "[Averaging time](#averaging-time).\n\n"
+             ? "With the reduced force model and fixed averaging, each reading is that of the bed's *expected* force: "
+               "the bed's fluctuation from cycle to cycle (the impact's width scatter and the momentum carried across "
+               "cycles as irregular landings, both fitted to the full DEM) is left out of the readings, so these "
+               "errors are those of the curves, the chain and the sensor noise. What the fluctuation adds, and how "
+               "long an instrument must average to keep it small, is in [Averaging time](#averaging-time).\n\n"
              : "")
      << "| figure | value |\n|---|---:|\n"
      << "| headline: max error, % of reading (held-out repeats, on grid) | " << G(res.max_error_pct) << " |\n"

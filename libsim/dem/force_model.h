@@ -25,9 +25,13 @@ struct ForceRequest {
   double sample_hz = 20000;  // output rate; each sample is the interval average
   // Reduced model only: let the bed carry momentum from one landing to the
   // next (reduced_model.h), so windows of a few cycles scatter around the
-  // weight as the full DEM's do. Off by default: the calibration's readings
-  // average only a few cycles (see models/reduced/README.md).
+  // weight as the full DEM's do. Off by default (see models/reduced/README.md).
   bool stored_momentum = false;
+  // Reduced model only: the cycle-to-cycle scatter of the impact's width
+  // (reduced_model.h). Off: every landing has the expected shape; with
+  // stored_momentum off too, the record is the bed's expected force, which
+  // the calibration's fixed-mode readings use (the pipeline sets both).
+  bool width_scatter = true;
   // Full model only.
   int spheres_per_seed = 5;  // sub-spheres per clump (1: single sphere)
   int threads = 1;           // 1 or 2; results do not depend on it

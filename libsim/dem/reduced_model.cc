@@ -154,6 +154,7 @@ ReducedShape ReducedParams::Shape(int seed_type, double gamma, double kappa) con
   r.recover_s = std::clamp(at(recover_s[s]), 0.2e-3, 30e-3);
   r.scatter = width_scatter[s].empty() ? 0.0 : std::max(0.0, at(width_scatter[s]));
   r.momentum_sd = momentum_sd[s].empty() ? 0.0 : std::max(0.0, at(momentum_sd[s]));
+  r.landing_jitter_s = landing_jitter_s[s].empty() ? 0.0 : std::clamp(at(landing_jitter_s[s]), 0.0, 30e-3);
   // Between the flight onset (Γ = 1) and the lowest node, taper every shape
   // parameter linearly to the rigid bed's (no delay, the narrowest pulse, no
   // dip, no stored momentum, no scatter): as Γ → 1⁺ the flight and its
@@ -168,6 +169,7 @@ ReducedShape ReducedParams::Shape(int seed_type, double gamma, double kappa) con
     r.dip *= u;
     r.scatter *= u;
     r.momentum_sd *= u;
+    r.landing_jitter_s *= u;
   }
   return r;
 }
@@ -204,12 +206,16 @@ ForceWaveform RunReducedShape(const ForceRequest& req, const ReducedShape& shape
   } else {
     const std::vector<Event> ev = Bounce(gamma, omega, A, M, omega * (t_end + 2 * T + delay));
     Rng rng(req.seed ^ 0x5EEDF0CEull);
+    Rng jrng(req.seed ^ 0x1A7D1E77ull);  // landing jitter: its own stream, so the width draws stay the same
+    const bool jitter = req.stored_momentum && shape.landing_jitter_s > 0;
     for (size_t k = 0; k < ev.size(); ++k) {
       const Event& e = ev[k];
       double xi = rng.Normal();
       xi = std::clamp(xi, -2.5, 2.5);
-      const double wk = width * std::max(0.3, 1 + shape.scatter * xi);
+      const double wk = req.width_scatter ? width * std::max(0.3, 1 + shape.scatter * xi) : width;
       const double tl = e.t_land + delay;
+      // The landing pulse (not the contact phase) shifted by the jitter.
+      const double tp = jitter ? tl + shape.landing_jitter_s * std::clamp(jrng.Normal(), -2.5, 2.5) : tl;
       if (e.t_off > tl) {
         AddSegment(contact, t0, R, tl, e.t_off, contact_anti);
         const double a = std::max(tl, t0), b = std::min(e.t_off, t_whole);
@@ -240,12 +246,12 @@ ForceWaveform RunReducedShape(const ForceRequest& req, const ReducedShape& shape
           C += hump_anti(t_whole) - hump_anti(t0);
         }
       }
-      pulse_t.push_back(tl);
+      pulse_t.push_back(tp);
       pulse_w.push_back(wk);
       pulse_j.push_back(e.impulse);
       // Share of this pulse inside the whole-cycle window.
       auto cdf = [&](double t) {
-        const double u = std::clamp((t - tl) / wk, 0.0, 1.0);
+        const double u = std::clamp((t - tp) / wk, 0.0, 1.0);
         return 0.5 * (1 - std::cos(kPi * u));
       };
       P += e.impulse * (cdf(t_whole) - cdf(t0));
@@ -348,10 +354,10 @@ ForceWaveform RunReducedModel(const ForceRequest& req, const ReducedParams& p) {
 std::string DefaultReducedParamsPath() { return circuit::DataPath("models/reduced/params.json"); }
 
 namespace {
-constexpr int kTables = 6;
+constexpr int kTables = 7;
 constexpr const char* kTableKeys[kTables] = {"delay_ms", "width_ms", "dip", "recover_ms", "momentum_sd_rel",
-                                             "width_scatter_rel"};
-constexpr double kTableScale[kTables] = {1e-3, 1e-3, 1, 1e-3, 1, 1};  // file unit → SI
+                                             "width_scatter_rel", "landing_jitter_ms"};
+constexpr double kTableScale[kTables] = {1e-3, 1e-3, 1, 1e-3, 1, 1, 1e-3};  // file unit → SI
 std::vector<std::vector<double>>* Table(ReducedParams& p, int s, int key) {
   switch (key) {
     case 0: return &p.delay_s[s];
@@ -359,7 +365,8 @@ std::vector<std::vector<double>>* Table(ReducedParams& p, int s, int key) {
     case 2: return &p.dip[s];
     case 3: return &p.recover_s[s];
     case 4: return &p.momentum_sd[s];
-    default: return &p.width_scatter[s];
+    case 5: return &p.width_scatter[s];
+    default: return &p.landing_jitter_s[s];
   }
 }
 }  // namespace

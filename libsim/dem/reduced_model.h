@@ -28,9 +28,15 @@
 //     the 40 Hz low-passed force (what the circuit's envelope detector sees)
 //     scatters from cycle to cycle as much as the full DEM's does;
 //   * stored momentum (only with ForceRequest::stored_momentum): the bed
-//     carries momentum from one landing to the next, so single cycles deliver
-//     more or less than W T and the mean over n cycles scatters as 1/n, with
-//     the standard deviation per landing fitted to the full DEM.
+//     carries momentum from one cycle to the next, so single cycles deliver
+//     more or less than W T and the mean over n cycles scatters as 1/n. Two
+//     mechanisms: each landing pulse shifted in time by a normal draw of
+//     standard deviation landing_jitter_s (irregular landings: the impulse
+//     moves across cycle boundaries, its peak stays), and momentum passed
+//     from one landing to the next (momentum_sd, the pulse areas change).
+//     The fit (bench/dem_fit.cc) uses the jitter: the full DEM's per-cycle
+//     impulse spreads widely at high Γ while its low-passed peak hardly
+//     scatters, which the area transfer cannot give.
 // Momentum balance is exact by construction: the impulses are rescaled by one
 // common factor so that the impulse over the whole cycles of the written
 // window equals M g × that time (the factor is ≈ 1 on the attractor and is
@@ -53,6 +59,7 @@ struct ReducedShape {
   double recover_s = 1e-3;  // ... recovering linearly over recover_s; the missing momentum arrives as a hump
   double scatter = 0;
   double momentum_sd = 0;   // stored momentum per landing, relative to W T (used if ForceRequest::stored_momentum)
+  double landing_jitter_s = 0;  // sd of each landing pulse's time shift, s (used if ForceRequest::stored_momentum)
 };
 
 // Fitted parameters (model version 5): for each seed type, delay, width, dip
@@ -72,6 +79,7 @@ struct ReducedParams {
   std::vector<std::vector<double>> delay_s[2], width_s[2], dip[2], recover_s[2];
   std::vector<std::vector<double>> momentum_sd[2];  // relative to W T
   std::vector<std::vector<double>> width_scatter[2];  // relative pulse-width scatter σ, 1
+  std::vector<std::vector<double>> landing_jitter_s[2];  // landing-time jitter, s
   double f_min = 9, f_max = 13, a_min_m = 3e-3, a_max_m = 5e-3, k_min = 0.2, k_max = 1.8;
   double gamma_max = 1e9;  // validated only up to this Γ = A ω² / g
   std::string source;  // file it came from

@@ -43,7 +43,7 @@ namespace {
 // bump when MeasureReading or the stored fields change.
 constexpr int kCircuitStageVersion = 3;  // 2: force figures stored with the result; 3: shooting reading
 // Version of the auto-averaging choice (pilot record, cycle rule), keyed in auto mode only.
-constexpr int kAutoAveragingVersion = 1;
+constexpr int kAutoAveragingVersion = 2;  // 2: the pilot and the reading carry the fitted fluctuation
 // The bench netlist adds the sensors' 2.5 V front-end bias itself; the
 // EXTERNAL sources carry the rest of each sensor's output.
 constexpr double kBenchSensorBiasV = 2.5;
@@ -361,6 +361,19 @@ class Pipeline::Impl {
     r.threads = s.dem_threads;
     r.warmup_cycles = s.warmup_cycles;
     for (int k = 0; k < 3; ++k) r.direction[k] = s.direction[std::size_t(k)];
+    // The reduced model's expected force: no width scatter, no stored
+    // momentum. A fixed-mode reading is the expected reading; what the bed's
+    // fluctuation adds is the pilot's business (PilotRequest, FluctuatingRequest).
+    r.width_scatter = false;
+    r.stored_momentum = false;
+    return r;
+  }
+  // The reduced model with the bed's fluctuation as fitted to the full DEM:
+  // the impact's width scatter and the stored momentum (landing jitter).
+  dem::ForceRequest FluctuatingRequest(const scene::Scene& s, double sma) const {
+    dem::ForceRequest r = ForceRequestFor(s, sma);
+    r.width_scatter = true;
+    r.stored_momentum = true;
     return r;
   }
 
@@ -374,15 +387,14 @@ class Pipeline::Impl {
 
   // The auto-averaging pilot's force request: the scene's, PilotCycles long.
   // The pilot stands for what the bed delivers from window to window: with
-  // the reduced model, the momentum the bed carries from landing to landing
-  // is on (dem::ForceRequest::stored_momentum, fitted to the full DEM), so the
-  // scatter estimate and the averaging time follow the DEM's statistics. (The
-  // full DEM carries its own.) A fixed-mode reading's own record keeps it off:
-  // the calibration curves are those of the expected reading.
+  // the reduced model, the fluctuation fitted to the full DEM is on (the
+  // impact's width scatter and the stored momentum), so the scatter estimate
+  // and the averaging time follow the DEM's statistics. (The full DEM carries
+  // its own.) A fixed-mode reading's own record is the expected force: the
+  // calibration curves are those of the expected reading.
   dem::ForceRequest PilotRequest(const scene::Scene& s, double sma) const {
-    dem::ForceRequest req = ForceRequestFor(s, sma);
+    dem::ForceRequest req = FluctuatingRequest(s, sma);
     req.duration_s = PilotCycles(s) / s.freq_hz;
-    req.stored_momentum = true;
     return req;
   }
 
@@ -556,7 +568,7 @@ class Pipeline::Impl {
     p.average_cycles = averaged_cycles;
     p.average_s = averaged_cycles / s.freq_hz;
     if (auto_avg) {
-      req = ForceRequestFor(rs, sma);
+      req = FluctuatingRequest(rs, sma);  // an auto-mode reading averages what the bed delivers, as its pilot
       // The reading's record: the pilot's first cycles when they cover what
       // the circuit replays, else a record of its own of that length.
       force_key = CircuitCycles(rs) <= PilotCycles(s) ? pilot_key : ForceKeyFor(s, req, model);

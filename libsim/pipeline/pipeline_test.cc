@@ -221,7 +221,9 @@ TEST(Pipeline, EveryExampleSceneRuns) {
     ASSERT_EQ(r.points.size(), s.sma_g_cm2.size()) << e.path();
     for (const auto& p : r.points) {
       EXPECT_EQ(p.has_reading, s.want_reading) << e.path();
-      if (p.has_reading) EXPECT_TRUE(p.settled) << e.path() << " sma " << p.sma_g_cm2;
+      if (p.has_reading) {
+        EXPECT_TRUE(p.settled) << e.path() << " sma " << p.sma_g_cm2;
+      }
       for (const auto& f : p.files) EXPECT_TRUE(fs::exists(f)) << f;
     }
     ++n;
@@ -277,7 +279,10 @@ TEST(Pipeline, AutoAveragingPicksMoreCyclesForANoisierForceAndMeetsTheBudget) {
 }
 
 TEST(Pipeline, AutoAveragingIsReproducibleAndReusedFromTheCache) {
-  scene::Scene s = ReadingScene(13.0, 5.0, {0.6, 1.4});
+  // 12 Hz / 3.5 mm (Γ 2.03): the budget needs more than the minimum and less
+  // than the cap, so a tighter budget must change the choice. (At 13 Hz /
+  // 5 mm the bed's stored momentum makes thick beds need the cap at either budget.)
+  scene::Scene s = ReadingScene(12.0, 3.5, {0.6, 1.4});
   s.averaging = "auto";
   s.force_seed = 7;
   const fs::path d1 = TempDir("auto_rep1"), d2 = TempDir("auto_rep2");
@@ -300,6 +305,9 @@ TEST(Pipeline, AutoAveragingIsReproducibleAndReusedFromTheCache) {
   s.scatter_budget_rel = 0.0015;
   const RunResult tight = Pipeline(DirOptions(d1)).Run(s);
   EXPECT_EQ(Statuses(tight.points[1])["circuit"], "computed");
+  std::printf("kappa 1.4: %d cycles at budget 0.3 %%, %d at 0.15 %% (cap %d)\n", a.points[1].average_cycles,
+              tight.points[1].average_cycles, s.max_average_cycles);
+  EXPECT_LT(tight.points[1].average_cycles, s.max_average_cycles);
   EXPECT_GT(tight.points[1].average_cycles, a.points[1].average_cycles);
   EXPECT_EQ(Pipeline::AutoAverageCycles(Pipeline(DirOptions(d1)).PilotScatter(s, 1.4), s),
             tight.points[1].average_cycles);
