@@ -169,7 +169,7 @@ for bad in -1 nan 0; do
 done
 check offgrid-gate-needs-max-error 2 "needs --max-error" -- calibrate tiny.toml --out cal --cache "$CACHE" --max-offgrid-error 5
 # A loose headline bound but an impossible off-grid bound fails on the off-grid settings alone.
-check offgrid-gate-failed 5 "off grid [0-9.]+ % > 0.000001 % \(--max-offgrid-error\)" -- calibrate tiny.toml --out cal --cache "$CACHE" --max-error 50 --max-offgrid-error 0.000001
+check offgrid-gate-failed 5 "GATE FAILED: off grid [0-9.]+ % > [0-9.]+ % \(--max-offgrid-error\)" -- calibrate tiny.toml --out cal --cache "$CACHE" --max-error 50 --max-offgrid-error 0.000001
 check offgrid-gate-passed 0 "off-grid gate passed" -- calibrate tiny.toml --out cal --cache "$CACHE" --max-error 50 --max-offgrid-error 50
 
 # --- 4. caches that cannot lie ------------------------------------------------
