@@ -122,8 +122,14 @@ TEST(Calibrate, AutoAveragingAndTheAveragingStudyWhateverTheWorkerCount) {
     EXPECT_EQ(x.cycles_for_budget, y.cycles_for_budget);
     EXPECT_EQ(x.pilot_records, 2);
     EXPECT_GE(x.pilot_cycles, 127);
-    // The budget point: the fewest cycles within the budget.
-    EXPECT_LE(x.RelativeScatter(x.cycles_for_budget), plan.base.scatter_budget_rel);
+    // The budget point: the fewest cycles within the budget, or the search's
+    // cap of 4096 cycles when even that misses it (13 Hz / 5 mm, thick beds:
+    // the fluctuation fitted to the full DEM, see models/reduced/README.md).
+    if (x.cycles_for_budget < 4096) {
+      EXPECT_LE(x.RelativeScatter(x.cycles_for_budget), plan.base.scatter_budget_rel);
+    } else {
+      EXPECT_GT(x.RelativeScatter(x.cycles_for_budget), plan.base.scatter_budget_rel);
+    }
     if (x.cycles_for_budget > 1) {
       EXPECT_GT(x.RelativeScatter(x.cycles_for_budget - 1), plan.base.scatter_budget_rel);
     }
@@ -274,7 +280,9 @@ TEST(Calibrate, AdversarialOffGridSettingsAreTheEstimateMaxima) {
     EXPECT_GE(a.amp_mm, 3);
     EXPECT_LE(a.amp_mm, 5);
     EXPECT_FALSE((a.f_hz == 9 || a.f_hz == 11 || a.f_hz == 13) && (a.amp_mm == 3 || a.amp_mm == 5));
-    if (i > 0) EXPECT_LE(a.estimate_pct, r.adversarial[i - 1].estimate_pct);
+    if (i > 0) {
+      EXPECT_LE(a.estimate_pct, r.adversarial[i - 1].estimate_pct);
+    }
     EXPECT_GT(a.max_error_pct, 0.0);
     worst = std::max(worst, a.max_error_pct);
     std::printf("adversarial %g Hz %g mm (G %.3f): estimate %.3f %%, interp %.3f %%, global %.3f %%\n", a.f_hz, a.amp_mm,
