@@ -41,6 +41,19 @@ double Cost(const ForceFeatures& m, const ForceFeatures& d) {
   return c;
 }
 
+// The x in [lo, hi] where an increasing f(x) crosses target, by 14 bisection
+// steps; lo if f(lo) already reaches it, hi if f(hi) does not.
+template <class F>
+double BisectIncreasing(const F& f, double target, double lo, double hi) {
+  if (f(lo) >= target) return lo;
+  if (f(hi) <= target) return hi;
+  for (int it = 0; it < 14; ++it) {
+    const double mid = 0.5 * (lo + hi);
+    (f(mid) < target ? lo : hi) = mid;
+  }
+  return 0.5 * (lo + hi);
+}
+
 // Spread of the per-cycle impulse (/ W T) over the written whole cycles.
 double cycle_sd_of(const ForceWaveform& x, double f) {
   const int n = x.whole_cycles;
@@ -442,91 +455,60 @@ int main(int argc, char** argv) {
       lr.duration_s = 48 / p.f;
       lr.stored_momentum = true;
       ReducedShape base = params.Shape(p.type, p.gamma, p.k);
-      // 1. Landing jitter: the stored momentum as irregular landing times, so
-      // that the model's per-cycle impulse spreads as the DEM's (width scatter
-      // off; bisection on [0, T/4]). Passing momentum between landings
-      // instead (the area transfer) would make the low-passed peak scatter
-      // ten times more than the DEM's at high Γ (13 Hz / 5 mm, κ 1.0: DEM
-      // 0.023, area transfer 0.27).
-      {
-        auto sd_of = [&](double jit) {
-          ReducedShape sh = base;
-          sh.scatter = 0;
-          sh.momentum_sd = 0;
-          sh.landing_jitter_s = jit;
-          double c = 0;
-          for (uint64_t sd : {1, 2}) {
-            lr.seed = sd;
-            c += cycle_sd_of(RunReducedShape(lr, sh), p.f) / 2;
-          }
-          return c;
-        };
-        double lo = 0, hi = 0.25 / p.f;
-        if (sd_of(lo) >= p.target_cycle_sd) {
-          hi = 0;
-        } else if (sd_of(hi) <= p.target_cycle_sd) {
-          lo = hi;
-        } else {
-          for (int it = 0; it < 14; ++it) {
-            const double mid = 0.5 * (lo + hi);
-            (sd_of(mid) < p.target_cycle_sd ? lo : hi) = mid;
-          }
-        }
-        p.jitter = 0.5 * (lo + hi);
-        // ... but no more than keeps the model's low-passed peak scatter
-        // within the DEM's: a narrow impulse (low Γ) far from the cycle
-        // boundaries needs a large shift to move any impulse across them, and
-        // that shift moves the peak against the contact force's sinusoid.
-        auto lp_of = [&](double jit) {
-          ReducedShape sh = base;
-          sh.scatter = 0;
-          sh.momentum_sd = 0;
-          sh.landing_jitter_s = jit;
-          double c = 0;
-          for (uint64_t sd : {1, 2}) {
-            lr.seed = sd;
-            c += Features(RunReducedShape(lr, sh), p.f, 1).lp_peak_cv / 2;
-          }
-          return c;
-        };
-        if (p.jitter > 0 && lp_of(p.jitter) > p.target_lp_cv) {
-          double a = 0, b = p.jitter;
-          for (int it = 0; it < 14; ++it) {
-            const double mid = 0.5 * (a + b);
-            (lp_of(mid) <= p.target_lp_cv ? a : b) = mid;
-          }
-          p.jitter = a;
-        }
-        p.model_cycle_sd = sd_of(p.jitter);
-        base.landing_jitter_s = p.jitter;
-        base.momentum_sd = 0;
-      }
-      // 2. Width scatter, with that jitter on: σ supplies the part of the
-      // DEM's low-passed peak scatter the jitter does not already give.
-      auto cv_of = [&](double sigma) {
-        ReducedShape sh = base;
-        sh.scatter = sigma;
-        double c = 0;
+      // The model's per-cycle impulse spread and low-passed peak scatter
+      // with a shape, averaged over draws 1 and 2 (fixed, so the bisections
+      // below see smooth functions).
+      auto stats_of = [&](const ReducedShape& sh, double* cycle_sd, double* lp_cv) {
+        *cycle_sd = *lp_cv = 0;
         for (uint64_t sd : {1, 2}) {
           lr.seed = sd;
-          c += Features(RunReducedShape(lr, sh), p.f, 1).lp_peak_cv / 2;
+          const ForceWaveform w = RunReducedShape(lr, sh);
+          *cycle_sd += cycle_sd_of(w, p.f) / 2;
+          *lp_cv += Features(w, p.f, 1).lp_peak_cv / 2;
         }
-        return c;
       };
-      const double target = p.target_lp_cv;
-      double lo = 0, hi = 0.8;
-      if (cv_of(lo) >= target) {
-        hi = 0;
-      } else if (cv_of(hi) <= target) {
-        lo = hi;
-      } else {
+      auto with = [&](double jitter, double sigma) {
+        ReducedShape sh = base;
+        sh.momentum_sd = 0;
+        sh.landing_jitter_s = jitter;
+        sh.scatter = sigma;
+        return sh;
+      };
+      auto sd_of = [&](double jit) {
+        double sd, cv;
+        stats_of(with(jit, 0), &sd, &cv);
+        return sd;
+      };
+      auto lp_of = [&](double jit, double sigma) {
+        double sd, cv;
+        stats_of(with(jit, sigma), &sd, &cv);
+        return cv;
+      };
+      // 1. Landing jitter: the stored momentum as irregular landing times, so
+      // that the model's per-cycle impulse spreads as the DEM's (width scatter
+      // off; on [0, T/4]). Passing momentum between landings instead (the area
+      // transfer) would make the low-passed peak scatter ten times more than
+      // the DEM's at high Γ (13 Hz / 5 mm, κ 1.0: DEM 0.023, area transfer
+      // 0.27). But no more jitter than keeps the model's low-passed peak
+      // scatter within the DEM's: a narrow impulse (low Γ) far from the cycle
+      // boundaries needs a large shift to move any impulse across them, and
+      // that shift moves the peak against the contact force's sinusoid.
+      p.jitter = BisectIncreasing(sd_of, p.target_cycle_sd, 0.0, 0.25 / p.f);
+      if (p.jitter > 0 && lp_of(p.jitter, 0) > p.target_lp_cv) {
+        // The largest jitter whose peak scatter stays within the target.
+        double a = 0, b = p.jitter;
         for (int it = 0; it < 14; ++it) {
-          const double mid = 0.5 * (lo + hi);
-          (cv_of(mid) < target ? lo : hi) = mid;
+          const double mid = 0.5 * (a + b);
+          (lp_of(mid, 0) <= p.target_lp_cv ? a : b) = mid;
         }
+        p.jitter = a;
       }
-      p.width_scatter = 0.5 * (lo + hi);
-      p.model_lp_cv = cv_of(p.width_scatter);
+      p.model_cycle_sd = sd_of(p.jitter);
+      // 2. Width scatter, with that jitter on: σ supplies the part of the
+      // DEM's low-passed peak scatter the jitter does not already give.
+      const double target = p.target_lp_cv;
+      p.width_scatter = BisectIncreasing([&](double sigma) { return lp_of(p.jitter, sigma); }, target, 0.0, 0.8);
+      p.model_lp_cv = lp_of(p.jitter, p.width_scatter);
       std::fprintf(stderr,
                    "type %d f %4.1f A %.1f k %.1f: cycle impulse sd DEM %.4f, model %.4f with landing jitter %.3f ms; "
                    "low-passed peak scatter DEM %.4f, model %.4f with width scatter %.3f\n",
