@@ -41,6 +41,19 @@ double Cost(const ForceFeatures& m, const ForceFeatures& d) {
   return c;
 }
 
+// Calls body(i) for i in [0, n) on `jobs` threads, each taking the next
+// index in turn (the bodies are independent and write only their own state).
+template <class F>
+void ParallelFor(size_t n, int jobs, const F& body) {
+  std::atomic<size_t> next{0};
+  std::vector<std::thread> pool;
+  for (int j = 0; j < jobs; ++j)
+    pool.emplace_back([&] {
+      for (size_t i; (i = next++) < n;) body(i);
+    });
+  for (auto& t : pool) t.join();
+}
+
 // The x in [lo, hi] where an increasing f(x) crosses target, by 14 bisection
 // steps; lo if f(lo) already reaches it, hi if f(hi) does not.
 template <class F>
@@ -142,23 +155,17 @@ int main(int argc, char** argv) {
     std::vector<size_t> order(pts.size());
     for (size_t i = 0; i < order.size(); ++i) order[i] = i;
     std::stable_sort(order.begin(), order.end(), [&](size_t x, size_t y) { return pts[x].gamma > pts[y].gamma; });
-    std::atomic<size_t> next{0};
-    std::vector<std::thread> pool;
-    for (int j = 0; j < jobs; ++j)
-      pool.emplace_back([&] {
-        for (size_t o; (o = next++) < pts.size();) {
-          const size_t i = order[o];
-          if (pts[i].gamma <= 1.0) continue;
-          ForceRequest r = RequestFor(pts[i]);
-          r.seed = seed;
-          bool hit = false;
-          const ForceWaveform w = cache.GetOrCompute(ForceCache::KeyFor(r, "full", full_id), [&] { return RunFullDem(r); }, &hit);
-          std::fprintf(stderr, "DEM type %d f %4.1f A %.1f k %.1f: %s warm-up %d cycles%s, %.0f s\n", pts[i].type, pts[i].f,
-                       pts[i].a, pts[i].k, hit ? "cached" : "new", w.warmup_cycles,
-                       w.warmup_stationary ? "" : " (cap)", w.wall_s);
-        }
-      });
-    for (auto& t : pool) t.join();
+    ParallelFor(pts.size(), jobs, [&](size_t o) {
+      const size_t i = order[o];
+      if (pts[i].gamma <= 1.0) return;
+      ForceRequest r = RequestFor(pts[i]);
+      r.seed = seed;
+      bool hit = false;
+      const ForceWaveform w = cache.GetOrCompute(ForceCache::KeyFor(r, "full", full_id), [&] { return RunFullDem(r); }, &hit);
+      std::fprintf(stderr, "DEM type %d f %4.1f A %.1f k %.1f: %s warm-up %d cycles%s, %.0f s\n", pts[i].type, pts[i].f,
+                   pts[i].a, pts[i].k, hit ? "cached" : "new", w.warmup_cycles,
+                   w.warmup_stationary ? "" : " (cap)", w.wall_s);
+    });
   }
 
   std::FILE* tab = std::fopen(points.c_str(), "w");
@@ -180,15 +187,7 @@ int main(int argc, char** argv) {
     p.dem = Features(w, p.f, 1);
     p.warmup = w.warmup_cycles;
     // Spread of the per-cycle impulse (/ W T) over the written cycles.
-    auto cycle_sd = [&](const ForceWaveform& x) {
-      const int n = x.whole_cycles;
-      double m = 0, v = 0;
-      std::vector<double> j(n);
-      for (int c = 0; c < n; ++c) m += (j[c] = std::real(Harmonic(x, p.f, 0, c, 1)) / x.weight_n) / n;
-      for (double y : j) v += (y - m) * (y - m) / std::max(1, n - 1);
-      return std::sqrt(v);
-    };
-    p.cycle_sd = cycle_sd(w);
+    p.cycle_sd = cycle_sd_of(w, p.f);
     // Cycle-to-cycle scatter of the sampled peak.
     {
       const int n = w.whole_cycles;
@@ -323,22 +322,14 @@ int main(int argc, char** argv) {
       // own (the period-2 alternation, if any): var = var_model + 2 sd_q².
       ReducedShape det = bs;
       det.scatter = 0;
-      const double sm = cycle_sd(RunReducedShape(r, det));
+      const double sm = cycle_sd_of(RunReducedShape(r, det), p.f);
       p.momentum_sd = std::sqrt(std::max(0.0, p.cycle_sd * p.cycle_sd - sm * sm) / 2);
     }
     std::fprintf(stderr, "type %d f %4.1f A %.1f k %.1f G %.2f: %s DEM h1 %.3f h2 %.3f h3 %.3f lp %.3f -> delay %.3f ms width %.3f ms dip %.3f recover %.3f ms cost %.2e\n",
                  p.type, p.f, p.a, p.k, p.gamma, hit ? "(cached)" : "(new)   ", p.dem.h[1], p.dem.h[2], p.dem.h[3],
                  p.dem.lp_peak, bd * 1e3, bw * 1e3, p.dip, p.recover * 1e3, best);
   };
-  {
-    std::atomic<size_t> next{0};
-    std::vector<std::thread> pool;
-    for (int j = 0; j < jobs; ++j)
-      pool.emplace_back([&] {
-        for (size_t i; (i = next++) < pts.size();) fit_point(pts[i]);
-      });
-    for (auto& t : pool) t.join();
-  }
+  ParallelFor(pts.size(), jobs, [&](size_t i) { fit_point(pts[i]); });
   // The table: one node per training point (Γ of its setting, κ), per seed type.
   ReducedParams params;
   params.model_version = 5;
@@ -419,25 +410,19 @@ int main(int argc, char** argv) {
         if (pts[i].gamma >= scatter_gamma_min && pts[i].gamma <= gamma_max)
           for (uint64_t sd : scatter_seeds) extra.push_back({i, sd});
       std::vector<double> ex_sd(extra.size()), ex_cv(extra.size());
-      std::atomic<size_t> next{0};
-      std::vector<std::thread> pool;
-      for (int j = 0; j < jobs; ++j)
-        pool.emplace_back([&] {
-          for (size_t e; (e = next++) < extra.size();) {
-            const Point& p = pts[extra[e].first];
-            ForceRequest r = RequestFor(p);
-            r.seed = extra[e].second;
-            bool hit = false;
-            const ForceWaveform w =
-                cache.GetOrCompute(ForceCache::KeyFor(r, "full", full_id), [&] { return RunFullDem(r); }, &hit);
-            ex_sd[e] = cycle_sd_of(w, p.f);
-            ex_cv[e] = Features(w, p.f, 1).lp_peak_cv;
-            std::fprintf(stderr, "scatter DEM type %d f %4.1f A %.1f k %.1f seed %llu: %s, cycle sd %.4f, low-passed peak scatter %.4f\n",
-                         p.type, p.f, p.a, p.k, static_cast<unsigned long long>(r.seed), hit ? "cached" : "new", ex_sd[e],
-                         ex_cv[e]);
-          }
-        });
-      for (auto& t : pool) t.join();
+      ParallelFor(extra.size(), jobs, [&](size_t e) {
+        const Point& p = pts[extra[e].first];
+        ForceRequest r = RequestFor(p);
+        r.seed = extra[e].second;
+        bool hit = false;
+        const ForceWaveform w =
+            cache.GetOrCompute(ForceCache::KeyFor(r, "full", full_id), [&] { return RunFullDem(r); }, &hit);
+        ex_sd[e] = cycle_sd_of(w, p.f);
+        ex_cv[e] = Features(w, p.f, 1).lp_peak_cv;
+        std::fprintf(stderr, "scatter DEM type %d f %4.1f A %.1f k %.1f seed %llu: %s, cycle sd %.4f, low-passed peak scatter %.4f\n",
+                     p.type, p.f, p.a, p.k, static_cast<unsigned long long>(r.seed), hit ? "cached" : "new", ex_sd[e],
+                     ex_cv[e]);
+      });
       for (size_t e = 0; e < extra.size(); ++e) {
         Point& p = pts[extra[e].first];
         p.target_cycle_sd += ex_sd[e];
@@ -514,13 +499,7 @@ int main(int argc, char** argv) {
                    "low-passed peak scatter DEM %.4f, model %.4f with width scatter %.3f\n",
                    p.type, p.f, p.a, p.k, p.target_cycle_sd, p.model_cycle_sd, p.jitter * 1e3, target, p.model_lp_cv, p.width_scatter);
     };
-    std::atomic<size_t> next{0};
-    std::vector<std::thread> pool;
-    for (int j = 0; j < jobs; ++j)
-      pool.emplace_back([&] {
-        for (size_t i; (i = next++) < pts.size();) fit_scatter(pts[i]);
-      });
-    for (auto& t : pool) t.join();
+    ParallelFor(pts.size(), jobs, [&](size_t i) { fit_scatter(pts[i]); });
     for (const auto& p : pts) {
       if (p.gamma <= 1.0 || p.gamma > gamma_max) continue;
       const int s = p.type - 1;
