@@ -31,9 +31,48 @@ std::vector<double> CycleFirstHarmonic(const spice::Waveform& force, double freq
   return a;
 }
 
-CycleScatter EstimateCycleScatter(const spice::Waveform& force, double freq_hz) {
+namespace {
+
+// One bilinear-transform section y = (b·x history) − (a·y history), started
+// in its steady state for a constant input x0 (DC gain 1).
+struct Section {
+  double b0 = 1, b1 = 0, b2 = 0, a1 = 0, a2 = 0;
+  double x1 = 0, x2 = 0, y1 = 0, y2 = 0;
+  void Start(double x0) { x1 = x2 = y1 = y2 = x0; }
+  double Step(double x) {
+    const double y = b0 * x + b1 * x1 + b2 * x2 - a1 * y1 - a2 * y2;
+    x2 = x1;
+    x1 = x;
+    y2 = y1;
+    y1 = y;
+    return y;
+  }
+};
+
+// First-order low-pass 1 / (1 + s/ωp), pre-warped at the pole.
+Section FirstOrder(double pole_hz, double sample_hz) {
+  const double k = std::tan(std::numbers::pi * pole_hz / sample_hz);
+  Section f;
+  f.b0 = f.b1 = k / (1 + k);
+  f.a1 = (k - 1) / (k + 1);
+  return f;
+}
+
+// Second-order low-pass 1 / (1 + s/(Q ω0) + s²/ω0²), pre-warped at ω0.
+Section SecondOrder(double f0_hz, double q, double sample_hz) {
+  const double k = std::tan(std::numbers::pi * f0_hz / sample_hz);
+  const double n = 1.0 / (1 + k / q + k * k);
+  Section f;
+  f.b0 = k * k * n;
+  f.b1 = 2 * f.b0;
+  f.b2 = f.b0;
+  f.a1 = 2 * (k * k - 1) * n;
+  f.a2 = (1 - k / q + k * k) * n;
+  return f;
+}
+
+CycleScatter ScatterOfSeries(const std::vector<double>& a) {
   CycleScatter s;
-  const std::vector<double> a = CycleFirstHarmonic(force, freq_hz);
   s.cycles = int(a.size());
   if (a.size() < 3) return s;
   double mean = 0.0;
@@ -49,6 +88,83 @@ CycleScatter EstimateCycleScatter(const spice::Waveform& force, double freq_hz) 
   s.cycle_rel = std::sqrt(var / double(a.size() - 1)) / mean;
   s.lag1_correlation = std::clamp(cov / var, -0.9, 0.9);
   return s;
+}
+
+}  // namespace
+
+std::vector<double> CycleTroughDepth(const spice::Waveform& force, double freq_hz, const ScatterOptions& o) {
+  std::vector<double> a;
+  if (!(freq_hz > 0) || !(force.dt_s > 0) || force.values.size() < 2) return a;
+  const double sample_hz = 1.0 / force.dt_s;
+  // Samples per cycle (not an integer in general: windows are placed by time).
+  const double per_cycle = sample_hz / freq_hz;
+  const auto whole = long(std::floor(double(force.values.size() - 1) / per_cycle + 1e-9));
+  if (whole < 2) return a;
+  const auto used = std::size_t(std::llround(double(whole) * per_cycle));
+  double mean = 0.0;
+  for (std::size_t i = 0; i < used; ++i) mean += force.values[i];
+  mean /= double(used);
+  Section pole = FirstOrder(o.pole_hz, sample_hz), lp = SecondOrder(o.lowpass_hz, o.lowpass_q, sample_hz);
+  pole.Start(mean);
+  lp.Start(mean);
+  std::vector<double> y(force.values.size());
+  for (std::size_t i = 0; i < y.size(); ++i) y[i] = lp.Step(pole.Step(force.values[i]));
+  // Cycle-folded raw and filtered force (cycles 1.., 256 phase bins): the
+  // raw fold's maximum is the landing, the filtered fold's minimum the trough.
+  constexpr int kBins = 256;
+  std::vector<double> raw(kBins, 0.0), filtered(kBins, 0.0);
+  std::vector<int> count(kBins, 0);
+  const auto first = std::size_t(std::ceil(per_cycle));
+  for (std::size_t i = first; i < used; ++i) {
+    const double phase = std::fmod(double(i) / per_cycle, 1.0);
+    const int bin = std::min(kBins - 1, int(phase * kBins));
+    raw[bin] += force.values[i];
+    filtered[bin] += y[i];
+    ++count[bin];
+  }
+  int low = 0, high = 0;
+  for (int b = 1; b < kBins; ++b) {
+    if (!count[b]) continue;
+    if (!count[low] || filtered[b] / count[b] < filtered[low] / count[low]) low = b;
+    if (!count[high] || raw[b] / count[b] > raw[high] / count[high]) high = b;
+  }
+  // Two window series, paired in order, each wholly after the first cycle:
+  //  - the cycle's delivered momentum over windows that start half a cycle
+  //    after the landing (in flight, so a landing that comes early or late
+  //    stays inside its cycle, as in the reading's block, reading_block.h);
+  //  - its filtered minimum over windows centred on the mean trough phase.
+  auto windows = [&](double start_phase) {
+    std::vector<std::pair<std::size_t, std::size_t>> w;
+    for (long k = 0;; ++k) {
+      const double from = (double(k) + start_phase) * per_cycle, to = from + per_cycle;
+      if (from < per_cycle - 1e-9) continue;
+      if (to > double(y.size() - 1) + 1e-9) break;
+      w.push_back({std::size_t(std::ceil(from)), std::size_t(std::ceil(to))});
+    }
+    return w;
+  };
+  const double flight = std::fmod((high + 0.5) / kBins + 0.5, 1.0);
+  const auto mean_windows = windows(flight);
+  const auto trough_windows = windows(std::fmod((low + 0.5) / kBins + 0.5, 1.0));
+  const std::size_t n_pairs = std::min(mean_windows.size(), trough_windows.size());
+  for (std::size_t k = 0; k < n_pairs; ++k) {
+    // In the chain the coupling capacitor removes the mean force of the
+    // window being read, so a cycle that delivers more momentum reads a
+    // deeper trough, while the trough itself (the flight phase) stays near
+    // zero force.
+    double sum = 0.0;
+    for (std::size_t i = mean_windows[k].first; i < mean_windows[k].second; ++i) sum += force.values[i];
+    double lo = y[trough_windows[k].first];
+    for (std::size_t i = trough_windows[k].first; i < trough_windows[k].second; ++i) lo = std::min(lo, y[i]);
+    a.push_back(sum / double(mean_windows[k].second - mean_windows[k].first) - lo);
+  }
+  return a;
+}
+
+CycleScatter EstimateCycleScatter(const spice::Waveform& force, double freq_hz, const ScatterOptions& options) {
+  return ScatterOfSeries(options.series == ScatterOptions::Series::kFirstHarmonic
+                             ? CycleFirstHarmonic(force, freq_hz)
+                             : CycleTroughDepth(force, freq_hz, options));
 }
 
 double CycleScatter::RelativeScatter(int n) const {

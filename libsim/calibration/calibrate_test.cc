@@ -121,7 +121,7 @@ TEST(Calibrate, AutoAveragingAndTheAveragingStudyWhateverTheWorkerCount) {
     EXPECT_EQ(x.cycle_scatter_rel, y.cycle_scatter_rel);
     EXPECT_EQ(x.cycles_for_budget, y.cycles_for_budget);
     EXPECT_EQ(x.pilot_records, 2);
-    EXPECT_GE(x.pilot_cycles, 127);
+    EXPECT_GE(x.pilot_cycles, 125);  // 128 less the trough series' first and last cycles (analysis/scatter.h)
     // The budget point: the fewest cycles within the budget, or the search's
     // cap of 4096 cycles when even that misses it (13 Hz / 5 mm, thick beds:
     // the fluctuation fitted to the full DEM, see models/reduced/README.md).

@@ -4,13 +4,13 @@
 // (calibration/*.csv) exactly as `seedsim measure --force-model full` does.
 //
 // The instrument promises 3.5 % of reading; the aim is 1.5 %. The test
-// asserts the promise and prints every figure (setting, Γ, seed, averaging,
+// asserts the aim and prints every figure (setting, Γ, seed, averaging,
 // error, and whether it meets the aim).
 //
 // Built twice from this file: fidelity_test (label `fidelity`, in the default
-// ctest set: two off-grid settings, one seed, the calibration's 8-cycle average) and
+// ctest set: three off-grid settings, one seed, the calibration's 8-cycle average) and
 // fidelity_long_test (label `fidelity_long`, excluded from CI:
-// six settings over Γ 0.98..3.4, three seeds, 8- and 32-cycle averages).
+// seven settings over Γ 0.98..3.4, three seeds, 8- and 32-cycle averages).
 #include <gtest/gtest.h>
 
 #include <chrono>
@@ -119,7 +119,7 @@ void RunCases(const std::vector<Case>& cases) {
     csv += row;
     std::fflush(stdout);
     EXPECT_TRUE(o.settled) << "reading did not settle";
-    EXPECT_LE(std::fabs(o.error_pct), kPromisePct)
+    EXPECT_LE(std::fabs(o.error_pct), kAimPct)
         << "seed #" << c.seed_type << " " << c.f_hz << " Hz " << c.amp_mm << " mm seed " << c.seed << ": full-DEM reading "
         << o.reading_v << " V inverts to " << o.kappa_hat << " g/cm2 (true " << c.kappa << ")";
     worst = std::max(worst, std::fabs(o.error_pct));
@@ -139,17 +139,19 @@ void RunCases(const std::vector<Case>& cases) {
 }
 
 #ifndef SEEDSIM_FIDELITY_LONG
-// Short (CI): two held-out settings (off the calibration grid, so through
-// the curve interpolation), Γ 1.55 and 2.83, one force seed, 8 cycles.
+// Short (CI): three held-out settings (off the calibration grid, so through
+// the curve interpolation), Γ 1.55, 2.83 and 3.23, one force seed, 8 cycles.
+// At Γ 3.23 the bed lands at the tray's phase 0: before the reading's block
+// started in the flight phase (pipeline/reading_block.h) this reading erred
+// by −5.9 %.
 TEST(Fidelity, FullDemReadingsThroughTheCommittedTables) {
-  RunCases({{1, 10.5, 3.5, 1.0, 7, 8}, {1, 12.5, 4.5, 1.0, 7, 8}});
+  RunCases({{1, 10.5, 3.5, 1.0, 7, 8}, {1, 12.5, 4.5, 1.0, 7, 8}, {1, 12.8, 4.9, 1.0, 7, 8}});
 }
 #else
 // Long (local, label fidelity_long): settings across Γ 0.98..3.4 (off the
 // calibration grid but for 9/3, 11/4 and 13/5, the grid's corners and
 // centre), three seeds, the calibration's 8-cycle average and a 32-cycle
-// one: at high Γ the bed's momentum delivery wanders from window to window,
-// and a real instrument must average longer there.
+// one.
 TEST(FidelityLong, FullDemReadingsAcrossGamma) {
   std::vector<Case> cases;
   const double settings[][2] = {{9, 3}, {9.6, 3.2}, {10.5, 3.5}, {11, 4}, {12.5, 4.5}, {12.8, 4.9}, {13, 5}};

@@ -228,7 +228,8 @@ std::string AveragingSection(const CalibrationPlan& plan, const CalibrationResul
              : ", with the bed's fluctuation fitted to the full DEM: the impact's width scatter and the momentum "
                "carried across cycles as irregular landings")
      << ", " << plan.base.scatter_pilot_cycles << " cycles at each repeat's force seed) give one cycle's relative scatter "
-        "of the force's first harmonic and its lag-one correlation ρ (pooled over the repeats); an n-cycle reading "
+        "of the depth of the chain-filtered force's trough below the cycle's mean force (what the envelope detector "
+        "holds) and its lag-one correlation ρ (pooled over the repeats); an n-cycle reading "
         "then scatters by s(n) = σ₁·√(v(n)/n), v(n) the AR(1) variance factor (`libsim/analysis/scatter.h`), as a "
         "fraction of the seed signal (the reading above the empty tray), which is also its relative error in κ. The "
         "table gives, at the κ that needs the longest averaging, the fewest cycles and the time a real instrument "

@@ -48,6 +48,7 @@ std::string ForceCache::KeyFor(const ForceRequest& r, const std::string& model, 
     << ";seed=" << r.seed << ";patch=" << G17(r.patch_m) << ";rate=" << G17(r.sample_hz);
   if (model == "reduced" && r.stored_momentum) k << ";stored_momentum=1";
   if (model == "reduced" && !r.width_scatter) k << ";width_scatter=0";
+  if (model == "reduced" && r.window_in_flight) k << ";in_flight=1";
   if (model == "full") {
     k << ";spheres=" << r.spheres_per_seed << ";dtf=" << G17(r.dt_fraction) << ";warmup=" << r.warmup_cycles
       << ";dir=" << G17(r.direction[0]) << "," << G17(r.direction[1]) << "," << G17(r.direction[2])

@@ -32,6 +32,13 @@ struct ForceRequest {
   // stored_momentum off too, the record is the bed's expected force, which
   // the calibration's fixed-mode readings use (the pipeline sets both).
   bool width_scatter = true;
+  // Reduced model only: start the written window in the flight phase, half a
+  // cycle after a landing, instead of at the tray's phase 0 (t_s then starts
+  // at that phase; floor_z_m = A sin(2π f t_s) still holds). Each whole cycle
+  // of the window then holds one whole landing, and the balance over the
+  // window holds for every block of whole cycles cut at that phase. The
+  // pipeline sets it for readings (see Pipeline's ReadingBlock).
+  bool window_in_flight = false;
   // Full model only.
   int spheres_per_seed = 5;  // sub-spheres per clump (1: single sphere)
   int threads = 1;           // 1 or 2; results do not depend on it

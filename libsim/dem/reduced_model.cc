@@ -189,8 +189,25 @@ ForceWaveform RunReducedShape(const ForceRequest& req, const ReducedShape& shape
   const double gamma = Gamma(req.freq_hz, A);
   const double T = 1.0 / req.freq_hz;
   const double R = req.sample_hz;
-  // Written window: starts after kTransientCycles cycles of the model.
-  const double t0 = kTransientCycles * T;
+  // Written window: starts after kTransientCycles cycles of the model, with
+  // req.window_in_flight half a cycle after the centre of the last landing
+  // pulse before it (in the flight phase), so no pulse straddles the
+  // window's ends and each of its whole cycles holds one whole landing.
+  double start_phase = 0.0;
+  if (req.window_in_flight && gamma > 1.0) {
+    const double t_first = kTransientCycles * T;
+    const std::vector<Event> pre = Bounce(gamma, omega, A, M, omega * (t_first + 2 * T + std::fabs(shape.delay_s)));
+    double centre = -1.0;
+    for (const Event& e : pre) {
+      const double c = e.t_land + shape.delay_s + 0.5 * shape.width_s;
+      if (c < t_first) centre = c;
+    }
+    if (centre >= 0.0) {
+      start_phase = centre / T + 0.5;
+      start_phase -= std::floor(start_phase);
+    }
+  }
+  const double t0 = (kTransientCycles + start_phase) * T;
   const int whole = static_cast<int>(std::floor(req.duration_s * req.freq_hz + 1e-9));
   const long nsamp = static_cast<long>(std::ceil(req.duration_s * R - 1e-9));  // rounded up to whole samples
   const double t_end = t0 + nsamp / R;
@@ -303,10 +320,11 @@ ForceWaveform RunReducedShape(const ForceRequest& req, const ReducedShape& shape
   double zs = 0, zc = 1;
   for (long k = 0; k < nsamp; ++k) {
     out.force_n[k] = (contact[k] + pulses[k]) * R;
-    out.t_s[k] = (k + 0.5) / R;
+    // Time from the tray's phase 0 of the first written cycle (so z = A sin ωt).
+    out.t_s[k] = start_phase * T + (k + 0.5) / R;
     if ((k & 1023) == 0) {
-      zs = std::sin(omega * (out.t_s[k] + t0));
-      zc = std::cos(omega * (out.t_s[k] + t0));
+      zs = std::sin(omega * (out.t_s[k] + kTransientCycles * T));
+      zc = std::cos(omega * (out.t_s[k] + kTransientCycles * T));
     } else {
       const double ns = zs * cs + zc * sn;
       zc = zc * cs - zs * sn;

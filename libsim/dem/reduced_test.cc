@@ -26,6 +26,37 @@ ForceRequest Req(int type, double f, double a_mm, double k, double cycles, uint6
   return r;
 }
 
+TEST(Reduced, AWindowInFlightStartsHalfACycleAfterALandingAndBalancesEveryCycle) {
+  // 13 Hz / 5 mm (Γ 3.4): landings near the tray's phase 0, as fitted.
+  ReducedShape s;
+  s.delay_s = -6e-3;
+  s.width_s = 6e-3;
+  ForceRequest r = Req(1, 13.0, 5.0, 1.0, 9);
+  r.sample_hz = 26000;  // 2000 samples per cycle
+  r.window_in_flight = true;
+  const ForceWaveform w = RunReducedShape(r, s);
+  const double period = 1.0 / 13.0, omega = 2 * kPi * 13.0;
+  const double start_phase = w.t_s.front() / period;
+  EXPECT_GT(start_phase, 0.05);
+  EXPECT_LT(start_phase, 0.95);
+  // The tray's position still follows z = A sin(ω t_s).
+  for (std::size_t i : {std::size_t(0), w.t_s.size() / 2, w.t_s.size() - 1})
+    EXPECT_NEAR(w.floor_z_m[i], 5e-3 * std::sin(omega * w.t_s[i]), 1e-9);
+  // The window's ends lie in flight: no contact, no pulse.
+  EXPECT_LT(std::fabs(w.force_n.front()), 1e-9 * w.weight_n);
+  EXPECT_LT(std::fabs(w.force_n.back()), 1e-9 * w.weight_n);
+  // Whole balance, and each whole cycle of the window holds one whole landing.
+  EXPECT_NEAR(w.mean_force_n / w.weight_n, 1.0, 1e-12);
+  for (int c = 0; c < 9; ++c) {
+    double sum = 0.0;
+    for (int i = c * 2000; i < (c + 1) * 2000; ++i) sum += w.force_n[std::size_t(i)];
+    EXPECT_NEAR(sum / 2000 / w.weight_n, 1.0, 2e-3) << "cycle " << c;
+  }
+  // Off (the default), the window starts at phase 0.
+  r.window_in_flight = false;
+  EXPECT_NEAR(RunReducedShape(r, s).t_s.front(), 0.5 / r.sample_hz, 1e-15);
+}
+
 TEST(Reduced, MeanForceIsExactlyTheWeight) {
   // Period 1 and period 2 (Γ = 3.4 at 12.5 Hz / 5.4 mm; Γ = 4.4 at 7 mm), with
   // and without scatter, whole and fractional cycle counts. 12.5 Hz puts cycle

@@ -1,8 +1,9 @@
 # The pipeline: scene -> force -> sensors -> circuit -> measurement -> outputs,
 # with content-hash caches.
-add_library(seedsim_pipeline pipeline.cc content_cache.cc cache_limit.cc)
+add_library(seedsim_pipeline pipeline.cc reading_block.cc content_cache.cc cache_limit.cc)
 seedsim_component(seedsim_pipeline)
 target_link_libraries(seedsim_pipeline PUBLIC seedsim_scene seedsim_circuit seedsim_sensors seedsim_dem seedsim_progress
                       PRIVATE seedsim_analysis)
 seedsim_test(pipeline_test SOURCES pipeline_test.cc LIBS seedsim_pipeline LABELS pipeline)
 seedsim_test(cache_limit_test SOURCES cache_limit_test.cc LIBS seedsim_pipeline LABELS pipeline)
+seedsim_test(reading_block_test SOURCES reading_block_test.cc LIBS seedsim_pipeline LABELS pipeline)

@@ -1,6 +1,7 @@
 #include "pipeline/pipeline.h"
 
 #include "analysis/scatter.h"
+#include "pipeline/reading_block.h"
 
 #include <fcntl.h>
 #include <signal.h>
@@ -41,9 +42,14 @@ namespace {
 
 // Version of the circuit-stage cache layout and of the reading procedure:
 // bump when MeasureReading or the stored fields change.
-constexpr int kCircuitStageVersion = 3;  // 2: force figures stored with the result; 3: shooting reading
+// 2: force figures stored with the result; 3: shooting reading; 4: the block
+// starts in the flight phase, and the stored scatter comes from the
+// chain-filtered trough series (analysis/scatter.h).
+constexpr int kCircuitStageVersion = 4;
 // Version of the auto-averaging choice (pilot record, cycle rule), keyed in auto mode only.
-constexpr int kAutoAveragingVersion = 2;  // 2: the pilot and the reading carry the fitted fluctuation
+// 2: the pilot and the reading carry the fitted fluctuation; 3: the cycles
+// follow the trough series' scatter.
+constexpr int kAutoAveragingVersion = 3;
 // The bench netlist adds the sensors' 2.5 V front-end bias itself; the
 // EXTERNAL sources carry the rest of each sensor's output.
 constexpr double kBenchSensorBiasV = 2.5;
@@ -245,8 +251,9 @@ class Pipeline::Impl {
           return model == "full" ? dem::RunFullDem(req) : dem::RunReducedModel(req, Reduced());
         });
     const double area_scale = AreaScale(s);
-    const spice::Waveform seed_force = ScaledForce(force, area_scale);
-    const sensors::Vibration vib{s.freq_hz, s.amp_mm * 1e-3 * s.direction[2]};
+    const ReadingBlockResult block = ReadingBlock(force, s.freq_hz, CircuitCycles(s));
+    const spice::Waveform seed_force = ScaledForce(block.force, area_scale);
+    const sensors::Vibration vib{s.freq_hz, s.amp_mm * 1e-3 * s.direction[2], block.start_s};
     const sensors::SensorSignals sig = sensors::SimulateSensors(seed_force, vib, SensorOptions(s));
     Pipeline::ChainInputs in{sig.sensor1_v, sig.sensor2_v, force.weight_n * area_scale};
     for (double& v : in.sensor1_v.values) v -= kBenchSensorBiasV;
@@ -353,7 +360,7 @@ class Pipeline::Impl {
     r.freq_hz = s.freq_hz;
     r.amp_m = s.amp_mm * 1e-3;
     r.sma_g_cm2 = sma;
-    r.duration_s = s.duration_s > 0 ? s.duration_s : CircuitCycles(s) / s.freq_hz;
+    r.duration_s = s.duration_s > 0 ? s.duration_s : RecordCycles(s) / s.freq_hz;
     r.seed = s.force_seed;
     r.patch_m = s.patch_mm * 1e-3;
     r.sample_hz = s.sample_hz;
@@ -366,6 +373,7 @@ class Pipeline::Impl {
     // fluctuation adds is the pilot's business (PilotRequest, FluctuatingRequest).
     r.width_scatter = false;
     r.stored_momentum = false;
+    r.window_in_flight = true;  // ReadingBlock (reading_block.h) then cuts at the record's start
     return r;
   }
   // The reduced model with the bed's fluctuation as fitted to the full DEM:
@@ -377,13 +385,17 @@ class Pipeline::Impl {
     return r;
   }
 
-  // Cycles of force the circuit stage replays from t = 0 (see reading.h).
+  // Cycles of force the circuit stage replays (see reading.h), as one block.
   static int CircuitCycles(const scene::Scene& s) {
     return std::max(s.warm_cycles, s.average_cycles);
   }
+  // Whole cycles of a reading's force record: one more than the block, so
+  // the block can start in the flight phase (reading_block.h).
+  static int RecordCycles(const scene::Scene& s) { return CircuitCycles(s) + 1; }
 
-  // Whole cycles of the auto-averaging pilot record (at least what the circuit replays at the scene's average_cycles).
-  static int PilotCycles(const scene::Scene& s) { return std::max(s.scatter_pilot_cycles, CircuitCycles(s)); }
+  // Whole cycles of the auto-averaging pilot record (at least a reading's record at the scene's average_cycles).
+  static int PilotCycles(const scene::Scene& s) { return std::max(s.scatter_pilot_cycles, RecordCycles(s)); }
+
 
   // The auto-averaging pilot's force request: the scene's, PilotCycles long.
   // The pilot stands for what the bed delivers from window to window: with
@@ -571,7 +583,7 @@ class Pipeline::Impl {
       req = FluctuatingRequest(rs, sma);  // an auto-mode reading averages what the bed delivers, as its pilot
       // The reading's record: the pilot's first cycles when they cover what
       // the circuit replays, else a record of its own of that length.
-      force_key = CircuitCycles(rs) <= PilotCycles(s) ? pilot_key : ForceKeyFor(s, req, model);
+      force_key = RecordCycles(rs) <= PilotCycles(s) ? pilot_key : ForceKeyFor(s, req, model);
     }
 
     // --- force ----------------------------------------------------------------
@@ -581,7 +593,7 @@ class Pipeline::Impl {
       bool hit = false;
       if (auto_avg && force_key == pilot_key) {
         if (!pilot) pilot = GetForce(s, pilot_req, pilot_key, model, &pilot_hit, model == "full");
-        force = FirstCycles(*pilot, s.freq_hz, CircuitCycles(rs));
+        force = FirstCycles(*pilot, s.freq_hz, RecordCycles(rs));
         hit = pilot_hit;
       } else {
         force = GetForce(s, req, force_key, model, &hit);
@@ -606,17 +618,20 @@ class Pipeline::Impl {
       }
     }
     // Scale the patch force to the tray area carried by sensor 1 (area_scale).
+    // The sensors and the circuit see the reading's block (reading_block.h).
     spice::Waveform seed_force;
+    ReadingBlockResult block;
     if (need_force) {
-      seed_force = ScaledForce(force, area_scale);
+      block = ReadingBlock(force, s.freq_hz, CircuitCycles(rs));
+      seed_force = ScaledForce(block.force, area_scale);
       p.weight_n = force.weight_n * area_scale;
       p.sma_bed_g_cm2 = BedSma(p.weight_n, s.sensor_area_cm2);
-      p.mean_force_n = force.mean_force_n * area_scale;
+      p.mean_force_n = block.force.mean_force_n * area_scale;
     }
 
     // --- sensors --------------------------------------------------------------
     sensors::SensorSignals sig;
-    const sensors::Vibration vib{s.freq_hz, s.amp_mm * 1e-3 * s.direction[2]};
+    const sensors::Vibration vib{s.freq_hz, s.amp_mm * 1e-3 * s.direction[2], block.start_s};
     if (need_sensors) {
       const auto t0 = Clock::now();
       sig = sensors::SimulateSensors(seed_force, vib, SensorOptions(s));

@@ -231,24 +231,27 @@ TEST(Pipeline, EveryExampleSceneRuns) {
   EXPECT_GE(n, 4);
 }
 
-// Auto averaging on the real reduced model and ngspice: 12 Hz / 3.5 mm (Γ 2.0)
-// lands unevenly from cycle to cycle, 9 Hz / 3 mm (Γ 0.98) not at all (no flight).
-// (At 13 Hz / 5 mm the fitted fluctuation needs more than the 256-cycle cap;
-// the cap case below uses it.)
+// Auto averaging on the real reduced model and ngspice: a thick bed at
+// 11 Hz / 5 mm (Γ 2.43, κ 1.8) lands unevenly from cycle to cycle, a bed at
+// 9 Hz / 3 mm (Γ 0.98) not at all (no flight). (At 13 Hz / 5 mm, κ 1.4, the
+// fitted fluctuation needs more than the 256-cycle cap; the cap case below
+// uses it.)
 TEST(Pipeline, AutoAveragingPicksMoreCyclesForANoisierForceAndMeetsTheBudget) {
   const fs::path dir = TempDir("auto_avg");
   Pipeline pipe(DirOptions(dir));
-  auto run = [&](double f, double a, const std::string& averaging, int max_cycles = 256) {
-    scene::Scene s = ReadingScene(f, a, {1.0});
+  auto run = [&](double f, double a, double kappa, const std::string& averaging, int max_cycles = 256) {
+    scene::Scene s = ReadingScene(f, a, {kappa});
     s.averaging = averaging;
     s.max_average_cycles = max_cycles;
     return pipe.Run(s).points.at(0);
   };
-  const double noisy_f = 12.0, noisy_a = 3.5;
-  const PointResult calm = run(9.0, 3.0, "auto"), noisy = run(noisy_f, noisy_a, "auto");
+  const double noisy_f = 11.0, noisy_a = 5.0, noisy_k = 1.8;
+  const PointResult calm = run(9.0, 3.0, 1.0, "auto"), noisy = run(noisy_f, noisy_a, noisy_k, "auto");
   for (const PointResult* p : {&calm, &noisy}) {
     EXPECT_EQ(p->averaging, "auto");
-    EXPECT_GE(p->scatter_cycles, 127);  // the pilot's whole cycles, not the record's
+    // The pilot's cycles, not the record's: 128 less the first (the filter's
+    // start) and the last (the trough windows start part-way into a cycle).
+    EXPECT_GE(p->scatter_cycles, 125);
     EXPECT_TRUE(p->budget_met);
     EXPECT_LE(p->reading_scatter_rel, 0.003);
     EXPECT_GE(p->average_cycles, 4);  // never fewer than circuit.average_cycles
@@ -268,12 +271,12 @@ TEST(Pipeline, AutoAveragingPicksMoreCyclesForANoisierForceAndMeetsTheBudget) {
   EXPECT_GT(sc.RelativeScatter(noisy.average_cycles - 1), 0.003);
   EXPECT_NEAR(sc.RelativeScatter(noisy.average_cycles), noisy.reading_scatter_rel, 1e-15);
   // Fixed mode at the same setting averages its 4 cycles.
-  const PointResult fixed = run(noisy_f, noisy_a, "fixed");
+  const PointResult fixed = run(noisy_f, noisy_a, noisy_k, "fixed");
   EXPECT_EQ(fixed.averaging, "fixed");
   EXPECT_EQ(fixed.average_cycles, 4);
   EXPECT_NE(fixed.reading_v, noisy.reading_v);
   // A cap below what the budget needs: the cap, and the miss is reported.
-  const PointResult capped = run(13.0, 5.0, "auto", 6);
+  const PointResult capped = run(13.0, 5.0, 1.4, "auto", 6);
   EXPECT_EQ(capped.average_cycles, 6);
   EXPECT_FALSE(capped.budget_met);
   EXPECT_GT(capped.reading_scatter_rel, 0.003);
@@ -282,10 +285,10 @@ TEST(Pipeline, AutoAveragingPicksMoreCyclesForANoisierForceAndMeetsTheBudget) {
 }
 
 TEST(Pipeline, AutoAveragingIsReproducibleAndReusedFromTheCache) {
-  // 12 Hz / 3.5 mm (Γ 2.03): the budget needs more than the minimum and less
-  // than the cap, so a tighter budget must change the choice. (At 13 Hz /
-  // 5 mm the bed's stored momentum makes thick beds need the cap at either budget.)
-  scene::Scene s = ReadingScene(12.0, 3.5, {0.6, 1.4});
+  // 11 Hz / 5 mm (Γ 2.43), κ 1.8: the budget needs more than the minimum and
+  // less than the cap, so a tighter budget must change the choice. (At 13 Hz /
+  // 5 mm, κ 1.4, the fitted fluctuation needs the cap at either budget.)
+  scene::Scene s = ReadingScene(11.0, 5.0, {0.6, 1.8});
   s.averaging = "auto";
   s.force_seed = 7;
   const fs::path d1 = TempDir("auto_rep1"), d2 = TempDir("auto_rep2");
@@ -308,11 +311,11 @@ TEST(Pipeline, AutoAveragingIsReproducibleAndReusedFromTheCache) {
   s.scatter_budget_rel = 0.002;
   const RunResult tight = Pipeline(DirOptions(d1)).Run(s);
   EXPECT_EQ(Statuses(tight.points[1])["circuit"], "computed");
-  std::printf("kappa 1.4: %d cycles at budget 0.3 %%, %d at 0.2 %% (cap %d)\n", a.points[1].average_cycles,
+  std::printf("kappa 1.8: %d cycles at budget 0.3 %%, %d at 0.2 %% (cap %d)\n", a.points[1].average_cycles,
               tight.points[1].average_cycles, s.max_average_cycles);
   EXPECT_LT(tight.points[1].average_cycles, s.max_average_cycles);
   EXPECT_GT(tight.points[1].average_cycles, a.points[1].average_cycles);
-  EXPECT_EQ(Pipeline::AutoAverageCycles(Pipeline(DirOptions(d1)).PilotScatter(s, 1.4), s),
+  EXPECT_EQ(Pipeline::AutoAverageCycles(Pipeline(DirOptions(d1)).PilotScatter(s, 1.8), s),
             tight.points[1].average_cycles);
 }
 

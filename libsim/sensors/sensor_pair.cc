@@ -79,7 +79,7 @@ SensorSignals SimulateSensors(const spice::Waveform& force, const Vibration& vib
   const double w = 2 * std::numbers::pi * vib.freq_hz;
   std::vector<double> accel(n);
   for (std::size_t i = 0; i < n; ++i) {
-    const double t = force.t0_s + double(i) * force.dt_s;
+    const double t = vib.start_s + force.t0_s + double(i) * force.dt_s;
     accel[i] = -vib.amp_m * w * w * std::sin(w * t);  // d²/dt² of A sin(ωt)
   }
   Check(o.frontend_bandwidth_hz == 0.0 || (o.frontend_bandwidth_hz > 0.0 && o.frontend_bandwidth_hz < 0.5 / force.dt_s),

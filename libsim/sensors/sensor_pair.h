@@ -66,7 +66,11 @@ SensorPairOptions MismatchedPair(const SensorParams& nominal, double sensitivity
 
 struct Vibration {
   double freq_hz = 11.0;
-  double amp_m = 4e-3;  // floor z = amp sin(2π f t) (along the sensing axis)
+  double amp_m = 4e-3;  // floor z = amp sin(2π f (t + start_s)) (along the sensing axis)
+  // Time of the force record's t = 0 in the tray's motion, s: a record cut
+  // from a longer one starts part-way into a cycle (the pipeline starts a
+  // reading's block in the flight phase).
+  double start_s = 0.0;
 };
 
 // How close a sensor output came to the front-end's rails.

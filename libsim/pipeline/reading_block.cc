@@ -1,0 +1,63 @@
+#include "pipeline/reading_block.h"
+
+#include <algorithm>
+#include <cmath>
+#include <cstddef>
+#include <vector>
+
+namespace seedsim::pipeline {
+
+ReadingBlockResult ReadingBlock(const dem::ForceWaveform& record, double freq_hz, int cycles) {
+  ReadingBlockResult b;
+  const double rate = record.sample_hz;
+  const std::size_t n = std::size_t(std::llround(cycles / freq_hz * rate));
+  const std::size_t total = record.force_n.size();
+  std::size_t i0 = 0;
+  if (record.t_s.size() == total && total >= n + std::size_t(std::ceil(rate / freq_hz))) {
+    // The cycle-folded force in 64 phase bins; its maximum is the landing.
+    constexpr int kBins = 64;
+    std::vector<double> fold(kBins, 0.0);
+    std::vector<int> count(kBins, 0);
+    for (std::size_t i = 0; i < total; ++i) {
+      const double cycles_in = record.t_s[i] * freq_hz;
+      const int bin = std::min(kBins - 1, int((cycles_in - std::floor(cycles_in)) * kBins));
+      fold[std::size_t(bin)] += record.force_n[i];
+      ++count[std::size_t(bin)];
+    }
+    std::size_t peak = 0;
+    for (std::size_t k = 1; k < kBins; ++k)
+      if (count[k] && (!count[peak] || fold[k] * count[peak] > fold[peak] * count[k])) peak = k;
+    double start_phase = (double(peak) + 0.5) / kBins + 0.5;
+    start_phase -= std::floor(start_phase);
+    // How far into its first cycle the record's start lies from that phase
+    // (cycles); within 2 % of a cycle either way, the record's start is taken.
+    const double at = record.t_s.front() * freq_hz;
+    double ahead = start_phase - (at - std::floor(at));
+    ahead -= std::floor(ahead);
+    if (ahead > 0.02 && ahead < 0.98) {
+      const double t_start = record.t_s.front() + ahead / freq_hz;
+      while (i0 < total && record.t_s[i0] < t_start) ++i0;
+      if (i0 + n > total) i0 = 0;
+    }
+  }
+  dem::ForceWaveform& w = b.force;
+  w = record;
+  auto cut = [&](std::vector<double>& v) {
+    if (v.size() < i0 + n) return;  // a column the record does not have in full stays as it is
+    v = std::vector<double>(v.begin() + std::ptrdiff_t(i0), v.begin() + std::ptrdiff_t(i0 + n));
+  };
+  cut(w.force_n);
+  cut(w.floor_z_m);
+  cut(w.sensor_n);
+  cut(w.t_s);
+  b.first_sample = i0;
+  b.start_s = w.t_s.empty() ? 0.0 : w.t_s.front() - 0.5 / rate;
+  for (double& t : w.t_s) t -= b.start_s;
+  w.whole_cycles = cycles;
+  double sum = 0.0;
+  for (double f : w.force_n) sum += f;
+  if (!w.force_n.empty()) w.mean_force_n = sum / double(w.force_n.size());
+  return b;
+}
+
+}  // namespace seedsim::pipeline

@@ -1,0 +1,98 @@
+// ReadingBlock: the block starts in the flight phase, holds whole landings
+// only, and keeps the tray's phase for the sensors.
+#include "pipeline/reading_block.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <numbers>
+
+namespace seedsim::pipeline {
+namespace {
+
+constexpr double kF = 12.5, kRate = 20000.0, kWeight = 2.0, kWidth = 4e-3, kAmp = 5e-3;
+
+// Landings of impulse W T each (triangles kWidth wide) centred at the tray's
+// phase `landing_phase` of every cycle, shifted by jitter_s sin(1.7 k):
+// with landing_phase 0 each landing straddles a cycle boundary, as the bed's
+// do at Γ ≈ 3.4. t_s from phase 0 of the record's first cycle + start_phase.
+dem::ForceWaveform Landings(int cycles, double landing_phase, double jitter_s, double start_phase = 0.0) {
+  dem::ForceWaveform w;
+  w.sample_hz = kRate;
+  w.weight_n = kWeight;
+  const double period = 1.0 / kF, height = 2.0 * kWeight * period / kWidth;
+  const auto n = std::size_t(std::llround(cycles * period * kRate));
+  for (std::size_t i = 0; i < n; ++i) {
+    const double t = start_phase * period + (double(i) + 0.5) / kRate;
+    double f = 0.0;
+    for (int k = -1; k <= cycles + 1; ++k) {
+      const double centre = (k + landing_phase) * period + jitter_s * std::sin(1.7 * k);
+      const double x = std::fabs(t - centre) / (0.5 * kWidth);
+      if (x < 1.0) f += height * (1.0 - x);
+    }
+    w.t_s.push_back(t);
+    w.force_n.push_back(f);
+    w.floor_z_m.push_back(kAmp * std::sin(2 * std::numbers::pi * kF * t));
+  }
+  w.whole_cycles = cycles;
+  return w;
+}
+
+TEST(ReadingBlock, StartsHalfACycleAfterTheLandingAndHoldsWholeLandings) {
+  const dem::ForceWaveform record = Landings(9, 0.0, 1e-3);
+  const ReadingBlockResult b = ReadingBlock(record, kF, 8);
+  const double per_cycle = kRate / kF;  // 1600 samples
+  ASSERT_EQ(b.force.force_n.size(), std::size_t(8 * per_cycle));
+  // Half a cycle after the landing, within the fold's bin (1/64 cycle).
+  EXPECT_NEAR(double(b.first_sample), 0.5 * per_cycle, per_cycle / 64 + 1);
+  // No landing straddles the block's ends: the force there is zero.
+  EXPECT_EQ(b.force.force_n.front(), 0.0);
+  EXPECT_EQ(b.force.force_n.back(), 0.0);
+  // Eight whole landings of W T each: the block carries exactly the weight.
+  EXPECT_NEAR(b.force.mean_force_n / kWeight, 1.0, 1e-3);  // triangles sampled at 80 points
+  // A cut at phase 0 carries two part landings whose shifts do not cancel.
+  double phase0 = 0.0;
+  for (std::size_t i = 0; i < b.force.force_n.size(); ++i) phase0 += record.force_n[i];
+  phase0 /= double(b.force.force_n.size());
+  EXPECT_GT(std::fabs(phase0 / kWeight - 1.0), 0.01);
+  // The block's own time starts at half a sample; start_s carries the tray's phase.
+  EXPECT_NEAR(b.force.t_s.front(), 0.5 / kRate, 1e-15);
+  EXPECT_NEAR(b.start_s + b.force.t_s.front(), record.t_s[b.first_sample], 1e-12);
+  EXPECT_EQ(b.force.floor_z_m.front(), record.floor_z_m[b.first_sample]);
+  EXPECT_EQ(b.force.whole_cycles, 8);
+}
+
+TEST(ReadingBlock, ARecordWithoutASpareCycleIsUsedFromItsStart) {
+  const dem::ForceWaveform record = Landings(8, 0.0, 0.0);
+  const ReadingBlockResult b = ReadingBlock(record, kF, 8);
+  EXPECT_EQ(b.first_sample, 0u);
+  EXPECT_NEAR(b.start_s, 0.0, 1e-15);
+  EXPECT_EQ(b.force.force_n, record.force_n);
+}
+
+TEST(ReadingBlock, ARecordThatStartsInFlightIsUsedFromItsStart) {
+  // As the reduced model writes it with ForceRequest::window_in_flight.
+  const dem::ForceWaveform record = Landings(9, 0.0, 0.0, 0.5);
+  const ReadingBlockResult b = ReadingBlock(record, kF, 8);
+  EXPECT_EQ(b.first_sample, 0u);
+  EXPECT_NEAR(b.start_s, 0.5 / kF, 1e-12);
+  EXPECT_EQ(b.force.force_n.front(), 0.0);
+}
+
+TEST(ReadingBlock, BelowTheFlightOnsetStartsOppositeTheForceMaximum) {
+  // Γ < 1: the contact force W (1 − Γ sin ωt) peaks at phase 3/4; the block
+  // starts at phase 1/4.
+  dem::ForceWaveform w;
+  w.sample_hz = kRate;
+  w.weight_n = kWeight;
+  for (int i = 0; i < int(9 * kRate / kF); ++i) {
+    const double t = (i + 0.5) / kRate;
+    w.t_s.push_back(t);
+    w.force_n.push_back(kWeight * (1.0 - 0.9 * std::sin(2 * std::numbers::pi * kF * t)));
+  }
+  const ReadingBlockResult b = ReadingBlock(w, kF, 8);
+  EXPECT_NEAR(double(b.first_sample) * kF / kRate, 0.25, 1.0 / 64);
+}
+
+}  // namespace
+}  // namespace seedsim::pipeline
