@@ -123,11 +123,6 @@ int main(int argc, char** argv) {
     double jitter = 0, model_cycle_sd = 0;     // fitted landing jitter, s; the model's per-cycle impulse sd with it
     double target_cycle_sd = 0, target_lp_cv = 0;  // the scatter targets: DEM figures pooled over the seeds
     int target_seeds = 1;
-    // The shape target: the DEM's features per unit delivered momentum
-    // (harmonics and low-passed peak divided by the record's own mean force,
-    // h[0] = 1), averaged over the same seeds as the scatter targets.
-    ForceFeatures shape_target;
-    int shape_seeds = 1;
     int warmup = 0;
   };
   std::vector<Point> pts;
@@ -173,91 +168,6 @@ int main(int argc, char** argv) {
     });
   }
 
-  // Features per unit momentum: a short DEM record at high Γ carries more or
-  // less than the bed's weight (13 Hz / 5 mm: 0.89-1.10 W over 8 cycles),
-  // while the model delivers exactly W in every window. Fitting the shape to
-  // the raw features would fold that window's surplus or deficit into the
-  // shape, and so into every calibration reading at that node.
-  auto per_unit_momentum = [](const ForceFeatures& raw) {
-    ForceFeatures n = raw;
-    const double m = raw.h[0] > 0 ? raw.h[0] : 1.0;
-    for (int k = 0; k <= 3; ++k) n.h[k] = raw.h[k] / m;
-    n.lp_peak = raw.lp_peak / m;
-    return n;
-  };
-  // Pools per-unit-momentum features: complex mean of the harmonics, mean of
-  // the low-passed peak and of its scatter.
-  struct FeatureSum {
-    std::complex<double> c[4];
-    double lp = 0, lp_cv = 0;
-    int n = 0;
-    void Add(const ForceFeatures& f) {
-      for (int k = 0; k <= 3; ++k) c[k] += std::polar(f.h[k], f.phase[k]);
-      lp += f.lp_peak;
-      lp_cv += f.lp_peak_cv;
-      ++n;
-    }
-    ForceFeatures Mean() const {
-      ForceFeatures f;
-      for (int k = 0; k <= 3; ++k) {
-        f.h[k] = std::abs(c[k]) / n;
-        f.phase[k] = std::arg(c[k]);
-      }
-      f.lp_peak = lp / n;
-      f.lp_peak_cv = lp_cv / n;
-      return f;
-    }
-  };
-  // The extra insertion seeds' runs (Γ >= --scatter-gamma-min), `jobs` at a
-  // time through the cache: they feed both the shape and the scatter targets.
-  struct ExtraRun {
-    size_t point;
-    uint64_t seed;
-    ForceFeatures features;
-    double cycle_sd = 0;
-  };
-  std::vector<ExtraRun> extra;
-  for (size_t i = 0; i < pts.size(); ++i)
-    if (pts[i].gamma >= scatter_gamma_min && pts[i].gamma <= gamma_max)
-      for (uint64_t sd : scatter_seeds) extra.push_back({i, sd, {}, 0});
-  ParallelFor(extra.size(), jobs, [&](size_t e) {
-    const Point& p = pts[extra[e].point];
-    ForceRequest r = RequestFor(p);
-    r.seed = extra[e].seed;
-    bool hit = false;
-    const ForceWaveform w = cache.GetOrCompute(ForceCache::KeyFor(r, "full", full_id), [&] { return RunFullDem(r); }, &hit);
-    extra[e].cycle_sd = cycle_sd_of(w, p.f);
-    extra[e].features = Features(w, p.f, 1);
-    std::fprintf(stderr, "extra-seed DEM type %d f %4.1f A %.1f k %.1f seed %llu: %s, mean force %.4f W, cycle sd %.4f, "
-                 "low-passed peak scatter %.4f\n", p.type, p.f, p.a, p.k, static_cast<unsigned long long>(r.seed),
-                 hit ? "cached" : "new", extra[e].features.h[0], extra[e].cycle_sd, extra[e].features.lp_peak_cv);
-  });
-  // --seed's own features, then the pooled targets.
-  for (auto& p : pts) {
-    ForceRequest r = RequestFor(p);
-    r.seed = seed;
-    const ForceWaveform w = cache.GetOrCompute(ForceCache::KeyFor(r, "full", full_id), [&] { return RunFullDem(r); });
-    p.dem = Features(w, p.f, 1);
-    p.warmup = w.warmup_cycles;
-    p.cycle_sd = cycle_sd_of(w, p.f);
-    FeatureSum shape;
-    shape.Add(per_unit_momentum(p.dem));
-    double sd_sum = p.cycle_sd, cv_sum = p.dem.lp_peak_cv;
-    int n = 1;
-    for (const auto& x : extra)
-      if (&pts[x.point] == &p) {
-        shape.Add(per_unit_momentum(x.features));
-        sd_sum += x.cycle_sd;
-        cv_sum += x.features.lp_peak_cv;
-        ++n;
-      }
-    p.shape_target = shape.Mean();
-    p.shape_seeds = shape.n;
-    p.target_cycle_sd = sd_sum / n;
-    p.target_lp_cv = cv_sum / n;
-    p.target_seeds = n;
-  }
-
   std::FILE* tab = std::fopen(points.c_str(), "w");
   if (!tab) {
     std::fprintf(stderr, "cannot write %s\n", points.c_str());
@@ -267,14 +177,17 @@ int main(int argc, char** argv) {
                     "delay_ms,width_ms,dip,recover_ms,cost,peak_scatter_rel,fit_h1_err,fit_h2_err,fit_h3_err,fit_lp_err,"
                     "dem_arg1_deg,fit_arg1_err_deg,dem_warmup_cycles,dem_cycle_impulse_sd_rel,momentum_sd_rel,"
                     "width_scatter_rel,dem_lp_peak_cv,model_lp_peak_cv,landing_jitter_ms,model_cycle_impulse_sd_rel,"
-                    "target_cycle_impulse_sd_rel,target_lp_peak_cv,target_seeds,dem_h0_w,shape_target_seeds\n");
+                    "target_cycle_impulse_sd_rel,target_lp_peak_cv,target_seeds\n");
   // Per-point fits, `jobs` at a time (independent; each writes only its own Point).
   auto fit_point = [&](Point& p) {
     ForceRequest r = RequestFor(p);
     r.seed = seed;
     bool hit = false;
     const ForceWaveform w = cache.GetOrCompute(ForceCache::KeyFor(r, "full", full_id), [&] { return RunFullDem(r); }, &hit);
-    // (p.dem, p.warmup, p.cycle_sd and the targets were set above.)
+    p.dem = Features(w, p.f, 1);
+    p.warmup = w.warmup_cycles;
+    // Spread of the per-cycle impulse (/ W T) over the written cycles.
+    p.cycle_sd = cycle_sd_of(w, p.f);
     // Cycle-to-cycle scatter of the sampled peak.
     {
       const int n = w.whole_cycles;
@@ -291,7 +204,7 @@ int main(int argc, char** argv) {
     if (p.gamma <= 1.0) {
       // The bed never leaves the tray: no impact, delay and width do not enter.
       p.delay = p.width = p.dip = p.recover = 0;
-      p.cost = Cost(Features(RunReducedShape(r, ReducedShape{}), p.f, 1), p.shape_target);
+      p.cost = Cost(Features(RunReducedShape(r, ReducedShape{}), p.f, 1), p.dem);
       std::fprintf(stderr, "type %d f %4.1f A %.1f k %.1f G %.2f: %s DEM h1 %.3f lp %.3f (no flight) cost %.2e\n", p.type,
                    p.f, p.a, p.k, p.gamma, hit ? "(cached)" : "(new)   ", p.dem.h[1], p.dem.lp_peak, p.cost);
       return;
@@ -316,7 +229,7 @@ int main(int argc, char** argv) {
       if (x[0] < -delay_max) pen += (-delay_max - x[0]) * 10;
       if (x[0] > delay_max) pen += (x[0] - delay_max) * 10;
       if (x[1] > width_max) pen += (x[1] - width_max) * 10;
-      return Cost(Features(RunReducedShape(r, shape_of(x)), p.f, 1), p.shape_target) + pen;
+      return Cost(Features(RunReducedShape(r, shape_of(x)), p.f, 1), p.dem) + pen;
     };
     double best = 1e300, bx[4] = {0, 0.5, 0, 1};
     for (double d = -delay_max; d <= delay_max + 1e-9; d += 1.5)
@@ -484,7 +397,43 @@ int main(int argc, char** argv) {
   // (measured on the model over 2 × 48 cycles with fixed draws, so the search
   // sees a smooth function of σ; bisection on [0, 0.8]).
   {
-    // (The scatter targets were pooled with the shape targets, above.)
+    // Scatter targets: the DEM's per-cycle impulse sd and low-passed peak
+    // scatter, averaged over --seed and, from --scatter-gamma-min, the
+    // --scatter-seeds (DEM runs `jobs` at a time, through the cache).
+    for (auto& p : pts) {
+      p.target_cycle_sd = p.cycle_sd;
+      p.target_lp_cv = p.dem.lp_peak_cv;
+    }
+    {
+      std::vector<std::pair<size_t, uint64_t>> extra;
+      for (size_t i = 0; i < pts.size(); ++i)
+        if (pts[i].gamma >= scatter_gamma_min && pts[i].gamma <= gamma_max)
+          for (uint64_t sd : scatter_seeds) extra.push_back({i, sd});
+      std::vector<double> ex_sd(extra.size()), ex_cv(extra.size());
+      ParallelFor(extra.size(), jobs, [&](size_t e) {
+        const Point& p = pts[extra[e].first];
+        ForceRequest r = RequestFor(p);
+        r.seed = extra[e].second;
+        bool hit = false;
+        const ForceWaveform w =
+            cache.GetOrCompute(ForceCache::KeyFor(r, "full", full_id), [&] { return RunFullDem(r); }, &hit);
+        ex_sd[e] = cycle_sd_of(w, p.f);
+        ex_cv[e] = Features(w, p.f, 1).lp_peak_cv;
+        std::fprintf(stderr, "scatter DEM type %d f %4.1f A %.1f k %.1f seed %llu: %s, cycle sd %.4f, low-passed peak scatter %.4f\n",
+                     p.type, p.f, p.a, p.k, static_cast<unsigned long long>(r.seed), hit ? "cached" : "new", ex_sd[e],
+                     ex_cv[e]);
+      });
+      for (size_t e = 0; e < extra.size(); ++e) {
+        Point& p = pts[extra[e].first];
+        p.target_cycle_sd += ex_sd[e];
+        p.target_lp_cv += ex_cv[e];
+        ++p.target_seeds;
+      }
+      for (auto& p : pts) {
+        p.target_cycle_sd /= p.target_seeds;
+        p.target_lp_cv /= p.target_seeds;
+      }
+    }
     auto fit_scatter = [&](Point& p) {
       if (p.gamma <= 1.0 || p.gamma > gamma_max) return;
       ForceRequest lr = RequestFor(p);
@@ -570,20 +519,18 @@ int main(int argc, char** argv) {
     ReducedShape s = params.Shape(p.type, p.gamma, p.k);
     s.scatter = 0;
     const ForceFeatures m = Features(RunReducedShape(r, s), p.f, 1);
-    const ForceFeatures& t = p.shape_target;
-    double darg = (m.phase[1] - t.phase[1]) * 180 / kPi;
+    double darg = (m.phase[1] - p.dem.phase[1]) * 180 / kPi;
     darg -= 360 * std::round(darg / 360);
     double e[4];
-    for (int k = 1; k <= 3; ++k) e[k - 1] = (m.h[k] - t.h[k]) / std::max(t.h[k], 0.05);
-    e[3] = m.lp_peak / t.lp_peak - 1;
+    for (int k = 1; k <= 3; ++k) e[k - 1] = (m.h[k] - p.dem.h[k]) / std::max(p.dem.h[k], 0.05);
+    e[3] = m.lp_peak / p.dem.lp_peak - 1;
     if (p.gamma > 1.0 && p.gamma <= gamma_max)
       for (double x : e) worst = std::max(worst, std::fabs(x));
-    std::fprintf(tab, "%d,%.3f,%.3f,%.3f,%.4f,%.5f,%.5f,%.5f,%.5f,%.4f,%.4f,%.4f,%.4f,%.3e,%.4f,%.4f,%.4f,%.4f,%.4f,%.2f,%.2f,%d,%.4f,%.4f,%.4f,%.4f,%.4f,%.4f,%.4f,%.4f,%.4f,%d,%.5f,%d\n",
+    std::fprintf(tab, "%d,%.3f,%.3f,%.3f,%.4f,%.5f,%.5f,%.5f,%.5f,%.4f,%.4f,%.4f,%.4f,%.3e,%.4f,%.4f,%.4f,%.4f,%.4f,%.2f,%.2f,%d,%.4f,%.4f,%.4f,%.4f,%.4f,%.4f,%.4f,%.4f,%.4f,%d\n",
                  p.type, p.f, p.a, p.k, p.gamma, p.dem.h[1], p.dem.h[2], p.dem.h[3], p.dem.lp_peak, p.delay * 1e3,
                  p.width * 1e3, p.dip, p.recover * 1e3, p.cost, p.scatter, e[0], e[1], e[2], e[3],
                  p.dem.phase[1] * 180 / kPi, darg, p.warmup, p.cycle_sd, p.momentum_sd, p.width_scatter, p.dem.lp_peak_cv,
-                 p.model_lp_cv, p.jitter * 1e3, p.model_cycle_sd, p.target_cycle_sd, p.target_lp_cv, p.target_seeds,
-                 p.dem.h[0], p.shape_seeds);
+                 p.model_lp_cv, p.jitter * 1e3, p.model_cycle_sd, p.target_cycle_sd, p.target_lp_cv, p.target_seeds);
   }
   std::fclose(tab);
   std::fprintf(stderr, "wrote %s and %s; worst training error of the regressed model for 1 < Gamma <= %.2f: %.2f %%\n", out.c_str(),

@@ -44,8 +44,9 @@ namespace {
 // bump when MeasureReading or the stored fields change.
 // 2: force figures stored with the result; 3: shooting reading; 4: the block
 // starts in the flight phase, and the stored scatter comes from the
-// chain-filtered trough series (analysis/scatter.h).
-constexpr int kCircuitStageVersion = 4;
+// chain-filtered trough series (analysis/scatter.h); 5: the block is cut from
+// the sensors' outputs over the whole record.
+constexpr int kCircuitStageVersion = 5;
 // Version of the auto-averaging choice (pilot record, cycle rule), keyed in auto mode only.
 // 2: the pilot and the reading carry the fitted fluctuation; 3: the cycles
 // follow the trough series' scatter.
@@ -251,10 +252,10 @@ class Pipeline::Impl {
           return model == "full" ? dem::RunFullDem(req) : dem::RunReducedModel(req, Reduced());
         });
     const double area_scale = AreaScale(s);
-    const ReadingBlockResult block = ReadingBlock(force, s.freq_hz, CircuitCycles(s));
-    const spice::Waveform seed_force = ScaledForce(block.force, area_scale);
-    const sensors::Vibration vib{s.freq_hz, s.amp_mm * 1e-3 * s.direction[2], block.start_s};
-    const sensors::SensorSignals sig = sensors::SimulateSensors(seed_force, vib, SensorOptions(s));
+    const sensors::Vibration vib{s.freq_hz, s.amp_mm * 1e-3 * s.direction[2]};
+    const sensors::SensorSignals sig = BlockOf(
+        sensors::SimulateSensors(ScaledForce(force, area_scale), vib, SensorOptions(s)),
+        ReadingBlock(force, s.freq_hz, CircuitCycles(s)));
     Pipeline::ChainInputs in{sig.sensor1_v, sig.sensor2_v, force.weight_n * area_scale};
     for (double& v : in.sensor1_v.values) v -= kBenchSensorBiasV;
     for (double& v : in.sensor2_v.values) v -= kBenchSensorBiasV;
@@ -373,7 +374,6 @@ class Pipeline::Impl {
     // fluctuation adds is the pilot's business (PilotRequest, FluctuatingRequest).
     r.width_scatter = false;
     r.stored_momentum = false;
-    r.window_in_flight = true;  // ReadingBlock (reading_block.h) then cuts at the record's start
     return r;
   }
   // The reduced model with the bed's fluctuation as fitted to the full DEM:
@@ -382,6 +382,14 @@ class Pipeline::Impl {
     dem::ForceRequest r = ForceRequestFor(s, sma);
     r.width_scatter = true;
     r.stored_momentum = true;
+    // Written from the flight phase, so that the model's balance holds for
+    // every whole cycle of the block (ReadingBlock then reads it from its
+    // start): with the landings jittered, a window from phase 0 would cut a
+    // varying share of its end landings, and the balance over that window
+    // would scale every impulse of the block (8-cycle readings at 13 Hz /
+    // 5 mm, κ 1.0, scattered 3.5 % from that alone). The expected force is
+    // periodic, so its record stays at phase 0.
+    r.window_in_flight = true;
     return r;
   }
 
@@ -460,6 +468,21 @@ class Pipeline::Impl {
       return std::move(*cached);
     }
     return compute();
+  }
+
+  // The sensor signals over a reading's block: each waveform cut to the
+  // block's samples, its time re-based like the block's force (the chain
+  // replays them from its own t = 0). (The clip statistics stay those of the
+  // whole record.)
+  static sensors::SensorSignals BlockOf(sensors::SensorSignals sig, const ReadingBlockResult& block) {
+    const std::size_t first = block.first_sample, n = block.force.force_n.size();
+    for (spice::Waveform* w : {&sig.sensor1_v, &sig.sensor2_v, &sig.residual_inertia_v, &sig.inertia_n}) {
+      if (w->values.size() < first + n) continue;
+      w->values = std::vector<double>(w->values.begin() + std::ptrdiff_t(first),
+                                      w->values.begin() + std::ptrdiff_t(first + n));
+      if (!block.force.t_s.empty()) w->t0_s = block.force.t_s.front();
+    }
+    return sig;
   }
 
   // The patch force scaled to the tray area carried by sensor 1, as a waveform.
@@ -618,7 +641,9 @@ class Pipeline::Impl {
       }
     }
     // Scale the patch force to the tray area carried by sensor 1 (area_scale).
-    // The sensors and the circuit see the reading's block (reading_block.h).
+    // The circuit sees the reading's block (reading_block.h), cut from the
+    // sensors' outputs over the whole record (so the sensors' filters are
+    // running where the block starts).
     spice::Waveform seed_force;
     ReadingBlockResult block;
     if (need_force) {
@@ -631,10 +656,12 @@ class Pipeline::Impl {
 
     // --- sensors --------------------------------------------------------------
     sensors::SensorSignals sig;
+    // The block's tray phase, for what re-simulates the sensors on the block (spectra).
     const sensors::Vibration vib{s.freq_hz, s.amp_mm * 1e-3 * s.direction[2], block.start_s};
     if (need_sensors) {
       const auto t0 = Clock::now();
-      sig = sensors::SimulateSensors(seed_force, vib, SensorOptions(s));
+      const sensors::Vibration record_vib{s.freq_hz, s.amp_mm * 1e-3 * s.direction[2]};
+      sig = BlockOf(sensors::SimulateSensors(ScaledForce(force, area_scale), record_vib, SensorOptions(s)), block);
       p.stages.push_back({"sensors", "computed", Seconds(t0), ""});
     } else {
       p.stages.push_back({"sensors", "skipped", 0.0, ""});
@@ -858,6 +885,7 @@ class Pipeline::Impl {
     o.rail_low_v = s.rail_low_v;
     o.rail_high_v = s.rail_high_v;
     o.sensor2.noise_v_per_sqrt_hz = s.sensor.noise_v_per_sqrt_hz;
+    o.preroll_s = 1.0 / s.freq_hz;  // the tray has been vibrating before the record
     return o;
   }
 

@@ -39,6 +39,29 @@ ReadingBlockResult ReadingBlock(const dem::ForceWaveform& record, double freq_hz
       while (i0 < total && record.t_s[i0] < t_start) ++i0;
       if (i0 + n > total) i0 = 0;
     }
+    // Far above the calibrated range (Γ ≳ 4) the bed stays in flight for
+    // more than a cycle, and a block cut after a landing can miss the next
+    // one altogether: when a cycle counted from that phase carries less
+    // than a tenth of the record's mean impulse, the block is the record's
+    // first or last whole cycles, whichever carries more of its landings.
+    if (i0 > 0) {
+      const double per_cycle = rate / freq_hz;
+      double all = 0.0;
+      for (double f : record.force_n) all += f;
+      const double mean_per_cycle = all / double(total) * per_cycle;
+      for (double from = double(i0); from + per_cycle <= double(total) + 1e-9; from += per_cycle) {
+        double sum = 0.0;
+        for (auto i = std::size_t(std::ceil(from)); i < total && double(i) < from + per_cycle; ++i) sum += record.force_n[i];
+        if (sum < 0.1 * mean_per_cycle) {
+          const auto one = std::size_t(std::llround(per_cycle));
+          double head = 0.0, tail = 0.0;
+          for (std::size_t i = 0; i < n && i < total; ++i) head += record.force_n[i];
+          for (std::size_t i = one; i < one + n && i < total; ++i) tail += record.force_n[i];
+          i0 = one + n <= total && tail > head ? one : 0;
+          break;
+        }
+      }
+    }
   }
   dem::ForceWaveform& w = b.force;
   w = record;

@@ -34,13 +34,18 @@ struct ReadingBlockResult {
 };
 
 // Cuts `cycles` whole cycles of freq_hz from `record` (t_s from the tray's
-// phase 0, as the force models write it), starting half a cycle after the
-// maximum of the record's force folded over one cycle (the landing): in the
-// flight phase, or, below the flight onset, opposite the force's maximum.
-// A record that holds less than one cycle more than the block is used from
-// its first sample. A record that already starts at that phase (a reduced
-// record with ForceRequest::window_in_flight) is used from at most a few
-// samples in.
+// phase 0 of its first cycle), starting half a cycle after the maximum of
+// the record's force folded over one cycle (the landing): in the flight
+// phase, or, below the flight onset, opposite the force's maximum.
+//  - A record that holds less than one cycle more than the block, or that
+//    already starts at that phase (within 2 % of a cycle: the reduced model
+//    with ForceRequest::window_in_flight), is used from its first sample.
+//  - A bed that does not land every cycle (a cycle from that phase with
+//    under a tenth of the mean impulse: Γ ≳ 4) is read over the record's
+//    first or last whole cycles, whichever carries more impulse.
+// The caller cuts the sensors' outputs at first_sample; they are simulated
+// over the whole record with a pre-roll (SensorPairOptions::preroll_s), so
+// their filters are running where the block starts.
 ReadingBlockResult ReadingBlock(const dem::ForceWaveform& record, double freq_hz, int cycles);
 
 }  // namespace seedsim::pipeline

@@ -71,12 +71,24 @@ TEST(ReadingBlock, ARecordWithoutASpareCycleIsUsedFromItsStart) {
 }
 
 TEST(ReadingBlock, ARecordThatStartsInFlightIsUsedFromItsStart) {
-  // As the reduced model writes it with ForceRequest::window_in_flight.
+  // Already at the flight phase (within 2 % of a cycle): no cut.
   const dem::ForceWaveform record = Landings(9, 0.0, 0.0, 0.5);
   const ReadingBlockResult b = ReadingBlock(record, kF, 8);
   EXPECT_EQ(b.first_sample, 0u);
   EXPECT_NEAR(b.start_s, 0.5 / kF, 1e-12);
   EXPECT_EQ(b.force.force_n.front(), 0.0);
+}
+
+TEST(ReadingBlock, ABedThatDoesNotLandEveryCycleIsReadFromTheRecordsStart) {
+  // One landing in cycle 0 only (a flight of several cycles, Γ far above the
+  // calibrated range): a cut after it would leave the block empty.
+  dem::ForceWaveform record = Landings(9, 0.3, 0.0);
+  const double period = 1.0 / kF;
+  for (std::size_t i = 0; i < record.force_n.size(); ++i)
+    if (record.t_s[i] > period) record.force_n[i] = 0.0;
+  const ReadingBlockResult b = ReadingBlock(record, kF, 8);
+  EXPECT_EQ(b.first_sample, 0u);
+  EXPECT_GT(b.force.mean_force_n, 0.0);
 }
 
 TEST(ReadingBlock, BelowTheFlightOnsetStartsOppositeTheForceMaximum) {

@@ -85,17 +85,25 @@ SensorSignals SimulateSensors(const spice::Waveform& force, const Vibration& vib
   Check(o.frontend_bandwidth_hz == 0.0 || (o.frontend_bandwidth_hz > 0.0 && o.frontend_bandwidth_hz < 0.5 / force.dt_s),
         "front-end bandwidth must be 0 (unlimited) or in (0, Nyquist)");
   Check(o.rail_low_v < o.rail_high_v, "front-end rails need rail_low_v < rail_high_v");
+  Check(o.preroll_s >= 0.0, "sensor pre-roll must be >= 0");
+  // Samples the filters run before the record (SensorPairOptions::preroll_s).
+  const auto pre = std::size_t(std::ceil(o.preroll_s / force.dt_s - 1e-9));
   // Deviation from the output bias, V, up to the front-end's band limit.
   auto sensor = [&](const SensorParams& p, bool with_seeds, bool with_noise, std::uint64_t stream) {
     Check(p.natural_freq_hz > 0 && p.damping_ratio > 0, "sensor natural frequency and damping must be > 0");
-    std::vector<double> f(n);
+    std::vector<double> f(pre + n);
+    for (std::size_t j = 0; j < pre; ++j) {
+      const double t = vib.start_s + force.t0_s - double(pre - j) * force.dt_s;
+      f[j] = p.carried_mass_kg * ((o.include_gravity ? kG : 0.0) - vib.amp_m * w * w * std::sin(w * t)) +
+             (with_seeds ? force.values[0] : 0.0);
+    }
     for (std::size_t i = 0; i < n; ++i)
-      f[i] = p.carried_mass_kg * ((o.include_gravity ? kG : 0.0) + accel[i]) +
-             (with_seeds ? force.values[i] : 0.0);
+      f[pre + i] = p.carried_mass_kg * ((o.include_gravity ? kG : 0.0) + accel[i]) +
+                   (with_seeds ? force.values[i] : 0.0);
     SecondOrderLowPass(f, force.dt_s, p.natural_freq_hz, p.damping_ratio);
     Delay(f, force.dt_s, p.delay_s);
-    std::vector<double> v(n);
-    for (std::size_t i = 0; i < n; ++i) v[i] = p.sensitivity_v_per_n * f[i];
+    std::vector<double> v(pre + n);
+    for (std::size_t i = 0; i < pre + n; ++i) v[i] = p.sensitivity_v_per_n * f[i];
     if (with_noise && p.noise_v_per_sqrt_hz > 0) {
       // White noise of density e_n sampled at fs has σ = e_n √(fs/2); then band-limited.
       std::mt19937_64 rng(o.noise_seed * 0x9E3779B97F4A7C15ull + stream);
@@ -104,9 +112,10 @@ SensorSignals SimulateSensors(const spice::Waveform& force, const Vibration& vib
       for (double& e : noise) e = normal(rng);
       noise[0] = 0.0;
       SecondOrderLowPass(noise, force.dt_s, o.noise_bandwidth_hz, std::sqrt(0.5));
-      for (std::size_t i = 0; i < n; ++i) v[i] += noise[i];
+      for (std::size_t i = 0; i < n; ++i) v[pre + i] += noise[i];
     }
     if (o.frontend_bandwidth_hz > 0.0) SecondOrderLowPass(v, force.dt_s, o.frontend_bandwidth_hz, std::sqrt(0.5));
+    v.erase(v.begin(), v.begin() + std::ptrdiff_t(pre));
     return v;
   };
   // Adds the output bias and clips at the rails, counting what was clipped.

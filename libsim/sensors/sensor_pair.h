@@ -56,6 +56,12 @@ struct SensorPairOptions {
   double rail_high_v = 1e9;
   bool include_gravity = true;         // static load m g on both sensors
   std::uint64_t noise_seed = 1;        // seed of the noise draws (sensor 2 uses a derived stream)
+  // Time the sensors have been vibrating before the record starts, s: their
+  // filters run over it on the inertia force (and the record's first seed
+  // force) first, so a record that starts part-way into a cycle, or with the
+  // static load on, does not start with a step. 0: from rest (the earlier
+  // behaviour). The pipeline uses one vibration cycle.
+  double preroll_s = 0.0;
 };
 
 // Applies `mismatch` (relative, e.g. 0.01 = 1 %) to sensor 2 relative to
