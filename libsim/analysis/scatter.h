@@ -32,8 +32,9 @@
 // which swings the per-cycle projection by a whole impact while the
 // filtered force, and so the reading, hardly moves. At high Γ the bed's
 // landings jitter by 1–3 ms, and the first-harmonic series overstated the
-// reading scatter several-fold (13 Hz / 5 mm, seed #2, κ 1.4: it asked for
-// the 4096-cycle cap).
+// reading scatter: 18 % of the seed signal at 8 cycles for 13 Hz / 5 mm,
+// seed #1, κ 1.4, where 16 independent 8-cycle readings of the same
+// fluctuating force scatter 0.3 % (this series says 1.8 %).
 //
 // Thread-safety: plain functions of their inputs.
 #pragma once
