@@ -1,5 +1,7 @@
 #include "analysis/scatter.h"
 
+#include "sensors/sensor_pair.h"
+
 #include <algorithm>
 #include <cmath>
 #include <complex>
@@ -33,42 +35,18 @@ std::vector<double> CycleFirstHarmonic(const spice::Waveform& force, double freq
 
 namespace {
 
-// One bilinear-transform section y = (b·x history) − (a·y history), started
-// in its steady state for a constant input x0 (DC gain 1).
-struct Section {
-  double b0 = 1, b1 = 0, b2 = 0, a1 = 0, a2 = 0;
-  double x1 = 0, x2 = 0, y1 = 0, y2 = 0;
-  void Start(double x0) { x1 = x2 = y1 = y2 = x0; }
-  double Step(double x) {
-    const double y = b0 * x + b1 * x1 + b2 * x2 - a1 * y1 - a2 * y2;
-    x2 = x1;
-    x1 = x;
-    y2 = y1;
-    y1 = y;
-    return y;
-  }
-};
-
-// First-order low-pass 1 / (1 + s/ωp), pre-warped at the pole.
-Section FirstOrder(double pole_hz, double sample_hz) {
+// First-order low-pass 1 / (1 + s/ωp) (bilinear, pre-warped at the pole),
+// in place, started in the steady state of a constant input `start`.
+void FirstOrderLowPass(std::vector<double>& x, double sample_hz, double pole_hz, double start) {
   const double k = std::tan(std::numbers::pi * pole_hz / sample_hz);
-  Section f;
-  f.b0 = f.b1 = k / (1 + k);
-  f.a1 = (k - 1) / (k + 1);
-  return f;
-}
-
-// Second-order low-pass 1 / (1 + s/(Q ω0) + s²/ω0²), pre-warped at ω0.
-Section SecondOrder(double f0_hz, double q, double sample_hz) {
-  const double k = std::tan(std::numbers::pi * f0_hz / sample_hz);
-  const double n = 1.0 / (1 + k / q + k * k);
-  Section f;
-  f.b0 = k * k * n;
-  f.b1 = 2 * f.b0;
-  f.b2 = f.b0;
-  f.a1 = 2 * (k * k - 1) * n;
-  f.a2 = (1 - k / q + k * k) * n;
-  return f;
+  const double b = k / (1 + k), a1 = (k - 1) / (k + 1);
+  double x1 = start, y1 = start;
+  for (double& v : x) {
+    const double y = b * (v + x1) - a1 * y1;
+    x1 = v;
+    y1 = y;
+    v = y;
+  }
 }
 
 CycleScatter ScatterOfSeries(const std::vector<double>& a) {
@@ -104,11 +82,10 @@ std::vector<double> CycleTroughDepth(const spice::Waveform& force, double freq_h
   double mean = 0.0;
   for (std::size_t i = 0; i < used; ++i) mean += force.values[i];
   mean /= double(used);
-  Section pole = FirstOrder(o.pole_hz, sample_hz), lp = SecondOrder(o.lowpass_hz, o.lowpass_q, sample_hz);
-  pole.Start(mean);
-  lp.Start(mean);
-  std::vector<double> y(force.values.size());
-  for (std::size_t i = 0; i < y.size(); ++i) y[i] = lp.Step(pole.Step(force.values[i]));
+  // Stage 1's pole, then stage 2's low-pass, both started at the mean.
+  std::vector<double> y = force.values;
+  FirstOrderLowPass(y, sample_hz, o.pole_hz, mean);
+  sensors::SecondOrderLowPass(y, force.dt_s, o.lowpass_hz, 0.5 / o.lowpass_q, mean);
   // Cycle-folded raw and filtered force (cycles 1.., 256 phase bins): the
   // raw fold's maximum is the landing, the filtered fold's minimum the trough.
   constexpr int kBins = 256;

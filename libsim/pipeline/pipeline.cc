@@ -252,10 +252,7 @@ class Pipeline::Impl {
           return model == "full" ? dem::RunFullDem(req) : dem::RunReducedModel(req, Reduced());
         });
     const double area_scale = AreaScale(s);
-    const sensors::Vibration vib{s.freq_hz, s.amp_mm * 1e-3 * s.direction[2]};
-    const sensors::SensorSignals sig = BlockOf(
-        sensors::SimulateSensors(ScaledForce(force, area_scale), vib, SensorOptions(s)),
-        ReadingBlock(force, s.freq_hz, CircuitCycles(s)));
+    const sensors::SensorSignals sig = BlockSignals(s, force, ReadingBlock(force, s.freq_hz, CircuitCycles(s)));
     Pipeline::ChainInputs in{sig.sensor1_v, sig.sensor2_v, force.weight_n * area_scale};
     for (double& v : in.sensor1_v.values) v -= kBenchSensorBiasV;
     for (double& v : in.sensor2_v.values) v -= kBenchSensorBiasV;
@@ -470,11 +467,15 @@ class Pipeline::Impl {
     return compute();
   }
 
-  // The sensor signals over a reading's block: each waveform cut to the
-  // block's samples, its time re-based like the block's force (the chain
-  // replays them from its own t = 0). (The clip statistics stay those of the
-  // whole record.)
-  static sensors::SensorSignals BlockOf(sensors::SensorSignals sig, const ReadingBlockResult& block) {
+  // The sensor signals over a reading's block: the sensors simulated over
+  // the whole record (so their filters are running where the block starts),
+  // each waveform then cut to the block's samples, its time re-based like the
+  // block's force (the chain replays them from its own t = 0). The clip
+  // statistics stay those of the whole record.
+  static sensors::SensorSignals BlockSignals(const scene::Scene& s, const dem::ForceWaveform& record,
+                                            const ReadingBlockResult& block) {
+    const sensors::Vibration vib{s.freq_hz, s.amp_mm * 1e-3 * s.direction[2]};
+    sensors::SensorSignals sig = sensors::SimulateSensors(ScaledForce(record, AreaScale(s)), vib, SensorOptions(s));
     const std::size_t first = block.first_sample, n = block.force.force_n.size();
     for (spice::Waveform* w : {&sig.sensor1_v, &sig.sensor2_v, &sig.residual_inertia_v, &sig.inertia_n}) {
       if (w->values.size() < first + n) continue;
@@ -660,8 +661,7 @@ class Pipeline::Impl {
     const sensors::Vibration vib{s.freq_hz, s.amp_mm * 1e-3 * s.direction[2], block.start_s};
     if (need_sensors) {
       const auto t0 = Clock::now();
-      const sensors::Vibration record_vib{s.freq_hz, s.amp_mm * 1e-3 * s.direction[2]};
-      sig = BlockOf(sensors::SimulateSensors(ScaledForce(force, area_scale), record_vib, SensorOptions(s)), block);
+      sig = BlockSignals(s, force, block);
       p.stages.push_back({"sensors", "computed", Seconds(t0), ""});
     } else {
       p.stages.push_back({"sensors", "skipped", 0.0, ""});

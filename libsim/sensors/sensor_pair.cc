@@ -36,7 +36,7 @@ void Delay(std::vector<double>& x, double dt_s, double delay_s) {
 }
 }  // namespace
 
-void SecondOrderLowPass(std::vector<double>& x, double dt_s, double f0_hz, double zeta) {
+void SecondOrderLowPass(std::vector<double>& x, double dt_s, double f0_hz, double zeta, std::optional<double> start) {
   Check(dt_s > 0 && f0_hz > 0 && zeta > 0, "low-pass needs dt > 0, f0 > 0, zeta > 0");
   Check(f0_hz < 0.5 / dt_s, "low-pass corner must be below the Nyquist frequency");
   if (x.empty()) return;
@@ -47,8 +47,9 @@ void SecondOrderLowPass(std::vector<double>& x, double dt_s, double f0_hz, doubl
   const double b0 = w0 * w0 / a0, b1 = 2 * b0, b2 = b0;
   const double a1 = 2 * (w0 * w0 - k * k) / a0;
   const double a2 = (k * k - 2 * zeta * w0 * k + w0 * w0) / a0;
-  // Start at rest at the first sample's value (steady state of a DC input).
-  double x1 = x[0], x2 = x[0], y1 = x[0], y2 = x[0];
+  // Start at rest at `start` (steady state of a DC input; default the first sample).
+  const double x0 = start.value_or(x[0]);
+  double x1 = x0, x2 = x0, y1 = x0, y2 = x0;
   for (double& v : x) {
     const double y = b0 * v + b1 * x1 + b2 * x2 - a1 * y1 - a2 * y2;
     x2 = x1;

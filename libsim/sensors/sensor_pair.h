@@ -26,6 +26,7 @@
 #pragma once
 
 #include <cstdint>
+#include <optional>
 #include <vector>
 
 #include "spice/engine.h"  // spice::Waveform: uniformly sampled signal
@@ -104,8 +105,11 @@ SensorSignals SimulateSensors(const spice::Waveform& seed_force_n, const Vibrati
                               const SensorPairOptions& options);
 
 // Second-order low-pass of unit DC gain (bilinear transform, pre-warped at
-// f0), applied in place to samples at interval dt_s. Used for the cantilever
-// response and the noise band-limit.
-void SecondOrderLowPass(std::vector<double>& x, double dt_s, double f0_hz, double zeta);
+// f0), applied in place to samples at interval dt_s, starting in the steady
+// state of a constant input `start` (default: the first sample). Used for the
+// cantilever response, the noise band-limit and the reading-scatter series
+// (analysis/scatter.h).
+void SecondOrderLowPass(std::vector<double>& x, double dt_s, double f0_hz, double zeta,
+                        std::optional<double> start = std::nullopt);
 
 }  // namespace seedsim::sensors
