@@ -3,6 +3,7 @@
 #pragma once
 
 #include <complex>
+#include <cstddef>
 #include <cstdint>
 #include <string>
 #include <vector>
@@ -128,6 +129,36 @@ std::complex<double> Harmonic(const ForceWaveform& w, double f, int k, int first
 // Output of a 2nd-order Butterworth low-pass (fc Hz, bilinear transform)
 // driven by the force; returns the maximum over cycles [first_cycle, end).
 double LowPassPeak(const ForceWaveform& w, double f, double fc, int first_cycle);
+// The flight phase: the tray phase (fraction of a cycle, in [0, 1)) half a
+// cycle after the maximum of the force folded over one cycle of f in 64
+// phase bins (the landing). t_s must hold the tray phase: t_s = 0 at the
+// tray's phase 0 (floor_z_m = A sin 2π f t_s); a window_in_flight record
+// qualifies. Below the flight onset: opposite the force's maximum.
+double FlightPhase(const ForceWaveform& w, double f);
+
+// Per-cycle figures over the whole cycles counted from the flight phase, so
+// that each cycle holds one whole landing. Cycles from the tray's phase 0
+// cut a landing at Γ ≈ 3.4 (the bed lands at phase 0 there) and make the
+// per-cycle impulse look far more irregular than the bed is (0.27–1.72 W T
+// from phase 0 against 0.95–1.05 W T from the flight phase, 13 Hz / 5 mm,
+// κ 1.0); the pipeline cuts readings at this phase too
+// (pipeline/reading_block.h). The first cycle starts at the first sample
+// at or after that phase.
+struct FlightCycles {
+  std::size_t first_sample = 0;
+  std::vector<double> impulse_w;   // per cycle: mean force / W (impulse / W T)
+  // Per cycle: maximum of the force after a 2nd-order 40 Hz Butterworth
+  // low-pass (what the envelope detector follows) / W, for the cycles that
+  // start at least half a cycle into the record (the filter, started at the
+  // record's mean, has settled); their indices in impulse_w start at lp_first.
+  std::vector<double> lp_peak_w;
+  std::size_t lp_first = 0;
+  double mean_w() const;         // mean of impulse_w
+  double impulse_sd_w() const;   // sample standard deviation of impulse_w (0 below 2 cycles)
+  double lp_peak_cv() const;     // sample sd of lp_peak_w / its mean (0 below 2 cycles)
+};
+FlightCycles FlightPhaseCycles(const ForceWaveform& w, double f);
+
 // CSV: header "t_s,floor_z_m,force_n[,sensor_force_n]".
 void WriteCsv(const ForceWaveform& w, const std::string& path);
 

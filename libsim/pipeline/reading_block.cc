@@ -14,21 +14,8 @@ ReadingBlockResult ReadingBlock(const dem::ForceWaveform& record, double freq_hz
   const std::size_t total = record.force_n.size();
   std::size_t i0 = 0;
   if (record.t_s.size() == total && total >= n + std::size_t(std::ceil(rate / freq_hz))) {
-    // The cycle-folded force in 64 phase bins; its maximum is the landing.
-    constexpr int kBins = 64;
-    std::vector<double> fold(kBins, 0.0);
-    std::vector<int> count(kBins, 0);
-    for (std::size_t i = 0; i < total; ++i) {
-      const double cycles_in = record.t_s[i] * freq_hz;
-      const int bin = std::min(kBins - 1, int((cycles_in - std::floor(cycles_in)) * kBins));
-      fold[std::size_t(bin)] += record.force_n[i];
-      ++count[std::size_t(bin)];
-    }
-    std::size_t peak = 0;
-    for (std::size_t k = 1; k < kBins; ++k)
-      if (count[k] && (!count[peak] || fold[k] * count[peak] > fold[peak] * count[k])) peak = k;
-    double start_phase = (double(peak) + 0.5) / kBins + 0.5;
-    start_phase -= std::floor(start_phase);
+    // The landing is the maximum of the cycle-folded force; the block starts half a cycle later.
+    const double start_phase = dem::FlightPhase(record, freq_hz);
     // How far into its first cycle the record's start lies from that phase
     // (cycles); within 2 % of a cycle either way, the record's start is taken.
     const double at = record.t_s.front() * freq_hz;
