@@ -166,7 +166,8 @@ TEST(StressLegal, StiffOutputTimeConstant) {
 
 // A circuit that cannot converge (a 4 V source across the 5 V supply) goes
 // through the recovery ladder and ends in a convergence error naming every
-// rung tried, not a hang or an internal error.
+// rung tried, not a hang or an internal error. Each retry is announced through
+// Options::on_warning (library code does not write to standard error).
 TEST(StressConvergence, LadderEndsInAClearErrorNamingWhatWasTried) {
   const fs::path dir = TempDir("ladder");
   const std::string data = circuit_data_dir();
@@ -184,6 +185,8 @@ TEST(StressConvergence, LadderEndsInAClearErrorNamingWhatWasTried) {
   pipeline::Pipeline::Options o;
   o.out_dir = (dir / "out").string();
   o.cache_dir = "";
+  std::vector<std::string> warnings;
+  o.on_warning = [&](const std::string& m) { warnings.push_back(m); };
   try {
     pipeline::Pipeline(o).Run(s);
     ADD_FAILURE() << "a singular circuit gave a reading";
@@ -197,6 +200,9 @@ TEST(StressConvergence, LadderEndsInAClearErrorNamingWhatWasTried) {
     std::snprintf(tmax, sizeof tmax, "tmax %g s", s.tmax_s / 10);
     EXPECT_NE(m.find(tmax), std::string::npos) << m;
   }
+  ASSERT_EQ(warnings.size(), 2u) << "one warning per retry rung";
+  for (const std::string& w : warnings) EXPECT_NE(w.find("ngspice did not converge"), std::string::npos) << w;
+  EXPECT_NE(warnings.back().find("tmax"), std::string::npos) << warnings.back();
 }
 
 // --- illegal inputs ----------------------------------------------------------

@@ -201,7 +201,7 @@ class Pipeline::Impl {
       : options_(std::move(o)),
         force_cache_(options_.cache_dir.empty() ? "" : (fs::path(options_.cache_dir) / "force").string()),
         circuit_cache_(options_.cache_dir) {
-    auto warn = [](const std::string& m) { std::fprintf(stderr, "seedsim: warning: %s\n", m.c_str()); };
+    auto warn = [this](const std::string& m) { Warn(m); };
     force_cache_.SetWarningCallback(warn);
     circuit_cache_.SetWarningCallback(warn);
   }
@@ -959,8 +959,7 @@ class Pipeline::Impl {
           tried += Fmt(" + tmax %.3g s", o.max_step_s);
         }
         const std::string first_line = std::string(e.what()).substr(0, std::string(e.what()).find('\n'));
-        std::fprintf(stderr, "seedsim: warning: %s: ngspice did not converge (%s); retrying with %s\n", s.name.c_str(),
-                     first_line.c_str(), tried.substr(tried.rfind(", ") + 2).c_str());
+        Warn(s.name + ": ngspice did not converge (" + first_line + "); retrying with " + tried.substr(tried.rfind(", ") + 2));
         rescue = std::make_unique<circuit::Chain>(o);
         rescue->SetParams(params);
         used = rescue.get();
