@@ -90,6 +90,7 @@ int main(int argc, char** argv) {
   // Extra insertion seeds for the scatter targets at high Γ (the shapes come
   // from --seed alone): one 8-cycle record is too short to pin a scatter down.
   std::vector<uint64_t> scatter_seeds{2025, 2026};
+  std::vector<double> kappas{0.2, 1.0, 1.8};  // κ nodes of the training grid, g/cm²
   double scatter_gamma_min = 2.3;
   app.add_option("--out", out, "parameter file to write");
   app.add_option("--points", points, "per-point fit table to write");
@@ -97,7 +98,9 @@ int main(int argc, char** argv) {
   app.add_option("--patch-mm", patch_mm, "patch side of the DEM runs");
   app.add_option("--cycles", cycles, "written cycles per DEM run (after the warm-up)");
   app.add_option("--seed", seed, "insertion seed of the DEM runs");
-  app.add_option("--scatter-seeds", scatter_seeds, "extra insertion seeds pooled into the scatter targets (Gamma >= --scatter-gamma-min)");
+  app.add_option("--scatter-seeds", scatter_seeds, "extra insertion seeds pooled into the scatter targets (Gamma >= --scatter-gamma-min)")
+      ->delimiter(',');
+  app.add_option("--kappas", kappas, "kappa nodes of the training grid, g/cm2 (increasing)")->delimiter(',');
   app.add_option("--scatter-gamma-min", scatter_gamma_min, "smallest Gamma whose scatter targets pool the extra seeds");
   int jobs = 1, warmup = kWarmupUntilStationary;
   app.add_option("--jobs", jobs, "DEM runs in parallel (threads)")->check(CLI::Range(1, 16));
@@ -134,7 +137,7 @@ int main(int argc, char** argv) {
   const double settings[][2] = {{11, 3}, {9, 5}, {13, 3}, {11, 5}, {13, 4}, {12, 5}, {13, 5}};
   for (int type : {1, 2})
     for (const auto& fa : settings)
-      for (double k : {0.2, 1.0, 1.8})
+      for (double k : kappas)
         pts.push_back({type, fa[0], fa[1], k, Gamma(fa[0], fa[1] * 1e-3), {}, 0, 0, 0, 0, 0, 0});
   // The force request of one fit point (the DEM runs and the model checks share it).
   auto RequestFor = [&](const Point& p) {
@@ -333,7 +336,7 @@ int main(int argc, char** argv) {
   // The table: one node per training point (Γ of its setting, κ), per seed type.
   ReducedParams params;
   params.model_version = 5;
-  params.kappa_nodes = {0.2, 1.0, 1.8};
+  params.kappa_nodes = kappas;
   for (const auto& p : pts)
     if (p.type == 1 && p.gamma > 1.0 && p.gamma <= gamma_max) params.gamma_nodes.push_back(p.gamma);
   std::sort(params.gamma_nodes.begin(), params.gamma_nodes.end());
