@@ -37,30 +37,37 @@ std::complex<double> Harmonic(const ForceWaveform& w, double f, int k, int first
   return (k == 0 ? 1.0 : 2.0) * s / T;
 }
 
-double LowPassPeak(const ForceWaveform& w, double f, double fc, int first_cycle) {
-  // 2nd-order Butterworth, bilinear transform with prewarping.
+namespace {
+// The force through a 2nd-order Butterworth low-pass (fc Hz; bilinear
+// transform with prewarping), started from the record's mean to shorten the
+// transient: one output sample per input sample.
+std::vector<double> ButterworthLowPass(const ForceWaveform& w, double fc) {
   const double R = w.sample_hz;
-  const double K = std::tan(kPi * fc / R);
-  const double q = std::sqrt(2.0);
+  const double K = std::tan(kPi * fc / R), q = std::sqrt(2.0);
   const double norm = 1.0 / (1 + q * K + K * K);
-  const double b0 = K * K * norm, b1 = 2 * b0, b2 = b0;
-  const double a1 = 2 * (K * K - 1) * norm, a2 = (1 - q * K + K * K) * norm;
-  double x1 = 0, x2 = 0, y1 = 0, y2 = 0, peak = -1e300;
-  // Start from the mean to shorten the transient.
+  const double b0 = K * K * norm, a1 = 2 * (K * K - 1) * norm, a2 = (1 - q * K + K * K) * norm;
   double mean = 0;
   for (double v : w.force_n) mean += v;
-  mean /= std::max<size_t>(1, w.force_n.size());
-  x1 = x2 = y1 = y2 = mean;
-  const long start = static_cast<long>(std::ceil(first_cycle / f * R));
-  for (long n = 0; n < static_cast<long>(w.force_n.size()); ++n) {
+  mean /= double(std::max<size_t>(1, w.force_n.size()));
+  double x1 = mean, x2 = mean, y1 = mean, y2 = mean;
+  std::vector<double> y(w.force_n.size());
+  for (size_t n = 0; n < w.force_n.size(); ++n) {
     const double x = w.force_n[n];
-    const double y = b0 * x + b1 * x1 + b2 * x2 - a1 * y1 - a2 * y2;
+    y[n] = b0 * x + 2 * b0 * x1 + b0 * x2 - a1 * y1 - a2 * y2;
     x2 = x1;
     x1 = x;
     y2 = y1;
-    y1 = y;
-    if (n >= start) peak = std::max(peak, y);
+    y1 = y[n];
   }
+  return y;
+}
+}  // namespace
+
+double LowPassPeak(const ForceWaveform& w, double f, double fc, int first_cycle) {
+  const std::vector<double> y = ButterworthLowPass(w, fc);
+  const auto start = static_cast<size_t>(std::ceil(first_cycle / f * w.sample_hz));
+  double peak = -1e300;
+  for (size_t n = start; n < y.size(); ++n) peak = std::max(peak, y[n]);
   return peak;
 }
 
@@ -128,27 +135,17 @@ FlightCycles FlightPhaseCycles(const ForceWaveform& w, double f) {
     }
     out.impulse_w[std::size_t(c)] = s / T / w.weight_n;
   }
-  // The 40 Hz low-pass, started at the record's mean (as Features()).
+  // The 40 Hz low-pass, started at the record's mean (as Features()); the
+  // cycles that start under half a cycle into the record are its settling.
   int lp_first = 0;
   while (lp_first < cycles && t0 + lp_first * T < 0.5 * T - 1e-12) ++lp_first;
   out.lp_first = std::size_t(lp_first);
   if (cycles - lp_first < 1) return out;
-  const double K = std::tan(kPi * 40.0 / R), q = std::sqrt(2.0);
-  const double nrm = 1.0 / (1 + q * K + K * K);
-  const double b0 = K * K * nrm, a1 = 2 * (K * K - 1) * nrm, a2 = (1 - q * K + K * K) * nrm;
-  double mean = 0;
-  for (double v : w.force_n) mean += v / double(total);
-  double x1 = mean, x2 = mean, y1 = mean, y2 = mean;
+  const std::vector<double> y = ButterworthLowPass(w, 40.0);
   std::vector<double> peak(std::size_t(cycles), -1e300);
   for (std::size_t n = 0; n < total; ++n) {
-    const double x = w.force_n[n];
-    const double y = b0 * (x + 2 * x1 + x2) - a1 * y1 - a2 * y2;
-    x2 = x1;
-    x1 = x;
-    y2 = y1;
-    y1 = y;
     const double c = std::floor(((n + 0.5) / R - t0) * f);
-    if (c >= lp_first && c < cycles) peak[std::size_t(c)] = std::max(peak[std::size_t(c)], y);
+    if (c >= lp_first && c < cycles) peak[std::size_t(c)] = std::max(peak[std::size_t(c)], y[n]);
   }
   for (int c = lp_first; c < cycles; ++c) out.lp_peak_w.push_back(peak[std::size_t(c)] / w.weight_n);
   return out;
