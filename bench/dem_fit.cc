@@ -2,7 +2,7 @@
 // writes models/reduced/params.json (+ fit_points.csv). See models/reduced/README.md.
 //
 // Training grid: seed types 1, 2 × seven (f, A) settings from Γ = 1.46 to 3.40
-// (below) × κ ∈ {0.2, 1.0, 1.8} g/cm², one insertion seed (--seed, recorded
+// (below) × κ ∈ {0.2, 1.0, 1.8} g/cm² (--kappas), one insertion seed (--seed, recorded
 // in the README), DEM warm-up until the bed is stationary. Each point's four
 // shape parameters are fitted separately and become one node of the model's
 // (Γ, κ) table. Held-out validation points (libsim/dem/reduced_test.cc) are
@@ -67,8 +67,11 @@ double BisectIncreasing(const F& f, double target, double lo, double hi) {
   return 0.5 * (lo + hi);
 }
 
-// Spread of the per-cycle impulse (/ W T) over the written whole cycles.
-double cycle_sd_of(const ForceWaveform& x, double f) {
+// Spread of the per-cycle impulse (/ W T) over the written whole cycles
+// (flight: over the whole cycles counted from the flight phase,
+// dem::FlightPhaseCycles).
+double cycle_sd_of(const ForceWaveform& x, double f, bool flight) {
+  if (flight) return FlightPhaseCycles(x, f).impulse_sd_w();
   const int n = x.whole_cycles;
   if (n < 2) return 0;
   double m = 0, v = 0;
@@ -76,6 +79,12 @@ double cycle_sd_of(const ForceWaveform& x, double f) {
   for (int c = 0; c < n; ++c) m += (j[c] = std::real(Harmonic(x, f, 0, c, 1)) / x.weight_n) / n;
   for (double y : j) v += (y - m) * (y - m) / (n - 1);
   return std::sqrt(v);
+}
+
+// Cycle-to-cycle scatter of the 40 Hz low-passed peak (flight: over the
+// cycles counted from the flight phase).
+double lp_cv_of(const ForceWaveform& x, double f, bool flight) {
+  return flight ? FlightPhaseCycles(x, f).lp_peak_cv() : Features(x, f, 1).lp_peak_cv;
 }
 
 }  // namespace
@@ -92,6 +101,8 @@ int main(int argc, char** argv) {
   std::vector<uint64_t> scatter_seeds{2025, 2026};
   std::vector<double> kappas{0.2, 1.0, 1.8};  // κ nodes of the training grid, g/cm²
   double scatter_gamma_min = 2.3;
+  std::string scatter_cycles = "phase0";
+  double jitter_max_ms = 2.0;
   app.add_option("--out", out, "parameter file to write");
   app.add_option("--points", points, "per-point fit table to write");
   app.add_option("--cache", cache_dir, "force cache directory (DEM runs are reused)");
@@ -102,6 +113,11 @@ int main(int argc, char** argv) {
       ->delimiter(',');
   app.add_option("--kappas", kappas, "kappa nodes of the training grid, g/cm2 (increasing)")->delimiter(',');
   app.add_option("--scatter-gamma-min", scatter_gamma_min, "smallest Gamma whose scatter targets pool the extra seeds");
+  app.add_option("--scatter-cycles", scatter_cycles,
+                 "phase0: scatter terms as version 5 (cycles from the tray's phase 0); flight: trial refit from "
+                 "flight-phase cycles (area transfer, jitter, width scatter; writes version 6)")
+      ->check(CLI::IsMember({"phase0", "flight"}));
+  app.add_option("--jitter-max-ms", jitter_max_ms, "bound of the landing jitter with --scatter-cycles flight");
   int jobs = 1, warmup = kWarmupUntilStationary;
   app.add_option("--jobs", jobs, "DEM runs in parallel (threads)")->check(CLI::Range(1, 16));
   app.add_option("--warmup-cycles", warmup, "DEM warm-up cycles; -1: until the bed is stationary (default)");
@@ -113,6 +129,7 @@ int main(int argc, char** argv) {
       ->check(CLI::IsMember({2, 4}));
   app.add_option("--gamma-max", gamma_max, "points with a larger Gamma are not fitted");
   CLI11_PARSE(app, argc, argv);
+  const bool flight = scatter_cycles == "flight";
 
   ForceCache cache(cache_dir);
   const std::string full_id = "full-v" + std::to_string(kFullModelVersion);
@@ -124,6 +141,7 @@ int main(int argc, char** argv) {
     double cycle_sd = 0, momentum_sd = 0;  // per-cycle impulse sd (DEM), fitted stored momentum, / (W T)
     double width_scatter = 0, model_lp_cv = 0;  // fitted σ; the model's per-cycle low-passed peak scatter with it
     double jitter = 0, model_cycle_sd = 0;     // fitted landing jitter, s; the model's per-cycle impulse sd with it
+    double dem_lp_cv = 0;  // the DEM's low-passed peak scatter (--seed)
     double target_cycle_sd = 0, target_lp_cv = 0;  // the scatter targets: DEM figures pooled over the seeds
     int target_seeds = 1;
     int warmup = 0;
@@ -190,7 +208,8 @@ int main(int argc, char** argv) {
     p.dem = Features(w, p.f, 1);
     p.warmup = w.warmup_cycles;
     // Spread of the per-cycle impulse (/ W T) over the written cycles.
-    p.cycle_sd = cycle_sd_of(w, p.f);
+    p.cycle_sd = cycle_sd_of(w, p.f, flight);
+    p.dem_lp_cv = lp_cv_of(w, p.f, flight);
     // Cycle-to-cycle scatter of the sampled peak.
     {
       const int n = w.whole_cycles;
@@ -325,7 +344,7 @@ int main(int argc, char** argv) {
       // own (the period-2 alternation, if any): var = var_model + 2 sd_q².
       ReducedShape det = bs;
       det.scatter = 0;
-      const double sm = cycle_sd_of(RunReducedShape(r, det), p.f);
+      const double sm = cycle_sd_of(RunReducedShape(r, det), p.f, flight);
       p.momentum_sd = std::sqrt(std::max(0.0, p.cycle_sd * p.cycle_sd - sm * sm) / 2);
     }
     std::fprintf(stderr, "type %d f %4.1f A %.1f k %.1f G %.2f: %s DEM h1 %.3f h2 %.3f h3 %.3f lp %.3f -> delay %.3f ms width %.3f ms dip %.3f recover %.3f ms cost %.2e\n",
@@ -335,7 +354,7 @@ int main(int argc, char** argv) {
   ParallelFor(pts.size(), jobs, [&](size_t i) { fit_point(pts[i]); });
   // The table: one node per training point (Γ of its setting, κ), per seed type.
   ReducedParams params;
-  params.model_version = 5;
+  params.model_version = flight ? 6 : 5;
   params.kappa_nodes = kappas;
   for (const auto& p : pts)
     if (p.type == 1 && p.gamma > 1.0 && p.gamma <= gamma_max) params.gamma_nodes.push_back(p.gamma);
@@ -405,7 +424,7 @@ int main(int argc, char** argv) {
     // --scatter-seeds (DEM runs `jobs` at a time, through the cache).
     for (auto& p : pts) {
       p.target_cycle_sd = p.cycle_sd;
-      p.target_lp_cv = p.dem.lp_peak_cv;
+      p.target_lp_cv = p.dem_lp_cv;
     }
     {
       std::vector<std::pair<size_t, uint64_t>> extra;
@@ -420,8 +439,8 @@ int main(int argc, char** argv) {
         bool hit = false;
         const ForceWaveform w =
             cache.GetOrCompute(ForceCache::KeyFor(r, "full", full_id), [&] { return RunFullDem(r); }, &hit);
-        ex_sd[e] = cycle_sd_of(w, p.f);
-        ex_cv[e] = Features(w, p.f, 1).lp_peak_cv;
+        ex_sd[e] = cycle_sd_of(w, p.f, flight);
+        ex_cv[e] = lp_cv_of(w, p.f, flight);
         std::fprintf(stderr, "scatter DEM type %d f %4.1f A %.1f k %.1f seed %llu: %s, cycle sd %.4f, low-passed peak scatter %.4f\n",
                      p.type, p.f, p.a, p.k, static_cast<unsigned long long>(r.seed), hit ? "cached" : "new", ex_sd[e],
                      ex_cv[e]);
@@ -451,7 +470,7 @@ int main(int argc, char** argv) {
         for (uint64_t sd : {1, 2}) {
           lr.seed = sd;
           const ForceWaveform w = RunReducedShape(lr, sh);
-          *cycle_sd += cycle_sd_of(w, p.f) / 2;
+          *cycle_sd += cycle_sd_of(w, p.f, false) / 2;
           *lp_cv += Features(w, p.f, 1).lp_peak_cv / 2;
         }
       };
@@ -502,7 +521,73 @@ int main(int argc, char** argv) {
                    "low-passed peak scatter DEM %.4f, model %.4f with width scatter %.3f\n",
                    p.type, p.f, p.a, p.k, p.target_cycle_sd, p.model_cycle_sd, p.jitter * 1e3, target, p.model_lp_cv, p.width_scatter);
     };
-    ParallelFor(pts.size(), jobs, [&](size_t i) { fit_scatter(pts[i]); });
+    // --scatter-cycles flight (trial, not the committed table; see
+    // models/reduced/README.md): targets and model figures over cycles
+    // counted from the flight phase, and three terms in turn.
+    auto fit_scatter_flight = [&](Point& p) {
+      if (p.gamma <= 1.0 || p.gamma > gamma_max) return;
+      ForceRequest lr = RequestFor(p);
+      lr.duration_s = 48 / p.f;
+      lr.stored_momentum = true;
+      lr.window_in_flight = true;  // as the pipeline's fluctuating records
+      const ReducedShape base = params.Shape(p.type, p.gamma, p.k);
+      auto stats_of = [&](const ReducedShape& sh, double* cycle_sd, double* lp_cv) {
+        *cycle_sd = *lp_cv = 0;
+        for (uint64_t sd : {1, 2}) {
+          lr.seed = sd;
+          const FlightCycles c = FlightPhaseCycles(RunReducedShape(lr, sh), p.f);
+          *cycle_sd += c.impulse_sd_w() / 2;
+          *lp_cv += c.lp_peak_cv() / 2;
+        }
+      };
+      auto with = [&](double q, double jitter, double sigma) {
+        ReducedShape sh = base;
+        sh.momentum_sd = q;
+        sh.landing_jitter_s = jitter;
+        sh.scatter = sigma;
+        return sh;
+      };
+      auto sd_of = [&](double q) {
+        double sd, cv;
+        stats_of(with(q, 0, 0), &sd, &cv);
+        return sd;
+      };
+      auto lp_of = [&](double q, double jitter, double sigma) {
+        double sd, cv;
+        stats_of(with(q, jitter, sigma), &sd, &cv);
+        return cv;
+      };
+      const double target = p.target_lp_cv;
+      // 1. The area transfer (landing k delivers J + q_{k-1} - q_k) to the
+      // flight-phase per-cycle impulse spread (a time shift cannot give it:
+      // it stays inside its cycle), on [0, 0.3] W T, but no more than keeps
+      // the model's low-passed peak scatter within the DEM's.
+      p.momentum_sd = BisectIncreasing(sd_of, p.target_cycle_sd, 0.0, 0.3);
+      if (p.momentum_sd > 0 && lp_of(p.momentum_sd, 0, 0) > target) {
+        double a = 0, b = p.momentum_sd;
+        for (int it = 0; it < 14; ++it) {
+          const double mid = 0.5 * (a + b);
+          (lp_of(mid, 0, 0) <= target ? a : b) = mid;
+        }
+        p.momentum_sd = a;
+      }
+      p.model_cycle_sd = sd_of(p.momentum_sd);
+      // 2. Landing jitter (on [0, --jitter-max-ms]) to the low-passed peak
+      // scatter the transfer does not give: below Γ ≈ 2.4 the impulse is the
+      // same every cycle, yet where on the contact force's sinusoid it lands
+      // moves that peak by 1-5 %; width scatter cannot (a narrow pulse of kept
+      // area passes the 40 Hz filter alike whatever its width).
+      p.jitter = BisectIncreasing([&](double j) { return lp_of(p.momentum_sd, j, 0); }, target, 0.0, jitter_max_ms * 1e-3);
+      // 3. Width scatter for what remains.
+      p.width_scatter = BisectIncreasing([&](double sigma) { return lp_of(p.momentum_sd, p.jitter, sigma); }, target, 0.0, 0.8);
+      p.model_lp_cv = lp_of(p.momentum_sd, p.jitter, p.width_scatter);
+      std::fprintf(stderr,
+                   "type %d f %4.1f A %.1f k %.1f: flight-phase cycle impulse sd DEM %.4f, model %.4f with stored momentum %.4f W T; "
+                   "low-passed peak scatter DEM %.4f, model %.4f with landing jitter %.3f ms, width scatter %.3f\n",
+                   p.type, p.f, p.a, p.k, p.target_cycle_sd, p.model_cycle_sd, p.momentum_sd, target, p.model_lp_cv,
+                   p.jitter * 1e3, p.width_scatter);
+    };
+    ParallelFor(pts.size(), jobs, [&](size_t i) { flight ? fit_scatter_flight(pts[i]) : fit_scatter(pts[i]); });
     for (const auto& p : pts) {
       if (p.gamma <= 1.0 || p.gamma > gamma_max) continue;
       const int s = p.type - 1;
@@ -511,6 +596,7 @@ int main(int argc, char** argv) {
       if (gi < params.gamma_nodes.size() && ki < params.kappa_nodes.size()) {
         params.width_scatter[s][gi][ki] = p.width_scatter;
         params.landing_jitter_s[s][gi][ki] = p.jitter;
+        if (flight) params.momentum_sd[s][gi][ki] = p.momentum_sd;
       }
     }
   }
@@ -532,7 +618,7 @@ int main(int argc, char** argv) {
     std::fprintf(tab, "%d,%.3f,%.3f,%.3f,%.4f,%.5f,%.5f,%.5f,%.5f,%.4f,%.4f,%.4f,%.4f,%.3e,%.4f,%.4f,%.4f,%.4f,%.4f,%.2f,%.2f,%d,%.4f,%.4f,%.4f,%.4f,%.4f,%.4f,%.4f,%.4f,%.4f,%d\n",
                  p.type, p.f, p.a, p.k, p.gamma, p.dem.h[1], p.dem.h[2], p.dem.h[3], p.dem.lp_peak, p.delay * 1e3,
                  p.width * 1e3, p.dip, p.recover * 1e3, p.cost, p.scatter, e[0], e[1], e[2], e[3],
-                 p.dem.phase[1] * 180 / kPi, darg, p.warmup, p.cycle_sd, p.momentum_sd, p.width_scatter, p.dem.lp_peak_cv,
+                 p.dem.phase[1] * 180 / kPi, darg, p.warmup, p.cycle_sd, p.momentum_sd, p.width_scatter, p.dem_lp_cv,
                  p.model_lp_cv, p.jitter * 1e3, p.model_cycle_sd, p.target_cycle_sd, p.target_lp_cv, p.target_seeds);
   }
   std::fclose(tab);

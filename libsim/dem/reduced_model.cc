@@ -397,7 +397,10 @@ ReducedParams LoadReducedParams(const std::string& path) {
     in >> j;
     ReducedParams p;
     p.model_version = j.at("model_version").get<int>();
-    if (p.model_version != 5) throw std::runtime_error("model_version " + std::to_string(p.model_version) + " (5 expected)");
+    // Version 6 (seedsim_dem_fit --scatter-cycles flight, a trial) has
+    // version 5's format.
+    if (p.model_version != 5 && p.model_version != 6)
+      throw std::runtime_error("model_version " + std::to_string(p.model_version) + " (5 or 6 expected)");
     const auto& r = j.at("validated_range");
     p.f_min = r.at("f_hz")[0];
     p.f_max = r.at("f_hz")[1];
