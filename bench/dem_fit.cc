@@ -67,11 +67,8 @@ double BisectIncreasing(const F& f, double target, double lo, double hi) {
   return 0.5 * (lo + hi);
 }
 
-// Spread of the per-cycle impulse (/ W T) over the written whole cycles
-// (flight: over the whole cycles counted from the flight phase,
-// dem::FlightPhaseCycles).
-double cycle_sd_of(const ForceWaveform& x, double f, bool flight) {
-  if (flight) return FlightPhaseCycles(x, f).impulse_sd_w();
+// Spread of the per-cycle impulse (/ W T) over the written whole cycles.
+double cycle_sd_of(const ForceWaveform& x, double f) {
   const int n = x.whole_cycles;
   if (n < 2) return 0;
   double m = 0, v = 0;
@@ -81,10 +78,19 @@ double cycle_sd_of(const ForceWaveform& x, double f, bool flight) {
   return std::sqrt(v);
 }
 
-// Cycle-to-cycle scatter of the 40 Hz low-passed peak (flight: over the
-// cycles counted from the flight phase).
-double lp_cv_of(const ForceWaveform& x, double f, bool flight) {
-  return flight ? FlightPhaseCycles(x, f).lp_peak_cv() : Features(x, f, 1).lp_peak_cv;
+// The scatter figures of a record: the spread of its per-cycle impulse
+// (/ W T) and the cycle-to-cycle scatter of its 40 Hz low-passed peak, over
+// the written whole cycles (flight: over the whole cycles counted from the
+// flight phase, dem::FlightPhaseCycles).
+struct CycleScatter {
+  double sd = 0, lp_cv = 0;
+};
+CycleScatter scatter_of(const ForceWaveform& x, double f, bool flight) {
+  if (flight) {
+    const FlightCycles c = FlightPhaseCycles(x, f);
+    return {c.impulse_sd_w(), c.lp_peak_cv()};
+  }
+  return {cycle_sd_of(x, f), Features(x, f, 1).lp_peak_cv};
 }
 
 }  // namespace
@@ -208,8 +214,11 @@ int main(int argc, char** argv) {
     p.dem = Features(w, p.f, 1);
     p.warmup = w.warmup_cycles;
     // Spread of the per-cycle impulse (/ W T) over the written cycles.
-    p.cycle_sd = cycle_sd_of(w, p.f, flight);
-    p.dem_lp_cv = lp_cv_of(w, p.f, flight);
+    {
+      const CycleScatter c = scatter_of(w, p.f, flight);
+      p.cycle_sd = c.sd;
+      p.dem_lp_cv = c.lp_cv;
+    }
     // Cycle-to-cycle scatter of the sampled peak.
     {
       const int n = w.whole_cycles;
@@ -344,7 +353,7 @@ int main(int argc, char** argv) {
       // own (the period-2 alternation, if any): var = var_model + 2 sd_q².
       ReducedShape det = bs;
       det.scatter = 0;
-      const double sm = cycle_sd_of(RunReducedShape(r, det), p.f, flight);
+      const double sm = scatter_of(RunReducedShape(r, det), p.f, flight).sd;
       p.momentum_sd = std::sqrt(std::max(0.0, p.cycle_sd * p.cycle_sd - sm * sm) / 2);
     }
     std::fprintf(stderr, "type %d f %4.1f A %.1f k %.1f G %.2f: %s DEM h1 %.3f h2 %.3f h3 %.3f lp %.3f -> delay %.3f ms width %.3f ms dip %.3f recover %.3f ms cost %.2e\n",
@@ -439,8 +448,9 @@ int main(int argc, char** argv) {
         bool hit = false;
         const ForceWaveform w =
             cache.GetOrCompute(ForceCache::KeyFor(r, "full", full_id), [&] { return RunFullDem(r); }, &hit);
-        ex_sd[e] = cycle_sd_of(w, p.f, flight);
-        ex_cv[e] = lp_cv_of(w, p.f, flight);
+        const CycleScatter c = scatter_of(w, p.f, flight);
+        ex_sd[e] = c.sd;
+        ex_cv[e] = c.lp_cv;
         std::fprintf(stderr, "scatter DEM type %d f %4.1f A %.1f k %.1f seed %llu: %s, cycle sd %.4f, low-passed peak scatter %.4f\n",
                      p.type, p.f, p.a, p.k, static_cast<unsigned long long>(r.seed), hit ? "cached" : "new", ex_sd[e],
                      ex_cv[e]);
@@ -461,133 +471,83 @@ int main(int argc, char** argv) {
       ForceRequest lr = RequestFor(p);
       lr.duration_s = 48 / p.f;
       lr.stored_momentum = true;
-      ReducedShape base = params.Shape(p.type, p.gamma, p.k);
-      // The model's per-cycle impulse spread and low-passed peak scatter
-      // with a shape, averaged over draws 1 and 2 (fixed, so the bisections
-      // below see smooth functions).
-      auto stats_of = [&](const ReducedShape& sh, double* cycle_sd, double* lp_cv) {
-        *cycle_sd = *lp_cv = 0;
-        for (uint64_t sd : {1, 2}) {
-          lr.seed = sd;
-          const ForceWaveform w = RunReducedShape(lr, sh);
-          *cycle_sd += cycle_sd_of(w, p.f, false) / 2;
-          *lp_cv += Features(w, p.f, 1).lp_peak_cv / 2;
-        }
-      };
-      auto with = [&](double jitter, double sigma) {
-        ReducedShape sh = base;
-        sh.momentum_sd = 0;
-        sh.landing_jitter_s = jitter;
-        sh.scatter = sigma;
-        return sh;
-      };
-      auto sd_of = [&](double jit) {
-        double sd, cv;
-        stats_of(with(jit, 0), &sd, &cv);
-        return sd;
-      };
-      auto lp_of = [&](double jit, double sigma) {
-        double sd, cv;
-        stats_of(with(jit, sigma), &sd, &cv);
-        return cv;
-      };
-      // 1. Landing jitter: the stored momentum as irregular landing times, so
-      // that the model's per-cycle impulse spreads as the DEM's (width scatter
-      // off; on [0, T/4]). Passing momentum between landings instead (the area
-      // transfer) would make the low-passed peak scatter ten times more than
-      // the DEM's at high Γ (13 Hz / 5 mm, κ 1.0: DEM 0.023, area transfer
-      // 0.27). But no more jitter than keeps the model's low-passed peak
-      // scatter within the DEM's: a narrow impulse (low Γ) far from the cycle
-      // boundaries needs a large shift to move any impulse across them, and
-      // that shift moves the peak against the contact force's sinusoid.
-      p.jitter = BisectIncreasing(sd_of, p.target_cycle_sd, 0.0, 0.25 / p.f);
-      if (p.jitter > 0 && lp_of(p.jitter, 0) > p.target_lp_cv) {
-        // The largest jitter whose peak scatter stays within the target.
-        double a = 0, b = p.jitter;
-        for (int it = 0; it < 14; ++it) {
-          const double mid = 0.5 * (a + b);
-          (lp_of(mid, 0) <= p.target_lp_cv ? a : b) = mid;
-        }
-        p.jitter = a;
-      }
-      p.model_cycle_sd = sd_of(p.jitter);
-      // 2. Width scatter, with that jitter on: σ supplies the part of the
-      // DEM's low-passed peak scatter the jitter does not already give.
-      const double target = p.target_lp_cv;
-      p.width_scatter = BisectIncreasing([&](double sigma) { return lp_of(p.jitter, sigma); }, target, 0.0, 0.8);
-      p.model_lp_cv = lp_of(p.jitter, p.width_scatter);
-      std::fprintf(stderr,
-                   "type %d f %4.1f A %.1f k %.1f: cycle impulse sd DEM %.4f, model %.4f with landing jitter %.3f ms; "
-                   "low-passed peak scatter DEM %.4f, model %.4f with width scatter %.3f\n",
-                   p.type, p.f, p.a, p.k, p.target_cycle_sd, p.model_cycle_sd, p.jitter * 1e3, target, p.model_lp_cv, p.width_scatter);
-    };
-    // --scatter-cycles flight (trial, not the committed table; see
-    // models/reduced/README.md): targets and model figures over cycles
-    // counted from the flight phase, and three terms in turn.
-    auto fit_scatter_flight = [&](Point& p) {
-      if (p.gamma <= 1.0 || p.gamma > gamma_max) return;
-      ForceRequest lr = RequestFor(p);
-      lr.duration_s = 48 / p.f;
-      lr.stored_momentum = true;
-      lr.window_in_flight = true;  // as the pipeline's fluctuating records
+      lr.window_in_flight = flight;  // flight: as the pipeline's fluctuating records
       const ReducedShape base = params.Shape(p.type, p.gamma, p.k);
-      auto stats_of = [&](const ReducedShape& sh, double* cycle_sd, double* lp_cv) {
-        *cycle_sd = *lp_cv = 0;
-        for (uint64_t sd : {1, 2}) {
-          lr.seed = sd;
-          const FlightCycles c = FlightPhaseCycles(RunReducedShape(lr, sh), p.f);
-          *cycle_sd += c.impulse_sd_w() / 2;
-          *lp_cv += c.lp_peak_cv() / 2;
-        }
-      };
-      auto with = [&](double q, double jitter, double sigma) {
+      // The model's per-cycle impulse spread and low-passed peak scatter
+      // with area transfer q, landing jitter and width scatter σ, averaged
+      // over draws 1 and 2 (fixed, so the bisections below see smooth
+      // functions).
+      auto stats_of = [&](double q, double jitter, double sigma) {
         ReducedShape sh = base;
         sh.momentum_sd = q;
         sh.landing_jitter_s = jitter;
         sh.scatter = sigma;
-        return sh;
+        CycleScatter m;
+        for (uint64_t sd : {1, 2}) {
+          lr.seed = sd;
+          const CycleScatter c = scatter_of(RunReducedShape(lr, sh), p.f, flight);
+          m.sd += c.sd / 2;
+          m.lp_cv += c.lp_cv / 2;
+        }
+        return m;
       };
-      auto sd_of = [&](double q) {
-        double sd, cv;
-        stats_of(with(q, 0, 0), &sd, &cv);
-        return sd;
-      };
-      auto lp_of = [&](double q, double jitter, double sigma) {
-        double sd, cv;
-        stats_of(with(q, jitter, sigma), &sd, &cv);
-        return cv;
-      };
+      auto lp_of = [&](double q, double jitter, double sigma) { return stats_of(q, jitter, sigma).lp_cv; };
       const double target = p.target_lp_cv;
-      // 1. The area transfer (landing k delivers J + q_{k-1} - q_k) to the
-      // flight-phase per-cycle impulse spread (a time shift cannot give it:
-      // it stays inside its cycle), on [0, 0.3] W T, but no more than keeps
-      // the model's low-passed peak scatter within the DEM's.
-      p.momentum_sd = BisectIncreasing(sd_of, p.target_cycle_sd, 0.0, 0.3);
-      if (p.momentum_sd > 0 && lp_of(p.momentum_sd, 0, 0) > target) {
-        double a = 0, b = p.momentum_sd;
+      // The largest x on [0, hi] whose low-passed peak scatter lp_at(x) stays
+      // within the DEM's (bisection).
+      auto largest_within = [&](double hi, const auto& lp_at) {
+        double a = 0, b = hi;
         for (int it = 0; it < 14; ++it) {
           const double mid = 0.5 * (a + b);
-          (lp_of(mid, 0, 0) <= target ? a : b) = mid;
+          (lp_at(mid) <= target ? a : b) = mid;
         }
-        p.momentum_sd = a;
+        return a;
+      };
+      if (!flight) {
+        // 1. Landing jitter: the stored momentum as irregular landing times, so
+        // that the model's per-cycle impulse spreads as the DEM's (width scatter
+        // off; on [0, T/4]). Passing momentum between landings instead (the area
+        // transfer) would make the low-passed peak scatter ten times more than
+        // the DEM's at high Γ (13 Hz / 5 mm, κ 1.0: DEM 0.023, area transfer
+        // 0.27). But no more jitter than keeps the model's low-passed peak
+        // scatter within the DEM's: a narrow impulse (low Γ) far from the cycle
+        // boundaries needs a large shift to move any impulse across them, and
+        // that shift moves the peak against the contact force's sinusoid.
+        auto lp_at_jitter = [&](double j) { return lp_of(0, j, 0); };
+        p.jitter = BisectIncreasing([&](double j) { return stats_of(0, j, 0).sd; }, p.target_cycle_sd, 0.0, 0.25 / p.f);
+        if (p.jitter > 0 && lp_at_jitter(p.jitter) > target) p.jitter = largest_within(p.jitter, lp_at_jitter);
+        p.model_cycle_sd = stats_of(0, p.jitter, 0).sd;
+        // (p.momentum_sd keeps fit_point's estimate for the table; the area transfer is not used.)
+      } else {
+        // --scatter-cycles flight (trial, not the committed table; see
+        // models/reduced/README.md).
+        // 1. The area transfer (landing k delivers J + q_{k-1} - q_k) to the
+        // flight-phase per-cycle impulse spread (a time shift cannot give it:
+        // it stays inside its cycle), on [0, 0.3] W T, but no more than keeps
+        // the model's low-passed peak scatter within the DEM's.
+        auto lp_at_q = [&](double q) { return lp_of(q, 0, 0); };
+        p.momentum_sd = BisectIncreasing([&](double q) { return stats_of(q, 0, 0).sd; }, p.target_cycle_sd, 0.0, 0.3);
+        if (p.momentum_sd > 0 && lp_at_q(p.momentum_sd) > target) p.momentum_sd = largest_within(p.momentum_sd, lp_at_q);
+        p.model_cycle_sd = stats_of(p.momentum_sd, 0, 0).sd;
+        // 2. Landing jitter (on [0, --jitter-max-ms]) to the low-passed peak
+        // scatter the transfer does not give: below Γ ≈ 2.4 the impulse is the
+        // same every cycle, yet where on the contact force's sinusoid it lands
+        // moves that peak by 1-5 %; width scatter cannot (a narrow pulse of kept
+        // area passes the 40 Hz filter alike whatever its width).
+        p.jitter = BisectIncreasing([&](double j) { return lp_of(p.momentum_sd, j, 0); }, target, 0.0, jitter_max_ms * 1e-3);
       }
-      p.model_cycle_sd = sd_of(p.momentum_sd);
-      // 2. Landing jitter (on [0, --jitter-max-ms]) to the low-passed peak
-      // scatter the transfer does not give: below Γ ≈ 2.4 the impulse is the
-      // same every cycle, yet where on the contact force's sinusoid it lands
-      // moves that peak by 1-5 %; width scatter cannot (a narrow pulse of kept
-      // area passes the 40 Hz filter alike whatever its width).
-      p.jitter = BisectIncreasing([&](double j) { return lp_of(p.momentum_sd, j, 0); }, target, 0.0, jitter_max_ms * 1e-3);
-      // 3. Width scatter for what remains.
-      p.width_scatter = BisectIncreasing([&](double sigma) { return lp_of(p.momentum_sd, p.jitter, sigma); }, target, 0.0, 0.8);
-      p.model_lp_cv = lp_of(p.momentum_sd, p.jitter, p.width_scatter);
+      // 2. (flight: 3.) Width scatter, with those terms on: σ supplies the part
+      // of the DEM's low-passed peak scatter they do not already give.
+      const double q = flight ? p.momentum_sd : 0.0;
+      p.width_scatter = BisectIncreasing([&](double sigma) { return lp_of(q, p.jitter, sigma); }, target, 0.0, 0.8);
+      p.model_lp_cv = lp_of(q, p.jitter, p.width_scatter);
       std::fprintf(stderr,
-                   "type %d f %4.1f A %.1f k %.1f: flight-phase cycle impulse sd DEM %.4f, model %.4f with stored momentum %.4f W T; "
-                   "low-passed peak scatter DEM %.4f, model %.4f with landing jitter %.3f ms, width scatter %.3f\n",
-                   p.type, p.f, p.a, p.k, p.target_cycle_sd, p.model_cycle_sd, p.momentum_sd, target, p.model_lp_cv,
-                   p.jitter * 1e3, p.width_scatter);
+                   "type %d f %4.1f A %.1f k %.1f: %s cycle impulse sd DEM %.4f, model %.4f with stored momentum %.4f W T, "
+                   "landing jitter %.3f ms; low-passed peak scatter DEM %.4f, model %.4f with width scatter %.3f\n",
+                   p.type, p.f, p.a, p.k, flight ? "flight-phase" : "phase-0", p.target_cycle_sd, p.model_cycle_sd, q,
+                   p.jitter * 1e3, target, p.model_lp_cv, p.width_scatter);
     };
-    ParallelFor(pts.size(), jobs, [&](size_t i) { flight ? fit_scatter_flight(pts[i]) : fit_scatter(pts[i]); });
+    ParallelFor(pts.size(), jobs, [&](size_t i) { fit_scatter(pts[i]); });
     for (const auto& p : pts) {
       if (p.gamma <= 1.0 || p.gamma > gamma_max) continue;
       const int s = p.type - 1;
