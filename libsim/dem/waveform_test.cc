@@ -3,42 +3,18 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
-#include <numbers>
 #include <vector>
 
 #include "dem/force_model.h"
+#include "dem/synthetic_landings.h"
 
 namespace seedsim::dem {
 namespace {
 
-constexpr double kF = 12.5, kRate = 20000.0, kWeight = 2.0, kWidth = 4e-3;
-
-// Landings (triangles kWidth wide) centred at the tray's phase
-// `landing_phase` of every cycle; landing k carries impulse W T (1 + dq_k),
-// with dq_k = q_{k-1} - q_k (stored momentum passed on: telescoping), and is
-// shifted by jitter_s sin(1.7 k). t_s from phase 0 + start_phase.
-ForceWaveform Landings(int cycles, double landing_phase, double jitter_s, const std::vector<double>& q,
-                       double start_phase = 0.0) {
-  ForceWaveform w;
-  w.sample_hz = kRate;
-  w.weight_n = kWeight;
-  const double period = 1.0 / kF, height = 2.0 * kWeight * period / kWidth;
-  const auto n = std::size_t(std::llround(cycles * period * kRate));
-  auto q_at = [&](int k) { return k >= 0 && k < int(q.size()) ? q[std::size_t(k)] : 0.0; };
-  for (std::size_t i = 0; i < n; ++i) {
-    const double t = start_phase * period + (double(i) + 0.5) / kRate;
-    double f = 0.0;
-    for (int k = -1; k <= cycles + 1; ++k) {
-      const double centre = (k + landing_phase) * period + jitter_s * std::sin(1.7 * k);
-      const double x = std::fabs(t - centre) / (0.5 * kWidth);
-      if (x < 1.0) f += height * (1.0 + q_at(k - 1) - q_at(k)) * (1.0 - x);
-    }
-    w.t_s.push_back(t);
-    w.force_n.push_back(f);
-  }
-  w.whole_cycles = cycles;
-  return w;
-}
+using synthetic::kF;
+using synthetic::kRate;
+using synthetic::kWeight;
+using synthetic::Landings;
 
 TEST(FlightPhase, IsHalfACycleAfterTheLanding) {
   for (double landing : {0.0, 0.2, 0.65}) {

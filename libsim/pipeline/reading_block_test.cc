@@ -7,35 +7,19 @@
 #include <cmath>
 #include <numbers>
 
+#include "dem/synthetic_landings.h"
+
 namespace seedsim::pipeline {
 namespace {
 
-constexpr double kF = 12.5, kRate = 20000.0, kWeight = 2.0, kWidth = 4e-3, kAmp = 5e-3;
+using dem::synthetic::kF;
+using dem::synthetic::kRate;
+using dem::synthetic::kWeight;
 
-// Landings of impulse W T each (triangles kWidth wide) centred at the tray's
-// phase `landing_phase` of every cycle, shifted by jitter_s sin(1.7 k):
-// with landing_phase 0 each landing straddles a cycle boundary, as the bed's
-// do at Γ ≈ 3.4. t_s from phase 0 of the record's first cycle + start_phase.
+// Landings of impulse W T each at the tray's phase `landing_phase`
+// (dem/synthetic_landings.h).
 dem::ForceWaveform Landings(int cycles, double landing_phase, double jitter_s, double start_phase = 0.0) {
-  dem::ForceWaveform w;
-  w.sample_hz = kRate;
-  w.weight_n = kWeight;
-  const double period = 1.0 / kF, height = 2.0 * kWeight * period / kWidth;
-  const auto n = std::size_t(std::llround(cycles * period * kRate));
-  for (std::size_t i = 0; i < n; ++i) {
-    const double t = start_phase * period + (double(i) + 0.5) / kRate;
-    double f = 0.0;
-    for (int k = -1; k <= cycles + 1; ++k) {
-      const double centre = (k + landing_phase) * period + jitter_s * std::sin(1.7 * k);
-      const double x = std::fabs(t - centre) / (0.5 * kWidth);
-      if (x < 1.0) f += height * (1.0 - x);
-    }
-    w.t_s.push_back(t);
-    w.force_n.push_back(f);
-    w.floor_z_m.push_back(kAmp * std::sin(2 * std::numbers::pi * kF * t));
-  }
-  w.whole_cycles = cycles;
-  return w;
+  return dem::synthetic::Landings(cycles, landing_phase, jitter_s, {}, start_phase);
 }
 
 TEST(ReadingBlock, StartsHalfACycleAfterTheLandingAndHoldsWholeLandings) {
