@@ -109,6 +109,8 @@ int main(int argc, char** argv) {
   double scatter_gamma_min = 2.3;
   std::string scatter_cycles = "phase0";
   double jitter_max_ms = 2.0;
+  // The thick beds at high Γ whose nodes are marked unvalidated (full-DEM readings disagree).
+  double unvalidated_gamma_min = 2.85, unvalidated_kappa_min = 1.8;
   app.add_option("--out", out, "parameter file to write");
   app.add_option("--points", points, "per-point fit table to write");
   app.add_option("--cache", cache_dir, "force cache directory (DEM runs are reused)");
@@ -124,6 +126,10 @@ int main(int argc, char** argv) {
                  "flight-phase cycles (area transfer, jitter, width scatter; writes version 6)")
       ->check(CLI::IsMember({"phase0", "flight"}));
   app.add_option("--jitter-max-ms", jitter_max_ms, "bound of the landing jitter with --scatter-cycles flight");
+  app.add_option("--unvalidated-gamma-min", unvalidated_gamma_min,
+                 "nodes with at least this Gamma and --unvalidated-kappa-min are marked unvalidated (requests near "
+                 "them are flagged): full-DEM readings disagree there");
+  app.add_option("--unvalidated-kappa-min", unvalidated_kappa_min, "see --unvalidated-gamma-min, g/cm2");
   int jobs = 1, warmup = kWarmupUntilStationary;
   app.add_option("--jobs", jobs, "DEM runs in parallel (threads)")->check(CLI::Range(1, 16));
   app.add_option("--warmup-cycles", warmup, "DEM warm-up cycles; -1: until the bed is stationary (default)");
@@ -149,6 +155,9 @@ int main(int argc, char** argv) {
     double jitter = 0, model_cycle_sd = 0;     // fitted landing jitter, s; the model's per-cycle impulse sd with it
     double dem_lp_cv = 0;  // the DEM's low-passed peak scatter (--seed)
     double target_cycle_sd = 0, target_lp_cv = 0;  // the scatter targets: DEM figures pooled over the seeds
+    // The DEM's flight-phase per-cycle impulse spread (/ W T; dem::FlightPhaseCycles), pooled over the same
+    // seeds: how unevenly the bed delivers its momentum from one landing to the next.
+    double flight_sd = 0;
     int target_seeds = 1;
     int warmup = 0;
   };
@@ -204,7 +213,7 @@ int main(int argc, char** argv) {
                     "delay_ms,width_ms,dip,recover_ms,cost,peak_scatter_rel,fit_h1_err,fit_h2_err,fit_h3_err,fit_lp_err,"
                     "dem_arg1_deg,fit_arg1_err_deg,dem_warmup_cycles,dem_cycle_impulse_sd_rel,momentum_sd_rel,"
                     "width_scatter_rel,dem_lp_peak_cv,model_lp_peak_cv,landing_jitter_ms,model_cycle_impulse_sd_rel,"
-                    "target_cycle_impulse_sd_rel,target_lp_peak_cv,target_seeds\n");
+                    "target_cycle_impulse_sd_rel,target_lp_peak_cv,target_seeds,target_flight_impulse_sd_rel,unvalidated_node\n");
   // Per-point fits, `jobs` at a time (independent; each writes only its own Point).
   auto fit_point = [&](Point& p) {
     ForceRequest r = RequestFor(p);
@@ -218,6 +227,7 @@ int main(int argc, char** argv) {
       const CycleScatter c = scatter_of(w, p.f, flight);
       p.cycle_sd = c.sd;
       p.dem_lp_cv = c.lp_cv;
+      p.flight_sd = FlightPhaseCycles(w, p.f).impulse_sd_w();
     }
     // Cycle-to-cycle scatter of the sampled peak.
     {
@@ -375,6 +385,7 @@ int main(int argc, char** argv) {
     for (auto* t : {&params.delay_s[s], &params.width_s[s], &params.dip[s], &params.recover_s[s], &params.momentum_sd[s],
                     &params.width_scatter[s], &params.landing_jitter_s[s]})
       t->assign(ng, std::vector<double>(nk, NAN));
+    params.unvalidated[s].assign(ng, std::vector<double>(nk, 0.0));
     for (const auto& p : pts) {
       if (p.type != s + 1 || p.gamma <= 1.0 || p.gamma > gamma_max) continue;
       const size_t gi = std::find(params.gamma_nodes.begin(), params.gamma_nodes.end(), p.gamma) - params.gamma_nodes.begin();
@@ -410,6 +421,9 @@ int main(int argc, char** argv) {
         params.width_s[s][gi][ki] = params.width_s[s][gi][kb];
         params.dip[s][gi][ki] = params.dip[s][gi][kb];
         params.recover_s[s][gi][ki] = params.recover_s[s][gi][kb];
+        // Marked, so that the model flags requests near it: the borrowed shape
+        // is not this bed's (and see the thick beds below).
+        params.unvalidated[s][gi][ki] = 1;
         std::fprintf(stderr, "seed type %d Gamma %.3f kappa %.1f: own fit cost %.2e > 0.1, shape of kappa %.1f used\n", s + 1,
                      params.gamma_nodes[gi], self->k, self->cost, best_p->k);
       }
@@ -440,7 +454,7 @@ int main(int argc, char** argv) {
       for (size_t i = 0; i < pts.size(); ++i)
         if (pts[i].gamma >= scatter_gamma_min && pts[i].gamma <= gamma_max)
           for (uint64_t sd : scatter_seeds) extra.push_back({i, sd});
-      std::vector<double> ex_sd(extra.size()), ex_cv(extra.size());
+      std::vector<double> ex_sd(extra.size()), ex_cv(extra.size()), ex_fsd(extra.size());
       ParallelFor(extra.size(), jobs, [&](size_t e) {
         const Point& p = pts[extra[e].first];
         ForceRequest r = RequestFor(p);
@@ -451,6 +465,7 @@ int main(int argc, char** argv) {
         const CycleScatter c = scatter_of(w, p.f, flight);
         ex_sd[e] = c.sd;
         ex_cv[e] = c.lp_cv;
+        ex_fsd[e] = FlightPhaseCycles(w, p.f).impulse_sd_w();
         std::fprintf(stderr, "scatter DEM type %d f %4.1f A %.1f k %.1f seed %llu: %s, cycle sd %.4f, low-passed peak scatter %.4f\n",
                      p.type, p.f, p.a, p.k, static_cast<unsigned long long>(r.seed), hit ? "cached" : "new", ex_sd[e],
                      ex_cv[e]);
@@ -459,11 +474,13 @@ int main(int argc, char** argv) {
         Point& p = pts[extra[e].first];
         p.target_cycle_sd += ex_sd[e];
         p.target_lp_cv += ex_cv[e];
+        p.flight_sd += ex_fsd[e];
         ++p.target_seeds;
       }
       for (auto& p : pts) {
         p.target_cycle_sd /= p.target_seeds;
         p.target_lp_cv /= p.target_seeds;
+        p.flight_sd /= p.target_seeds;
       }
     }
     auto fit_scatter = [&](Point& p) {
@@ -560,6 +577,21 @@ int main(int argc, char** argv) {
       }
     }
   }
+  // Unvalidated nodes, besides those whose own shape fit failed (above): the
+  // thick beds at high Γ (Γ >= --unvalidated-gamma-min, κ >= --unvalidated-kappa-min),
+  // where 64-cycle full-DEM readings read 2-6 % above the expected force's
+  // for both seed types, whether the node's own fit met its features or not
+  // (models/reduced/README.md, "Thick beds at high Γ"). This is a measured
+  // validation boundary, not a fitted one: no figure of the fit's DEM records
+  // separates these nodes from those that read within 1.2 % (13 Hz / 4 mm and
+  // 11 Hz / 5 mm at κ 1.8; the flight-phase impulse spread, in
+  // fit_points.csv, is 0.07 at one bad node and 0.09 at one good one).
+  for (const auto& p : pts) {
+    if (p.gamma <= 1.0 || p.gamma > gamma_max || p.gamma < unvalidated_gamma_min || p.k < unvalidated_kappa_min) continue;
+    const size_t gi = std::find(params.gamma_nodes.begin(), params.gamma_nodes.end(), p.gamma) - params.gamma_nodes.begin();
+    const size_t ki = std::find(params.kappa_nodes.begin(), params.kappa_nodes.end(), p.k) - params.kappa_nodes.begin();
+    if (gi < params.gamma_nodes.size() && ki < params.kappa_nodes.size()) params.unvalidated[p.type - 1][gi][ki] = 1;
+  }
   SaveReducedParams(params, out);
   // Errors of the regressed model on the training points.
   double worst = 0;
@@ -575,11 +607,12 @@ int main(int argc, char** argv) {
     e[3] = m.lp_peak / p.dem.lp_peak - 1;
     if (p.gamma > 1.0 && p.gamma <= gamma_max)
       for (double x : e) worst = std::max(worst, std::fabs(x));
-    std::fprintf(tab, "%d,%.3f,%.3f,%.3f,%.4f,%.5f,%.5f,%.5f,%.5f,%.4f,%.4f,%.4f,%.4f,%.3e,%.4f,%.4f,%.4f,%.4f,%.4f,%.2f,%.2f,%d,%.4f,%.4f,%.4f,%.4f,%.4f,%.4f,%.4f,%.4f,%.4f,%d\n",
+    std::fprintf(tab, "%d,%.3f,%.3f,%.3f,%.4f,%.5f,%.5f,%.5f,%.5f,%.4f,%.4f,%.4f,%.4f,%.3e,%.4f,%.4f,%.4f,%.4f,%.4f,%.2f,%.2f,%d,%.4f,%.4f,%.4f,%.4f,%.4f,%.4f,%.4f,%.4f,%.4f,%d,%.4f,%d\n",
                  p.type, p.f, p.a, p.k, p.gamma, p.dem.h[1], p.dem.h[2], p.dem.h[3], p.dem.lp_peak, p.delay * 1e3,
                  p.width * 1e3, p.dip, p.recover * 1e3, p.cost, p.scatter, e[0], e[1], e[2], e[3],
                  p.dem.phase[1] * 180 / kPi, darg, p.warmup, p.cycle_sd, p.momentum_sd, p.width_scatter, p.dem_lp_cv,
-                 p.model_lp_cv, p.jitter * 1e3, p.model_cycle_sd, p.target_cycle_sd, p.target_lp_cv, p.target_seeds);
+                 p.model_lp_cv, p.jitter * 1e3, p.model_cycle_sd, p.target_cycle_sd, p.target_lp_cv, p.target_seeds,
+                 p.flight_sd, p.gamma > 1.0 && p.gamma <= gamma_max && params.UnvalidatedWeight(p.type, p.gamma, p.k) == 1.0);
   }
   std::fclose(tab);
   std::fprintf(stderr, "wrote %s and %s; worst training error of the regressed model for 1 < Gamma <= %.2f: %.2f %%\n", out.c_str(),

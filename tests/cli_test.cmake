@@ -46,6 +46,14 @@ elseif(CASE STREQUAL "measure_outside_range")
   expect("--extrapolate" "${err}" "stderr")
   seedsim(2 measure --freq-hz 11 --amp-mm 4 --sma-g-cm2 5 --extrapolate --no-cache)
   expect("force model's limit of 3 g/cm2" "${err}" "stderr")
+elseif(CASE STREQUAL "measure_thick_bed_note")
+  # A thick bed at high Gamma is outside the reduced model's validated range:
+  # the reading still comes, with a note saying so (models/reduced/README.md).
+  seedsim(0 measure --seed-type 2 --freq-hz 12 --amp-mm 5 --sma-g-cm2 1.8 --no-cache --json)
+  expect("thick bed at high Gamma" "${out}" "stdout")
+  expect("\"sma_estimate_g_cm2\":" "${out}" "stdout")
+  seedsim(0 measure --seed-type 2 --freq-hz 11 --amp-mm 5 --sma-g-cm2 1.8 --no-cache --json)
+  expect("\"notes\":[]" "${out}" "stdout")
 elseif(CASE STREQUAL "run_progress_versions_no_cache")
   # Progress lines on a non-terminal, version keys in the JSON, nothing left in TMPDIR or a cache folder.
   seedsim(0 run ${SOURCE_DIR}/scenes/force_only.toml --out ${WORK_DIR}/out --no-cache --json)

@@ -14,6 +14,7 @@
 
 #include "calibration/calibrate.h"
 #include "circuit/data_dir.h"
+#include "dem/reduced_model.h"
 #include "pipeline/pipeline.h"
 #include "scene/scene.h"
 #include "seedsim/commands.h"
@@ -211,6 +212,16 @@ void RunMeasure(const MeasureArgs& a) {
                     std::to_string(cal.f_max) + " Hz, A " + std::to_string(cal.a_min) + "-" + std::to_string(cal.a_max) + " mm)");
   if (a.sma < cal.kappa_min || a.sma > cal.kappa_max) notes.push_back("sma outside the calibrated range " + kappa_range);
   if (!p.in_validated_range) notes.push_back("force model: " + p.range_note);
+  if (a.force_model == "full") {
+    // The committed tables were built from readings of the reduced model's
+    // expected force: where that is not validated, a full-DEM reading is
+    // inverted through curves that do not hold for it.
+    const dem::ReducedParams rp = dem::LoadReducedParams(dem::DefaultReducedParamsPath());
+    const double w = rp.UnvalidatedWeight(a.seed_type, dem::Gamma(a.freq_hz, a.amp_mm * 1e-3), a.sma);
+    if (w > dem::kUnvalidatedWeightFlag)
+      notes.push_back("calibration: built from the reduced force model, which is not validated at this setting (thick "
+                      "bed at high Gamma): full-DEM readings here read 2-6 % of reading high");
+  }
   double estimate = NAN;
   try {
     estimate = cal.Estimate(a.seed_type, a.freq_hz, a.amp_mm, p.reading_v, &model);

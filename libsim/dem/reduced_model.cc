@@ -129,25 +129,43 @@ void Bracket(const std::vector<double>& n, double x, size_t* i, double* u) {
 }
 }  // namespace
 
+namespace {
+// The bilinear interpolation of a [gamma node][kappa node] table at (Γ, κ),
+// constant beyond the outer nodes. κ on a logarithmic scale: the bed's
+// behaviour changes fastest for thin beds (0.2 g/cm² is under two layers of
+// seeds), and κ enters the physics as a ratio of thicknesses.
+struct NodeWeights {
+  size_t gi = 0, gj = 0, ki = 0, kj = 0;
+  double gu = 0, ku = 0;
+  double At(const std::vector<std::vector<double>>& t) const {
+    return (1 - gu) * ((1 - ku) * t[gi][ki] + ku * t[gi][kj]) + gu * ((1 - ku) * t[gj][ki] + ku * t[gj][kj]);
+  }
+};
+NodeWeights WeightsAt(const std::vector<double>& gamma_nodes, const std::vector<double>& kappa_nodes, double gamma,
+                      double kappa) {
+  if (gamma_nodes.empty() || kappa_nodes.empty()) throw std::runtime_error("reduced model: empty parameter table");
+  NodeWeights w;
+  Bracket(gamma_nodes, gamma, &w.gi, &w.gu);
+  std::vector<double> ln_nodes(kappa_nodes.size());
+  for (size_t k = 0; k < ln_nodes.size(); ++k) ln_nodes[k] = std::log(kappa_nodes[k]);
+  Bracket(ln_nodes, std::log(std::max(kappa, 1e-6)), &w.ki, &w.ku);
+  w.gj = std::min(w.gi + 1, gamma_nodes.size() - 1);
+  w.kj = std::min(w.ki + 1, kappa_nodes.size() - 1);
+  return w;
+}
+}  // namespace
+
+double ReducedParams::UnvalidatedWeight(int seed_type, double gamma, double kappa) const {
+  const int s = seed_type == 2 ? 1 : 0;
+  if (unvalidated[s].empty()) return 0;
+  return WeightsAt(gamma_nodes, kappa_nodes, gamma, kappa).At(unvalidated[s]);
+}
+
 ReducedShape ReducedParams::Shape(int seed_type, double gamma, double kappa) const {
   const int s = seed_type == 2 ? 1 : 0;
   ReducedShape r;
-  if (gamma_nodes.empty() || kappa_nodes.empty()) throw std::runtime_error("reduced model: empty parameter table");
-  size_t gi = 0, ki = 0;
-  double gu = 0, ku = 0;
-  Bracket(gamma_nodes, gamma, &gi, &gu);
-  // κ on a logarithmic scale: the bed's behaviour changes fastest for thin
-  // beds (0.2 g/cm² is under two layers of seeds), and κ enters the physics
-  // as a ratio of thicknesses.
-  {
-    std::vector<double> ln_nodes(kappa_nodes.size());
-    for (size_t k = 0; k < ln_nodes.size(); ++k) ln_nodes[k] = std::log(kappa_nodes[k]);
-    Bracket(ln_nodes, std::log(std::max(kappa, 1e-6)), &ki, &ku);
-  }
-  const size_t gj = std::min(gi + 1, gamma_nodes.size() - 1), kj = std::min(ki + 1, kappa_nodes.size() - 1);
-  auto at = [&](const std::vector<std::vector<double>>& t) {
-    return (1 - gu) * ((1 - ku) * t[gi][ki] + ku * t[gi][kj]) + gu * ((1 - ku) * t[gj][ki] + ku * t[gj][kj]);
-  };
+  const NodeWeights nw = WeightsAt(gamma_nodes, kappa_nodes, gamma, kappa);
+  auto at = [&](const std::vector<std::vector<double>>& t) { return nw.At(t); };
   r.delay_s = std::clamp(at(delay_s[s]), -15e-3, 20e-3);
   r.width_s = std::clamp(at(width_s[s]), 0.1e-3, 30e-3);
   r.dip = std::clamp(at(dip[s]), 0.0, 0.95);
@@ -364,6 +382,11 @@ ForceWaveform RunReducedModel(const ForceRequest& req, const ReducedParams& p) {
   out_of("A", req.amp_m * 1e3, p.a_min_m * 1e3, p.a_max_m * 1e3, "mm");
   out_of("SMA", req.sma_g_cm2, p.k_min, p.k_max, "g/cm^2");
   out_of("Gamma", gamma, 0.0, p.gamma_max, "");
+  const double unvalidated = p.UnvalidatedWeight(req.seed_type, gamma, req.sma_g_cm2);
+  if (unvalidated > kUnvalidatedWeightFlag)
+    note << (note.tellp() > 0 ? "; " : "") << "thick bed at high Gamma (weight " << unvalidated
+         << " of nodes where the expected force is not validated, above " << kUnvalidatedWeightFlag
+         << "): full-DEM readings there read 2-6 % of reading high (models/reduced/README.md)";
   w.range_note = note.str();
   w.in_validated_range = w.range_note.empty();
   return w;
@@ -435,6 +458,19 @@ ReducedParams LoadReducedParams(const std::string& path) {
         }
       }
     }
+    // Optional (absent in tables written before it): 1 at a node where the
+    // expected force is known not to hold, 0 elsewhere.
+    for (int s = 0; s < 2; ++s) {
+      const auto& e = j.at("seed_types").at(std::to_string(s + 1));
+      if (!e.contains("unvalidated_node")) continue;
+      p.unvalidated[s] = e.at("unvalidated_node").get<std::vector<std::vector<double>>>();
+      if (p.unvalidated[s].size() != p.gamma_nodes.size()) throw std::runtime_error("unvalidated_node: one row per gamma node expected");
+      for (const auto& row : p.unvalidated[s]) {
+        if (row.size() != p.kappa_nodes.size()) throw std::runtime_error("unvalidated_node: one value per kappa node expected");
+        for (double v : row)
+          if (v != 0 && v != 1) throw std::runtime_error("unvalidated_node: 0 or 1 expected");
+      }
+    }
     p.source = path;
     return p;
   } catch (const std::exception& e) {
@@ -462,6 +498,7 @@ void SaveReducedParams(const ReducedParams& p, const std::string& path) {
         for (double& v : row) v /= kTableScale[key];
       e[kTableKeys[key]] = t;
     }
+    if (!p.unvalidated[s].empty()) e["unvalidated_node"] = p.unvalidated[s];
     j["seed_types"][std::to_string(s + 1)] = e;
   }
   std::ofstream out(path);

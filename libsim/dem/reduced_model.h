@@ -80,11 +80,26 @@ struct ReducedParams {
   std::vector<std::vector<double>> momentum_sd[2];  // relative to W T
   std::vector<std::vector<double>> width_scatter[2];  // relative pulse-width scatter σ, 1
   std::vector<std::vector<double>> landing_jitter_s[2];  // landing-time jitter, s
+  // 1 at a node where the expected force is known not to hold, 0 elsewhere;
+  // empty if the file has none (then no node is). Marked by the fit: nodes
+  // whose own shape fit failed (cost > 0.1; they borrow a neighbour's shape)
+  // and the thick beds at high Γ (κ 1.8 at Γ 2.90 and 3.40), where 64-cycle
+  // full-DEM readings read 2-6 % of reading above the expected force's.
+  std::vector<std::vector<double>> unvalidated[2];
   double f_min = 9, f_max = 13, a_min_m = 3e-3, a_max_m = 5e-3, k_min = 0.2, k_max = 1.8;
   double gamma_max = 1e9;  // validated only up to this Γ = A ω² / g
   std::string source;  // file it came from
   ReducedShape Shape(int seed_type, double gamma, double kappa_g_cm2) const;
+  // The interpolation weight of unvalidated nodes at (Γ, κ), in [0, 1].
+  double UnvalidatedWeight(int seed_type, double gamma, double kappa_g_cm2) const;
 };
+
+// RunReducedModel flags a request (in_validated_range = false) whose
+// UnvalidatedWeight exceeds this. Full-DEM readings (64 cycles) at κ 1.8 read
+// +2.1 … +6.0 % at the unvalidated nodes (Γ 2.90, 3.40; both seed types) and
+// 8-cycle ones at seed type 1, 13 Hz / 5 mm, κ 1.4 (weight 0.57) within
+// −0.1 … +1.5 %; 0.75 puts the line at κ ≈ 1.55 on the nodes.
+constexpr double kUnvalidatedWeightFlag = 0.75;
 
 // models/reduced/params.json in the data folder (circuit/data_dir.h: $SEEDSIM_DATA_DIR,
 // the install's share/seedsim, or the source tree).

@@ -128,19 +128,58 @@ TEST(Reduced, ReportsRequestsOutsideTheValidatedRange) {
   EXPECT_NE(g_out.range_note.find("Gamma"), std::string::npos) << g_out.range_note;
 }
 
-TEST(Reduced, TheWholeCalibrationGridIsInTheValidatedRange) {
+TEST(Reduced, TheCalibrationGridIsValidatedExceptTheThickBedsThatSkipLandings) {
   // calibration/default.toml: f 9, 9.5, 10..13 Hz × A 3, 3.5, 4, 5 mm × κ 0.2..1.8 g/cm², both seed types.
+  // Every grid point is inside the validated range except where the table's
+  // unvalidated nodes weigh more than kUnvalidatedWeightFlag: the thick beds
+  // (κ 1.6, 1.8) at 12 Hz / 5 mm and 13 Hz / 5 mm (Γ 2.90, 3.40), both seed
+  // types, where 64-cycle full-DEM readings read 2-6 % above the expected
+  // force's.
   const ReducedParams p = LoadReducedParams(DefaultReducedParamsPath());
   int flagged = 0;
   for (int type : {1, 2})
     for (double f : {9.0, 9.5, 10.0, 11.0, 12.0, 13.0})
       for (double a : {3.0, 3.5, 4.0, 5.0})
-        for (double k : {0.2, 0.6, 1.0, 1.4, 1.8}) {
+        for (double k : {0.2, 0.4, 0.6, 0.8, 1.0, 1.2, 1.4, 1.6, 1.8}) {
           const ForceWaveform w = RunReducedModel(Req(type, f, a, k, 4), p);
+          const bool thick_high_gamma = k >= 1.6 && a == 5.0 && f >= 12.0;
+          EXPECT_EQ(w.in_validated_range, !thick_high_gamma)
+              << "type " << type << " " << f << " Hz " << a << " mm kappa " << k << ": " << w.range_note;
+          if (thick_high_gamma) EXPECT_NE(w.range_note.find("thick bed at high Gamma"), std::string::npos) << w.range_note;
           flagged += !w.in_validated_range;
-          EXPECT_TRUE(w.in_validated_range) << w.range_note;
         }
-  EXPECT_EQ(flagged, 0);
+  EXPECT_EQ(flagged, 8);
+  // The weight is bilinear between the nodes: 1 at an unvalidated node, 0 at a
+  // regular one, and κ 1.4 (log scale between 1.0 and 1.8) takes 0.57 of it.
+  const double g12 = Gamma(12, 5e-3);
+  EXPECT_DOUBLE_EQ(p.UnvalidatedWeight(1, g12, 1.8), 1.0);
+  EXPECT_DOUBLE_EQ(p.UnvalidatedWeight(1, g12, 1.0), 0.0);
+  EXPECT_DOUBLE_EQ(p.UnvalidatedWeight(2, g12, 1.8), 1.0);
+  EXPECT_DOUBLE_EQ(p.UnvalidatedWeight(1, Gamma(13, 4e-3), 1.8), 0.0);  // Γ 2.72 reads +1.1 %
+  EXPECT_NEAR(p.UnvalidatedWeight(1, g12, 1.4), std::log(1.4) / std::log(1.8), 1e-12);
+}
+
+TEST(Reduced, ATableWithoutUnvalidatedNodesFlagsNone) {
+  // Files written before the unvalidated_node table (the version-6 trials) load
+  // with no unvalidated node; a malformed table is an error naming it.
+  const std::string dir = testing::TempDir();
+  ReducedParams p = LoadReducedParams(DefaultReducedParamsPath());
+  ReducedParams bare = p;
+  bare.unvalidated[0].clear();
+  bare.unvalidated[1].clear();
+  SaveReducedParams(bare, dir + "/bare_params.json");
+  const ReducedParams q = LoadReducedParams(dir + "/bare_params.json");
+  EXPECT_DOUBLE_EQ(q.UnvalidatedWeight(1, Gamma(12, 5e-3), 1.8), 0.0);
+  EXPECT_TRUE(RunReducedModel(Req(1, 12, 5, 1.8, 2), q).in_validated_range);
+  ReducedParams bad = p;
+  bad.unvalidated[1][0][0] = 0.5;
+  SaveReducedParams(bad, dir + "/bad_params.json");
+  try {
+    LoadReducedParams(dir + "/bad_params.json");
+    ADD_FAILURE() << "a 0.5 in unvalidated_node was accepted";
+  } catch (const std::exception& e) {
+    EXPECT_NE(std::string(e.what()).find("unvalidated_node"), std::string::npos) << e.what();
+  }
 }
 
 TEST(Reduced, StoredMomentumScattersShortWindowsAndTelescopes) {
