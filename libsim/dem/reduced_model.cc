@@ -127,9 +127,7 @@ void Bracket(const std::vector<double>& n, double x, size_t* i, double* u) {
   *i = k;
   *u = (x - n[k]) / (n[k + 1] - n[k]);
 }
-}  // namespace
 
-namespace {
 // The bilinear interpolation of a [gamma node][kappa node] table at (Γ, κ),
 // constant beyond the outer nodes. κ on a logarithmic scale: the bed's
 // behaviour changes fastest for thin beds (0.2 g/cm² is under two layers of

@@ -128,7 +128,7 @@ TEST(Reduced, ReportsRequestsOutsideTheValidatedRange) {
   EXPECT_NE(g_out.range_note.find("Gamma"), std::string::npos) << g_out.range_note;
 }
 
-TEST(Reduced, TheCalibrationGridIsValidatedExceptTheThickBedsThatSkipLandings) {
+TEST(Reduced, TheCalibrationGridIsValidatedExceptThickBedsAtHighGamma) {
   // calibration/default.toml: f 9, 9.5, 10..13 Hz × A 3, 3.5, 4, 5 mm × κ 0.2..1.8 g/cm², both seed types.
   // Every grid point is inside the validated range except where the table's
   // unvalidated nodes weigh more than kUnvalidatedWeightFlag: the thick beds
