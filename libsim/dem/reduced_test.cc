@@ -145,7 +145,9 @@ TEST(Reduced, TheCalibrationGridIsValidatedExceptThickBedsAtHighGamma) {
           const bool thick_high_gamma = k >= 1.6 && a == 5.0 && f >= 12.0;
           EXPECT_EQ(w.in_validated_range, !thick_high_gamma)
               << "type " << type << " " << f << " Hz " << a << " mm kappa " << k << ": " << w.range_note;
-          if (thick_high_gamma) EXPECT_NE(w.range_note.find("thick bed at high Gamma"), std::string::npos) << w.range_note;
+          if (thick_high_gamma) {
+            EXPECT_NE(w.range_note.find("thick bed at high Gamma"), std::string::npos) << w.range_note;
+          }
           flagged += !w.in_validated_range;
         }
   EXPECT_EQ(flagged, 8);
