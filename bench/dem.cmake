@@ -5,3 +5,6 @@ add_executable(seedsim_dem_fit ${CMAKE_CURRENT_LIST_DIR}/dem_fit.cc)
 target_link_libraries(seedsim_dem_fit PRIVATE seedsim_dem CLI11::CLI11)
 add_executable(seedsim_dem_stats ${CMAKE_CURRENT_LIST_DIR}/dem_stats.cc)
 target_link_libraries(seedsim_dem_stats PRIVATE seedsim_dem CLI11::CLI11)
+# Momentum transfer at the thick-bed nodes, fitted to full-DEM readings.
+add_executable(seedsim_transfer_fit ${CMAKE_CURRENT_LIST_DIR}/transfer_fit.cc)
+target_link_libraries(seedsim_transfer_fit PRIVATE seedsim_pipeline seedsim_calibration CLI11::CLI11)

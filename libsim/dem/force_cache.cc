@@ -47,6 +47,7 @@ std::string ForceCache::KeyFor(const ForceRequest& r, const std::string& model, 
     << ";A=" << G17(r.amp_m) << ";sma=" << G17(r.sma_g_cm2) << ";T=" << G17(r.duration_s)
     << ";seed=" << r.seed << ";patch=" << G17(r.patch_m) << ";rate=" << G17(r.sample_hz);
   if (model == "reduced" && r.stored_momentum) k << ";stored_momentum=1";
+  if (model == "reduced" && r.momentum_transfer && !r.stored_momentum) k << ";momentum_transfer=1";
   if (model == "reduced" && !r.width_scatter) k << ";width_scatter=0";
   if (model == "reduced" && r.window_in_flight) k << ";in_flight=1";
   if (model == "full") {

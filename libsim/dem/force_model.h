@@ -28,6 +28,13 @@ struct ForceRequest {
   // next (reduced_model.h), so windows of a few cycles scatter around the
   // weight as the full DEM's do. Off by default (see models/reduced/README.md).
   bool stored_momentum = false;
+  // Reduced model only: the momentum passed from one landing to the next
+  // (the q terms of reduced_model.h, table momentum_sd_rel) without the
+  // landing jitter. Where the table has it (thick beds at high Γ, where the
+  // bed skips part of a landing and lands harder a cycle later), it is part
+  // of what a reading sees, so the pipeline sets it for every reading's
+  // record, the expected ones included. stored_momentum implies it.
+  bool momentum_transfer = false;
   // Reduced model only: the cycle-to-cycle scatter of the impact's width
   // (reduced_model.h). Off: every landing has the expected shape; with
   // stored_momentum off too, the record is the bed's expected force, which

@@ -300,7 +300,7 @@ ForceWaveform RunReducedShape(const ForceRequest& req, const ReducedShape& shape
   // impulse differs from W × its length by the q at its two ends only, so the
   // mean over n cycles scatters as 1/n, as the bed's stored momentum makes it.
   std::vector<double> pulse_q(pulse_j.size() + 1, 0.0);  // q before landing k: pulse_q[k]
-  if (req.stored_momentum && shape.momentum_sd > 0 && pulse_j.size() > 1) {
+  if ((req.stored_momentum || req.momentum_transfer) && shape.momentum_sd > 0 && pulse_j.size() > 1) {
     Rng qrng(req.seed ^ 0x5107EDB0ull);
     for (size_t k = 0; k + 1 < pulse_j.size(); ++k) {
       const double bound = 0.45 * factor * std::min(pulse_j[k], pulse_j[k + 1]);

@@ -128,13 +128,12 @@ TEST(Reduced, ReportsRequestsOutsideTheValidatedRange) {
   EXPECT_NE(g_out.range_note.find("Gamma"), std::string::npos) << g_out.range_note;
 }
 
-TEST(Reduced, TheCalibrationGridIsValidatedExceptThickBedsAtHighGamma) {
+TEST(Reduced, TheCalibrationGridIsValidated) {
   // calibration/default.toml: f 9, 9.5, 10..13 Hz × A 3, 3.5, 4, 5 mm × κ 0.2..1.8 g/cm², both seed types.
-  // Every grid point is inside the validated range except where the table's
-  // unvalidated nodes weigh more than kUnvalidatedWeightFlag: the thick beds
-  // (κ 1.6, 1.8) at 12 Hz / 5 mm and 13 Hz / 5 mm (Γ 2.90, 3.40), both seed
-  // types, where 64-cycle full-DEM readings read 2-6 % above the expected
-  // force's.
+  // Every grid point is inside the validated range: the thick-bed nodes at
+  // high Γ, where the expected force misreads, carry a momentum transfer fitted
+  // to 64-cycle full-DEM readings (bench/transfer_fit.cc) and are no longer
+  // flagged.
   const ReducedParams p = LoadReducedParams(DefaultReducedParamsPath());
   int flagged = 0;
   for (int type : {1, 2})
@@ -142,23 +141,83 @@ TEST(Reduced, TheCalibrationGridIsValidatedExceptThickBedsAtHighGamma) {
       for (double a : {3.0, 3.5, 4.0, 5.0})
         for (double k : {0.2, 0.4, 0.6, 0.8, 1.0, 1.2, 1.4, 1.6, 1.8}) {
           const ForceWaveform w = RunReducedModel(Req(type, f, a, k, 4), p);
-          const bool thick_high_gamma = k >= 1.6 && a == 5.0 && f >= 12.0;
-          EXPECT_EQ(w.in_validated_range, !thick_high_gamma)
+          EXPECT_TRUE(w.in_validated_range)
               << "type " << type << " " << f << " Hz " << a << " mm kappa " << k << ": " << w.range_note;
-          if (thick_high_gamma) {
-            EXPECT_NE(w.range_note.find("thick bed at high Gamma"), std::string::npos) << w.range_note;
-          }
           flagged += !w.in_validated_range;
         }
-  EXPECT_EQ(flagged, 8);
-  // The weight is bilinear between the nodes: 1 at an unvalidated node, 0 at a
-  // regular one, and κ 1.4 (log scale between 1.0 and 1.8) takes 0.57 of it.
+  EXPECT_EQ(flagged, 0);
+  // The transfer sits at the thick beds (κ 1.8) from Γ 2.90 only: the DEM's
+  // readings at Γ 2.72 and below, and at κ 1.6 and below, agree with the
+  // expected force's within 1.2 %; the κ 1.6 node (the shape interpolated)
+  // keeps it from spreading down to κ 1.0.
+  for (int type : {1, 2})
+    for (double g : p.gamma_nodes)
+      for (double k : p.kappa_nodes) {
+        const double sd = p.Shape(type, g, k).momentum_sd;
+        if (k >= 1.8 && g > 2.85) {
+          EXPECT_GT(sd, 0.1) << "type " << type << " Gamma " << g << " kappa " << k;
+          EXPECT_LT(sd, 0.3) << "type " << type << " Gamma " << g << " kappa " << k;
+        } else {
+          EXPECT_EQ(sd, 0.0) << "type " << type << " Gamma " << g << " kappa " << k;
+        }
+      }
+}
+
+TEST(Reduced, UnvalidatedNodesFlagTheirReadings) {
+  // A node marked unvalidated flags the requests that weigh it more than
+  // kUnvalidatedWeightFlag; the weight is bilinear between the nodes: 1 at the
+  // node, 0 at a regular one, and κ 1.7 (log scale between the 1.6 and 1.8
+  // nodes) takes 0.51 of it.
+  ReducedParams p = LoadReducedParams(DefaultReducedParamsPath());
   const double g12 = Gamma(12, 5e-3);
+  size_t gi = 0;
+  while (std::abs(p.gamma_nodes[gi] - g12) > 1e-9) ASSERT_LT(++gi, p.gamma_nodes.size());
+  p.unvalidated[0][gi].back() = 1;
   EXPECT_DOUBLE_EQ(p.UnvalidatedWeight(1, g12, 1.8), 1.0);
   EXPECT_DOUBLE_EQ(p.UnvalidatedWeight(1, g12, 1.0), 0.0);
-  EXPECT_DOUBLE_EQ(p.UnvalidatedWeight(2, g12, 1.8), 1.0);
-  EXPECT_DOUBLE_EQ(p.UnvalidatedWeight(1, Gamma(13, 4e-3), 1.8), 0.0);  // Γ 2.72 reads +1.1 %
-  EXPECT_NEAR(p.UnvalidatedWeight(1, g12, 1.4), std::log(1.4) / std::log(1.8), 1e-12);
+  EXPECT_DOUBLE_EQ(p.UnvalidatedWeight(2, g12, 1.8), 0.0);
+  EXPECT_DOUBLE_EQ(p.UnvalidatedWeight(1, Gamma(13, 4e-3), 1.8), 0.0);
+  EXPECT_NEAR(p.UnvalidatedWeight(1, g12, 1.7), std::log(1.7 / 1.6) / std::log(1.8 / 1.6), 1e-12);
+  EXPECT_DOUBLE_EQ(p.UnvalidatedWeight(1, g12, 1.6), 0.0);
+  const ForceWaveform w = RunReducedModel(Req(1, 12, 5, 1.8, 2), p);
+  EXPECT_FALSE(w.in_validated_range);
+  EXPECT_NE(w.range_note.find("thick bed at high Gamma"), std::string::npos) << w.range_note;
+  EXPECT_TRUE(RunReducedModel(Req(1, 12, 5, 1.7, 2), p).in_validated_range);  // 0.51 < 0.75
+  EXPECT_TRUE(RunReducedModel(Req(2, 12, 5, 1.8, 2), p).in_validated_range);
+}
+
+TEST(Reduced, MomentumTransferSpreadsThickBedLandingsAndKeepsTheBalance) {
+  // 12 Hz / 5 mm, κ 1.8: the fitted transfer passes momentum from landing to
+  // landing (the bed skips part of one and lands the harder next cycle), so
+  // the flight-phase cycles carry unequal impulses; off, every cycle carries
+  // W T. The q terms telescope: over the whole cycles the mean force is W up
+  // to the momentum stored at the two ends.
+  const ReducedParams p = LoadReducedParams(DefaultReducedParamsPath());
+  ForceRequest r = Req(1, 12, 5, 1.8, 256, 7);
+  r.sample_hz = 24000;  // whole cycles are whole samples: the samples' mean is exact
+  r.width_scatter = false;
+  const ForceWaveform off = RunReducedModel(r, p);
+  r.momentum_transfer = true;
+  const ForceWaveform on = RunReducedModel(r, p), again = RunReducedModel(r, p);
+  EXPECT_EQ(on.force_n, again.force_n);  // same seed, same numbers
+  const double sd = p.Shape(1, Gamma(12, 5e-3), 1.8).momentum_sd;
+  const FlightCycles c_on = FlightPhaseCycles(on, 12), c_off = FlightPhaseCycles(off, 12);
+  std::printf("transfer %.3f: flight-phase impulse sd %.4f (off %.5f), mean %.4f W\n", sd, c_on.impulse_sd_w(),
+              c_off.impulse_sd_w(), on.mean_force_n / on.weight_n);
+  EXPECT_LT(c_off.impulse_sd_w(), 0.01);
+  // (q_{k-1} - q_k) has sd sqrt(2) sd (the bound at 45 % of the neighbouring
+  // impulses trims it a little); 256 cycles estimate it within about 5 %.
+  EXPECT_GT(c_on.impulse_sd_w(), 1.2 * sd);
+  EXPECT_LT(c_on.impulse_sd_w(), 1.6 * sd);
+  for (double x : on.force_n) ASSERT_GE(x, -1e-9 * on.weight_n);
+  EXPECT_NEAR(on.mean_force_n / on.weight_n, 1.0, 4 * sd / on.whole_cycles);
+  EXPECT_NEAR(on.mean_force_n, std::real(Harmonic(on, 12, 0, 0, on.whole_cycles)), 1e-9 * on.weight_n);
+  // Where the table has no transfer (κ 1.0), the flag changes nothing.
+  ForceRequest r1 = Req(1, 12, 5, 1.0, 16, 7);
+  r1.width_scatter = false;
+  const ForceWaveform plain = RunReducedModel(r1, p);
+  r1.momentum_transfer = true;
+  EXPECT_EQ(RunReducedModel(r1, p).force_n, plain.force_n);
 }
 
 TEST(Reduced, ATableWithoutUnvalidatedNodesFlagsNone) {

@@ -243,14 +243,16 @@ class Pipeline::Impl {
     return result;
   }
 
- Pipeline::ChainInputs ChainInputsFor(const scene::Scene& s, double sma) {
+ dem::ForceWaveform ReadingForce(const scene::Scene& s, double sma) {
     const dem::ForceRequest req = ForceRequestFor(s, sma);
     const std::string model = s.force_model == "cached" ? "reduced" : s.force_model;
     const std::string key = dem::ForceCache::KeyFor(req, model, ForceModelId(model));
-    const dem::ForceWaveform force =
-        sma == 0.0 ? EmptyTray(req) : force_cache_.GetOrCompute(key, [&] {
-          return model == "full" ? dem::RunFullDem(req) : dem::RunReducedModel(req, Reduced());
-        });
+    return sma == 0.0 ? EmptyTray(req) : force_cache_.GetOrCompute(key, [&] {
+      return model == "full" ? dem::RunFullDem(req) : dem::RunReducedModel(req, Reduced());
+    });
+  }
+  Pipeline::ChainInputs ChainInputsFor(const scene::Scene& s, double sma) {
+    const dem::ForceWaveform force = ReadingForce(s, sma);
     const double area_scale = AreaScale(s);
     const sensors::SensorSignals sig = BlockSignals(s, force, ReadingBlock(force, s.freq_hz, CircuitCycles(s)));
     Pipeline::ChainInputs in{sig.sensor1_v, sig.sensor2_v, force.weight_n * area_scale};
@@ -366,11 +368,16 @@ class Pipeline::Impl {
     r.threads = s.dem_threads;
     r.warmup_cycles = s.warmup_cycles;
     for (int k = 0; k < 3; ++k) r.direction[k] = s.direction[std::size_t(k)];
-    // The reduced model's expected force: no width scatter, no stored
-    // momentum. A fixed-mode reading is the expected reading; what the bed's
+    // The reduced model's expected force: no width scatter, no landing
+    // jitter. A fixed-mode reading is the expected reading; what the bed's
     // fluctuation adds is the pilot's business (PilotRequest, FluctuatingRequest).
+    // Except the momentum transfer between landings (thick beds at high Γ
+    // only, models/reduced/README.md): the envelope detector holds the hard
+    // landings that follow a skipped one, so the bed's mean reading there
+    // is not the reading of its mean force; the record carries it.
     r.width_scatter = false;
     r.stored_momentum = false;
+    r.momentum_transfer = true;
     return r;
   }
   // The reduced model with the bed's fluctuation as fitted to the full DEM:
@@ -514,7 +521,7 @@ class Pipeline::Impl {
 
   std::string ForceModelId(const std::string& model) const {
     if (model == "full") return "full-v" + std::to_string(dem::kFullModelVersion);
-    const std::string path = dem::DefaultReducedParamsPath();
+    const std::string path = ReducedParamsPath();
     return dem::ReducedModelId(path, dem::LoadReducedParams(path).model_version);
   }
 
@@ -860,8 +867,11 @@ class Pipeline::Impl {
 
   const dem::ReducedParams& Reduced() {
     if (!reduced_params_) reduced_params_ = std::make_unique<dem::ReducedParams>(
-                              dem::LoadReducedParams(dem::DefaultReducedParamsPath()));
+                              dem::LoadReducedParams(ReducedParamsPath()));
     return *reduced_params_;
+  }
+  std::string ReducedParamsPath() const {
+    return options_.reduced_params_path.empty() ? dem::DefaultReducedParamsPath() : options_.reduced_params_path;
   }
 
   static void AddSensorKey(KeyBuilder& k, const scene::Scene& s) {
@@ -1075,6 +1085,9 @@ Pipeline::~Pipeline() = default;
 RunResult Pipeline::Run(const scene::Scene& scene) { return impl_->Run(scene); }
 Pipeline::ChainInputs Pipeline::ChainInputsFor(const scene::Scene& scene, double sma_g_cm2) {
   return impl_->ChainInputsFor(scene, sma_g_cm2);
+}
+dem::ForceWaveform Pipeline::ReadingForce(const scene::Scene& scene, double sma_g_cm2) {
+  return impl_->ReadingForce(scene, sma_g_cm2);
 }
 void Pipeline::WriteInto(std::string dir) { impl_->write_dir_ = std::move(dir); }
 analysis::CycleScatter Pipeline::PilotScatter(const scene::Scene& scene, double sma_g_cm2) {

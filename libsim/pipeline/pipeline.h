@@ -20,6 +20,7 @@
 #include <vector>
 
 #include "analysis/scatter.h"
+#include "dem/force_model.h"
 #include "progress/progress.h"
 #include "scene/scene.h"
 
@@ -124,6 +125,10 @@ class Pipeline {
     // reads nor writes its cache, and computed force waveforms are not stored.
     bool cache_circuit = true;
     bool store_forces = true;
+    // Reduced-model parameter file; empty: the data folder's
+    // (dem::DefaultReducedParamsPath). For fits of the reduced model against
+    // full-DEM readings (bench/transfer_fit.cc).
+    std::string reduced_params_path;
   };
   explicit Pipeline(Options options);
   ~Pipeline();
@@ -143,6 +148,10 @@ class Pipeline {
     double weight_n = 0.0;  // seeds carried by sensor 1
   };
   ChainInputs ChainInputsFor(const scene::Scene& scene, double sma_g_cm2);
+  // The force record (one patch, N) a fixed-mode reading of `scene` at κ =
+  // sma_g_cm2 is cut from, from the scene's force model through the force
+  // cache (the same entry a Run uses).
+  dem::ForceWaveform ReadingForce(const scene::Scene& scene, double sma_g_cm2);
 
   // The estimate auto averaging chooses its cycles from: the cycle scatter
   // (analysis/scatter.h) of the seed force on sensor 1 over a pilot record
