@@ -34,6 +34,22 @@ std::string ReadWhole(const fs::path& p) {
   return std::string((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
 }
 
+constexpr const char* kReducedParamsHelp =
+    "reduced-model parameter file (default: models/reduced/params.json of the data folder); e.g. "
+    "models/reduced/params_transfer.json, the model with the momentum transfer fitted at thick beds";
+
+// --reduced-params: read-only, checked here so that a bad file is a usage
+// error naming it before anything runs. Empty: the default.
+std::string ReducedParamsArg(const std::string& path) {
+  if (path.empty()) return path;
+  try {
+    dem::LoadReducedParams(path);
+  } catch (const std::exception& e) {
+    throw UsageError(std::string("--reduced-params: ") + e.what());
+  }
+  return path;
+}
+
 struct CalibrateArgs {
   std::string scene_path;
   std::string out_dir;
@@ -44,6 +60,7 @@ struct CalibrateArgs {
   bool max_offgrid_error_given = false;
   int jobs = 0;
   CacheArgs cache;
+  std::string reduced_params;  // reduced-model parameter file (default: the data folder's)
   bool jobs_given = false;
   bool json = false;
 };
@@ -86,6 +103,7 @@ void RunCalibrate(const CalibrateArgs& a) {
     std::fprintf(stderr, "seedsim calibrate: --jobs %d capped at the %d cores of this machine\n", a.jobs, cores);
   o.cache_dir = a.cache.Dir();
   o.cache_max_mb = a.cache.MaxMb();
+  o.reduced_params_path = ReducedParamsArg(a.reduced_params);
   o.on_progress = CliProgress();
   std::fprintf(stderr, "seedsim calibrate: %s, %d workers\n", a.scene_path.c_str(), o.jobs);
   calibration::CalibrationResult r;
@@ -147,6 +165,7 @@ struct MeasureArgs {
   std::string scene_path;
   std::string force_model = "reduced";
   CacheArgs cache;
+  std::string reduced_params;
   bool extrapolate = false;
   bool json = false;
 };
@@ -197,6 +216,7 @@ void RunMeasure(const MeasureArgs& a) {
   po.out_dir = "";
   po.cache_dir = a.cache.Dir();
   po.cache_max_mb = a.cache.MaxMb();
+  po.reduced_params_path = ReducedParamsArg(a.reduced_params);
   if (a.force_model == "full") po.on_progress = CliProgress();  // the full DEM takes a while
   pipeline::Pipeline pipe(po);
   pipeline::PointResult p;
@@ -216,7 +236,8 @@ void RunMeasure(const MeasureArgs& a) {
     // The committed tables were built from readings of the reduced model's
     // expected force: where that is not validated, a full-DEM reading is
     // inverted through curves that do not hold for it.
-    const dem::ReducedParams rp = dem::LoadReducedParams(dem::DefaultReducedParamsPath());
+    const dem::ReducedParams rp =
+        dem::LoadReducedParams(a.reduced_params.empty() ? dem::DefaultReducedParamsPath() : a.reduced_params);
     const double w = rp.UnvalidatedWeight(a.seed_type, dem::Gamma(a.freq_hz, a.amp_mm * 1e-3), a.sma);
     if (w > dem::kUnvalidatedWeightFlag)
       notes.push_back("calibration: built from the reduced force model, which is not validated at this setting (thick "
@@ -263,6 +284,7 @@ void AddCalibrateCommand(CLI::App& app) {
   cmd->add_option("--max-offgrid-error", args->max_offgrid_error_pct,
                   "gate (with --max-error): exit 5 also if the worst off-grid setting exceeds PCT (%, finite, > 0)");
   cmd->add_option("--jobs", args->jobs, "worker threads, 1..256, at most the cores (default: all cores)");
+  cmd->add_option("--reduced-params", args->reduced_params, kReducedParamsHelp);
   AddCacheOptions(cmd, args->cache);
   cmd->add_flag("--json", args->json, "print summary.json on standard output");
   cmd->callback([args, cmd] {
@@ -284,6 +306,7 @@ void AddCalibrateCommand(CLI::App& app) {
   mc->add_option("--force-model", m->force_model, "force model of the reading: reduced (default) or full (the DEM)")
       ->capture_default_str();
   AddCacheOptions(mc, m->cache);
+  mc->add_option("--reduced-params", m->reduced_params, kReducedParamsHelp);
   mc->add_flag("--extrapolate", m->extrapolate,
                "allow a true sma outside the calibrated range (up to 3 g/cm2; flagged in the output)");
   mc->add_flag("--json", m->json, "print one JSON object on standard output");

@@ -140,6 +140,7 @@ CalibrationResult Calibrate(const CalibrationPlan& plan, const CalibrateOptions&
       pipeline::Pipeline::Options po;
       po.out_dir = "";
       po.cache_dir = options.cache_dir;
+      po.reduced_params_path = options.reduced_params_path;
       po.cache_max_mb = options.cache_max_mb;
       pipeline::Pipeline pipe(po);
       while (true) {

@@ -154,6 +154,7 @@ struct CalibrateOptions {
   int jobs = 2;                    // worker threads
   std::string cache_dir = ".seedsim-cache";   // empty: no cache
   std::optional<double> cache_max_mb;        // cap, MB (pipeline::Pipeline::Options::cache_max_mb)
+  std::string reduced_params_path;           // pipeline::Pipeline::Options::reduced_params_path (empty: default)
   // Progress of the sweep ("calibrate", one unit per reading), called from the
   // worker threads (never concurrently). Empty: no progress.
   progress::Callback on_progress;

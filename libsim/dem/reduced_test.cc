@@ -7,6 +7,7 @@
 #include <thread>
 #include <vector>
 
+#include "circuit/data_dir.h"
 #include "dem/force_model.h"
 #include "dem/reduced_model.h"
 #include "dem/reduced_validation.h"
@@ -25,6 +26,8 @@ ForceRequest Req(int type, double f, double a_mm, double k, double cycles, uint6
   r.patch_m = 0.02;
   return r;
 }
+
+std::string TransferParamsPath() { return circuit::DataPath("models/reduced/params_transfer.json"); }
 
 TEST(Reduced, AWindowInFlightStartsHalfACycleAfterALandingAndBalancesEveryCycle) {
   // 13 Hz / 5 mm (Γ 3.4): landings near the tray's phase 0, as fitted.
@@ -128,13 +131,68 @@ TEST(Reduced, ReportsRequestsOutsideTheValidatedRange) {
   EXPECT_NE(g_out.range_note.find("Gamma"), std::string::npos) << g_out.range_note;
 }
 
-TEST(Reduced, TheCalibrationGridIsValidated) {
+TEST(Reduced, TheCalibrationGridIsValidatedExceptThickBedsAtHighGamma) {
   // calibration/default.toml: f 9, 9.5, 10..13 Hz × A 3, 3.5, 4, 5 mm × κ 0.2..1.8 g/cm², both seed types.
-  // Every grid point is inside the validated range: the thick-bed nodes at
-  // high Γ, where the expected force misreads, carry a momentum transfer fitted
-  // to 64-cycle full-DEM readings (bench/transfer_fit.cc) and are no longer
-  // flagged.
+  // Every grid point is inside the validated range except where the table's
+  // unvalidated nodes weigh more than kUnvalidatedWeightFlag: the thick beds
+  // (κ 1.6, 1.8) at 12 Hz / 5 mm and 13 Hz / 5 mm (Γ 2.90, 3.40), both seed
+  // types, where 64-cycle full-DEM readings read 2-6 % above the expected
+  // force's.
   const ReducedParams p = LoadReducedParams(DefaultReducedParamsPath());
+  int flagged = 0;
+  for (int type : {1, 2})
+    for (double f : {9.0, 9.5, 10.0, 11.0, 12.0, 13.0})
+      for (double a : {3.0, 3.5, 4.0, 5.0})
+        for (double k : {0.2, 0.4, 0.6, 0.8, 1.0, 1.2, 1.4, 1.6, 1.8}) {
+          const ForceWaveform w = RunReducedModel(Req(type, f, a, k, 4), p);
+          const bool thick_high_gamma = k >= 1.6 && a == 5.0 && f >= 12.0;
+          EXPECT_EQ(w.in_validated_range, !thick_high_gamma)
+              << "type " << type << " " << f << " Hz " << a << " mm kappa " << k << ": " << w.range_note;
+          if (thick_high_gamma) {
+            EXPECT_NE(w.range_note.find("thick bed at high Gamma"), std::string::npos) << w.range_note;
+          }
+          flagged += !w.in_validated_range;
+        }
+  EXPECT_EQ(flagged, 8);
+  // The weight is bilinear between the nodes: 1 at an unvalidated node, 0 at a
+  // regular one, and κ 1.4 (log scale between 1.0 and 1.8) takes 0.57 of it.
+  const double g12 = Gamma(12, 5e-3);
+  EXPECT_DOUBLE_EQ(p.UnvalidatedWeight(1, g12, 1.8), 1.0);
+  EXPECT_DOUBLE_EQ(p.UnvalidatedWeight(1, g12, 1.0), 0.0);
+  EXPECT_DOUBLE_EQ(p.UnvalidatedWeight(2, g12, 1.8), 1.0);
+  EXPECT_DOUBLE_EQ(p.UnvalidatedWeight(1, Gamma(13, 4e-3), 1.8), 0.0);  // Γ 2.72 reads +1.1 %
+  EXPECT_NEAR(p.UnvalidatedWeight(1, g12, 1.4), std::log(1.4) / std::log(1.8), 1e-12);
+}
+
+TEST(Reduced, ATableWithoutUnvalidatedNodesFlagsNone) {
+  // Files written before the unvalidated_node table (the version-6 trials) load
+  // with no unvalidated node; a malformed table is an error naming it.
+  const std::string dir = testing::TempDir();
+  ReducedParams p = LoadReducedParams(DefaultReducedParamsPath());
+  ReducedParams bare = p;
+  bare.unvalidated[0].clear();
+  bare.unvalidated[1].clear();
+  SaveReducedParams(bare, dir + "/bare_params.json");
+  const ReducedParams q = LoadReducedParams(dir + "/bare_params.json");
+  EXPECT_DOUBLE_EQ(q.UnvalidatedWeight(1, Gamma(12, 5e-3), 1.8), 0.0);
+  EXPECT_TRUE(RunReducedModel(Req(1, 12, 5, 1.8, 2), q).in_validated_range);
+  ReducedParams bad = p;
+  bad.unvalidated[1][0][0] = 0.5;
+  SaveReducedParams(bad, dir + "/bad_params.json");
+  try {
+    LoadReducedParams(dir + "/bad_params.json");
+    ADD_FAILURE() << "a 0.5 in unvalidated_node was accepted";
+  } catch (const std::exception& e) {
+    EXPECT_NE(std::string(e.what()).find("unvalidated_node"), std::string::npos) << e.what();
+  }
+}
+
+TEST(Reduced, WithTheFittedTransferTheCalibrationGridIsValidated) {
+  // calibration/default.toml: f 9, 9.5, 10..13 Hz × A 3, 3.5, 4, 5 mm × κ 0.2..1.8 g/cm², both seed types.
+  // With params_transfer.json (the momentum transfer fitted at the thick-bed
+  // nodes at high Γ to 64-cycle full-DEM readings, bench/transfer_fit.cc) every
+  // grid point is inside the validated range: the fit clears the nodes it fits.
+  const ReducedParams p = LoadReducedParams(TransferParamsPath());
   int flagged = 0;
   for (int type : {1, 2})
     for (double f : {9.0, 9.5, 10.0, 11.0, 12.0, 13.0})
@@ -146,10 +204,8 @@ TEST(Reduced, TheCalibrationGridIsValidated) {
           flagged += !w.in_validated_range;
         }
   EXPECT_EQ(flagged, 0);
-  // The transfer sits at the thick beds (κ 1.8) from Γ 2.90 only: the DEM's
-  // readings at Γ 2.72 and below, and at κ 1.6 and below, agree with the
-  // expected force's within 1.2 %; the κ 1.6 node (the shape interpolated)
-  // keeps it from spreading down to κ 1.0.
+  // The transfer sits at the κ 1.8 nodes from Γ 2.90 only (the DEM's readings
+  // at Γ 2.72 and below agree with the expected force's within 1.2 %).
   for (int type : {1, 2})
     for (double g : p.gamma_nodes)
       for (double k : p.kappa_nodes) {
@@ -161,29 +217,19 @@ TEST(Reduced, TheCalibrationGridIsValidated) {
           EXPECT_EQ(sd, 0.0) << "type " << type << " Gamma " << g << " kappa " << k;
         }
       }
-}
-
-TEST(Reduced, UnvalidatedNodesFlagTheirReadings) {
-  // A node marked unvalidated flags the requests that weigh it more than
-  // kUnvalidatedWeightFlag; the weight is bilinear between the nodes: 1 at the
-  // node, 0 at a regular one, and κ 1.7 (log scale between the 1.6 and 1.8
-  // nodes) takes 0.51 of it.
-  ReducedParams p = LoadReducedParams(DefaultReducedParamsPath());
-  const double g12 = Gamma(12, 5e-3);
-  size_t gi = 0;
-  while (std::abs(p.gamma_nodes[gi] - g12) > 1e-9) ASSERT_LT(++gi, p.gamma_nodes.size());
-  p.unvalidated[0][gi].back() = 1;
-  EXPECT_DOUBLE_EQ(p.UnvalidatedWeight(1, g12, 1.8), 1.0);
-  EXPECT_DOUBLE_EQ(p.UnvalidatedWeight(1, g12, 1.0), 0.0);
-  EXPECT_DOUBLE_EQ(p.UnvalidatedWeight(2, g12, 1.8), 0.0);
-  EXPECT_DOUBLE_EQ(p.UnvalidatedWeight(1, Gamma(13, 4e-3), 1.8), 0.0);
-  EXPECT_NEAR(p.UnvalidatedWeight(1, g12, 1.7), std::log(1.7 / 1.6) / std::log(1.8 / 1.6), 1e-12);
-  EXPECT_DOUBLE_EQ(p.UnvalidatedWeight(1, g12, 1.6), 0.0);
-  const ForceWaveform w = RunReducedModel(Req(1, 12, 5, 1.8, 2), p);
-  EXPECT_FALSE(w.in_validated_range);
-  EXPECT_NE(w.range_note.find("thick bed at high Gamma"), std::string::npos) << w.range_note;
-  EXPECT_TRUE(RunReducedModel(Req(1, 12, 5, 1.7, 2), p).in_validated_range);  // 0.51 < 0.75
-  EXPECT_TRUE(RunReducedModel(Req(2, 12, 5, 1.8, 2), p).in_validated_range);
+  // Its shapes are the committed table's: only the transfer and the flags differ.
+  const ReducedParams v5 = LoadReducedParams(DefaultReducedParamsPath());
+  for (int type : {1, 2})
+    for (double g : {1.5, 2.2, 2.9, 3.3})
+      for (double k : {0.3, 1.0, 1.8}) {
+        const ReducedShape a = p.Shape(type, g, k), b = v5.Shape(type, g, k);
+        EXPECT_EQ(a.delay_s, b.delay_s);
+        EXPECT_EQ(a.width_s, b.width_s);
+        EXPECT_EQ(a.dip, b.dip);
+        EXPECT_EQ(a.recover_s, b.recover_s);
+        EXPECT_EQ(a.landing_jitter_s, b.landing_jitter_s);
+        EXPECT_EQ(v5.Shape(type, g, k).momentum_sd, 0.0);
+      }
 }
 
 TEST(Reduced, MomentumTransferSpreadsThickBedLandingsAndKeepsTheBalance) {
@@ -192,7 +238,7 @@ TEST(Reduced, MomentumTransferSpreadsThickBedLandingsAndKeepsTheBalance) {
   // the flight-phase cycles carry unequal impulses; off, every cycle carries
   // W T. The q terms telescope: over the whole cycles the mean force is W up
   // to the momentum stored at the two ends.
-  const ReducedParams p = LoadReducedParams(DefaultReducedParamsPath());
+  const ReducedParams p = LoadReducedParams(TransferParamsPath());
   ForceRequest r = Req(1, 12, 5, 1.8, 256, 7);
   r.sample_hz = 24000;  // whole cycles are whole samples: the samples' mean is exact
   r.width_scatter = false;
@@ -218,29 +264,6 @@ TEST(Reduced, MomentumTransferSpreadsThickBedLandingsAndKeepsTheBalance) {
   const ForceWaveform plain = RunReducedModel(r1, p);
   r1.momentum_transfer = true;
   EXPECT_EQ(RunReducedModel(r1, p).force_n, plain.force_n);
-}
-
-TEST(Reduced, ATableWithoutUnvalidatedNodesFlagsNone) {
-  // Files written before the unvalidated_node table (the version-6 trials) load
-  // with no unvalidated node; a malformed table is an error naming it.
-  const std::string dir = testing::TempDir();
-  ReducedParams p = LoadReducedParams(DefaultReducedParamsPath());
-  ReducedParams bare = p;
-  bare.unvalidated[0].clear();
-  bare.unvalidated[1].clear();
-  SaveReducedParams(bare, dir + "/bare_params.json");
-  const ReducedParams q = LoadReducedParams(dir + "/bare_params.json");
-  EXPECT_DOUBLE_EQ(q.UnvalidatedWeight(1, Gamma(12, 5e-3), 1.8), 0.0);
-  EXPECT_TRUE(RunReducedModel(Req(1, 12, 5, 1.8, 2), q).in_validated_range);
-  ReducedParams bad = p;
-  bad.unvalidated[1][0][0] = 0.5;
-  SaveReducedParams(bad, dir + "/bad_params.json");
-  try {
-    LoadReducedParams(dir + "/bad_params.json");
-    ADD_FAILURE() << "a 0.5 in unvalidated_node was accepted";
-  } catch (const std::exception& e) {
-    EXPECT_NE(std::string(e.what()).find("unvalidated_node"), std::string::npos) << e.what();
-  }
 }
 
 TEST(Reduced, StoredMomentumScattersShortWindowsAndTelescopes) {

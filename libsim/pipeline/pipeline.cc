@@ -243,7 +243,8 @@ class Pipeline::Impl {
     return result;
   }
 
- dem::ForceWaveform ReadingForce(const scene::Scene& s, double sma) {
+ dem::ForceWaveform ReadingForce(const scene::Scene& scene_in, double sma) {
+    const scene::Scene s = ForReading(scene_in, sma);
     const dem::ForceRequest req = ForceRequestFor(s, sma);
     const std::string model = s.force_model == "cached" ? "reduced" : s.force_model;
     const std::string key = dem::ForceCache::KeyFor(req, model, ForceModelId(model));
@@ -251,7 +252,8 @@ class Pipeline::Impl {
       return model == "full" ? dem::RunFullDem(req) : dem::RunReducedModel(req, Reduced());
     });
   }
-  Pipeline::ChainInputs ChainInputsFor(const scene::Scene& s, double sma) {
+  Pipeline::ChainInputs ChainInputsFor(const scene::Scene& scene_in, double sma) {
+    const scene::Scene s = ForReading(scene_in, sma);
     const dem::ForceWaveform force = ReadingForce(s, sma);
     const double area_scale = AreaScale(s);
     const sensors::SensorSignals sig = BlockSignals(s, force, ReadingBlock(force, s.freq_hz, CircuitCycles(s)));
@@ -525,7 +527,27 @@ class Pipeline::Impl {
     return dem::ReducedModelId(path, dem::LoadReducedParams(path).model_version);
   }
 
-  PointResult RunPoint(const scene::Scene& s, double sma, const std::string& suffix) {
+  // The scene a reading at κ = sma runs: with fixed averaging, a setting where
+  // the bed skips landings (the reduced model's momentum transfer is non-zero
+  // there: thick beds at high Γ) averages at least
+  // circuit.skipping_bed_average_cycles. Over 8 cycles the skipped and hard
+  // landings scatter a reading there by about ±2 % of κ (full DEM, seed type
+  // 1, 12 Hz / 5 mm, κ 1.8: +1.5 … +5.4 % over 4 insertions); over 64 the
+  // insertions spread by about ±1 %. The rule follows the setting, whatever
+  // the force model, so a full-DEM reading averages what the calibration's
+  // did. Not with an explicit force.duration_s (the record is the user's).
+  scene::Scene ForReading(const scene::Scene& s, double sma) {
+    if (s.averaging != "fixed" || s.duration_s > 0 || sma <= 0 || s.skipping_bed_average_cycles <= s.average_cycles ||
+        !NeedsCircuit(s))
+      return s;
+    if (!(Reduced().Shape(s.seed_type, dem::Gamma(s.freq_hz, s.amp_mm * 1e-3), sma).momentum_sd > 0)) return s;
+    scene::Scene r = s;
+    r.average_cycles = s.skipping_bed_average_cycles;
+    return r;
+  }
+
+  PointResult RunPoint(const scene::Scene& scene_in, double sma, const std::string& suffix) {
+    const scene::Scene s = ForReading(scene_in, sma);
     PointResult p;
     p.sma_g_cm2 = sma;
     const fs::path final_dir = fs::path(options_.out_dir) / s.name;

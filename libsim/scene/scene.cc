@@ -74,6 +74,7 @@ const std::map<std::string, std::string> kKeys = {
     {"circuit.warm_cycles", "integer; 1..64; default 2 (cycles of the warm-up)"},
     {"circuit.scatter_budget_rel", "number; 1e-5..0.5; default 0.003 (reading scatter an averaging time must meet, for average_cycles_for_budget)"},
     {"circuit.averaging", "string; \"fixed\" or \"auto\"; default \"fixed\" (auto: the reading averages the fewest cycles, at least average_cycles and at most max_average_cycles, whose scatter meets scatter_budget_rel, estimated from a pilot force record)"},
+    {"circuit.skipping_bed_average_cycles", "integer; 0..64; default 64 (fixed averaging: the fewest cycles a reading averages where the bed skips landings, i.e. where the reduced model's momentum transfer is non-zero at the setting: thick beds at high Gamma; 0: no such rule)"},
     {"circuit.max_average_cycles", "integer; 2..4096, >= average_cycles; default 256 (auto averaging: the most cycles a reading averages)"},
     {"circuit.scatter_pilot_cycles", "integer; 16..4096; default 128 (auto averaging: whole cycles of the pilot force record the scatter is estimated from)"},
     {"circuit.coarse_blocks", "integer; 0..8; default 2 (shooting: coarse blocks before the first fine one)"},
@@ -416,6 +417,8 @@ Scene ParseScene(const std::string& text, const std::string& path) {
            "value (" + std::to_string(s.max_average_cycles) +
                ") must be at least circuit.average_cycles (" + std::to_string(s.average_cycles) + ")");
   s.scatter_pilot_cycles = int(r.Integer("circuit.scatter_pilot_cycles", s.scatter_pilot_cycles, 16, 4096));
+  s.skipping_bed_average_cycles =
+      int(r.Integer("circuit.skipping_bed_average_cycles", s.skipping_bed_average_cycles, 0, 64));
   s.settle_tol_v = r.Number("circuit.settle_tol_v", 1e-4, 1e-9, 1.0);
   s.params = r.NumberTable("circuit.params");
   s.want_reading = r.Bool("outputs.reading", true);

@@ -97,6 +97,12 @@ struct Scene {
   // [average_cycles, max_average_cycles] (pipeline/pipeline.h).
   std::string averaging = "fixed";
   int max_average_cycles = 256;
+  // Fixed averaging where the bed skips landings (the reduced model's
+  // momentum transfer is non-zero at the reading's setting: thick beds at
+  // high Γ, models/reduced/README.md): the reading averages at least this
+  // many cycles (0: no such rule). Over 8 cycles the skipped and hard
+  // landings scatter a reading there by about ±2 % of κ.
+  int skipping_bed_average_cycles = 64;
   int scatter_pilot_cycles = 128;
   double settle_tol_v = 1e-4;                  // settled when the reading's estimated remaining error is below this, V
   std::map<std::string, double> params;        // instance/model parameter overrides (alter)
