@@ -27,12 +27,13 @@
 //     Tabulated per (Γ, κ) node and fitted so that the per-cycle maximum of
 //     the 40 Hz low-passed force (what the circuit's envelope detector sees)
 //     scatters from cycle to cycle as much as the full DEM's does;
-//   * momentum transfer (with ForceRequest::momentum_transfer or
-//     stored_momentum): the q terms below alone, momentum_sd tabulated per
-//     node; non-zero only at thick beds at high Γ, where the bed skips part
-//     of a landing now and then and lands the harder a cycle later (fitted
-//     to full-DEM readings by bench/transfer_fit.cc; the pipeline sets it for
-//     every reading's record);
+//   * momentum transfer (with ForceRequest::momentum_transfer, which the
+//     pipeline sets for every reading's record, or stored_momentum): the q
+//     terms below alone, momentum_sd tabulated per node. 0 everywhere in the
+//     committed params.json; models/reduced/params_transfer.json has it at the
+//     thick beds at high Γ, where the bed skips part of a landing now and then
+//     and lands the harder a cycle later (fitted to full-DEM readings by
+//     bench/transfer_fit.cc);
 //   * stored momentum (only with ForceRequest::stored_momentum): the bed
 //     carries momentum from one cycle to the next, so single cycles deliver
 //     more or less than W T and the mean over n cycles scatters as 1/n. Two
@@ -87,13 +88,12 @@ struct ReducedParams {
   std::vector<std::vector<double>> width_scatter[2];  // relative pulse-width scatter σ, 1
   std::vector<std::vector<double>> landing_jitter_s[2];  // landing-time jitter, s
   // 1 at a node where the expected force is known not to hold, 0 elsewhere;
-  // empty if the file has none (then no node is). Marked by the shape fit
-  // (bench/dem_fit.cc): nodes whose own shape fit failed (cost > 0.1; they
-  // borrow a neighbour's shape) and the thick beds at high Γ (κ 1.8 at Γ 2.90
-  // and 3.40), where 64-cycle full-DEM readings read 2-6 % of reading above
-  // the expected force's. bench/transfer_fit.cc then fits the momentum
-  // transfer (momentum_sd) at those nodes to full-DEM readings and clears
-  // them: the committed table has none left.
+  // empty if the file has none (then no node is). Marked by the fit: nodes
+  // whose own shape fit failed (cost > 0.1; they borrow a neighbour's shape)
+  // and the thick beds at high Γ (κ 1.8 at Γ 2.90 and 3.40), where 64-cycle
+  // full-DEM readings read 2-6 % of reading above the expected force's.
+  // bench/transfer_fit.cc clears the nodes it fits a momentum transfer at
+  // (params_transfer.json has none left).
   std::vector<std::vector<double>> unvalidated[2];
   double f_min = 9, f_max = 13, a_min_m = 3e-3, a_max_m = 5e-3, k_min = 0.2, k_max = 1.8;
   double gamma_max = 1e9;  // validated only up to this Γ = A ω² / g
@@ -104,11 +104,10 @@ struct ReducedParams {
 };
 
 // RunReducedModel flags a request (in_validated_range = false) whose
-// UnvalidatedWeight exceeds this. Before the transfer fit, full-DEM readings
-// (64 cycles) at κ 1.8 read +2.1 … +6.0 % at the then unvalidated nodes
-// (Γ 2.90, 3.40; both seed types) and 8-cycle ones at seed type 1,
-// 13 Hz / 5 mm, κ 1.4 (weight 0.57 then) within −0.1 … +1.5 %; 0.75 put the
-// line at κ ≈ 1.55 between the 1.0 and 1.8 nodes.
+// UnvalidatedWeight exceeds this. Full-DEM readings (64 cycles) at κ 1.8 read
+// +2.1 … +6.0 % at the unvalidated nodes (Γ 2.90, 3.40; both seed types) and
+// 8-cycle ones at seed type 1, 13 Hz / 5 mm, κ 1.4 (weight 0.57) within
+// −0.1 … +1.5 %; 0.75 puts the line at κ ≈ 1.55 on the nodes.
 constexpr double kUnvalidatedWeightFlag = 0.75;
 
 // models/reduced/params.json in the data folder (circuit/data_dir.h: $SEEDSIM_DATA_DIR,
