@@ -5,12 +5,14 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdio>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <numbers>
 
 #include "circuit/chain.h"
+#include "circuit/data_dir.h"
 #include "circuit/reading.h"
 #include "dem/clump.h"
 #include "pipeline/content_cache.h"
@@ -331,6 +333,29 @@ TEST(Pipeline, AutoAveragingRefusesAFixedForceDuration) {
     EXPECT_NE(std::string(e.what()).find("auto.toml:4: key 'force.duration_s'"), std::string::npos) << e.what();
     EXPECT_NE(std::string(e.what()).find("circuit.averaging"), std::string::npos) << e.what();
   }
+}
+
+TEST(Pipeline, ASkippingBedReadingAveragesLongerAndReadsTheTransfer) {
+  // 12 Hz / 5 mm, seed type 1: params_transfer.json has a momentum transfer
+  // at κ 1.8 (fitted to 64-cycle full-DEM readings), none at κ 1.0. With
+  // fixed averaging the κ 1.8 reading averages circuit.skipping_bed_average_cycles
+  // and reads above the expected force's (by 20.5 mV in the fit, over four
+  // seeds); κ 1.0 and the committed table keep the scene's cycles.
+  const fs::path dir = TempDir("skipping_bed");
+  scene::Scene s = ReadingScene(12.0, 5.0, {1.0, 1.8});
+  Pipeline::Options with = DirOptions(dir), without = DirOptions(dir);
+  with.reduced_params_path = circuit::DataPath("models/reduced/params_transfer.json");
+  const RunResult t = Pipeline(with).Run(s), e = Pipeline(without).Run(s);
+  EXPECT_EQ(t.points[0].average_cycles, s.average_cycles);
+  EXPECT_EQ(t.points[1].average_cycles, 64);
+  EXPECT_EQ(e.points[1].average_cycles, s.average_cycles);
+  EXPECT_NEAR(t.points[0].reading_v, e.points[0].reading_v, 1e-9);  // no transfer at κ 1.0: the same record
+  const double lift_v = t.points[1].reading_v - e.points[1].reading_v;
+  std::printf("transfer lifts the kappa 1.8 reading by %.2f mV\n", lift_v * 1e3);
+  EXPECT_GT(lift_v, 0.005);
+  EXPECT_LT(lift_v, 0.05);
+  s.skipping_bed_average_cycles = 0;  // rule off
+  EXPECT_EQ(Pipeline(with).Run(s).points[1].average_cycles, s.average_cycles);
 }
 
 TEST(Pipeline, MissingNetlistIsASceneError) {

@@ -156,6 +156,7 @@ TEST(Scene, DocumentedDefaultsAreTheCodesDefaults) {
       {"circuit.reltol", s.reltol},
       {"circuit.step_rel_tol", s.step_rel_tol},
       {"circuit.settle_tol_v", s.settle_tol_v},
+      {"circuit.skipping_bed_average_cycles", double(s.skipping_bed_average_cycles)},
   };
   for (const auto& [key, value] : actual) {
     const std::string& doc = SceneKeys().at(key);
