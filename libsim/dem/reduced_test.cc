@@ -27,6 +27,15 @@ ForceRequest Req(int type, double f, double a_mm, double k, double cycles, uint6
   return r;
 }
 
+// calibration/default.toml's grid: both seed types × f × A × κ (Hz, mm, g/cm²).
+template <class F>
+void ForEachCalibrationGridPoint(F visit) {
+  for (int type : {1, 2})
+    for (double f : {9.0, 9.5, 10.0, 11.0, 12.0, 13.0})
+      for (double a : {3.0, 3.5, 4.0, 5.0})
+        for (double k : {0.2, 0.4, 0.6, 0.8, 1.0, 1.2, 1.4, 1.6, 1.8}) visit(type, f, a, k);
+}
+
 std::string TransferParamsPath() { return circuit::DataPath("models/reduced/params_transfer.json"); }
 
 TEST(Reduced, AWindowInFlightStartsHalfACycleAfterALandingAndBalancesEveryCycle) {
@@ -140,19 +149,16 @@ TEST(Reduced, TheCalibrationGridIsValidatedExceptThickBedsAtHighGamma) {
   // force's.
   const ReducedParams p = LoadReducedParams(DefaultReducedParamsPath());
   int flagged = 0;
-  for (int type : {1, 2})
-    for (double f : {9.0, 9.5, 10.0, 11.0, 12.0, 13.0})
-      for (double a : {3.0, 3.5, 4.0, 5.0})
-        for (double k : {0.2, 0.4, 0.6, 0.8, 1.0, 1.2, 1.4, 1.6, 1.8}) {
-          const ForceWaveform w = RunReducedModel(Req(type, f, a, k, 4), p);
-          const bool thick_high_gamma = k >= 1.6 && a == 5.0 && f >= 12.0;
-          EXPECT_EQ(w.in_validated_range, !thick_high_gamma)
-              << "type " << type << " " << f << " Hz " << a << " mm kappa " << k << ": " << w.range_note;
-          if (thick_high_gamma) {
-            EXPECT_NE(w.range_note.find("thick bed at high Gamma"), std::string::npos) << w.range_note;
-          }
-          flagged += !w.in_validated_range;
-        }
+  ForEachCalibrationGridPoint([&](int type, double f, double a, double k) {
+    const ForceWaveform w = RunReducedModel(Req(type, f, a, k, 4), p);
+    const bool thick_high_gamma = k >= 1.6 && a == 5.0 && f >= 12.0;
+    EXPECT_EQ(w.in_validated_range, !thick_high_gamma)
+        << "type " << type << " " << f << " Hz " << a << " mm kappa " << k << ": " << w.range_note;
+    if (thick_high_gamma) {
+      EXPECT_NE(w.range_note.find("thick bed at high Gamma"), std::string::npos) << w.range_note;
+    }
+    flagged += !w.in_validated_range;
+  });
   EXPECT_EQ(flagged, 8);
   // The weight is bilinear between the nodes: 1 at an unvalidated node, 0 at a
   // regular one, and κ 1.4 (log scale between 1.0 and 1.8) takes 0.57 of it.
@@ -194,15 +200,12 @@ TEST(Reduced, WithTheFittedTransferTheCalibrationGridIsValidated) {
   // grid point is inside the validated range: the fit clears the nodes it fits.
   const ReducedParams p = LoadReducedParams(TransferParamsPath());
   int flagged = 0;
-  for (int type : {1, 2})
-    for (double f : {9.0, 9.5, 10.0, 11.0, 12.0, 13.0})
-      for (double a : {3.0, 3.5, 4.0, 5.0})
-        for (double k : {0.2, 0.4, 0.6, 0.8, 1.0, 1.2, 1.4, 1.6, 1.8}) {
-          const ForceWaveform w = RunReducedModel(Req(type, f, a, k, 4), p);
-          EXPECT_TRUE(w.in_validated_range)
-              << "type " << type << " " << f << " Hz " << a << " mm kappa " << k << ": " << w.range_note;
-          flagged += !w.in_validated_range;
-        }
+  ForEachCalibrationGridPoint([&](int type, double f, double a, double k) {
+    const ForceWaveform w = RunReducedModel(Req(type, f, a, k, 4), p);
+    EXPECT_TRUE(w.in_validated_range)
+        << "type " << type << " " << f << " Hz " << a << " mm kappa " << k << ": " << w.range_note;
+    flagged += !w.in_validated_range;
+  });
   EXPECT_EQ(flagged, 0);
   // The transfer sits at the κ 1.8 nodes from Γ 2.90 only (the DEM's readings
   // at Γ 2.72 and below agree with the expected force's within 1.2 %).

@@ -243,8 +243,11 @@ class Pipeline::Impl {
     return result;
   }
 
- dem::ForceWaveform ReadingForce(const scene::Scene& scene_in, double sma) {
-    const scene::Scene s = ForReading(scene_in, sma);
+  dem::ForceWaveform ReadingForce(const scene::Scene& scene_in, double sma) {
+    return ForceOfReading(ForReading(scene_in, sma), sma);
+  }
+  // The force record of a reading whose scene ForReading already gave.
+  dem::ForceWaveform ForceOfReading(const scene::Scene& s, double sma) {
     const dem::ForceRequest req = ForceRequestFor(s, sma);
     const std::string model = s.force_model == "cached" ? "reduced" : s.force_model;
     const std::string key = dem::ForceCache::KeyFor(req, model, ForceModelId(model));
@@ -254,7 +257,7 @@ class Pipeline::Impl {
   }
   Pipeline::ChainInputs ChainInputsFor(const scene::Scene& scene_in, double sma) {
     const scene::Scene s = ForReading(scene_in, sma);
-    const dem::ForceWaveform force = ReadingForce(s, sma);
+    const dem::ForceWaveform force = ForceOfReading(s, sma);
     const double area_scale = AreaScale(s);
     const sensors::SensorSignals sig = BlockSignals(s, force, ReadingBlock(force, s.freq_hz, CircuitCycles(s)));
     Pipeline::ChainInputs in{sig.sensor1_v, sig.sensor2_v, force.weight_n * area_scale};
