@@ -1,29 +1,36 @@
-// seedsim_transfer_fit: fits the reduced model's momentum transfer between
-// landings (table momentum_sd_rel) at the nodes where its expected force
-// misreads (unvalidated_node = 1: thick beds at high Γ) to long full-DEM
-// readings, and clears those nodes' flag.
+// seedsim_transfer_fit: validates the reduced model's expected force at the
+// nodes the shape fit marked (unvalidated_node = 1: thick beds at high Γ)
+// against long full-DEM readings, and fits the model's momentum transfer
+// between landings (table momentum_sd_rel) where the DEM reads above it.
+// Either way it clears the node's flag.
 //
 //   ./build/bench/seedsim_transfer_fit --params models/reduced/params.json
-//       --out models/reduced/params.json --csv models/reduced/transfer_fit.csv
-//       --cache build/dem_cache --dem-seeds 1,2 --average-cycles 64
+//       --out models/reduced/params.json --csv models/reduced/thick_bed_validation.csv
+//       --cache build/dem_cache --patch-mm 60 --threads 2 --dem-seeds 2
+//       --average-cycles 32 --agree-pct 1.0
 //
-// Why (models/reduced/README.md, "Thick beds at high Γ"): there the bed
-// skips part of a landing now and then and lands the harder a cycle later.
-// The envelope detector holds those hard landings, so the full DEM reads
-// 2-6 % of reading above any periodic force with the same mean and shape.
-// The q terms of the reduced model (landing k delivers J_k + q_{k-1} - q_k)
-// are that mechanism; this tool sets their size per node so that the
-// model's mean reading over --model-seeds equals the full DEM's over
-// --dem-seeds, by bisection with the same draws at every step. It reports
-// beside it the flight-phase per-cycle impulse spread of both (the force
-// statistic the mechanism is about, not fitted), and the node's reading
-// with the expected force (no transfer).
+// Why (models/reduced/README.md, "Thick beds at high Γ"): on the default
+// 20 mm periodic patch the bed there skips part of a landing now and then
+// and lands the harder a cycle later. The envelope detector holds those hard
+// landings, so a 20 mm DEM bed reads 2-6 % of reading above any periodic
+// force with the same mean and shape. On a 60 mm patch it lands every cycle
+// and reads as the expected force does. The q terms of the reduced model
+// (landing k delivers J_k + q_{k-1} - q_k) are the skipping mechanism; where
+// the DEM reads more than --agree-pct (% of κ, through the expected force's
+// slope at the node) above the expected force, this tool sets their size so
+// that the model's mean reading over --model-seeds equals the full DEM's
+// over --dem-seeds, by bisection with the same draws at every step. It
+// reports beside it the flight-phase per-cycle impulse spread of both (the
+// force statistic the mechanism is about, not fitted), and the node's
+// reading with the expected force (no transfer).
 //
 // Each node is read at its own training setting (f, A, κ from
 // fit_points.csv), so a node's fit does not move another node's reading.
 // Readings use the reading scene (--scene, default the calibration scene)
-// with circuit.average_cycles = --average-cycles. The full-DEM records are
-// cached (--cache); a 64-cycle record at κ 1.8 takes 3-4 min of one core.
+// with circuit.average_cycles = --average-cycles, bed.patch_mm = --patch-mm
+// and force.threads = --threads when given. The full-DEM records are cached
+// (--cache): a 64-cycle record at κ 1.8 takes 3-4 min of one core on 20 mm;
+// a 32-cycle one on 60 mm about 15-35 min.
 #include <CLI/CLI.hpp>
 
 #include <cmath>
@@ -116,7 +123,8 @@ int main(int argc, char** argv) {
   std::string scene_path = circuit::DataPath("calibration/default.toml"), cache_dir = "build/dem_cache";
   std::vector<std::uint64_t> dem_seeds = {1, 2}, model_seeds = {101, 102, 103, 104};
   int average_cycles = 64, steps = 9;
-  double sd_max = 0.45, onset_kappa = 0;
+  double sd_max = 0.45, onset_kappa = 0, patch_mm = 0, agree_pct = 0;
+  int threads = 0;
   app.add_option("--params", params_path, "reduced-model parameters to start from");
   app.add_option("--out", out_path, "parameters written (default: --params)");
   app.add_option("--csv", csv_path, "per-node fit table");
@@ -131,6 +139,17 @@ int main(int argc, char** argv) {
   app.add_option("--onset-kappa", onset_kappa,
                  "insert a kappa node here with no transfer (shape interpolated, so unchanged): the transfer then "
                  "starts above it instead of spreading down to the next training node (0: none)");
+  app.add_option("--patch-mm", patch_mm,
+                 "side of the full DEM's periodic patch, mm (0: the scene's bed.patch_mm). The default 20 mm "
+                 "patch skips landings at thick beds at high Gamma; 60 mm does not (models/reduced/README.md)")
+      ->check(CLI::Range(0.0, 200.0));
+  app.add_option("--threads", threads, "full-DEM threads, 1 or 2 (0: the scene's force.threads); results do not depend on it")
+      ->check(CLI::Range(0, 2));
+  app.add_option("--agree-pct", agree_pct,
+                 "a node whose full-DEM reading lies at most this far above the expected force's, in % of kappa "
+                 "(through the expected force's own slope dV/dkappa at the node), is validated with no transfer "
+                 "(0: only a reading at or below it)")
+      ->check(CLI::Range(0.0, 10.0));
   CLI11_PARSE(app, argc, argv);
   if (out_path.empty()) out_path = params_path;
 
@@ -140,6 +159,8 @@ int main(int argc, char** argv) {
   scene::Scene base = scene::LoadScene(scene_path);
   base.average_cycles = average_cycles;
   base.averaging = "fixed";
+  if (patch_mm > 0) base.patch_mm = patch_mm;
+  if (threads > 0) base.dem_threads = threads;
 
   pipeline::Pipeline::Options fo;
   fo.out_dir = "";
@@ -151,7 +172,8 @@ int main(int argc, char** argv) {
   std::ofstream csv(csv_path);
   if (!csv) throw std::runtime_error("cannot write " + csv_path);
   csv << "seed_type,f_hz,amp_mm,sma_g_cm2,gamma,dem_seeds,dem_reading_v,dem_reading_sd_v,expected_reading_v,"
-         "momentum_sd_rel,model_reading_v,dem_flight_impulse_sd_rel,model_flight_impulse_sd_rel\n";
+         "momentum_sd_rel,model_reading_v,dem_flight_impulse_sd_rel,model_flight_impulse_sd_rel,patch_mm,average_cycles,"
+         "dem_reading_error_pct,dem_reading_error_sd_pct\n";
   for (int s = 0; s < 2; ++s) {
     if (params.unvalidated[s].empty()) continue;
     for (size_t gi = 0; gi < params.gamma_nodes.size(); ++gi)
@@ -162,15 +184,15 @@ int main(int argc, char** argv) {
         for (const auto& n : settings)
           if (n.seed_type == s + 1 && std::abs(n.gamma - g) < 1e-3 && std::abs(n.kappa - k) < 1e-9) node = &n;
         if (!node) throw std::runtime_error("no training setting for a flagged node in " + points_path);
-        auto reading_scene = [&](const std::string& model, std::uint64_t seed) {
+        auto reading_scene = [&](const std::string& model, std::uint64_t seed, double kappa) {
           scene::Scene sc = base;
           sc.force_model = model;
-          return calibration::ReadingScene(sc, {s + 1, node->f_hz, node->amp_mm, k, 0, false, seed, seed + 1000003});
+          return calibration::ReadingScene(sc, {s + 1, node->f_hz, node->amp_mm, kappa, 0, false, seed, seed + 1000003});
         };
         // Target: the full DEM's mean reading, and its flight-phase impulse spread.
         std::vector<double> dem_v, dem_sd;
         for (std::uint64_t seed : dem_seeds) {
-          const scene::Scene sc = reading_scene("full", seed);
+          const scene::Scene sc = reading_scene("full", seed, k);
           dem_v.push_back(full_pipe.Run(sc).points.at(0).reading_v);
           dem_sd.push_back(dem::FlightPhaseCycles(full_pipe.ReadingForce(sc, k), node->f_hz).impulse_sd_w());
         }
@@ -179,7 +201,7 @@ int main(int argc, char** argv) {
         const double dem_v_sd = dem_v.size() > 1 ? std::sqrt(var / double(dem_v.size() - 1)) : 0.0;
         // The model's mean reading with transfer x at this node (same draws every time).
         std::vector<double> model_sd;
-        auto model_reading = [&](double x, bool keep_sd) {
+        auto model_reading = [&](double x, bool keep_sd, double kappa) {
           dem::ReducedParams p = params;
           p.momentum_sd[s][gi][ki] = x;
           dem::SaveReducedParams(p, trial_path);
@@ -192,33 +214,42 @@ int main(int argc, char** argv) {
           std::vector<double> v;
           if (keep_sd) model_sd.clear();
           for (std::uint64_t seed : model_seeds) {
-            const scene::Scene sc = reading_scene("reduced", seed);
+            const scene::Scene sc = reading_scene("reduced", seed, kappa);
             v.push_back(pipe.Run(sc).points.at(0).reading_v);
-            if (keep_sd) model_sd.push_back(dem::FlightPhaseCycles(pipe.ReadingForce(sc, k), node->f_hz).impulse_sd_w());
+            if (keep_sd) model_sd.push_back(dem::FlightPhaseCycles(pipe.ReadingForce(sc, kappa), node->f_hz).impulse_sd_w());
           }
           return Mean(v);
         };
-        const double target = Mean(dem_v), v0 = model_reading(0.0, false);
+        const double target = Mean(dem_v), v0 = model_reading(0.0, false, k);
+        // The DEM reading's error in % of kappa, through the expected force's
+        // slope at the node (its reading 10 % of kappa lower): what a
+        // calibration on the expected force would make of it.
+        const double v_low = model_reading(0.0, false, 0.9 * k);
+        const double pct_per_v = 10.0 / (v0 - v_low);
+        const double error_pct = (target - v0) * pct_per_v, error_sd_pct = dem_v_sd * pct_per_v;
         double lo = 0, hi = sd_max;
-        const double vhi = model_reading(hi, false);
+        const double vhi = model_reading(hi, false, k);
         std::printf("type %d  %.2f Hz / %.2f mm  kappa %.2f (Gamma %.3f): DEM %.5f V (sd %.5f, %zu seeds), "
-                    "expected force %.5f V, transfer %.2f -> %.5f V\n",
-                    s + 1, node->f_hz, node->amp_mm, k, g, target, dem_v_sd, dem_v.size(), v0, hi, vhi);
+                    "expected force %.5f V (DEM %+.2f %% of kappa, sd %.2f %%), transfer %.2f -> %.5f V\n",
+                    s + 1, node->f_hz, node->amp_mm, k, g, target, dem_v_sd, dem_v.size(), v0, error_pct, error_sd_pct,
+                    hi, vhi);
         std::fflush(stdout);
         double x;
-        if (target <= v0) {
+        if (target <= v0 || error_pct <= agree_pct) {
           x = 0;
+          std::printf("  validated: the DEM reads %+.2f %% of kappa from the expected force (at most %.2f %% above "
+                      "it is agreement); no transfer\n", error_pct, agree_pct);
         } else if (target >= vhi) {
           x = hi;
           std::printf("  the DEM reads above the model's at the largest transfer tried; kept %.2f\n", hi);
         } else {
           for (int i = 0; i < steps; ++i) {
             const double mid = 0.5 * (lo + hi);
-            (model_reading(mid, false) < target ? lo : hi) = mid;
+            (model_reading(mid, false, k) < target ? lo : hi) = mid;
           }
           x = 0.5 * (lo + hi);
         }
-        const double vx = model_reading(x, true);
+        const double vx = model_reading(x, true, k);
         std::printf("  momentum_sd_rel %.4f: model %.5f V; flight-phase impulse sd: DEM %.3f, model %.3f\n", x, vx,
                     Mean(dem_sd), Mean(model_sd));
         std::fflush(stdout);
@@ -230,9 +261,9 @@ int main(int argc, char** argv) {
           if (!seeds_txt.empty()) seeds_txt += ' ';
           seeds_txt += std::to_string(seed);
         }
-        std::snprintf(row, sizeof row, "%d,%.4g,%.4g,%.4g,%.6f,%s,%.6f,%.6f,%.6f,%.5f,%.6f,%.5f,%.5f\n", s + 1,
-                      node->f_hz, node->amp_mm, k, g, seeds_txt.c_str(), target, dem_v_sd, v0, x, vx, Mean(dem_sd),
-                      Mean(model_sd));
+        std::snprintf(row, sizeof row, "%d,%.4g,%.4g,%.4g,%.6f,%s,%.6f,%.6f,%.6f,%.5f,%.6f,%.5f,%.5f,%.4g,%d,%.3f,%.3f\n",
+                      s + 1, node->f_hz, node->amp_mm, k, g, seeds_txt.c_str(), target, dem_v_sd, v0, x, vx,
+                      Mean(dem_sd), Mean(model_sd), base.patch_mm, average_cycles, error_pct, error_sd_pct);
         csv << row;
         csv.flush();
       }

@@ -240,8 +240,8 @@ void RunMeasure(const MeasureArgs& a) {
         dem::LoadReducedParams(a.reduced_params.empty() ? dem::DefaultReducedParamsPath() : a.reduced_params);
     const double w = rp.UnvalidatedWeight(a.seed_type, dem::Gamma(a.freq_hz, a.amp_mm * 1e-3), a.sma);
     if (w > dem::kUnvalidatedWeightFlag)
-      notes.push_back("calibration: built from the reduced force model, which is not validated at this setting (thick "
-                      "bed at high Gamma): full-DEM readings here read 2-6 % of reading high");
+      notes.push_back("calibration: built from the reduced force model, whose parameter file marks this setting "
+                      "unvalidated (thick bed at high Gamma): full-DEM readings may not invert within the gate here");
   }
   double estimate = NAN;
   try {

@@ -4,6 +4,7 @@
 
 #include <cmath>
 #include <cstdio>
+#include <string>
 #include <vector>
 
 #include "dem/clump.h"
@@ -198,6 +199,42 @@ TEST(Bed, OneAndTwoThreadsBitIdentical) {
   for (double f : f1) fmax = std::max(fmax, f);
   EXPECT_GT(fmax, 32 * MakeClump(SeedType(1), 5).mass * 9.81);
   EXPECT_GT(r1, 1);
+}
+
+TEST(Bed, ASmallPatchUnderAThickBedAtHighGammaGetsANote) {
+  // models/reduced/README.md, "Thick beds at high Γ": 20 and 40 mm patches
+  // skip landings there (κ >= 1.55 g/cm², Γ >= 2.85); 60 mm ones do not.
+  ForceRequest r;
+  r.seed_type = 1;
+  r.freq_hz = 13;
+  r.amp_m = 5e-3;  // Γ 3.40
+  r.sma_g_cm2 = 1.8;
+  r.patch_m = 0.02;
+  const std::string note = SmallPatchNote(r);
+  EXPECT_NE(note.find("20 mm periodic patch"), std::string::npos) << note;
+  EXPECT_NE(note.find("60 mm"), std::string::npos) << note;
+  r.patch_m = 0.04;
+  EXPECT_NE(SmallPatchNote(r).find("40 mm"), std::string::npos);
+  r.patch_m = 0.06;
+  EXPECT_EQ(SmallPatchNote(r), "");
+  r.patch_m = 0.02;
+  r.sma_g_cm2 = 1.4;  // reads within 1.5 % on 20 mm
+  EXPECT_EQ(SmallPatchNote(r), "");
+  r.sma_g_cm2 = 1.6;
+  r.amp_m = 4e-3;  // Γ 2.72: within 1.1 % on 20 mm
+  EXPECT_EQ(SmallPatchNote(r), "");
+  r.freq_hz = 12;
+  r.amp_m = 5e-3;  // Γ 2.90
+  EXPECT_NE(SmallPatchNote(r), "");
+  // RunFullDem sets it on its result (a short run on a 12 mm patch).
+  r.patch_m = 0.012;
+  r.duration_s = 1.0 / 12;
+  r.warmup_cycles = 1;
+  const ForceWaveform w = RunFullDem(r);
+  EXPECT_FALSE(w.in_validated_range);
+  EXPECT_EQ(w.range_note, SmallPatchNote(r));
+  r.amp_m = 3e-3;  // Γ 1.74
+  EXPECT_TRUE(RunFullDem(r).in_validated_range);
 }
 
 }  // namespace

@@ -96,7 +96,9 @@ struct ForceWaveform {
                                      // fixed warm-up: always true (not checked)
   std::vector<double> warmup_com_m;  // per warm-up cycle: time-mean height of the bed's centre of mass, m
   std::vector<double> warmup_impulse_rel;  // per warm-up cycle: impulse on the tray / (weight × period)
-  // Reduced model.
+  // Reduced model: false outside the validated range or near unvalidated
+  // nodes. Full model: false on a patch too small for the setting
+  // (SmallPatchNote). range_note says why.
   bool in_validated_range = true;
   double balance_factor = 1;        // common impulse factor enforcing mean = weight
   std::string range_note;
@@ -123,6 +125,21 @@ struct ForceWaveform {
 // ends earlier) and "DEM vibration" (total: warm-up + written window).
 ForceWaveform RunFullDem(const ForceRequest& req);
 ForceWaveform RunFullDem(const ForceRequest& req, const progress::Callback& on_progress);
+
+// Thick beds at high Γ on a small periodic patch (models/reduced/README.md,
+// "Thick beds at high Γ"). On the default 20 mm patch, and still on 40 mm, a
+// bed of κ 1.8 g/cm² at Γ 2.90 and 3.40 skips part of a landing now and then
+// and lands the harder a cycle later; inverted through the calibration its
+// readings are 2.5-6 % of reading high. On a 60 mm patch it lands every cycle
+// and reads within about 1 % (readings in the README). The region's other
+// edges follow the 20 mm readings: Γ 2.72 at κ 1.8, and κ 1.4 at Γ 3.40,
+// read within 1.5 %. The region is measured, not derived.
+constexpr double kSkippingGammaMin = 2.85;        // Γ = A (2π f)² / g
+constexpr double kSkippingKappaMinGCm2 = 1.55;    // g/cm²
+constexpr double kLandingPatchMinM = 0.06;        // the smallest patch measured to land every cycle there
+// The note RunFullDem gives such a request (and "" to any other): it names
+// the patch and the 60 mm remedy. The pipeline sets it on cached records too.
+std::string SmallPatchNote(const ForceRequest& req);
 
 // Number of seeds for κ on the patch: round(κ · L² / m_seed), at least 1.
 int SeedCount(int seed_type, double sma_g_cm2, double patch_m);

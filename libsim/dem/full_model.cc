@@ -3,6 +3,7 @@
 #include <array>
 #include <vector>
 #include <chrono>
+#include <cstdio>
 #include <memory>
 #include <cmath>
 #include <stdexcept>
@@ -277,7 +278,22 @@ ForceWaveform RunFullDem(const ForceRequest& req, const progress::Callback& on_p
   out.steps = world.steps();
   out.dt_s = dt;
   out.sphere_steps_per_s = out.wall_s > 0 ? static_cast<double>(world.steps()) * world.sphere_count() / out.wall_s : 0;
+  out.range_note = SmallPatchNote(req);
+  out.in_validated_range = out.range_note.empty();
   return out;
+}
+
+std::string SmallPatchNote(const ForceRequest& req) {
+  const double w = 2 * kPi * req.freq_hz, gamma = req.amp_m * w * w / kGravity;
+  if (gamma < kSkippingGammaMin || req.sma_g_cm2 < kSkippingKappaMinGCm2 || req.patch_m >= kLandingPatchMinM - 1e-12)
+    return "";
+  char buf[400];
+  std::snprintf(buf, sizeof buf,
+                "thick bed at high Gamma (%.2f, %.2f g/cm2) on a %.0f mm periodic patch: such a patch skips part of a "
+                "landing now and then, and its readings are 2.5-6 %% of reading high; a %.0f mm patch (bed.patch_mm) "
+                "lands every cycle (models/reduced/README.md)",
+                gamma, req.sma_g_cm2, req.patch_m * 1e3, kLandingPatchMinM * 1e3);
+  return buf;
 }
 
 }  // namespace seedsim::dem

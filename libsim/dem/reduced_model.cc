@@ -384,7 +384,7 @@ ForceWaveform RunReducedModel(const ForceRequest& req, const ReducedParams& p) {
   if (unvalidated > kUnvalidatedWeightFlag)
     note << (note.tellp() > 0 ? "; " : "") << "thick bed at high Gamma (weight " << unvalidated
          << " of nodes where the expected force is not validated, above " << kUnvalidatedWeightFlag
-         << "): full-DEM readings there read 2-6 % of reading high (models/reduced/README.md)";
+         << "): the parameter file marks the expected force there as not matching the full DEM (models/reduced/README.md)";
   w.range_note = note.str();
   w.in_validated_range = w.range_note.empty();
   return w;

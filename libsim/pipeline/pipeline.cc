@@ -448,8 +448,20 @@ class Pipeline::Impl {
   // store = false: a computed record is not written to the cache (pilot
   // records of the cheap reduced model: megabytes each, recomputed in a
   // fraction of a second).
+  // The force record of `req` through the cache. A full-DEM record carries
+  // the small-patch note of its request (dem::SmallPatchNote) whether it was
+  // computed now or cached before the note existed.
   dem::ForceWaveform GetForce(const scene::Scene& s, const dem::ForceRequest& req, const std::string& key,
                               const std::string& model, bool* hit, bool store = true) {
+    dem::ForceWaveform w = GetForceRecord(s, req, key, model, hit, store);
+    if (w.model == "full" && w.range_note.empty()) {
+      w.range_note = dem::SmallPatchNote(req);
+      w.in_validated_range = w.range_note.empty();
+    }
+    return w;
+  }
+  dem::ForceWaveform GetForceRecord(const scene::Scene& s, const dem::ForceRequest& req, const std::string& key,
+                                    const std::string& model, bool* hit, bool store) {
     *hit = false;
     if (s.force_model == "cached") {
       auto cached = force_cache_.Load(key);
