@@ -47,6 +47,7 @@ struct Case {
   double f_hz, amp_mm, kappa;
   std::uint64_t seed;
   int average_cycles;
+  double patch_mm = 20;  // the DEM's periodic patch (bed.patch_mm)
 };
 
 struct Outcome {
@@ -60,6 +61,7 @@ Outcome Measure(const CommittedCalibration& cal, const Case& c) {
   scene::Scene s = scene::LoadScene(DataDir() + "/calibration/default.toml");
   s.force_model = "full";
   s.average_cycles = c.average_cycles;
+  s.patch_mm = c.patch_mm;
   // As `seedsim measure` draws them: force seed = --seed, noise seed = --seed + 1000003.
   const Reading r{c.seed_type, c.f_hz, c.amp_mm, c.kappa, 0, false, c.seed, c.seed + 1000003};
   pipeline::Pipeline::Options po;
@@ -96,26 +98,26 @@ void WriteOut(const std::string& name, const std::string& text) {
 void RunCases(const std::vector<Case>& cases) {
   const CommittedCalibration cal = LoadCommittedCalibration(DataDir() + "/calibration");
   std::string md =
-      "| seed | f (Hz) | A (mm) | Γ | κ asked (g/cm²) | κ bed (g/cm²) | force seed | averaged cycles | model | "
+      "| seed | f (Hz) | A (mm) | Γ | κ asked (g/cm²) | κ bed (g/cm²) | patch (mm) | force seed | averaged cycles | model | "
       "reading (V) | κ̂ (g/cm²) | error, % of reading | ≤ 1.5 % | wall (s) |\n"
-      "|---|---:|---:|---:|---:|---:|---:|---:|---|---:|---:|---:|---|---:|\n";
+      "|---|---:|---:|---:|---:|---:|---:|---:|---:|---|---:|---:|---:|---|---:|\n";
   std::string csv =
       "seed_type,freq_hz,amp_mm,gamma,sma_g_cm2,sma_bed_g_cm2,force_seed,average_cycles,calibration_model,reading_v,"
-      "sma_estimate_g_cm2,error_pct,wall_s\n";
+      "sma_estimate_g_cm2,error_pct,wall_s,patch_mm\n";
   std::printf("%s", md.c_str());
   double worst = 0;
   for (const Case& c : cases) {
     const Outcome o = Measure(cal, c);
     char row[512];
-    std::snprintf(row, sizeof row, "| #%d | %g | %g | %.3f | %g | %.4f | %llu | %d | %s | %.6f | %.4f | %+.3f | %s | %.1f |\n",
-                  c.seed_type, c.f_hz, c.amp_mm, PeakAcceleration(c.f_hz, c.amp_mm), c.kappa, o.kappa_bed,
+    std::snprintf(row, sizeof row, "| #%d | %g | %g | %.3f | %g | %.4f | %g | %llu | %d | %s | %.6f | %.4f | %+.3f | %s | %.1f |\n",
+                  c.seed_type, c.f_hz, c.amp_mm, PeakAcceleration(c.f_hz, c.amp_mm), c.kappa, o.kappa_bed, c.patch_mm,
                   static_cast<unsigned long long>(c.seed), c.average_cycles, o.model.c_str(), o.reading_v, o.kappa_hat,
                   o.error_pct, std::fabs(o.error_pct) <= kAimPct ? "yes" : "no", o.wall_s);
     std::printf("%s", row);
     md += row;
-    std::snprintf(row, sizeof row, "%d,%g,%g,%.6g,%g,%.8g,%llu,%d,%s,%.9g,%.8g,%.6g,%.3f\n", c.seed_type, c.f_hz, c.amp_mm,
-                  PeakAcceleration(c.f_hz, c.amp_mm), c.kappa, o.kappa_bed, static_cast<unsigned long long>(c.seed),
-                  c.average_cycles, o.model.c_str(), o.reading_v, o.kappa_hat, o.error_pct, o.wall_s);
+    std::snprintf(row, sizeof row, "%d,%g,%g,%.6g,%g,%.8g,%llu,%d,%s,%.9g,%.8g,%.6g,%.3f,%g\n", c.seed_type, c.f_hz,
+                  c.amp_mm, PeakAcceleration(c.f_hz, c.amp_mm), c.kappa, o.kappa_bed, static_cast<unsigned long long>(c.seed),
+                  c.average_cycles, o.model.c_str(), o.reading_v, o.kappa_hat, o.error_pct, o.wall_s, c.patch_mm);
     csv += row;
     std::fflush(stdout);
     EXPECT_TRUE(o.settled) << "reading did not settle";
@@ -151,13 +153,17 @@ TEST(Fidelity, FullDemReadingsThroughTheCommittedTables) {
 // Long (local, label fidelity_long): settings across Γ 0.98..3.4 (off the
 // calibration grid but for 9/3, 11/4 and 13/5, the grid's corners and
 // centre), three seeds, the calibration's 8-cycle average and a 32-cycle
-// one.
+// one; then thick beds at high Γ on the 60 mm patch they need
+// (dem::SmallPatchNote; about 25 min of one core each).
 TEST(FidelityLong, FullDemReadingsAcrossGamma) {
   std::vector<Case> cases;
   const double settings[][2] = {{9, 3}, {9.6, 3.2}, {10.5, 3.5}, {11, 4}, {12.5, 4.5}, {12.8, 4.9}, {13, 5}};
   for (int cycles : {8, 32})
     for (const auto& st : settings)
       for (std::uint64_t seed : {1, 2, 3}) cases.push_back({1, st[0], st[1], 1.0, seed, cycles});
+  for (const Case& thick : {Case{1, 12.5, 5, 1.6, 2, 32, 60}, Case{1, 13, 5, 1.8, 2, 32, 60}, Case{2, 12, 5, 1.8, 2, 32, 60},
+                            Case{2, 13, 5, 1.8, 2, 32, 60}})
+    cases.push_back(thick);
   RunCases(cases);
 }
 #endif
