@@ -47,12 +47,22 @@ elseif(CASE STREQUAL "measure_outside_range")
   seedsim(2 measure --freq-hz 11 --amp-mm 4 --sma-g-cm2 5 --extrapolate --no-cache)
   expect("force model's limit of 3 g/cm2" "${err}" "stderr")
 elseif(CASE STREQUAL "measure_thick_bed_note")
-  # A thick bed at high Gamma is outside the reduced model's validated range:
-  # the reading still comes, with a note saying so (models/reduced/README.md).
+  # Thick beds at high Gamma are validated (on a 60 mm DEM patch, models/reduced/README.md,
+  # "Thick beds at high Γ"): the committed parameters flag none, so no note.
   seedsim(0 measure --seed-type 2 --freq-hz 12 --amp-mm 5 --sma-g-cm2 1.8 --no-cache --json)
+  expect("\"notes\":[]" "${out}" "stdout")
+  expect("\"sma_estimate_g_cm2\":" "${out}" "stdout")
+  # A parameter file that marks the node (as the shape fit does before the
+  # validation) still gets the reading, with a note saying so.
+  file(READ ${SOURCE_DIR}/models/reduced/params.json params)
+  string(JSON params SET "${params}" seed_types 2 unvalidated_node 5 "[0, 0, 1]")
+  file(WRITE ${WORK_DIR}/marked_params.json "${params}")
+  seedsim(0 measure --seed-type 2 --freq-hz 12 --amp-mm 5 --sma-g-cm2 1.8 --no-cache --json
+          --reduced-params ${WORK_DIR}/marked_params.json)
   expect("thick bed at high Gamma" "${out}" "stdout")
   expect("\"sma_estimate_g_cm2\":" "${out}" "stdout")
-  seedsim(0 measure --seed-type 2 --freq-hz 11 --amp-mm 5 --sma-g-cm2 1.8 --no-cache --json)
+  seedsim(0 measure --seed-type 2 --freq-hz 11 --amp-mm 5 --sma-g-cm2 1.8 --no-cache --json
+          --reduced-params ${WORK_DIR}/marked_params.json)
   expect("\"notes\":[]" "${out}" "stdout")
 elseif(CASE STREQUAL "run_progress_versions_no_cache")
   # Progress lines on a non-terminal, version keys in the JSON, nothing left in TMPDIR or a cache folder.

@@ -104,10 +104,12 @@ struct ReducedParams {
 };
 
 // RunReducedModel flags a request (in_validated_range = false) whose
-// UnvalidatedWeight exceeds this. Full-DEM readings (64 cycles) at κ 1.8 read
-// +2.1 … +6.0 % at the unvalidated nodes (Γ 2.90, 3.40; both seed types) and
-// 8-cycle ones at seed type 1, 13 Hz / 5 mm, κ 1.4 (weight 0.57) within
-// −0.1 … +1.5 %; 0.75 puts the line at κ ≈ 1.55 on the nodes.
+// UnvalidatedWeight exceeds this. The shape fit marks κ 1.8 at Γ >= 2.85,
+// where full-DEM readings on its 20 mm patch (64 cycles) read +2.1 … +6.0 %
+// (both seed types), while 8-cycle ones at seed type 1, 13 Hz / 5 mm, κ 1.4
+// (weight 0.57) read within −0.1 … +1.5 %; 0.75 puts the line at κ ≈ 1.55 on
+// the nodes. The committed table has no marked node: on a 60 mm patch those
+// beds read as the expected force does (models/reduced/README.md).
 constexpr double kUnvalidatedWeightFlag = 0.75;
 
 // models/reduced/params.json in the data folder (circuit/data_dir.h: $SEEDSIM_DATA_DIR,

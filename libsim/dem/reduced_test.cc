@@ -140,14 +140,40 @@ TEST(Reduced, ReportsRequestsOutsideTheValidatedRange) {
   EXPECT_NE(g_out.range_note.find("Gamma"), std::string::npos) << g_out.range_note;
 }
 
-TEST(Reduced, TheCalibrationGridIsValidatedExceptThickBedsAtHighGamma) {
+TEST(Reduced, TheWholeCalibrationGridIsValidated) {
   // calibration/default.toml: f 9, 9.5, 10..13 Hz × A 3, 3.5, 4, 5 mm × κ 0.2..1.8 g/cm², both seed types.
-  // Every grid point is inside the validated range except where the table's
-  // unvalidated nodes weigh more than kUnvalidatedWeightFlag: the thick beds
-  // (κ 1.6, 1.8) at 12 Hz / 5 mm and 13 Hz / 5 mm (Γ 2.90, 3.40), both seed
-  // types, where 64-cycle full-DEM readings read 2-6 % above the expected
-  // force's.
+  // Every grid point is inside the validated range. The thick beds at high Γ
+  // (κ 1.8 at 12 and 13 Hz / 5 mm), which the shape fit marks because 20 mm
+  // full-DEM readings read 2-6 % above the expected force's, were validated
+  // on a 60 mm patch, where the bed lands every cycle (bench/transfer_fit.cc
+  // --patch-mm 60, models/reduced/thick_bed_validation.csv): no transfer, no flag.
   const ReducedParams p = LoadReducedParams(DefaultReducedParamsPath());
+  int flagged = 0;
+  ForEachCalibrationGridPoint([&](int type, double f, double a, double k) {
+    const ForceWaveform w = RunReducedModel(Req(type, f, a, k, 4), p);
+    EXPECT_TRUE(w.in_validated_range) << "type " << type << " " << f << " Hz " << a << " mm kappa " << k << ": "
+                                      << w.range_note;
+    flagged += !w.in_validated_range;
+  });
+  EXPECT_EQ(flagged, 0);
+  for (int type : {1, 2})
+    for (double g : p.gamma_nodes)
+      for (double k : p.kappa_nodes) {
+        EXPECT_EQ(p.UnvalidatedWeight(type, g, k), 0.0) << "type " << type << " Gamma " << g << " kappa " << k;
+        EXPECT_EQ(p.Shape(type, g, k).momentum_sd, 0.0) << "type " << type << " Gamma " << g << " kappa " << k;
+      }
+}
+
+TEST(Reduced, MarkedNodesFlagTheRequestsNearThem) {
+  // As the shape fit marks them (bench/dem_fit.cc: κ 1.8 at Γ >= 2.85, both
+  // seed types): the requests whose interpolation weight on marked nodes
+  // exceeds kUnvalidatedWeightFlag are flagged, which on the calibration grid
+  // are κ 1.6 and 1.8 at 12 Hz / 5 mm and 13 Hz / 5 mm (Γ 2.90, 3.40).
+  ReducedParams p = LoadReducedParams(DefaultReducedParamsPath());
+  for (int s = 0; s < 2; ++s)
+    for (size_t gi = 0; gi < p.gamma_nodes.size(); ++gi)
+      for (size_t ki = 0; ki < p.kappa_nodes.size(); ++ki)
+        p.unvalidated[s][gi][ki] = p.gamma_nodes[gi] >= 2.85 && p.kappa_nodes[ki] >= 1.8 ? 1 : 0;
   int flagged = 0;
   ForEachCalibrationGridPoint([&](int type, double f, double a, double k) {
     const ForceWaveform w = RunReducedModel(Req(type, f, a, k, 4), p);
@@ -160,13 +186,13 @@ TEST(Reduced, TheCalibrationGridIsValidatedExceptThickBedsAtHighGamma) {
     flagged += !w.in_validated_range;
   });
   EXPECT_EQ(flagged, 8);
-  // The weight is bilinear between the nodes: 1 at an unvalidated node, 0 at a
+  // The weight is bilinear between the nodes: 1 at a marked node, 0 at a
   // regular one, and κ 1.4 (log scale between 1.0 and 1.8) takes 0.57 of it.
   const double g12 = Gamma(12, 5e-3);
   EXPECT_DOUBLE_EQ(p.UnvalidatedWeight(1, g12, 1.8), 1.0);
   EXPECT_DOUBLE_EQ(p.UnvalidatedWeight(1, g12, 1.0), 0.0);
   EXPECT_DOUBLE_EQ(p.UnvalidatedWeight(2, g12, 1.8), 1.0);
-  EXPECT_DOUBLE_EQ(p.UnvalidatedWeight(1, Gamma(13, 4e-3), 1.8), 0.0);  // Γ 2.72 reads +1.1 %
+  EXPECT_DOUBLE_EQ(p.UnvalidatedWeight(1, Gamma(13, 4e-3), 1.8), 0.0);  // Γ 2.72
   EXPECT_NEAR(p.UnvalidatedWeight(1, g12, 1.4), std::log(1.4) / std::log(1.8), 1e-12);
 }
 

@@ -39,7 +39,7 @@ const std::map<std::string, std::string> kKeys = {
     {"vibration.amp_mm", "number, mm; 0..10; default 4"},
     {"vibration.direction", "array of 3 numbers (unit vector, normalised); default [0, 0, 1]"},
     {"bed.sma_g_cm2", "number or array of numbers, g/cm²; 0..3; default 1.0"},
-    {"bed.patch_mm", "number, mm; 5..200; default 20"},
+    {"bed.patch_mm", "number, mm; 5..200; default 20 (full DEM: thick beds at high Gamma need 60, dem::SmallPatchNote)"},
     {"bed.sensor_area_cm2", "number, cm²; 1..2000; default 100"},
     {"force.model", "string; \"full\", \"reduced\" or \"cached\"; default \"reduced\""},
     {"force.duration_s", "number, s; 0 (auto) or 0.05..60; default 0"},
