@@ -116,7 +116,7 @@ double Mean(const std::vector<double>& v) {
 
 }  // namespace
 
-int main(int argc, char** argv) {
+int Run(int argc, char** argv) {
   CLI::App app{"Fit the reduced model's momentum transfer at thick-bed nodes to full-DEM readings"};
   std::string params_path = dem::DefaultReducedParamsPath(), out_path, csv_path = "transfer_fit.csv";
   std::string points_path = circuit::DataPath("models/reduced/fit_points.csv");
@@ -125,6 +125,7 @@ int main(int argc, char** argv) {
   int average_cycles = 64, steps = 9;
   double sd_max = 0.45, onset_kappa = 0, patch_mm = 0, agree_pct = 0;
   int threads = 0;
+  std::vector<std::string> node_seed_specs;
   app.add_option("--params", params_path, "reduced-model parameters to start from");
   app.add_option("--out", out_path, "parameters written (default: --params)");
   app.add_option("--csv", csv_path, "per-node fit table");
@@ -150,7 +151,28 @@ int main(int argc, char** argv) {
                  "(through the expected force's own slope dV/dkappa at the node), is validated with no transfer "
                  "(0: only a reading at or below it)")
       ->check(CLI::Range(0.0, 10.0));
+  app.add_option("--node-dem-seeds", node_seed_specs,
+                 "TYPE:F_HZ:A_MM=S1,S2,...: the full-DEM insertion seeds at one node's training setting instead of "
+                 "--dem-seeds (repeatable), e.g. more seeds where the DEM reads near --agree-pct");
   CLI11_PARSE(app, argc, argv);
+  struct NodeSeeds {
+    int seed_type;
+    double f_hz, amp_mm;
+    std::vector<std::uint64_t> seeds;
+  };
+  std::vector<NodeSeeds> node_seeds;
+  for (const std::string& spec : node_seed_specs) {
+    NodeSeeds n{};
+    const size_t eq = spec.find('=');
+    char colon1 = 0, colon2 = 0, rest = 0;
+    std::istringstream head(spec.substr(0, eq));
+    head >> n.seed_type >> colon1 >> n.f_hz >> colon2 >> n.amp_mm;
+    std::stringstream seeds(eq == std::string::npos ? "" : spec.substr(eq + 1));
+    for (std::string t; std::getline(seeds, t, ',');) n.seeds.push_back(std::stoull(t));
+    if (!head || colon1 != ':' || colon2 != ':' || (head >> rest) || n.seeds.empty())
+      throw std::runtime_error("--node-dem-seeds " + spec + ": expected TYPE:F_HZ:A_MM=S1,S2,...");
+    node_seeds.push_back(n);
+  }
   if (out_path.empty()) out_path = params_path;
 
   dem::ReducedParams params = dem::LoadReducedParams(params_path);
@@ -190,8 +212,12 @@ int main(int argc, char** argv) {
           return calibration::ReadingScene(sc, {s + 1, node->f_hz, node->amp_mm, kappa, 0, false, seed, seed + 1000003});
         };
         // Target: the full DEM's mean reading, and its flight-phase impulse spread.
+        std::vector<std::uint64_t> seeds_here = dem_seeds;
+        for (const NodeSeeds& n : node_seeds)
+          if (n.seed_type == s + 1 && std::abs(n.f_hz - node->f_hz) < 1e-6 && std::abs(n.amp_mm - node->amp_mm) < 1e-6)
+            seeds_here = n.seeds;
         std::vector<double> dem_v, dem_sd;
-        for (std::uint64_t seed : dem_seeds) {
+        for (std::uint64_t seed : seeds_here) {
           const scene::Scene sc = reading_scene("full", seed, k);
           dem_v.push_back(full_pipe.Run(sc).points.at(0).reading_v);
           dem_sd.push_back(dem::FlightPhaseCycles(full_pipe.ReadingForce(sc, k), node->f_hz).impulse_sd_w());
@@ -257,7 +283,7 @@ int main(int argc, char** argv) {
         params.unvalidated[s][gi][ki] = 0;
         char row[512];
         std::string seeds_txt;
-        for (std::uint64_t seed : dem_seeds) {
+        for (std::uint64_t seed : seeds_here) {
           if (!seeds_txt.empty()) seeds_txt += ' ';
           seeds_txt += std::to_string(seed);
         }
@@ -272,4 +298,13 @@ int main(int argc, char** argv) {
   dem::SaveReducedParams(params, out_path);
   std::printf("wrote %s and %s\n", out_path.c_str(), csv_path.c_str());
   return 0;
+}
+
+int main(int argc, char** argv) {
+  try {
+    return Run(argc, argv);
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "seedsim_transfer_fit: error: %s\n", e.what());
+    return 1;
+  }
 }
