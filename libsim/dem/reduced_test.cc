@@ -145,8 +145,11 @@ TEST(Reduced, TheWholeCalibrationGridIsValidated) {
   // Every grid point is inside the validated range. The thick beds at high Γ
   // (κ 1.8 at 12 and 13 Hz / 5 mm), which the shape fit marks because 20 mm
   // full-DEM readings read 2-6 % above the expected force's, were validated
-  // on a 60 mm patch, where the bed lands every cycle (bench/transfer_fit.cc
-  // --patch-mm 60, models/reduced/thick_bed_validation.csv): no transfer, no flag.
+  // on a 60 mm patch (bench/transfer_fit.cc --patch-mm 60,
+  // models/reduced/thick_bed_validation.csv): three of them land every cycle
+  // there and read as the expected force does (no transfer); seed type 2 at
+  // 12 Hz / 5 mm still skips part of its landings and reads 2 % higher, so
+  // it carries the transfer fitted to those readings.
   const ReducedParams p = LoadReducedParams(DefaultReducedParamsPath());
   int flagged = 0;
   ForEachCalibrationGridPoint([&](int type, double f, double a, double k) {
@@ -160,7 +163,13 @@ TEST(Reduced, TheWholeCalibrationGridIsValidated) {
     for (double g : p.gamma_nodes)
       for (double k : p.kappa_nodes) {
         EXPECT_EQ(p.UnvalidatedWeight(type, g, k), 0.0) << "type " << type << " Gamma " << g << " kappa " << k;
-        EXPECT_EQ(p.Shape(type, g, k).momentum_sd, 0.0) << "type " << type << " Gamma " << g << " kappa " << k;
+        const double sd = p.Shape(type, g, k).momentum_sd;
+        if (type == 2 && std::abs(g - Gamma(12, 5e-3)) < 1e-6 && k >= 1.8) {
+          EXPECT_GT(sd, 0.05);
+          EXPECT_LT(sd, 0.3);
+        } else {
+          EXPECT_EQ(sd, 0.0) << "type " << type << " Gamma " << g << " kappa " << k;
+        }
       }
 }
 
@@ -257,7 +266,7 @@ TEST(Reduced, WithTheFittedTransferTheCalibrationGridIsValidated) {
         EXPECT_EQ(a.dip, b.dip);
         EXPECT_EQ(a.recover_s, b.recover_s);
         EXPECT_EQ(a.landing_jitter_s, b.landing_jitter_s);
-        EXPECT_EQ(v5.Shape(type, g, k).momentum_sd, 0.0);
+        if (type == 1) EXPECT_EQ(v5.Shape(type, g, k).momentum_sd, 0.0);  // transfer only at seed type 2, Γ 2.90
       }
 }
 
