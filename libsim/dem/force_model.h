@@ -130,8 +130,10 @@ ForceWaveform RunFullDem(const ForceRequest& req, const progress::Callback& on_p
 // "Thick beds at high Γ"). On the default 20 mm patch, and still on 40 mm, a
 // bed of κ 1.8 g/cm² at Γ 2.90 and 3.40 skips part of a landing now and then
 // and lands the harder a cycle later; inverted through the calibration its
-// readings are 2.5-6 % of reading high. On a 60 mm patch it lands every cycle
-// and reads within about 1 % (readings in the README). The region's other
+// readings are 2-6 % of reading high. On a 60 mm patch three of the four
+// thick-bed settings land every cycle and seed type 2 at 12 Hz / 5 mm skips
+// half as much; through the committed tables all read within 0.7 %
+// (readings in models/reduced/README.md). The region's other
 // edges follow the 20 mm readings: Γ 2.72 at κ 1.8, and κ 1.4 at Γ 3.40,
 // read within 1.5 %. The region is measured, not derived.
 constexpr double kSkippingGammaMin = 2.85;        // Γ = A (2π f)² / g

@@ -290,8 +290,8 @@ std::string SmallPatchNote(const ForceRequest& req) {
   char buf[400];
   std::snprintf(buf, sizeof buf,
                 "thick bed at high Gamma (%.2f, %.2f g/cm2) on a %.0f mm periodic patch: such a patch skips part of a "
-                "landing now and then, and its readings are 2.5-6 %% of reading high; a %.0f mm patch (bed.patch_mm) "
-                "lands every cycle (models/reduced/README.md)",
+                "landing now and then, and its readings are 2-6 %% of reading high; on a %.0f mm patch (bed.patch_mm) "
+                "they read within 0.7 %% (models/reduced/README.md)",
                 gamma, req.sma_g_cm2, req.patch_m * 1e3, kLandingPatchMinM * 1e3);
   return buf;
 }
