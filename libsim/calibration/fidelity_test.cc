@@ -53,6 +53,7 @@ struct Case {
 struct Outcome {
   double reading_v = 0, kappa_hat = 0, error_pct = 0, wall_s = 0;
   double kappa_bed = 0;  // the bed's actual mass per area (whole seeds), the truth
+  int average_cycles = 0;  // what the reading averaged (circuit.skipping_bed_average_cycles may raise it)
   std::string model;
   bool settled = false;
 };
@@ -74,6 +75,7 @@ Outcome Measure(const CommittedCalibration& cal, const Case& c) {
   o.wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   o.reading_v = p.reading_v;
   o.settled = p.settled;
+  o.average_cycles = p.average_cycles;
   o.kappa_hat = cal.Estimate(c.seed_type, c.f_hz, c.amp_mm, p.reading_v, &o.model);
   // Against the bed's actual mass per area (whole seeds), as the calibration is.
   EXPECT_GT(p.sma_bed_g_cm2, 0.0);
@@ -111,13 +113,13 @@ void RunCases(const std::vector<Case>& cases) {
     char row[512];
     std::snprintf(row, sizeof row, "| #%d | %g | %g | %.3f | %g | %.4f | %g | %llu | %d | %s | %.6f | %.4f | %+.3f | %s | %.1f |\n",
                   c.seed_type, c.f_hz, c.amp_mm, PeakAcceleration(c.f_hz, c.amp_mm), c.kappa, o.kappa_bed, c.patch_mm,
-                  static_cast<unsigned long long>(c.seed), c.average_cycles, o.model.c_str(), o.reading_v, o.kappa_hat,
+                  static_cast<unsigned long long>(c.seed), o.average_cycles, o.model.c_str(), o.reading_v, o.kappa_hat,
                   o.error_pct, std::fabs(o.error_pct) <= kAimPct ? "yes" : "no", o.wall_s);
     std::printf("%s", row);
     md += row;
     std::snprintf(row, sizeof row, "%d,%g,%g,%.6g,%g,%.8g,%llu,%d,%s,%.9g,%.8g,%.6g,%.3f,%g\n", c.seed_type, c.f_hz,
                   c.amp_mm, PeakAcceleration(c.f_hz, c.amp_mm), c.kappa, o.kappa_bed, static_cast<unsigned long long>(c.seed),
-                  c.average_cycles, o.model.c_str(), o.reading_v, o.kappa_hat, o.error_pct, o.wall_s, c.patch_mm);
+                  o.average_cycles, o.model.c_str(), o.reading_v, o.kappa_hat, o.error_pct, o.wall_s, c.patch_mm);
     csv += row;
     std::fflush(stdout);
     EXPECT_TRUE(o.settled) << "reading did not settle";
