@@ -4,17 +4,18 @@
 // between landings (table momentum_sd_rel) where the DEM reads above it.
 // Either way it clears the node's flag.
 //
-//   ./build/bench/seedsim_transfer_fit --params models/reduced/params.json
+//   ./build/bench/seedsim_transfer_fit --params PARAMS_WITH_MARKED_NODES
 //       --out models/reduced/params.json --csv models/reduced/thick_bed_validation.csv
 //       --cache build/dem_cache --patch-mm 60 --threads 2 --dem-seeds 2
-//       --average-cycles 32 --agree-pct 1.0
+//       --node-dem-seeds 2:12:5=2,3 --average-cycles 32 --agree-pct 0.5
 //
 // Why (models/reduced/README.md, "Thick beds at high Γ"): on the default
 // 20 mm periodic patch the bed there skips part of a landing now and then
 // and lands the harder a cycle later. The envelope detector holds those hard
 // landings, so a 20 mm DEM bed reads 2-6 % of reading above any periodic
-// force with the same mean and shape. On a 60 mm patch it lands every cycle
-// and reads as the expected force does. The q terms of the reduced model
+// force with the same mean and shape. On a 60 mm patch three of the four
+// nodes land every cycle and read as the expected force does; seed type 2 at
+// 12 Hz / 5 mm still skips, less. The q terms of the reduced model
 // (landing k delivers J_k + q_{k-1} - q_k) are the skipping mechanism; where
 // the DEM reads more than --agree-pct (% of κ, through the expected force's
 // slope at the node) above the expected force, this tool sets their size so
@@ -183,6 +184,11 @@ int Run(int argc, char** argv) {
   base.averaging = "fixed";
   if (patch_mm > 0) base.patch_mm = patch_mm;
   if (threads > 0) base.dem_threads = threads;
+  // Every reading here averages --average-cycles: the skipping-bed rule
+  // (circuit.skipping_bed_average_cycles) would lengthen the trial model's
+  // readings wherever a trial transfer is non-zero, and the DEM's wherever
+  // the installed table has one, so the two would not compare like with like.
+  base.skipping_bed_average_cycles = 0;
 
   pipeline::Pipeline::Options fo;
   fo.out_dir = "";
