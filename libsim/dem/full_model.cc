@@ -10,6 +10,7 @@
 #include <string>
 
 #include "clump.h"
+#include "reduced_model.h"
 #include "dem_world.h"
 #include "force_model.h"
 #include "force_recorder.h"
@@ -284,7 +285,7 @@ ForceWaveform RunFullDem(const ForceRequest& req, const progress::Callback& on_p
 }
 
 std::string SmallPatchNote(const ForceRequest& req) {
-  const double w = 2 * kPi * req.freq_hz, gamma = req.amp_m * w * w / kGravity;
+  const double gamma = Gamma(req.freq_hz, req.amp_m);
   if (gamma < kSkippingGammaMin || req.sma_g_cm2 < kSkippingKappaMinGCm2 || req.patch_m >= kLandingPatchMinM - 1e-12)
     return "";
   char buf[400];

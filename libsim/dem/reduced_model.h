@@ -108,8 +108,9 @@ struct ReducedParams {
 // where full-DEM readings on its 20 mm patch (64 cycles) read +2.1 … +6.0 %
 // (both seed types), while 8-cycle ones at seed type 1, 13 Hz / 5 mm, κ 1.4
 // (weight 0.57) read within −0.1 … +1.5 %; 0.75 puts the line at κ ≈ 1.55 on
-// the nodes. The committed table has no marked node: on a 60 mm patch those
-// beds read as the expected force does (models/reduced/README.md).
+// the nodes. The committed table has no marked node: validated on a 60 mm
+// patch, three of those nodes read as the expected force does and the fourth
+// carries a fitted momentum transfer (models/reduced/README.md).
 constexpr double kUnvalidatedWeightFlag = 0.75;
 
 // models/reduced/params.json in the data folder (circuit/data_dir.h: $SEEDSIM_DATA_DIR,
