@@ -45,3 +45,6 @@ option(SEEDSIM_FUZZ "Build the libFuzzer targets (needs clang)" OFF)
 if(SEEDSIM_FUZZ)
   add_subdirectory(fuzz)
 endif()
+# The split reading against tight shooting readings (label numerics).
+seedsim_test(split_reading_test SOURCES split_reading_test.cc
+             LIBS seedsim_pipeline seedsim_circuit seedsim_scene LABELS numerics)

@@ -1,4 +1,5 @@
 #include "analysis/spectrum.h"
+#include "analysis/fftw_lock.h"
 
 #include <fftw3.h>
 
@@ -9,8 +10,9 @@
 
 namespace seedsim::analysis {
 
-namespace {
-std::mutex g_fftw_planner;  // FFTW's planner is not thread-safe
+std::mutex& FftwPlannerLock() {
+  static std::mutex m;  // FFTW's planner is not thread-safe
+  return m;
 }
 
 std::complex<double> Spectrum::At(double f_hz) const {
@@ -27,12 +29,12 @@ Spectrum AmplitudeSpectrum(const std::vector<double>& x, double dt_s) {
   std::vector<fftw_complex> out(std::size_t(n / 2 + 1));
   fftw_plan plan;
   {
-    std::lock_guard<std::mutex> lock(g_fftw_planner);
+    std::lock_guard<std::mutex> lock(FftwPlannerLock());
     plan = fftw_plan_dft_r2c_1d(n, in.data(), out.data(), FFTW_ESTIMATE);
   }
   fftw_execute(plan);
   {
-    std::lock_guard<std::mutex> lock(g_fftw_planner);
+    std::lock_guard<std::mutex> lock(FftwPlannerLock());
     fftw_destroy_plan(plan);
   }
   Spectrum s;

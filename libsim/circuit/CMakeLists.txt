@@ -7,8 +7,8 @@ target_compile_definitions(seedsim_datadir PRIVATE SEEDSIM_DEFAULT_DATA_DIR="${S
                            SEEDSIM_INSTALL_DATA_SUBDIR="${CMAKE_INSTALL_DATADIR}/seedsim")
 seedsim_test(data_dir_test SOURCES data_dir_test.cc LIBS seedsim_datadir LABELS circuit)
 
-add_library(seedsim_circuit chain.cc reading.cc test_signals.cc netlist_check.cc)
+add_library(seedsim_circuit chain.cc reading.cc split_reading.cc test_signals.cc netlist_check.cc)
 seedsim_component(seedsim_circuit)
-target_link_libraries(seedsim_circuit PUBLIC seedsim_spice seedsim_datadir)
+target_link_libraries(seedsim_circuit PUBLIC seedsim_spice seedsim_datadir PRIVATE seedsim_analysis)
 seedsim_test(chain_test SOURCES chain_test.cc LIBS seedsim_circuit LABELS circuit)
 seedsim_test(netlist_check_test SOURCES netlist_check_test.cc LIBS seedsim_circuit LABELS security)

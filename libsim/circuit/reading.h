@@ -35,7 +35,9 @@
 // Thread-safety: uses the Chain it is given (one engine), nothing else.
 #pragma once
 
+#include <map>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "circuit/chain.h"
@@ -105,6 +107,20 @@ struct ReadingResult {
   double wall_s = 0.0;
   long time_points = 0;
   spice::AnalysisResult last_tran;    // the last block's saved vectors
+  // How the reading was made: "shooting", "fixed_point" or "split"
+  // (circuit/split_reading.h); path_note says why a split reading fell back.
+  std::string reading_path = "shooting";
+  std::string path_note;
+  // Split readings: the front end's frequency points (ngspice .ac), the
+  // back-end passes, and each stage node's (min, max) over the block, V.
+  long ac_points = 0;
+  int passes = 0;
+  std::map<std::string, std::pair<double, double>> node_swing_v;
+  // Split readings: the linearity guard's figures (stages 1-3): the smallest
+  // margin of a guarded node to its rails, V, and the largest slew as a
+  // fraction of its op-amp's slew rate.
+  double guard_margin_v = 0.0;
+  double guard_slew_fraction = 0.0;
 };
 
 // Needs sensor waveforms covering max(warm_cycles, block_cycles) periods from t = 0.

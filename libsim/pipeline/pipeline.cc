@@ -260,7 +260,7 @@ class Pipeline::Impl {
     const dem::ForceWaveform force = ForceOfReading(s, sma);
     const double area_scale = AreaScale(s);
     const sensors::SensorSignals sig = BlockSignals(s, force, ReadingBlock(force, s.freq_hz, CircuitCycles(s)));
-    Pipeline::ChainInputs in{sig.sensor1_v, sig.sensor2_v, force.weight_n * area_scale};
+    Pipeline::ChainInputs in{sig.sensor1_v, sig.sensor2_v, force.weight_n * area_scale, s.average_cycles};
     for (double& v : in.sensor1_v.values) v -= kBenchSensorBiasV;
     for (double& v : in.sensor2_v.values) v -= kBenchSensorBiasV;
     return in;

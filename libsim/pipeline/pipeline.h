@@ -146,6 +146,7 @@ class Pipeline {
   struct ChainInputs {
     spice::Waveform sensor1_v, sensor2_v;
     double weight_n = 0.0;  // seeds carried by sensor 1
+    int average_cycles = 0; // the cycles the reading averages (its block; the skipping-bed rule included)
   };
   ChainInputs ChainInputsFor(const scene::Scene& scene, double sma_g_cm2);
   // The force record (one patch, N) a fixed-mode reading of `scene` at κ =

@@ -736,7 +736,31 @@ class Engine::Impl {
       }
       if (limit < *delta_s && limit > 0.0) *delta_s = limit;
     }
+    if (self->schedule_) {
+      const double limit = ScheduleLimit(*self->schedule_, t_s, *delta_s);
+      if (limit < *delta_s && limit > 0.0) *delta_s = limit;
+    }
     return 0;
+  }
+
+  // The longest step from t_s, at most proposed_s, that the schedule allows
+  // (TranSpec::fine_windows, land_on_s). Times within kReached of a target
+  // count as reached, so rounding never leaves a sliver of a step.
+  static double ScheduleLimit(const TranSpec& s, double t_s, double proposed_s) {
+    const double kReached = 1e-12 + 1e-9 * std::max(s.fine_max_step_s, 1e-9);
+    double limit = proposed_s;
+    const auto w = std::lower_bound(s.fine_windows.begin(), s.fine_windows.end(), t_s,
+                                    [](const TranSpec::Window& win, double t) { return win.to_s <= t; });
+    if (w != s.fine_windows.end()) {
+      if (w->from_s <= t_s + kReached) {
+        limit = std::min(limit, s.fine_max_step_s);  // inside the window
+      } else {
+        limit = std::min(limit, w->from_s - t_s);  // land on its start
+      }
+    }
+    const auto land = std::upper_bound(s.land_on_s.begin(), s.land_on_s.end(), t_s + kReached);
+    if (land != s.land_on_s.end()) limit = std::min(limit, *land - t_s);
+    return limit;
   }
 
   // --- state -----------------------------------------------------------------
@@ -769,6 +793,7 @@ class Engine::Impl {
   double poison_sign_ = 1.0;
   unsigned long sync_calls_ = 0;
   std::chrono::steady_clock::time_point run_started_;
+  const TranSpec* schedule_ = nullptr;  // the running transient's step schedule, if any
   long accepted_steps_ = 0;
 };
 
@@ -912,10 +937,13 @@ AnalysisResult Engine::Dc(const DcSpec& s, const std::vector<std::string>& save)
 
 AnalysisResult Engine::Ac(const AcSpec& s, const std::vector<std::string>& save) {
   const std::string sweep = Lower(s.sweep);
-  if ((sweep != "dec" && sweep != "oct" && sweep != "lin") || s.points < 1 || !(s.fstart_hz > 0.0) ||
-      !(s.fstop_hz > s.fstart_hz))
-    throw SpiceError(ErrorKind::kUsage, "bad ac sweep (dec|oct|lin, points >= 1, 0 < fstart < fstop)",
-                     sweep, {});
+  // One linear point may be at any f >= 0, DC included (`ac lin 1 0 0`: the
+  // small-signal DC gain, capacitors open).
+  const bool single = sweep == "lin" && s.points == 1 && s.fstart_hz >= 0.0 && s.fstop_hz == s.fstart_hz;
+  if ((sweep != "dec" && sweep != "oct" && sweep != "lin") || s.points < 1 ||
+      (!single && (!(s.fstart_hz > 0.0) || !(s.fstop_hz > s.fstart_hz))))
+    throw SpiceError(ErrorKind::kUsage,
+                     "bad ac sweep (dec|oct|lin, points >= 1, 0 < fstart < fstop; or lin 1 f f with f >= 0)", sweep, {});
   return impl_->Analyse("ac " + sweep + " " + std::to_string(s.points) + " " + Num(s.fstart_hz) + " " +
                             Num(s.fstop_hz),
                         save);
@@ -928,6 +956,22 @@ AnalysisResult Engine::Tran(const TranSpec& s, const std::vector<std::string>& s
   std::string cmd = "tran " + Num(s.tstep_s) + " " + Num(s.tstop_s) + " " + Num(s.tstart_s);
   if (s.tmax_s > 0.0) cmd += " " + Num(s.tmax_s);
   if (s.uic) cmd += " uic";
+  const bool scheduled = !s.fine_windows.empty() || !s.land_on_s.empty();
+  if (scheduled) {
+    bool ok = s.fine_windows.empty() || s.fine_max_step_s > 0.0;
+    for (std::size_t i = 0; i < s.fine_windows.size(); ++i)
+      ok = ok && s.fine_windows[i].from_s < s.fine_windows[i].to_s &&
+           (i == 0 || s.fine_windows[i - 1].to_s <= s.fine_windows[i].from_s);
+    ok = ok && std::is_sorted(s.land_on_s.begin(), s.land_on_s.end());
+    if (!ok)
+      throw SpiceError(ErrorKind::kUsage, "bad step schedule (sorted disjoint windows, fine_max_step_s > 0, sorted land_on_s)",
+                       cmd, {});
+  }
+  struct ScheduleScope {
+    const TranSpec*& slot;
+    ~ScheduleScope() { slot = nullptr; }
+  } scope{impl_->schedule_};
+  impl_->schedule_ = scheduled ? &s : nullptr;
   AnalysisResult r = impl_->Analyse(cmd, save);
   impl_->accepted_steps_ = r.vectors.empty() ? 0 : long(r.vectors.front().size());
   return r;

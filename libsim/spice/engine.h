@@ -102,9 +102,21 @@ struct TranSpec {
   double tstart_s = 0.0;   // results before tstart are not stored
   double tmax_s = 0.0;     // maximum internal step; 0 = ngspice default
   bool uic = false;        // use initial conditions (skip the operating point)
+  // Optional step schedule, enforced by the engine (GetSyncData) on top of
+  // ngspice's own error control: inside a fine window steps are at most
+  // fine_max_step_s, elsewhere at most tmax_s; no step crosses the start of a
+  // fine window or a time in land_on_s, so the run has a time point there.
+  // Windows must be sorted and disjoint, land_on_s sorted (checked).
+  struct Window {
+    double from_s = 0.0, to_s = 0.0;
+  };
+  std::vector<Window> fine_windows;
+  double fine_max_step_s = 0.0;
+  std::vector<double> land_on_s;
 };
 
 struct AcSpec {
+  // 0 < fstart < fstop; or a single linear point (lin, points 1, fstart = fstop >= 0, DC allowed).
   std::string sweep = "dec";  // "dec", "oct" or "lin"
   int points = 20;            // per decade/octave, or total for lin
   double fstart_hz = 1.0;
