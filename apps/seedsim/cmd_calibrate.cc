@@ -266,7 +266,9 @@ void RunMeasure(const MeasureArgs& a) {
                         {"averaging", p.averaging}, {"reading_scatter_rel", p.reading_scatter_rel},
                         {"scatter_budget_rel", p.scatter_budget_rel}, {"budget_met", p.budget_met},
                         {"average_cycles_for_budget", p.average_cycles_for_budget},
-                        {"average_s_for_budget", p.average_s_for_budget}};
+                        {"average_s_for_budget", p.average_s_for_budget},
+                        {"reading_path", p.reading_path}};
+    if (!p.reading_path_note.empty()) j["reading_path_note"] = p.reading_path_note;
     AddVersionKeys(j);
     std::printf("%s\n", j.dump().c_str());
   }

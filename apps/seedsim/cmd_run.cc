@@ -72,6 +72,12 @@ nlohmann::json Summary(const scene::Scene& s, const pipeline::RunResult& r) {
     }
     if (p.has_reading) {
       pj["time_points"] = p.time_points;
+      pj["reading_path"] = p.reading_path;
+      if (!p.reading_path_note.empty()) pj["reading_path_note"] = p.reading_path_note;
+      if (p.reading_path == "split") {
+        pj["ac_points"] = p.ac_points;
+        pj["guard_margin_v"] = p.guard_margin_v;
+      }
       pj["reading_v"] = p.reading_v;
       pj["settled"] = p.settled;
       pj["cycles_simulated"] = p.cycles_simulated;

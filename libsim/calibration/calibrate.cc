@@ -156,6 +156,7 @@ CalibrationResult Calibrate(const CalibrationPlan& plan, const CalibrateOptions&
           const pipeline::PointResult p = pipe.Run(s).points.at(0);
           r.reading_v = p.reading_v;
           r.settled = p.settled;
+          r.reading_path = p.reading_path;
           r.force_in_validated_range = p.in_validated_range;
           r.kappa_bed = p.sma_bed_g_cm2;
           r.average_cycles = p.average_cycles;

@@ -55,6 +55,7 @@ struct Reading {
   std::uint64_t force_seed, noise_seed;
   double reading_v = 0.0;
   bool settled = false;
+  std::string reading_path;              // "split" or "shooting" (pipeline::PointResult::reading_path)
   bool force_in_validated_range = true;  // the force model's own validity flag
   bool adversarial = false;              // an adversarial off-grid setting (offgrid is true too)
   // The bed's actual seed mass per unit area (whole seeds), g/cm², from the

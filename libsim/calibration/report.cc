@@ -7,6 +7,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <optional>
+#include <map>
 #include <sstream>
 
 #include <nlohmann/json.hpp>
@@ -344,11 +345,13 @@ void WriteCalibrationOutputs(const CalibrationPlan& plan, const CalibrationResul
         << G(e.reading.TrueKappa()) << "\n";
     WriteFileAtomically((d / "errors.csv").string(), s.str());
     std::ostringstream r;
-    r << "seed_type,freq_hz,amp_mm,sma_g_cm2,repeat,offgrid,force_seed,noise_seed,reading_v,settled,adversarial,sma_bed_g_cm2\n";
+    r << "seed_type,freq_hz,amp_mm,sma_g_cm2,repeat,offgrid,force_seed,noise_seed,reading_v,settled,adversarial,sma_bed_g_cm2,"
+         "reading_path\n";
     for (const Reading& x : res.readings)
       r << x.seed_type << "," << G(x.f_hz) << "," << G(x.amp_mm) << "," << G(x.kappa) << "," << x.repeat << ","
         << (x.offgrid ? 1 : 0) << "," << x.force_seed << "," << x.noise_seed << "," << G(x.reading_v) << ","
-        << (x.settled ? 1 : 0) << "," << (x.adversarial ? 1 : 0) << "," << G(x.TrueKappa()) << "\n";
+        << (x.settled ? 1 : 0) << "," << (x.adversarial ? 1 : 0) << "," << G(x.TrueKappa()) << "," << x.reading_path
+        << "\n";
     WriteFileAtomically((d / "readings.csv").string(), r.str());
   }
   // averaging.csv: how long a reading must average per setting (AveragingSection).
@@ -400,9 +403,11 @@ void WriteCalibrationOutputs(const CalibrationPlan& plan, const CalibrationResul
          {"lag1_correlation", a.lag1_correlation}, {"cycles_for_budget", a.cycles_for_budget},
          {"average_s_for_budget", a.seconds_for_budget}});
   int unsettled = 0, outside = 0;
+  std::map<std::string, int> by_path;  // how the readings were computed (split, or shooting where it fell back)
   for (const Reading& r : res.readings) {
     unsettled += !r.settled;
     outside += !r.force_in_validated_range;
+    ++by_path[r.reading_path.empty() ? "unknown" : r.reading_path];
   }
   nlohmann::json summary = {
       {"max_error_pct", res.max_error_pct},
@@ -433,6 +438,7 @@ void WriteCalibrationOutputs(const CalibrationPlan& plan, const CalibrationResul
       {"force_model", plan.base.force_model},
       {"readings", res.readings.size()},
       {"unsettled_readings", unsettled},
+      {"readings_by_path", by_path},
       {"readings_outside_force_model_validated_range", outside},
       {"wall_s", res.wall_s},
       {"jobs", res.jobs},
@@ -468,8 +474,14 @@ void WriteCalibrationOutputs(const CalibrationPlan& plan, const CalibrationResul
   if (worst)
     md << "| worst setting | seed #" << worst->seed_type << ", " << G(worst->f_hz) << " Hz, " << G(worst->amp_mm)
        << " mm: " << G(worst->max_error_pct) << " % |\n";
-  md << "| unsettled readings | " << unsettled << " |\n"
-     << "| readings outside the force model's validated range | " << outside << " of " << res.readings.size()
+  md << "| unsettled readings | " << unsettled << " |\n";
+  {
+    std::string paths;
+    for (const auto& [path, n] : by_path) paths += (paths.empty() ? "" : ", ") + std::to_string(n) + " " + path;
+    md << "| readings by circuit path (circuit.reading_method; split falls back to shooting by itself) | " << paths
+       << " |\n";
+  }
+  md << "| readings outside the force model's validated range | " << outside << " of " << res.readings.size()
      << " |\n\n";
   // The truth: the bed's actual mass per area, against the requested κ.
   {

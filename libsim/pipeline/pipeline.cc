@@ -26,6 +26,7 @@
 #include "circuit/data_dir.h"
 #include "circuit/netlist_check.h"
 #include "circuit/reading.h"
+#include "circuit/split_reading.h"
 #include "dem/force_cache.h"
 #include "dem/force_model.h"
 #include "dem/materials.h"
@@ -46,7 +47,9 @@ namespace {
 // starts in the flight phase, and the stored scatter comes from the
 // chain-filtered trough series (analysis/scatter.h); 5: the block is cut from
 // the sensors' outputs over the whole record.
-constexpr int kCircuitStageVersion = 5;
+// 6: the split reading (circuit.reading_method = "split", the default) and
+// the path a reading took.
+constexpr int kCircuitStageVersion = 6;
 // Version of the auto-averaging choice (pilot record, cycle rule), keyed in auto mode only.
 // 2: the pilot and the reading carry the fitted fluctuation; 3: the cycles
 // follow the trough series' scatter.
@@ -594,6 +597,10 @@ class Pipeline::Impl {
         .Add("limiter_tau_s", s.limiter_tau_s)
         .Add("method", s.method)
         .Add("reading_method", s.reading_method)
+        .Add("split_fine_step_s", s.reading_method == "split" ? s.split_fine_step_s : 0.0)
+        .Add("split_coarse_step_s", s.reading_method == "split" ? s.split_coarse_step_s : 0.0)
+        .Add("split_ac_points_per_decade", s.reading_method == "split" ? s.split_ac_points_per_decade : 0)
+        .Add("split_rail_margin_v", s.reading_method == "split" ? s.split_rail_margin_v : 0.0)
         .Add("coarse_factor", s.coarse_factor)
         .Add("warm_cycles", s.warm_cycles)
         .Add("fine_tail_cycles", s.fine_tail_cycles)
@@ -805,6 +812,10 @@ class Pipeline::Impl {
       p.settled = b.scalars.at("settled") != 0.0;
       p.cycles_simulated = int(b.scalars.at("cycles_simulated"));
       p.time_points = b.scalars.count("time_points") ? long(b.scalars.at("time_points")) : 0;
+      p.ac_points = b.scalars.count("ac_points") ? long(b.scalars.at("ac_points")) : 0;
+      p.reading_path = b.strings.count("reading_path") ? b.strings.at("reading_path") : "shooting";
+      p.reading_path_note = b.strings.count("reading_path_note") ? b.strings.at("reading_path_note") : "";
+      if (b.scalars.count("guard_margin_v")) p.guard_margin_v = b.scalars.at("guard_margin_v");
       p.reading_error_estimate_v = b.scalars.count("error_estimate_v") ? b.scalars.at("error_estimate_v") : 0.0;
     } else {
       p.stages.push_back({"circuit", "skipped", 0.0, circuit_key});
@@ -979,11 +990,20 @@ class Pipeline::Impl {
     ro.warm_cycles = s.warm_cycles;
     ro.fine_tail_cycles = s.fine_tail_cycles;
     ro.coarse_blocks = s.coarse_blocks;
+    circuit::ReadingResult rr;
+    std::string fallback_note;
+    if (s.reading_method == "split") {
+      if (std::optional<circuit::ReadingResult> split = ReadSplit(s, params, s1, s2, &fallback_note)) {
+        Blob b = CircuitBlob(s, *split, 0);
+        b.strings["reading_path"] = "split";
+        return b;
+      }
+      ro.method = circuit::ReadingOptions::Method::kShooting;
+    }
     Progress("  circuit: ngspice transient");
     // Convergence recovery ladder: the scene's settings; then more gmin and
     // source stepping and iterations; then also a 10x smaller maximum step;
     // then a clear error naming every rung tried and what failed last.
-    circuit::ReadingResult rr;
     circuit::Chain* used = &chain;
     std::unique_ptr<circuit::Chain> rescue;
     std::string tried = "scene settings";
@@ -1012,22 +1032,16 @@ class Pipeline::Impl {
         used = rescue.get();
       }
     }
-    Blob b;
-    b.scalars["recovery_rung"] = rung;
-    b.scalars["reading_v"] = rr.reading_v;
-    b.scalars["settled"] = rr.settled ? 1.0 : 0.0;
-    b.scalars["cycles_simulated"] = rr.cycles_simulated;
-    b.scalars["time_points"] = double(rr.time_points);
-    b.scalars["circuit_wall_s"] = rr.wall_s;
-    b.scalars["error_estimate_v"] = rr.error_estimate_v;
     // Each stage's swing over the reading's block, for margins to the rails.
     for (const char* node : kStageNodes) {
       const std::string v = std::string("v(") + node + ")";
       if (!rr.last_tran.has(v)) continue;
       const auto [mn, mx] = std::minmax_element(rr.last_tran.at(v).real.begin(), rr.last_tran.at(v).real.end());
-      b.scalars[std::string("stage_min_v:") + node] = *mn;
-      b.scalars[std::string("stage_max_v:") + node] = *mx;
+      rr.node_swing_v[node] = {*mn, *mx};
     }
+    Blob b = CircuitBlob(s, rr, rung);
+    b.strings["reading_path"] = ro.method == circuit::ReadingOptions::Method::kFixedPoint ? "fixed_point" : "shooting";
+    if (!fallback_note.empty()) b.strings["reading_path_note"] = fallback_note;
     const auto& time = rr.last_tran.at("time").real;
     if (!s.node_waveforms.empty()) {
       b.arrays["time"] = time;
@@ -1039,6 +1053,83 @@ class Pipeline::Impl {
     }
     if (s.want_spectra) AddSpectra(s, sig, seed_force, vib, *used, rr, b);
     return b;
+  }
+
+  // The circuit-stage record of a reading, whatever its path.
+  static Blob CircuitBlob(const scene::Scene& s, const circuit::ReadingResult& rr, int rung) {
+    (void)s;
+    Blob b;
+    b.scalars["recovery_rung"] = rung;
+    b.scalars["reading_v"] = rr.reading_v;
+    b.scalars["settled"] = rr.settled ? 1.0 : 0.0;
+    b.scalars["cycles_simulated"] = rr.cycles_simulated;
+    b.scalars["time_points"] = double(rr.time_points);
+    b.scalars["ac_points"] = double(rr.ac_points);
+    b.scalars["circuit_wall_s"] = rr.wall_s;
+    b.scalars["error_estimate_v"] = rr.error_estimate_v;
+    for (const auto& [node, mm] : rr.node_swing_v) {
+      b.scalars["stage_min_v:" + node] = mm.first;
+      b.scalars["stage_max_v:" + node] = mm.second;
+    }
+    if (rr.reading_path == "split") {
+      b.scalars["guard_margin_v"] = rr.guard_margin_v;
+      b.scalars["guard_slew_fraction"] = rr.guard_slew_fraction;
+    }
+    return b;
+  }
+
+  // The split reading of the scene's block (circuit/split_reading.h), or
+  // nothing when the scene needs the whole chain in one transient (another
+  // bench, node waveforms, spectra), the front end is outside its linear
+  // range, or the back end did not converge: `why` says which, and the caller
+  // reads by shooting.
+  std::optional<circuit::ReadingResult> ReadSplit(const scene::Scene& s, const std::map<std::string, double>& params,
+                                                  const spice::Waveform& s1, const spice::Waveform& s2,
+                                                  std::string* why) {
+    const circuit::SplitBench bench;
+    std::error_code ec;
+    if (fs::weakly_canonical(Bench(s).path, ec) != fs::weakly_canonical(circuit::DataPath(bench.bench_netlist), ec)) {
+      *why = "the split reading has no description of the bench " + s.bench_netlist + "; read by shooting";
+      return std::nullopt;
+    }
+    if (!s.node_waveforms.empty() || s.want_spectra) {
+      *why = "node waveforms and spectra need the whole chain in one transient; read by shooting";
+      return std::nullopt;
+    }
+    Progress("  circuit: ngspice .ac + transient (split)");
+    circuit::SplitOptions so;
+    so.freq_hz = s.freq_hz;
+    so.block_cycles = s.average_cycles;
+    so.reltol = s.reltol;
+    so.fine_max_step_s = s.split_fine_step_s;
+    so.coarse_max_step_s = s.split_coarse_step_s;
+    so.ac_points_per_decade = s.split_ac_points_per_decade;
+    so.rail_margin_v = s.split_rail_margin_v;
+    so.settle_tol_v = s.settle_tol_v;
+    try {
+      circuit::SplitChain& split = SplitFor(s);
+      split.SetParams(params);
+      circuit::ReadingResult r = split.Measure(s1, s2, so);
+      if (r.reading_path == "split") return r;
+      *why = r.path_note + "; read by shooting";
+    } catch (const spice::SpiceError& e) {
+      if (e.kind() != spice::ErrorKind::kConvergence && e.kind() != spice::ErrorKind::kFatal) throw;
+      const std::string first = std::string(e.what()).substr(0, std::string(e.what()).find('\n'));
+      *why = "the split reading's back end failed (" + first + "); read by shooting";
+    }
+    Warn(s.name + ": " + *why);
+    return std::nullopt;
+  }
+
+  circuit::SplitChain& SplitFor(const scene::Scene& s) {
+    const std::string id = s.method;
+    if (!split_ || split_id_ != id) {
+      circuit::SplitChain::Options o;
+      if (s.method != "trap") o.extra_netlist_lines.push_back(".options method=" + s.method);
+      split_ = std::make_unique<circuit::SplitChain>(o);
+      split_id_ = id;
+    }
+    return *split_;
   }
 
   // Spectra of the force, each sensor and each stage output over the last
@@ -1112,6 +1203,8 @@ class Pipeline::Impl {
   ContentCache circuit_cache_;
   std::unique_ptr<circuit::Chain> chain_;
   std::string chain_id_;
+  std::unique_ptr<circuit::SplitChain> split_;
+  std::string split_id_;
   std::set<std::string> instances_;                          // of chain_'s circuit (lower case)
   std::map<std::string, circuit::CheckedNetlist> benches_;   // scene path + netlist -> checked file
   std::unique_ptr<dem::ReducedParams> reduced_params_;

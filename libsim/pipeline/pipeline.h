@@ -40,6 +40,14 @@ struct PointResult {
   bool settled = false;
   int cycles_simulated = 0;
   long time_points = 0;           // ngspice time points the reading took (all its runs)
+  long ac_points = 0;             // split readings: the front end's .ac frequency points
+  // How the reading was computed: "split", "shooting" or "fixed_point"
+  // (scene key circuit.reading_method); a split reading that fell back to
+  // shooting says why in reading_path_note (the linearity guard, a bench
+  // without a split description, node waveforms or spectra requested).
+  std::string reading_path;
+  std::string reading_path_note;
+  double guard_margin_v = 0.0;    // split readings: least margin of a stage 1-3 output to its rails, V
   double reading_error_estimate_v = 0.0;  // the reading's own estimate of its remaining error, V
   double weight_n = 0.0;          // seeds carried by sensor 1, N
   // The bed's actual seed mass per unit area, g/cm²: whole seeds (seed_count ×

@@ -69,7 +69,11 @@ const std::map<std::string, std::string> kKeys = {
     {"circuit.step_rel_tol", "number; 1e-8..1e-1; default 1e-4"},
     {"circuit.limiter_tau_s", "number, s; 0 or 1e-5..1; default 0 (step limiter: 0 bounds each step's chord deviation; > 0 the chord error seen through a low-pass of this time constant)"},
     {"circuit.tmax_s", "number, s; 1e-7..0.01; default 2.5e-4 (ngspice's largest time step)"},
-    {"circuit.reading_method", "string; \"shooting\" or \"fixed_point\"; default \"shooting\" (how the periodic steady state is found, libsim/circuit/reading.h)"},
+    {"circuit.reading_method", "string; \"split\", \"shooting\" or \"fixed_point\"; default \"split\" (split: stages 1-3 by ngspice .ac and FFT, stages 4-5 in one transient, libsim/circuit/split_reading.h; it falls back to shooting by itself where the front end is not linear; shooting and fixed_point: the whole chain in one transient, libsim/circuit/reading.h)"},
+    {"circuit.split_fine_step_s", "number, s; 1e-6..0.01; default 5e-4 (split: the back end's largest step in the envelope detector's conduction windows)"},
+    {"circuit.split_coarse_step_s", "number, s; 1e-5..0.05, >= split_fine_step_s; default 5e-3 (split: the back end's largest step elsewhere)"},
+    {"circuit.split_ac_points_per_decade", "integer; 0..1000; default 40 (split: .ac points per decade, interpolated to every harmonic of the block; 0: .ac at every harmonic, the slow reference)"},
+    {"circuit.split_rail_margin_v", "number, V; 0..2.5; default 0.1 (split: a stage 1-3 op-amp output closer than this to a rail makes the reading fall back to shooting)"},
     {"circuit.coarse_factor", "number; 1..1000; default 10 (shooting: the warm-up and first block run this much looser; 1: none)"},
     {"circuit.warm_cycles", "integer; 1..64; default 2 (cycles of the warm-up)"},
     {"circuit.scatter_budget_rel", "number; 1e-5..0.5; default 0.003 (reading scatter an averaging time must meet, for average_cycles_for_budget)"},
@@ -401,7 +405,14 @@ Scene ParseScene(const std::string& text, const std::string& path) {
   s.tmax_s = r.Number("circuit.tmax_s", 0.25e-3, 1e-7, 0.01);
   s.limiter_tau_s = r.Number("circuit.limiter_tau_s", 0.0, 0.0, 1.0);
   s.method = r.String("circuit.method", "trap", {"trap", "gear"});
-  s.reading_method = r.String("circuit.reading_method", "shooting", {"shooting", "fixed_point"});
+  s.reading_method = r.String("circuit.reading_method", "split", {"split", "shooting", "fixed_point"});
+  s.split_fine_step_s = r.Number("circuit.split_fine_step_s", s.split_fine_step_s, 1e-6, 0.01);
+  s.split_coarse_step_s = r.Number("circuit.split_coarse_step_s", s.split_coarse_step_s, 1e-5, 0.05);
+  if (s.split_coarse_step_s < s.split_fine_step_s)
+    r.Fail(root.at_path("circuit.split_coarse_step_s").node(), "circuit.split_coarse_step_s",
+           "must be >= circuit.split_fine_step_s");
+  s.split_ac_points_per_decade = int(r.Integer("circuit.split_ac_points_per_decade", s.split_ac_points_per_decade, 0, 1000));
+  s.split_rail_margin_v = r.Number("circuit.split_rail_margin_v", s.split_rail_margin_v, 0.0, 2.5);
   s.coarse_factor = r.Number("circuit.coarse_factor", 10.0, 1.0, 1000.0);
   s.warm_cycles = int(r.Integer("circuit.warm_cycles", 2, 1, 64));
   s.scatter_budget_rel = r.Number("circuit.scatter_budget_rel", s.scatter_budget_rel, 1e-5, 0.5);

@@ -82,7 +82,14 @@ struct Scene {
   double tmax_s = 0.25e-3;                     // ngspice's largest time step, s
   double limiter_tau_s = 0.0;                  // step limiter: 0 peak mode, > 0 filtered mode (s)
   std::string method = "trap";                 // ngspice integration method: "trap" or "gear"
-  std::string reading_method = "shooting";     // periodic steady state: "shooting" or "fixed_point"
+  // How a reading is computed: "split" (stages 1-3 by .ac + FFT, 4-5 in a
+  // transient; circuit/split_reading.h), "shooting" or "fixed_point" (the
+  // whole chain in one transient; circuit/reading.h).
+  std::string reading_method = "split";
+  double split_fine_step_s = 0.5e-3;           // split: largest step in the detector's conduction windows
+  double split_coarse_step_s = 5e-3;           // split: largest step elsewhere
+  int split_ac_points_per_decade = 40;         // split: .ac points per decade (0: every harmonic)
+  double split_rail_margin_v = 0.1;            // split: linearity guard's least margin to the rails
   double coarse_factor = 10.0;                 // shooting: looser accuracy of the warm-up and first block
   int warm_cycles = 2;                         // cycles of the warm-up
   int coarse_blocks = 2;                       // shooting: coarse blocks before the first fine one
