@@ -5,7 +5,7 @@ include(${CMAKE_CURRENT_SOURCE_DIR}/dem.cmake)
 # Google Benchmark micro-benchmarks of the hot loops (limiter, shooting, DEM
 # contact kernel, reduced model).
 add_executable(micro_bench micro_bench.cc)
-target_link_libraries(micro_bench PRIVATE seedsim_spice seedsim_circuit seedsim_dem benchmark::benchmark)
+target_link_libraries(micro_bench PRIVATE seedsim_spice seedsim_circuit seedsim_dem seedsim_sensors benchmark::benchmark)
 # Margins of the sensor front-end and every stage to their rails over the
 # operating range (the table in netlists/README.md).
 add_executable(margins margins.cc)
