@@ -1,63 +1,140 @@
 #include "sensors/sensor_pair.h"
 
+#include "sensors/noise.h"
+
 #include <algorithm>
 #include <cmath>
 #include <numbers>
-#include <random>
+#include <cstdint>
+#include <optional>
 #include <stdexcept>
+#include <type_traits>
 
 namespace seedsim::sensors {
 
 namespace {
 constexpr double kG = 9.80665;  // m/s²
+// Samples between exact re-evaluations of the rotation recurrence of the
+// tray's sinusoid (its rounding drift stays at ~1e-13 of the amplitude).
+constexpr std::size_t kResyncSamples = 1024;
 
 void Check(bool ok, const char* what) {
   if (!ok) throw std::invalid_argument(std::string("sensor model: ") + what);
 }
 
-// Delays samples by delay_s (linear interpolation; the first sample is held).
-void Delay(std::vector<double>& x, double dt_s, double delay_s) {
-  if (delay_s == 0.0 || x.empty()) return;
-  std::vector<double> y(x.size());
-  const double shift = delay_s / dt_s;
-  for (std::size_t i = 0; i < x.size(); ++i) {
-    const double src = double(i) - shift;
-    if (src <= 0.0) {
-      y[i] = x.front();
-    } else if (src >= double(x.size() - 1)) {
-      y[i] = x.back();
-    } else {
-      const std::size_t j = std::size_t(src);
-      const double w = src - double(j);
-      y[i] = x[j] + w * (x[j + 1] - x[j]);
-    }
+// Coefficients of SecondOrderLowPass: H(s) = w0² / (s² + 2 ζ w0 s + w0²),
+// bilinear with pre-warping at w0.
+struct LowPass2 {
+  double b0 = 0, b1 = 0, b2 = 0, a1 = 0, a2 = 0;
+  LowPass2() = default;
+  LowPass2(double dt_s, double f0_hz, double zeta) {
+    Check(dt_s > 0 && f0_hz > 0 && zeta > 0, "low-pass needs dt > 0, f0 > 0, zeta > 0");
+    Check(f0_hz < 0.5 / dt_s, "low-pass corner must be below the Nyquist frequency");
+    const double w0 = 2 * std::numbers::pi * f0_hz;
+    const double k = w0 / std::tan(w0 * dt_s / 2);  // 2/T pre-warped
+    const double a0 = k * k + 2 * zeta * w0 * k + w0 * w0;
+    b0 = w0 * w0 / a0;
+    b1 = 2 * b0;
+    b2 = b0;
+    a1 = 2 * (w0 * w0 - k * k) / a0;
+    a2 = (k * k - 2 * zeta * w0 * k + w0 * w0) / a0;
   }
-  x.swap(y);
-}
-}  // namespace
+};
 
-void SecondOrderLowPass(std::vector<double>& x, double dt_s, double f0_hz, double zeta, std::optional<double> start) {
-  Check(dt_s > 0 && f0_hz > 0 && zeta > 0, "low-pass needs dt > 0, f0 > 0, zeta > 0");
-  Check(f0_hz < 0.5 / dt_s, "low-pass corner must be below the Nyquist frequency");
-  if (x.empty()) return;
-  // H(s) = w0² / (s² + 2 ζ w0 s + w0²), bilinear with pre-warping at w0.
-  const double w0 = 2 * std::numbers::pi * f0_hz;
-  const double k = w0 / std::tan(w0 * dt_s / 2);  // 2/T pre-warped
-  const double a0 = k * k + 2 * zeta * w0 * k + w0 * w0;
-  const double b0 = w0 * w0 / a0, b1 = 2 * b0, b2 = b0;
-  const double a1 = 2 * (w0 * w0 - k * k) / a0;
-  const double a2 = (k * k - 2 * zeta * w0 * k + w0 * w0) / a0;
-  // Start at rest at `start` (steady state of a DC input; default the first sample).
-  const double x0 = start.value_or(x[0]);
-  double x1 = x0, x2 = x0, y1 = x0, y2 = x0;
-  for (double& v : x) {
-    const double y = b0 * v + b1 * x1 + b2 * x2 - a1 * y1 - a2 * y2;
+// The state of one LowPass2 (direct form I), started at rest at x0 (the
+// steady state of a constant input x0).
+struct LowPass2State {
+  double x1 = 0, x2 = 0, y1 = 0, y2 = 0;
+  void Rest(double x0) { x1 = x2 = y1 = y2 = x0; }
+  double Step(const LowPass2& c, double v) {
+    const double y = c.b0 * v + c.b1 * x1 + c.b2 * x2 - c.a1 * y1 - c.a2 * y2;
     x2 = x1;
     x1 = v;
     y2 = y1;
     y1 = y;
-    v = y;
+    return y;
   }
+};
+
+// Streaming delay by delay_s (linear interpolation) of a record of `size`
+// samples whose first sample is held before it and whose last is held after
+// it: Out(i) is what delaying the whole record at once would give at sample
+// i. Samples enter by Push (0, 1, ...); Out(i) needs those up to
+// min(size − 1, i + Lookahead()) pushed, and the ring keeps `history`
+// samples behind the newest.
+class DelayLine {
+ public:
+  DelayLine(double dt_s, double delay_s, std::size_t size, std::size_t lookahead_all)
+      : shift_(delay_s / dt_s), size_(size) {
+    const double reach = std::min(std::ceil(std::fabs(shift_)), double(size_));
+    std::size_t cap = 1;
+    while (cap < std::size_t(reach) + lookahead_all + 4) cap <<= 1;
+    ring_.assign(cap, 0.0);
+    mask_ = cap - 1;
+  }
+  // Samples beyond i that Out(i) reads (negative delays read ahead).
+  static std::size_t Lookahead(double dt_s, double delay_s, std::size_t size) {
+    const double shift = delay_s / dt_s;
+    return shift < 0.0 ? std::size_t(std::min(std::ceil(-shift) + 1.0, double(size))) : 0;
+  }
+  void Push(double x) {
+    if (pushed_ == 0) first_ = x;
+    ring_[pushed_ & mask_] = x;
+    ++pushed_;
+  }
+  double Out(std::size_t i) const {
+    if (shift_ == 0.0) return ring_[i & mask_];
+    const double src = double(i) - shift_;
+    if (src <= 0.0) return first_;
+    if (src >= double(size_ - 1)) return ring_[(size_ - 1) & mask_];
+    const std::size_t j = std::size_t(src);
+    const double w = src - double(j);
+    const double xj = ring_[j & mask_];
+    return xj + w * (ring_[(j + 1) & mask_] - xj);
+  }
+
+ private:
+  double shift_;
+  std::size_t size_;
+  std::vector<double> ring_;
+  std::size_t mask_ = 0, pushed_ = 0;
+  double first_ = 0.0;
+};
+
+// Adds the output bias and clips at the rails, counting what was clipped.
+struct Clipper {
+  double bias_v, low_v, high_v;
+  double min_v = 1e300, max_v = -1e300;
+  std::size_t clipped = 0;
+  double operator()(double v) {
+    const double x = v + bias_v;
+    min_v = std::min(min_v, x);
+    max_v = std::max(max_v, x);
+    if (x < low_v || x > high_v) {
+      ++clipped;
+      return std::clamp(x, low_v, high_v);
+    }
+    return x;
+  }
+  ClipStats Stats() const {
+    ClipStats c;
+    c.min_v = min_v;
+    c.max_v = max_v;
+    c.margin_low_v = min_v - low_v;
+    c.margin_high_v = high_v - max_v;
+    c.clipped_samples = clipped;
+    return c;
+  }
+};
+}  // namespace
+
+void SecondOrderLowPass(std::vector<double>& x, double dt_s, double f0_hz, double zeta, std::optional<double> start) {
+  const LowPass2 c(dt_s, f0_hz, zeta);
+  if (x.empty()) return;
+  // Start at rest at `start` (steady state of a DC input; default the first sample).
+  LowPass2State s;
+  s.Rest(start.value_or(x[0]));
+  for (double& v : x) v = s.Step(c, v);
 }
 
 SensorPairOptions MismatchedPair(const SensorParams& nominal, double sensitivity_rel, double mass_rel,
@@ -72,78 +149,162 @@ SensorPairOptions MismatchedPair(const SensorParams& nominal, double sensitivity
   return o;
 }
 
+// One pass over the pre-roll and the record computes every signal at once.
+// Per sample: the tray's acceleration (rotation recurrence, re-evaluated
+// exactly every kResyncSamples samples); three cantilever responses (sensor
+// 1 with the seeds, sensor 1 and sensor 2 on the inertia force alone: sensor
+// 2 carries no seeds, so its noisy output and its part of the inertia
+// residue share one response); their delays (ring buffers, only if a sensor
+// has a delay); each sensor's noise (counter-based normals, noise.h) and its
+// band-limit; three front-end low-passes (sensor 1 and sensor 2 with noise,
+// and the difference of the inertia parts: the front end is linear and
+// time-invariant, and its start at rest at the first sample is linear in the
+// input, so its response to the difference is the difference of its
+// responses, to rounding); bias and rails. Each filter sees the same samples
+// in the same order as when it ran over the whole record separately, so the
+// deterministic part differs from that only by the recurrence's rounding.
 SensorSignals SimulateSensors(const spice::Waveform& force, const Vibration& vib,
                               const SensorPairOptions& o) {
   Check(force.dt_s > 0 && !force.values.empty(), "force waveform is empty");
   Check(vib.freq_hz > 0 && vib.amp_m >= 0, "vibration needs f > 0 and A >= 0");
   const std::size_t n = force.values.size();
+  const double dt = force.dt_s;
   const double w = 2 * std::numbers::pi * vib.freq_hz;
-  std::vector<double> accel(n);
-  for (std::size_t i = 0; i < n; ++i) {
-    const double t = vib.start_s + force.t0_s + double(i) * force.dt_s;
-    accel[i] = -vib.amp_m * w * w * std::sin(w * t);  // d²/dt² of A sin(ωt)
-  }
-  Check(o.frontend_bandwidth_hz == 0.0 || (o.frontend_bandwidth_hz > 0.0 && o.frontend_bandwidth_hz < 0.5 / force.dt_s),
+  Check(o.frontend_bandwidth_hz == 0.0 || (o.frontend_bandwidth_hz > 0.0 && o.frontend_bandwidth_hz < 0.5 / dt),
         "front-end bandwidth must be 0 (unlimited) or in (0, Nyquist)");
   Check(o.rail_low_v < o.rail_high_v, "front-end rails need rail_low_v < rail_high_v");
   Check(o.preroll_s >= 0.0, "sensor pre-roll must be >= 0");
   // Samples the filters run before the record (SensorPairOptions::preroll_s).
-  const auto pre = std::size_t(std::ceil(o.preroll_s / force.dt_s - 1e-9));
-  // Deviation from the output bias, V, up to the front-end's band limit.
-  auto sensor = [&](const SensorParams& p, bool with_seeds, bool with_noise, std::uint64_t stream) {
-    Check(p.natural_freq_hz > 0 && p.damping_ratio > 0, "sensor natural frequency and damping must be > 0");
-    std::vector<double> f(pre + n);
-    for (std::size_t j = 0; j < pre; ++j) {
-      const double t = vib.start_s + force.t0_s - double(pre - j) * force.dt_s;
-      f[j] = p.carried_mass_kg * ((o.include_gravity ? kG : 0.0) - vib.amp_m * w * w * std::sin(w * t)) +
-             (with_seeds ? force.values[0] : 0.0);
-    }
-    for (std::size_t i = 0; i < n; ++i)
-      f[pre + i] = p.carried_mass_kg * ((o.include_gravity ? kG : 0.0) + accel[i]) +
-                   (with_seeds ? force.values[i] : 0.0);
-    SecondOrderLowPass(f, force.dt_s, p.natural_freq_hz, p.damping_ratio);
-    Delay(f, force.dt_s, p.delay_s);
-    std::vector<double> v(pre + n);
-    for (std::size_t i = 0; i < pre + n; ++i) v[i] = p.sensitivity_v_per_n * f[i];
-    if (with_noise && p.noise_v_per_sqrt_hz > 0) {
-      // White noise of density e_n sampled at fs has σ = e_n √(fs/2); then band-limited.
-      std::mt19937_64 rng(o.noise_seed * 0x9E3779B97F4A7C15ull + stream);
-      std::normal_distribution<double> normal(0.0, p.noise_v_per_sqrt_hz * std::sqrt(0.5 / force.dt_s));
-      std::vector<double> noise(n);
-      for (double& e : noise) e = normal(rng);
-      noise[0] = 0.0;
-      SecondOrderLowPass(noise, force.dt_s, o.noise_bandwidth_hz, std::sqrt(0.5));
-      for (std::size_t i = 0; i < n; ++i) v[pre + i] += noise[i];
-    }
-    if (o.frontend_bandwidth_hz > 0.0) SecondOrderLowPass(v, force.dt_s, o.frontend_bandwidth_hz, std::sqrt(0.5));
-    v.erase(v.begin(), v.begin() + std::ptrdiff_t(pre));
-    return v;
-  };
-  // Adds the output bias and clips at the rails, counting what was clipped.
-  auto output = [&](std::vector<double> v, const SensorParams& p, ClipStats& c) {
-    c.min_v = 1e300;
-    c.max_v = -1e300;
-    for (double& x : v) {
-      x += p.output_bias_v;
-      c.min_v = std::min(c.min_v, x);
-      c.max_v = std::max(c.max_v, x);
-      if (x < o.rail_low_v || x > o.rail_high_v) {
-        ++c.clipped_samples;
-        x = std::clamp(x, o.rail_low_v, o.rail_high_v);
-      }
-    }
-    c.margin_low_v = c.min_v - o.rail_low_v;
-    c.margin_high_v = o.rail_high_v - c.max_v;
-    return v;
-  };
+  const auto pre = std::size_t(std::ceil(o.preroll_s / dt - 1e-9));
+  const std::size_t total = pre + n;
+  const SensorParams& p1 = o.sensor1;
+  const SensorParams& p2 = o.sensor2;
+  for (const SensorParams* p : {&p1, &p2})
+    Check(p->natural_freq_hz > 0 && p->damping_ratio > 0, "sensor natural frequency and damping must be > 0");
+  const LowPass2 mech1(dt, p1.natural_freq_hz, p1.damping_ratio), mech2(dt, p2.natural_freq_hz, p2.damping_ratio);
+  const bool noise1 = p1.noise_v_per_sqrt_hz > 0, noise2 = p2.noise_v_per_sqrt_hz > 0;
+  const LowPass2 noise_lp = noise1 || noise2 ? LowPass2(dt, o.noise_bandwidth_hz, std::sqrt(0.5)) : LowPass2();
+  const bool frontend = o.frontend_bandwidth_hz > 0.0;
+  const LowPass2 fe = frontend ? LowPass2(dt, o.frontend_bandwidth_hz, std::sqrt(0.5)) : LowPass2();
+  // White noise of density e_n sampled at fs has σ = e_n √(fs/2); then band-limited.
+  const double sigma1_v = p1.noise_v_per_sqrt_hz * std::sqrt(0.5 / dt);
+  const double sigma2_v = p2.noise_v_per_sqrt_hz * std::sqrt(0.5 / dt);
+  const std::uint64_t key1 = NoiseStreamKey(o.noise_seed, 1), key2 = NoiseStreamKey(o.noise_seed, 2);
+
   SensorSignals s;
-  s.sensor1_v = {force.t0_s, force.dt_s, output(sensor(o.sensor1, true, true, 1), o.sensor1, s.clip1)};
-  s.sensor2_v = {force.t0_s, force.dt_s, output(sensor(o.sensor2, false, true, 2), o.sensor2, s.clip2)};
-  std::vector<double> r1 = sensor(o.sensor1, false, false, 0), r2 = sensor(o.sensor2, false, false, 0);
-  s.residual_inertia_v = {force.t0_s, force.dt_s, std::vector<double>(n)};
-  for (std::size_t i = 0; i < n; ++i) s.residual_inertia_v.values[i] = r1[i] - r2[i];
-  s.inertia_n = {force.t0_s, force.dt_s, std::vector<double>(n)};
-  for (std::size_t i = 0; i < n; ++i) s.inertia_n.values[i] = o.sensor1.carried_mass_kg * accel[i];
+  s.sensor1_v = {force.t0_s, dt, std::vector<double>(n)};
+  s.sensor2_v = {force.t0_s, dt, std::vector<double>(n)};
+  s.residual_inertia_v = {force.t0_s, dt, std::vector<double>(n)};
+  s.inertia_n = {force.t0_s, dt, std::vector<double>(n)};
+  double* const out1 = s.sensor1_v.values.data();
+  double* const out2 = s.sensor2_v.values.data();
+  double* const residual = s.residual_inertia_v.values.data();
+  double* const inertia = s.inertia_n.values.data();
+  const double* const seed_force = force.values.data();
+  Clipper clip1{p1.output_bias_v, o.rail_low_v, o.rail_high_v};
+  Clipper clip2{p2.output_bias_v, o.rail_low_v, o.rail_high_v};
+
+  const double g = o.include_gravity ? kG : 0.0;
+  const double m1 = p1.carried_mass_kg, m2 = p2.carried_mass_kg;
+  const double s1 = p1.sensitivity_v_per_n, s2 = p2.sensitivity_v_per_n;
+  const double accel_amp = -vib.amp_m * w * w;  // a(t) = d²/dt² of A sin(ωt) = accel_amp sin(ωt)
+  const double rot_c = std::cos(w * dt), rot_s = std::sin(w * dt);
+  const bool delayed = p1.delay_s != 0.0 || p2.delay_s != 0.0;
+  // With a delay, the back end (delay onwards) runs `look` samples behind the
+  // cantilevers when a negative delay reads ahead.
+  const std::size_t look =
+      delayed ? std::max(DelayLine::Lookahead(dt, p1.delay_s, total), DelayLine::Lookahead(dt, p2.delay_s, total)) : 0;
+  std::optional<DelayLine> seeded1, bare1, bare2;
+  if (delayed) {
+    seeded1.emplace(dt, p1.delay_s, total, look);
+    bare1.emplace(dt, p1.delay_s, total, look);
+    bare2.emplace(dt, p2.delay_s, total, look);
+  }
+
+  auto run = [&](auto with_delay) {
+    constexpr bool kDelayed = decltype(with_delay)::value;
+    double sn = 0.0, cs = 1.0;  // sin, cos of ω t at the current sample
+    LowPass2State m_seeded1, m_bare1, m_bare2, nz1, nz2, fe_seeded1, fe_noisy2, fe_diff;
+    double y_seeded1 = 0.0, y_bare1 = 0.0, y_bare2 = 0.0;  // cantilever outputs at sample k
+    for (std::size_t k = 0; k < total + look; ++k) {
+      if (k < total) {
+        // Cantilevers: m (g + a) (+ the seeds on sensor 1; the record's first
+        // sample over the pre-roll), started at rest at the first sample.
+        if (k % kResyncSamples == 0) {
+          const double t = k < pre ? vib.start_s + force.t0_s - double(pre - k) * dt
+                                   : vib.start_s + force.t0_s + double(k - pre) * dt;
+          sn = std::sin(w * t);
+          cs = std::cos(w * t);
+        } else {
+          const double next = sn * rot_c + cs * rot_s;
+          cs = cs * rot_c - sn * rot_s;
+          sn = next;
+        }
+        const double a = accel_amp * sn;
+        const double f1 = m1 * (g + a), f2 = m2 * (g + a);
+        const double f1_seeded = f1 + seed_force[k < pre ? 0 : k - pre];
+        if (k == 0) {
+          m_seeded1.Rest(f1_seeded);
+          m_bare1.Rest(f1);
+          m_bare2.Rest(f2);
+        }
+        y_seeded1 = m_seeded1.Step(mech1, f1_seeded);
+        y_bare1 = m_bare1.Step(mech1, f1);
+        y_bare2 = m_bare2.Step(mech2, f2);
+        if constexpr (kDelayed) {
+          seeded1->Push(y_seeded1);
+          bare1->Push(y_bare1);
+          bare2->Push(y_bare2);
+        }
+        if (k >= pre) inertia[k - pre] = m1 * a;
+      }
+      if (kDelayed && k < look) continue;
+      const std::size_t i = k - look;  // the back end's sample
+      double v_seeded1, v_bare1, v_bare2;
+      if constexpr (kDelayed) {
+        v_seeded1 = s1 * seeded1->Out(i);
+        v_bare1 = s1 * bare1->Out(i);
+        v_bare2 = s2 * bare2->Out(i);
+      } else {
+        v_seeded1 = s1 * y_seeded1;
+        v_bare1 = s1 * y_bare1;
+        v_bare2 = s2 * y_bare2;
+      }
+      double v_noisy2 = v_bare2;
+      if (i >= pre) {
+        // Noise over the record only, its band-limit started at rest at 0
+        // (the record's first noise sample is 0).
+        const std::size_t r = i - pre;
+        if (noise1) v_seeded1 += nz1.Step(noise_lp, r == 0 ? 0.0 : sigma1_v * StandardNormal(key1, r));
+        if (noise2) v_noisy2 += nz2.Step(noise_lp, r == 0 ? 0.0 : sigma2_v * StandardNormal(key2, r));
+      }
+      // The front end is linear: the inertia residue is its response to the
+      // difference of the two sensors' inertia parts.
+      const double v_diff = v_bare1 - v_bare2;
+      double out_seeded1 = v_seeded1, out_noisy2 = v_noisy2, out_diff = v_diff;
+      if (frontend) {
+        if (i == 0) {
+          fe_seeded1.Rest(v_seeded1);
+          fe_noisy2.Rest(v_noisy2);
+          fe_diff.Rest(v_diff);
+        }
+        out_seeded1 = fe_seeded1.Step(fe, v_seeded1);
+        out_noisy2 = fe_noisy2.Step(fe, v_noisy2);
+        out_diff = fe_diff.Step(fe, v_diff);
+      }
+      if (i < pre) continue;
+      const std::size_t r = i - pre;
+      out1[r] = clip1(out_seeded1);
+      out2[r] = clip2(out_noisy2);
+      residual[r] = out_diff;
+    }
+  };
+  if (delayed)
+    run(std::true_type{});
+  else
+    run(std::false_type{});
+  s.clip1 = clip1.Stats();
+  s.clip2 = clip2.Stats();
   return s;
 }
 

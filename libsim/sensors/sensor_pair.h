@@ -56,7 +56,9 @@ struct SensorPairOptions {
   double rail_low_v = -1e9;
   double rail_high_v = 1e9;
   bool include_gravity = true;         // static load m g on both sensors
-  std::uint64_t noise_seed = 1;        // seed of the noise draws (sensor 2 uses a derived stream)
+  // Seed of the noise draws: sensor 1 draws stream 1, sensor 2 stream 2, sample i
+  // of the record draw i of its stream (counter-based, sensors/noise.h).
+  std::uint64_t noise_seed = 1;
   // Time the sensors have been vibrating before the record starts, s: their
   // filters run over it on the inertia force (and the record's first seed
   // force) first, so a record that starts part-way into a cycle, or with the

@@ -1,6 +1,7 @@
 // Sensor pair: the cantilever response against its transfer function, the
 // inertia cancellation and the residue each kind of mismatch predicts.
 #include "sensors/sensor_pair.h"
+#include "sensors/noise.h"
 
 #include <gtest/gtest.h>
 
@@ -195,6 +196,270 @@ TEST(SensorFrontEnd, RailsClipAndReportTheirMargins) {
   o.rail_low_v = 0.05;
   o.frontend_bandwidth_hz = 30000.0;  // above Nyquist at 50 kHz
   EXPECT_THROW(SimulateSensors(force, {11.0, 4e-3}, o), std::invalid_argument);
+}
+
+}  // namespace
+}  // namespace seedsim::sensors
+
+// --- The one-pass implementation against a straightforward one ------------
+namespace seedsim::sensors {
+namespace {
+
+// The sensor model written the plain way, one filter at a time over the
+// whole pre-roll + record, with std::sin per sample, without noise: each
+// sensor's force through its cantilever, delay, sensitivity and front end,
+// the residue as the difference of the two inertia-only outputs.
+struct Plain {
+  std::vector<double> sensor1_v, sensor2_v, residual_v, inertia_n;
+};
+void PlainDelay(std::vector<double>& x, double dt_s, double delay_s) {
+  if (delay_s == 0.0) return;
+  std::vector<double> y(x.size());
+  const double shift = delay_s / dt_s;
+  for (std::size_t i = 0; i < x.size(); ++i) {
+    const double src = double(i) - shift;
+    if (src <= 0.0) {
+      y[i] = x.front();
+    } else if (src >= double(x.size() - 1)) {
+      y[i] = x.back();
+    } else {
+      const std::size_t j = std::size_t(src);
+      y[i] = x[j] + (src - double(j)) * (x[j + 1] - x[j]);
+    }
+  }
+  x.swap(y);
+}
+Plain PlainSensors(const spice::Waveform& force, const Vibration& vib, const SensorPairOptions& o) {
+  const std::size_t n = force.values.size();
+  const std::size_t pre = std::size_t(std::ceil(o.preroll_s / force.dt_s - 1e-9));
+  const double w = 2 * std::numbers::pi * vib.freq_hz, g = o.include_gravity ? 9.80665 : 0.0;
+  auto accel = [&](std::size_t k) {  // k over pre-roll + record
+    const double t = vib.start_s + force.t0_s + (double(k) - double(pre)) * force.dt_s;
+    return -vib.amp_m * w * w * std::sin(w * t);
+  };
+  auto sensor = [&](const SensorParams& p, bool with_seeds) {
+    std::vector<double> f(pre + n);
+    for (std::size_t k = 0; k < pre + n; ++k)
+      f[k] = p.carried_mass_kg * (g + accel(k)) + (with_seeds ? force.values[k < pre ? 0 : k - pre] : 0.0);
+    SecondOrderLowPass(f, force.dt_s, p.natural_freq_hz, p.damping_ratio);
+    PlainDelay(f, force.dt_s, p.delay_s);
+    for (double& x : f) x *= p.sensitivity_v_per_n;
+    if (o.frontend_bandwidth_hz > 0) SecondOrderLowPass(f, force.dt_s, o.frontend_bandwidth_hz, std::sqrt(0.5));
+    return std::vector<double>(f.begin() + std::ptrdiff_t(pre), f.end());
+  };
+  Plain r;
+  r.sensor1_v = sensor(o.sensor1, true);
+  r.sensor2_v = sensor(o.sensor2, false);
+  const std::vector<double> bare1 = sensor(o.sensor1, false);
+  r.residual_v.resize(n);
+  r.inertia_n.resize(n);
+  for (std::size_t i = 0; i < n; ++i) {
+    r.residual_v[i] = bare1[i] - r.sensor2_v[i];
+    r.inertia_n[i] = o.sensor1.carried_mass_kg * accel(pre + i);
+    r.sensor1_v[i] = std::clamp(r.sensor1_v[i] + o.sensor1.output_bias_v, o.rail_low_v, o.rail_high_v);
+    r.sensor2_v[i] = std::clamp(r.sensor2_v[i] + o.sensor2.output_bias_v, o.rail_low_v, o.rail_high_v);
+  }
+  return r;
+}
+
+double MaxAbs(const std::vector<double>& x) {
+  double m = 0;
+  for (double v : x) m = std::max(m, std::fabs(v));
+  return m;
+}
+double MaxAbsDiff(const std::vector<double>& a, const std::vector<double>& b) {
+  double m = 0;
+  for (std::size_t i = 0; i < a.size(); ++i) m = std::max(m, std::fabs(a[i] - b[i]));
+  return m;
+}
+
+// Without noise, SimulateSensors is the plain model to rounding (1e-12 of
+// each signal's scale): the recurrence for the sinusoid, the shared
+// cantilever response of sensor 2 and the front end applied to the
+// difference for the residue change nothing else. Over calibration-like
+// settings (pre-roll, front end, rails), mismatches with positive and
+// negative delays (the latter reads ahead), a delay longer than the record,
+// no pre-roll, a record starting part-way into a cycle.
+TEST(SensorPair, MatchesThePlainModelWithoutNoise) {
+  const double dt = 2e-5, f = 11.0;
+  spice::Waveform force = SeedForce(f, dt, 9 * 4545, 0.5);
+  for (std::size_t i = 0; i < force.values.size(); i += 4545)  // a landing per cycle
+    for (std::size_t j = i + 3000; j < std::min(i + 3040, force.values.size()); ++j) force.values[j] += 20.0;
+  force.t0_s = 0.4e-3;
+  struct Case {
+    double ds, dm, dfn, phase_deg, preroll_s, frontend_hz, start_s;
+  };
+  const Case cases[] = {{0, 0, 0, 0, 1 / f, 200, 0},         {0.01, 0, 0, 0.5, 1 / f, 200, 0},
+                        {0.01, 0.02, 0.03, -0.7, 1 / f, 200, 0}, {0, 0, 0.01, 2000, 1 / f, 0, 0.013},
+                        {0.005, 0, 0, 0.3, 0, 0, 0},          {0, -0.01, 0, -200, 0.5 / f, 300, 0.05}};
+  for (const Case& c : cases) {
+    SensorParams p;
+    SensorPairOptions o = MismatchedPair(p, c.ds, c.dm, c.dfn, c.phase_deg, f);
+    o.preroll_s = c.preroll_s;
+    o.frontend_bandwidth_hz = c.frontend_hz;
+    o.rail_low_v = -20;
+    o.rail_high_v = 20;
+    const Vibration vib{f, 4e-3, c.start_s};
+    const SensorSignals s = SimulateSensors(force, vib, o);
+    const Plain r = PlainSensors(force, vib, o);
+    double scale_v = 0;  // the signals' scale: sensor 1's largest deviation from its bias, V
+    for (double x : r.sensor1_v) scale_v = std::max(scale_v, std::fabs(x - o.sensor1.output_bias_v));
+    const std::string what = "dS=" + std::to_string(c.ds) + " phase=" + std::to_string(c.phase_deg);
+    EXPECT_LE(MaxAbsDiff(s.sensor1_v.values, r.sensor1_v), 1e-12 * scale_v) << what;
+    EXPECT_LE(MaxAbsDiff(s.sensor2_v.values, r.sensor2_v), 1e-12 * scale_v) << what;
+    EXPECT_LE(MaxAbsDiff(s.residual_inertia_v.values, r.residual_v), 1e-12 * scale_v) << what;
+    EXPECT_LE(MaxAbsDiff(s.inertia_n.values, r.inertia_n), 1e-12 * MaxAbs(r.inertia_n)) << what;
+  }
+}
+
+}  // namespace
+}  // namespace seedsim::sensors
+
+// --- The noise: statistics of the generator and of the band-limited output -
+namespace seedsim::sensors {
+namespace {
+
+// Tolerances are 5 standard errors of each estimate at the sample size (a
+// fixed seed: the test is deterministic; 5σ keeps an honest generator well
+// inside and catches a wrong one).
+constexpr double kSigmas = 5.0;
+
+TEST(NoiseGenerator, IsStandardNormal) {
+  const std::size_t n = 2'000'000;
+  const std::uint64_t key = NoiseStreamKey(42, 1);
+  std::vector<double> z(n);
+  for (std::size_t i = 0; i < n; ++i) z[i] = StandardNormal(key, i);
+  double m1 = 0, m2 = 0, m4 = 0, lag1 = 0;
+  std::size_t within1 = 0, beyond3 = 0, beyond_r = 0;
+  for (std::size_t i = 0; i < n; ++i) {
+    const double x = z[i];
+    m1 += x;
+    m2 += x * x;
+    m4 += x * x * x * x;
+    if (i > 0) lag1 += x * z[i - 1];
+    within1 += std::fabs(x) < 1.0;
+    beyond3 += std::fabs(x) > 3.0;
+    beyond_r += std::fabs(x) > 3.7;  // the ziggurat's tail (beyond r = 3.654) only
+  }
+  const double N = double(n);
+  m1 /= N;
+  m2 /= N;
+  m4 /= N;
+  lag1 /= N - 1;
+  // Mean 0 (sd 1/√N), variance 1 (sd √(2/N)), kurtosis 3 (sd √(24/N)),
+  // no lag-1 correlation (sd 1/√N).
+  EXPECT_NEAR(m1, 0.0, kSigmas / std::sqrt(N));
+  EXPECT_NEAR(m2, 1.0, kSigmas * std::sqrt(2.0 / N));
+  EXPECT_NEAR(m4 / (m2 * m2), 3.0, kSigmas * std::sqrt(24.0 / N));
+  EXPECT_NEAR(lag1, 0.0, kSigmas / std::sqrt(N));
+  // Probabilities of |z| < 1, |z| > 3 and |z| > 3.7 (binomial sd).
+  auto two_sided = [](double x) { return std::erfc(x / std::sqrt(2.0)); };  // P(|z| > x)
+  for (auto [count, p] : {std::pair{within1, 1.0 - two_sided(1.0)}, std::pair{beyond3, two_sided(3.0)},
+                          std::pair{beyond_r, two_sided(3.7)}})
+    EXPECT_NEAR(double(count) / N, p, kSigmas * std::sqrt(p * (1 - p) / N)) << "p=" << p;
+  // Kolmogorov–Smirnov distance to Φ: √N D < 1.95 holds with probability 0.999.
+  std::sort(z.begin(), z.end());
+  double d = 0;
+  for (std::size_t i = 0; i < n; ++i) {
+    const double phi = 0.5 * std::erfc(-z[i] / std::sqrt(2.0));
+    d = std::max({d, std::fabs(phi - double(i) / N), std::fabs(double(i + 1) / N - phi)});
+  }
+  EXPECT_LT(std::sqrt(N) * d, 1.95);
+}
+
+TEST(NoiseGenerator, StreamsAreIndependentAndCounterBased) {
+  const std::size_t n = 1'000'000;
+  const std::uint64_t k1 = NoiseStreamKey(7, 1), k2 = NoiseStreamKey(7, 2), k3 = NoiseStreamKey(8, 1);
+  double c12 = 0, c13 = 0;
+  for (std::size_t i = 0; i < n; ++i) {
+    const double a = StandardNormal(k1, i);
+    c12 += a * StandardNormal(k2, i);
+    c13 += a * StandardNormal(k3, i);
+  }
+  EXPECT_NEAR(c12 / double(n), 0.0, kSigmas / std::sqrt(double(n)));
+  EXPECT_NEAR(c13 / double(n), 0.0, kSigmas / std::sqrt(double(n)));
+  // A sample is a function of (key, index) alone: any order gives the same numbers.
+  std::vector<double> forward(1000), backward(1000);
+  for (std::size_t i = 0; i < 1000; ++i) forward[i] = StandardNormal(k1, i);
+  for (std::size_t i = 1000; i-- > 0;) backward[i] = StandardNormal(k1, i);
+  EXPECT_EQ(forward, backward);
+}
+
+// The sensors' noise after its band-limit: a white sequence of σ = e_n √(fs/2)
+// through the 2nd-order Butterworth at noise_bandwidth_hz has the variance
+// σ² Σ h_k² (h: the filter's impulse response), whose estimate over N
+// samples has the standard deviation σ_y² √(2 Σ_k ρ_k² / N) (ρ: the
+// autocorrelation of the filtered noise, Σ over all lags); sensor 1's and
+// sensor 2's noises are uncorrelated, their sample correlation's sd is
+// √(Σ_k ρ_k² / N).
+TEST(SensorPair, NoiseHasTheStatisticsOfItsFilteredDensity) {
+  const double dt = 2e-5, e_n = 2e-6, bw = 500.0;
+  SensorPairOptions o;
+  o.sensor1.noise_v_per_sqrt_hz = o.sensor2.noise_v_per_sqrt_hz = e_n;
+  o.noise_bandwidth_hz = bw;
+  o.include_gravity = false;
+  o.preroll_s = 1 / 11.0;
+  o.noise_seed = 20261212;
+  const std::size_t n = 2'000'000;
+  const spice::Waveform zero{0.0, dt, std::vector<double>(n, 0.0)};
+  const SensorSignals s = SimulateSensors(zero, Vibration{11.0, 0.0}, o);
+  // The impulse response and its autocorrelation.
+  std::vector<double> h(20000, 0.0);
+  h[1] = 1.0;
+  SecondOrderLowPass(h, dt, bw, std::sqrt(0.5), 0.0);
+  h.erase(h.begin());
+  double h2 = 0;
+  for (double v : h) h2 += v * v;
+  double rho2 = 0;  // Σ over all lags of ρ_k²
+  for (std::size_t lag = 0; lag < 2000; ++lag) {
+    double c = 0;
+    for (std::size_t j = 0; j + lag < h.size(); ++j) c += h[j] * h[j + lag];
+    rho2 += (lag == 0 ? 1.0 : 2.0) * (c / h2) * (c / h2);
+  }
+  const double sigma_white = e_n * std::sqrt(0.5 / dt);
+  const double var_expected = sigma_white * sigma_white * h2;
+  // Skip the filter's start (it starts at rest; 20 ms is > 60 time constants).
+  const std::size_t skip = 1000;
+  const double N = double(n - skip);
+  double m1 = 0, v1 = 0, v2 = 0, c12 = 0;
+  for (std::size_t i = skip; i < n; ++i) {
+    const double a = s.sensor1_v.values[i] - o.sensor1.output_bias_v;
+    const double b = s.sensor2_v.values[i] - o.sensor2.output_bias_v;
+    m1 += a;
+    v1 += a * a;
+    v2 += b * b;
+    c12 += a * b;
+  }
+  m1 /= N;
+  v1 /= N;
+  v2 /= N;
+  // The mean of the filtered noise (DC gain 1) has the white noise's σ/√N.
+  EXPECT_NEAR(m1, 0.0, kSigmas * sigma_white / std::sqrt(N));
+  for (double v : {v1, v2}) EXPECT_NEAR(v, var_expected, kSigmas * var_expected * std::sqrt(2 * rho2 / N));
+  EXPECT_NEAR(c12 / N / std::sqrt(v1 * v2), 0.0, kSigmas * std::sqrt(rho2 / N));
+  // And the analog figure: noise-equivalent bandwidth (π/4)/sin(π/4) f_c of
+  // the Butterworth, so σ_y² ≈ e_n² 1.1107 f_c while f_c ≪ fs (here 1 %).
+  EXPECT_NEAR(var_expected, e_n * e_n * bw * (std::numbers::pi / 4) / std::sin(std::numbers::pi / 4),
+              0.01 * var_expected);
+}
+
+// Counter-based noise: a shorter record holds the same samples as the
+// start of a longer one (the draws depend on the sample index only).
+TEST(SensorPair, NoiseOfAShorterRecordIsItsPrefix) {
+  SensorPairOptions o;
+  o.sensor1.noise_v_per_sqrt_hz = o.sensor2.noise_v_per_sqrt_hz = 2e-6;
+  o.noise_bandwidth_hz = 500;
+  o.frontend_bandwidth_hz = 200;
+  o.preroll_s = 1 / 11.0;
+  const spice::Waveform force = SeedForce(11.0, 2e-5, 20000, 0.5);
+  spice::Waveform shorter = force;
+  shorter.values.resize(7000);
+  const SensorSignals a = SimulateSensors(force, Vibration{11.0, 4e-3}, o);
+  const SensorSignals b = SimulateSensors(shorter, Vibration{11.0, 4e-3}, o);
+  for (std::size_t i = 0; i < 7000; ++i) {
+    ASSERT_EQ(a.sensor1_v.values[i], b.sensor1_v.values[i]) << i;
+    ASSERT_EQ(a.sensor2_v.values[i], b.sensor2_v.values[i]) << i;
+  }
 }
 
 }  // namespace

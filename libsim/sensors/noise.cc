@@ -1,0 +1,128 @@
+#include "sensors/noise.h"
+
+#include <array>
+#include <cmath>
+#include <numbers>
+
+namespace seedsim::sensors {
+
+namespace {
+
+constexpr std::uint64_t kGolden = 0x9E3779B97F4A7C15ull;  // SplitMix64's Weyl increment
+
+// SplitMix64's output function (a bijection of the 64-bit words).
+inline std::uint64_t Mix64(std::uint64_t z) {
+  z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
+  z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
+  return z ^ (z >> 31);
+}
+
+// Uniform in [0, 1) from the top 53 bits.
+inline double Unit(std::uint64_t bits) { return double(bits >> 11) * 0x1.0p-53; }
+// Uniform in (0, 1] from the top 53 bits (for logarithms).
+inline double UnitOpenAtZero(std::uint64_t bits) { return double((bits >> 11) + 1) * 0x1.0p-53; }
+
+inline double Density(double x) { return std::exp(-0.5 * x * x); }  // unnormalised normal density
+
+constexpr int kLayers = 256;
+
+// The ziggurat: layer 0 is the base strip (the rectangle [0, r) × [0, f(r))
+// and the tail beyond r, together of area v); layer i >= 1 the rectangle of
+// width x[i] between heights f(x[i]) and f(x[i+1]), also of area v; x[1] = r,
+// x[256] = 0, x[0] = v / f(r).
+struct Ziggurat {
+  std::array<double, kLayers + 1> x{};
+  std::array<double, kLayers + 1> f{};  // f[i] = Density(x[i]), i >= 1
+  double r = 0.0;
+
+  Ziggurat() {
+    // Solve for the r at which the 255 rectangles above the base, each of
+    // the base's area v(r), end exactly at the density's top (bisection:
+    // too small an r runs out of height before layer 255, too large an r
+    // leaves the top layer too big).
+    double lo = 3.4, hi = 3.9;
+    for (int it = 0; it < 200; ++it) {
+      const double mid = 0.5 * (lo + hi);
+      if (mid == lo || mid == hi) break;
+      (TopExcess(mid) > 0.0 ? hi : lo) = mid;
+    }
+    r = 0.5 * (lo + hi);
+    const double v = Area(r);
+    x[1] = r;
+    for (int i = 1; i < kLayers - 1; ++i) x[i + 1] = std::sqrt(-2.0 * std::log(Density(x[i]) + v / x[i]));
+    x[kLayers] = 0.0;
+    x[0] = v / Density(r);
+    for (int i = 1; i <= kLayers; ++i) f[i] = Density(x[i]);
+    f[0] = 0.0;  // unused: layer 0 has no wedge
+  }
+  // Area of each layer for a base at r: r f(r) + ∫_r^∞ f.
+  static double Area(double r) {
+    return r * Density(r) + std::sqrt(std::numbers::pi / 2) * std::erfc(r / std::numbers::sqrt2);
+  }
+  // x[255] (1 − f(x[255])) − v: the top layer's excess area; −1 if the
+  // layers reach the top before layer 255.
+  static double TopExcess(double r) {
+    const double v = Area(r);
+    double xi = r;
+    for (int i = 1; i < kLayers - 1; ++i) {
+      const double h = Density(xi) + v / xi;
+      if (h >= 1.0) return -1.0;
+      xi = std::sqrt(-2.0 * std::log(h));
+    }
+    return xi * (1.0 - Density(xi)) - v;
+  }
+};
+
+const Ziggurat& Table() {
+  static const Ziggurat z;  // built once (thread-safe static initialisation)
+  return z;
+}
+
+// The slow part of the ziggurat: the base layer's tail, a wedge test, and
+// the retries, with further words from the sub-stream of (key, index).
+[[gnu::noinline]] double SlowNormal(const Ziggurat& zg, std::uint64_t bits) {
+  std::uint64_t sub = Mix64(bits ^ 0xD1B54A32D192ED03ull);  // sub-stream state
+  auto next = [&sub] {
+    sub += kGolden;
+    return Mix64(sub);
+  };
+  for (;;) {
+    const unsigned i = unsigned(bits & (kLayers - 1));
+    const bool negative = (bits >> 8) & 1u;
+    const double z = Unit(bits) * zg.x[i];
+    if (z < zg.x[i + 1]) return negative ? -z : z;
+    if (i == 0) {
+      // Tail beyond r (Marsaglia 1964): r + a with a = −ln(U1)/r, accepted if
+      // 2 (−ln U2) >= a².
+      double a, b;
+      do {
+        a = -std::log(UnitOpenAtZero(next())) / zg.r;
+        b = -std::log(UnitOpenAtZero(next()));
+      } while (b + b < a * a);
+      return negative ? -(zg.r + a) : zg.r + a;
+    }
+    // Wedge: a uniform height within the layer against the density at z.
+    const double y = zg.f[i] + Unit(next()) * (zg.f[i + 1] - zg.f[i]);
+    if (y < Density(z)) return negative ? -z : z;
+    bits = next();
+  }
+}
+
+}  // namespace
+
+std::uint64_t NoiseStreamKey(std::uint64_t noise_seed, std::uint64_t stream) {
+  return Mix64(Mix64(noise_seed + kGolden) ^ (stream * 0xC2B2AE3D27D4EB4Full + 0x165667B19E3779F9ull));
+}
+
+double StandardNormal(std::uint64_t key, std::uint64_t index) {
+  const Ziggurat& zg = Table();
+  const std::uint64_t bits = Mix64(key + index * kGolden);
+  // Fast path (about 99 % of draws): the point lies in the layer's part
+  // wholly under the density.
+  const unsigned i = unsigned(bits & (kLayers - 1));
+  const double z = Unit(bits) * zg.x[i];
+  if (z < zg.x[i + 1]) return (bits >> 8) & 1u ? -z : z;
+  return SlowNormal(zg, bits);
+}
+
+}  // namespace seedsim::sensors
