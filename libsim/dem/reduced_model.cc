@@ -28,7 +28,15 @@ struct Event {
   double t_land;    // s (undelayed), impulse time
   double impulse;   // N s (before the balance factor)
   double t_off;     // s, end of the contact phase that follows (== t_land if none)
+  double phi_takeoff;  // rad, the take-off phase of the flight that ends in this landing
 };
+
+// Steps of the landing search between exact evaluations of its sine (the
+// rotation recurrence between them drifts by < 1e-12).
+constexpr int kMarchResync = 256;
+// Below this |h| the landing search decides a sign with the exact sine:
+// above it, the recurrence's error (< 1e-12) cannot change the sign.
+constexpr double kMarchExactBelow = 1e-9;
 
 // Completely inelastic bouncing ball, in phase φ = ωt. Returns events whose
 // landing lies in [φ_from, φ_to).
@@ -40,18 +48,37 @@ std::vector<Event> Bounce(double gamma, double omega, double amp, double mass, d
   // First take-off from rest (vibration starts at φ = 0, bed at rest on the plate).
   double phi0 = asin_off;
   const double dth = kTwoPi / 2000;
+  const double rot_c = std::cos(dth), rot_s = std::sin(dth);
   while (phi0 < phi_to) {
     const double s0 = std::sin(phi0), c0 = std::cos(phi0);
     auto h = [&](double th) { return s0 + th * c0 - th * th / (2 * gamma) - std::sin(phi0 + th); };
     double a = 0, b = dth;
+    // h on the march's grid, with sin(φ0 + b) by a rotation recurrence in
+    // steps of dth (re-evaluated exactly every kMarchResync steps); near a
+    // root, exactly. The signs, so the bracket, are those of the exact h.
+    double sb = std::sin(phi0 + b), cb = std::cos(phi0 + b);
+    int since_exact = 0;
+    auto h_grid = [&] {
+      const double fast = s0 + b * c0 - b * b / (2 * gamma) - sb;
+      return std::fabs(fast) < kMarchExactBelow ? h(b) : fast;
+    };
+    auto step = [&] {
+      a = b;
+      b += dth;
+      if (++since_exact == kMarchResync) {
+        since_exact = 0;
+        sb = std::sin(phi0 + b);
+        cb = std::cos(phi0 + b);
+      } else {
+        const double next = sb * rot_c + cb * rot_s;
+        cb = cb * rot_c - sb * rot_s;
+        sb = next;
+      }
+    };
     // Skip the double/triple root at θ = 0: march until h > 0 once, then to the sign change.
-    while (h(b) <= 0 && b < 4 * dth) {
-      a = b;
-      b += dth;
-    }
-    while (h(b) > 0) {
-      a = b;
-      b += dth;
+    while (h_grid() <= 0 && b < 4 * dth) step();
+    while (h_grid() > 0) {
+      step();
       if (b > 1e4) throw std::runtime_error("reduced model: no landing found");
     }
     for (int k = 0; k < 60; ++k) {
@@ -62,6 +89,7 @@ std::vector<Event> Bounce(double gamma, double omega, double amp, double mass, d
     const double phl = phi0 + th;
     const double v = c0 - th / gamma - std::cos(phl);  // ball minus plate, units A ω (< 0)
     Event e;
+    e.phi_takeoff = phi0;
     e.t_land = phl / omega;
     e.impulse = mass * amp * omega * std::fabs(v);
     // Contact after landing?
@@ -209,12 +237,27 @@ ForceWaveform RunReducedShape(const ForceRequest& req, const ReducedShape& shape
   // req.window_in_flight half a cycle after the centre of the last landing
   // pulse before it (in the flight phase), so no pulse straddles the
   // window's ends and each of its whole cycles holds one whole landing.
+  const int whole = static_cast<int>(std::floor(req.duration_s * req.freq_hz + 1e-9));
+  const long nsamp = static_cast<long>(std::ceil(req.duration_s * R - 1e-9));  // rounded up to whole samples
+  // The bed's landings, computed once for both uses below: Bounce's events
+  // up to a phase are those up to any larger one that took off before it.
+  std::vector<Event> landings;
+  const double t_first = kTransientCycles * T;
+  const double phi_pre = omega * (t_first + 2 * T + std::fabs(shape.delay_s));
+  if (gamma > 1.0) {
+    const double t_end_max = (kTransientCycles + 2) * T + nsamp / R;  // start_phase < 1, and a cycle to spare
+    landings = Bounce(gamma, omega, A, M, std::max(phi_pre, omega * (t_end_max + 2 * T + shape.delay_s)));
+  }
+  auto took_off_before = [&](double phi_to) {
+    std::vector<Event> ev;
+    for (const Event& e : landings)
+      if (e.phi_takeoff < phi_to) ev.push_back(e);
+    return ev;
+  };
   double start_phase = 0.0;
   if (req.window_in_flight && gamma > 1.0) {
-    const double t_first = kTransientCycles * T;
-    const std::vector<Event> pre = Bounce(gamma, omega, A, M, omega * (t_first + 2 * T + std::fabs(shape.delay_s)));
     double centre = -1.0;
-    for (const Event& e : pre) {
+    for (const Event& e : took_off_before(phi_pre)) {
       const double c = e.t_land + shape.delay_s + 0.5 * shape.width_s;
       if (c < t_first) centre = c;
     }
@@ -224,11 +267,13 @@ ForceWaveform RunReducedShape(const ForceRequest& req, const ReducedShape& shape
     }
   }
   const double t0 = (kTransientCycles + start_phase) * T;
-  const int whole = static_cast<int>(std::floor(req.duration_s * req.freq_hz + 1e-9));
-  const long nsamp = static_cast<long>(std::ceil(req.duration_s * R - 1e-9));  // rounded up to whole samples
   const double t_end = t0 + nsamp / R;
   const double t_whole = t0 + std::max(whole, 0) * T;
-  std::vector<double> contact(nsamp, 0.0), pulses(nsamp, 0.0);
+  // The bins: each sample's impulse (the contact phases, then the landing
+  // pulses), turned into the interval-averaged force at the end.
+  out.force_n.assign(nsamp, 0.0);
+  std::vector<double>& contact = out.force_n;
+  std::vector<double>& pulses = out.force_n;
   auto contact_anti = [&](double t) { return W * (t + gamma * std::cos(omega * t) / omega); };
   double C = 0, P = 0;  // over the whole-cycle window
   const double delay = shape.delay_s, width = shape.width_s;
@@ -237,7 +282,7 @@ ForceWaveform RunReducedShape(const ForceRequest& req, const ReducedShape& shape
     AddSegment(contact, t0, R, t0, t_end, contact_anti);
     C = contact_anti(t_whole) - contact_anti(t0);
   } else {
-    const std::vector<Event> ev = Bounce(gamma, omega, A, M, omega * (t_end + 2 * T + delay));
+    const std::vector<Event> ev = took_off_before(omega * (t_end + 2 * T + delay));
     Rng rng(req.seed ^ 0x5EEDF0CEull);
     Rng jrng(req.seed ^ 0x1A7D1E77ull);  // landing jitter: its own stream, so the width draws stay the same
     const bool jitter = req.stored_momentum && shape.landing_jitter_s > 0;
@@ -328,14 +373,13 @@ ForceWaveform RunReducedShape(const ForceRequest& req, const ReducedShape& shape
     });
   }
   out.sample_hz = R;
-  out.force_n.resize(nsamp);
   out.t_s.resize(nsamp);
   out.floor_z_m.resize(nsamp);
   // Tray position by a rotation recurrence, re-synchronised every 1024 samples.
   const double cs = std::cos(omega / R), sn = std::sin(omega / R);
   double zs = 0, zc = 1;
   for (long k = 0; k < nsamp; ++k) {
-    out.force_n[k] = (contact[k] + pulses[k]) * R;
+    out.force_n[k] *= R;
     // Time from the tray's phase 0 of the first written cycle (so z = A sin ωt).
     out.t_s[k] = start_phase * T + (k + 0.5) / R;
     if ((k & 1023) == 0) {
