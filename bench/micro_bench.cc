@@ -19,6 +19,11 @@
 // here only, so both are measured in one run of one binary:
 //   ./build/bench/micro_bench --benchmark_filter='Sensors|ReducedShape'
 //       --benchmark_repetitions=5 --benchmark_report_aggregates_only=true  (one line)
+// Each call returns fresh record-length arrays; with glibc's default
+// thresholds the heap is trimmed between iterations and those pages are
+// faulted in again on every call, which is most of the time left after the
+// speed-up. GLIBC_TUNABLES=glibc.malloc.trim_threshold=536870912:glibc.malloc.mmap_threshold=33554432
+// keeps the pages and shows the computation alone.
 #include <benchmark/benchmark.h>
 
 #include <algorithm>
