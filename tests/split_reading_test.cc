@@ -6,6 +6,7 @@
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
+#include <map>
 #include <string>
 #include <vector>
 
@@ -97,6 +98,75 @@ TEST(SplitReading, AgreesWithATightShootingReadingOverTheOperatingRange) {
     EXPECT_LE(std::fabs(d), 15e-6) << "type " << st.seed_type << " " << st.freq_hz << " Hz " << st.amp_mm << " mm";
   }
   std::fprintf(stderr, "worst |split - shooting| %.2f uV\n", worst * 1e6);
+}
+
+// Finite differences of the split reading under ±0.1 % steps of one part in
+// each of stages 1, 3 and 4: the two one-sided differences agree within 1 %
+// when the reading is a smooth function of the part.
+TEST(SplitReading, FiniteDifferencesOfThreeStagesAreSymmetric) {
+  const Setting st{1, 11, 4, 1.0};
+  const auto in = InputsFor(st);
+  circuit::SplitChain split({});
+  circuit::SplitOptions so;
+  so.freq_hz = st.freq_hz;
+  so.block_cycles = in.average_cycles;
+  for (const char* part : {"r.xchain.xdiff.r1", "r.xchain.xbias.rf", "r.xchain.xenv.rd"}) {
+    split.SetParams({{"rsens1", 1000.0}, {"rsens2", 1000.0}});
+    // The part's value in whichever half has it (stage 3's parts are in both).
+    double value = 0.0;
+    try {
+      value = split.frontend().DeviceParameter(part, "resistance");
+    } catch (const spice::SpiceError&) {
+      value = split.backend().DeviceParameter(part, "resistance");
+    }
+    double r[3];
+    int i = 0;
+    for (double k : {1 - 1e-3, 1.0, 1 + 1e-3}) {
+      split.SetParams({{"rsens1", 1000.0}, {"rsens2", 1000.0}, {part, value * k}});
+      const circuit::ReadingResult rr = split.Measure(in.sensor1_v, in.sensor2_v, so);
+      ASSERT_EQ(rr.reading_path, "split") << rr.path_note;
+      r[i++] = rr.reading_v;
+    }
+    const double down = r[1] - r[0], up = r[2] - r[1];
+    std::fprintf(stderr, "%s: %.8f %.8f %.8f V, differences %+.3e %+.3e V (%.2f %% apart)\n", part, r[0], r[1], r[2],
+                 down, up, 100 * std::fabs(up - down) / std::fabs(0.5 * (up + down)));
+    EXPECT_GT(std::fabs(up + down), 1e-5) << part << ": the reading should depend on it";
+    EXPECT_LE(std::fabs(up - down), 0.01 * std::fabs(0.5 * (up + down))) << part;
+  }
+}
+
+// A stage driven into its rail: the guard sees it and the reading falls back
+// to shooting by itself, saying so (SplitChain and the pipeline).
+TEST(SplitReading, GuardFallsBackToShootingWhereAStageHitsItsRail) {
+  const Setting st{2, 11, 4, 1.0};
+  const auto in = InputsFor(st);
+  // A 1.5 V offset on sensor 1's front-end bias puts the difference
+  // amplifier's output ~3 V above mid-supply: into its upper rail.
+  const std::map<std::string, double> params = {{"rsens1", 1000.0}, {"rsens2", 1000.0}, {"vbias1", 4.0}};
+  circuit::SplitChain split({});
+  split.SetParams(params);
+  circuit::SplitOptions so;
+  so.freq_hz = st.freq_hz;
+  so.block_cycles = in.average_cycles;
+  const circuit::ReadingResult r = split.Measure(in.sensor1_v, in.sensor2_v, so);
+  EXPECT_EQ(r.reading_path, "shooting");
+  EXPECT_NE(r.path_note.find("out_diff"), std::string::npos) << r.path_note;
+  EXPECT_LT(r.guard_margin_v, so.rail_margin_v);
+  // Nominal parts: no fallback, with a margin well above the guard's.
+  split.SetParams({{"rsens1", 1000.0}, {"rsens2", 1000.0}});
+  const circuit::ReadingResult nominal = split.Measure(in.sensor1_v, in.sensor2_v, so);
+  EXPECT_EQ(nominal.reading_path, "split");
+  EXPECT_GT(nominal.guard_margin_v, 1.0);
+  // Through the pipeline: the point is read by shooting and says why.
+  const fs::path dir = TempDir("guard");
+  pipeline::Pipeline pipe({(dir / "out").string(), "", false});
+  scene::Scene s = SceneFor(st);
+  s.params["vbias1"] = 4.0;
+  const pipeline::PointResult p = pipe.Run(s).points.at(0);
+  EXPECT_EQ(p.reading_path, "shooting");
+  EXPECT_NE(p.reading_path_note.find("linearity guard"), std::string::npos) << p.reading_path_note;
+  EXPECT_TRUE(std::isfinite(p.reading_v));
+  fs::remove_all(dir);
 }
 
 }  // namespace

@@ -259,8 +259,14 @@ TEST(Pipeline, AutoAveragingPicksMoreCyclesForANoisierForceAndMeetsTheBudget) {
     EXPECT_GE(p->average_cycles, 4);  // never fewer than circuit.average_cycles
     EXPECT_NEAR(p->average_s, p->average_cycles / (p == &calm ? 9.0 : noisy_f), 1e-12);
     EXPECT_TRUE(p->settled);
-    // The reading really averaged those cycles: shooting runs several blocks of them.
-    EXPECT_GE(p->cycles_simulated, 3 * p->average_cycles);
+    // The reading really averaged those cycles: the split reading runs the
+    // block once after a warm-up cycle; shooting runs several blocks of them.
+    if (p->reading_path == "split") {
+      EXPECT_GE(p->cycles_simulated, p->average_cycles + 1);
+    } else {
+      EXPECT_GE(p->cycles_simulated, 3 * p->average_cycles);
+    }
+    EXPECT_EQ(p->reading_path, "split");  // the default, and the front end is linear here
   }
   EXPECT_GT(noisy.cycle_scatter_rel, 3 * calm.cycle_scatter_rel);
   EXPECT_GT(noisy.average_cycles, calm.average_cycles);
