@@ -1,5 +1,5 @@
 # The ngspice engine: libngspice loaded with dlopen, behind spice/engine.h.
-add_library(seedsim_spice engine.cc step_limiter.cc ngspice_version.cc)
+add_library(seedsim_spice engine.cc step_limiter.cc ngspice_version.cc netlist_reader.cc private_folder.cc)
 seedsim_component(seedsim_spice)
 # sharedspice.h stays private to engine.cc.
 target_include_directories(seedsim_spice PRIVATE ${NGSPICE_INCLUDE_DIR})
