@@ -5,6 +5,8 @@
 // (ControlledExit) it is wedged until unloaded. Loading a renamed copy of the
 // .so gives each engine its own globals and lets us throw a wedged copy away.
 #include "spice/engine.h"
+#include "spice/netlist_reader.h"
+#include "spice/private_folder.h"
 #include "spice/step_limiter.h"
 
 #include <dlfcn.h>
@@ -24,6 +26,7 @@
 #include <fstream>
 #include <mutex>
 #include <sstream>
+#include <system_error>
 
 #include <ngspice/sharedspice.h>
 
@@ -118,7 +121,6 @@ class CNumericLocale {
   locale_t previous_;
 };
 
-std::atomic<int> g_copy_counter{0};
 std::mutex g_shared_library_mutex;
 bool g_shared_library_in_use = false;
 
@@ -226,28 +228,22 @@ class Engine::Impl {
   }
 
   // --- library lifetime ----------------------------------------------------
+  // The library copy and an empty ".spiceinit" live in a PrivateFolder
+  // (mkdtemp, 0700, O_EXCL files); ngSpice_Init runs with that folder as its
+  // working folder (RunInFolder), so it finds seedsim's empty .spiceinit and
+  // never sources ./.spiceinit or ~/.spiceinit (spice/private_folder.h).
   void Load() {
     std::string path = options_.library_path;
-    fs::path temp_dir;
-    if (options_.private_copy) {
-      std::error_code ec;
-      fs::path base = fs::temp_directory_path(ec);
-      if (ec) base = "/tmp";
-      temp_dir = base / ("seedsim-ngspice-" + std::to_string(::getpid()) + "-" +
-                         std::to_string(g_copy_counter.fetch_add(1)));
-      fs::create_directories(temp_dir, ec);
-      fs::path copy = temp_dir / "libngspice-copy.so";
-      fs::copy_file(path, copy, fs::copy_options::overwrite_existing, ec);
-      if (ec)
-        throw SpiceError(ErrorKind::kLoad, "cannot copy libngspice: " + ec.message(), path, {});
-      path = copy.string();
+    std::unique_ptr<PrivateFolder> folder;
+    try {
+      folder = std::make_unique<PrivateFolder>("seedsim-ngspice");
+      folder->WriteFile(".spiceinit", "");
+      if (options_.private_copy) path = folder->CopyFile("libngspice-copy.so", path);
+    } catch (const std::system_error& e) {
+      throw SpiceError(ErrorKind::kLoad, std::string("cannot copy libngspice: ") + e.what(), path, {});
     }
     dlerror();
     handle_ = dlopen(path.c_str(), RTLD_NOW | RTLD_LOCAL);
-    if (!temp_dir.empty()) {
-      std::error_code ec;
-      fs::remove_all(temp_dir, ec);  // the mapping stays valid after unlink
-    }
     if (!handle_) {
       const char* why = dlerror();
       throw SpiceError(ErrorKind::kLoad, std::string("dlopen failed: ") + (why ? why : "?"),
@@ -260,11 +256,18 @@ class Engine::Impl {
     Resolve(cur_plot_, "ngSpice_CurPlot");
     Resolve(all_vecs_, "ngSpice_AllVecs");
     Resolve(get_vec_info_, "ngGet_Vec_Info");
-    CNumericLocale c_locale;
-    BeginCall();
-    init_(&OnSendChar, &OnSendStat, &OnControlledExit, nullptr, nullptr, &OnBgThreadRunning, this);
-    int ident = 0;
-    init_sync_(&OnGetVsrcData, &OnGetIsrcData, &OnGetSyncData, &ident, this);
+    try {
+      RunInFolder(folder->path(), [this] {
+        CNumericLocale c_locale;
+        BeginCall();
+        init_(&OnSendChar, &OnSendStat, &OnControlledExit, nullptr, nullptr, &OnBgThreadRunning, this);
+        int ident = 0;
+        init_sync_(&OnGetVsrcData, &OnGetIsrcData, &OnGetSyncData, &ident, this);
+      });
+    } catch (const std::system_error& e) {
+      Unload();
+      throw SpiceError(ErrorKind::kLoad, std::string("cannot start ngspice: ") + e.what(), options_.library_path, {});
+    }
     if (fatal_) {
       auto log = errors_;
       Unload();
@@ -781,44 +784,18 @@ Engine::~Engine() = default;
 
 void Engine::LoadCircuit(const std::vector<std::string>& lines) { impl_->LoadCircuitLines(lines); }
 
+// For the program's own (trusted) files: seedsim reads the file and its
+// includes (anywhere) under the line rules of spice/netlist_reader.h and hands
+// ngspice lines; untrusted netlists go through ExpandNetlist with confining
+// roots (circuit/netlist_check.h) and LoadCircuit.
 void Engine::LoadCircuitFile(const std::string& path, const std::vector<std::string>& extra_lines) {
-  std::ifstream in(path);
-  if (!in) throw SpiceError(ErrorKind::kUsage, "cannot open netlist file", path, {});
-  const fs::path folder = fs::absolute(fs::path(path)).parent_path();
   std::vector<std::string> lines;
-  std::string line;
-  while (std::getline(in, line)) {
-    if (!line.empty() && line.back() == '\r') line.pop_back();
-    // Make relative .include/.lib paths relative to the netlist's folder.
-    std::string l = Lower(line);
-    std::size_t lead = l.find_first_not_of(" \t");
-    if (lead != std::string::npos &&
-        (l.compare(lead, 8, ".include") == 0 || l.compare(lead, 4, ".lib") == 0 ||
-         l.compare(lead, 4, ".inc") == 0)) {
-      std::istringstream ss(line);
-      std::string directive, file, rest;
-      ss >> directive >> file;
-      std::getline(ss, rest);
-      bool quoted = file.size() >= 2 && file.front() == '"' && file.back() == '"';
-      std::string bare = quoted ? file.substr(1, file.size() - 2) : file;
-      if (!bare.empty() && fs::path(bare).is_relative())
-        line = directive + " " + (folder / bare).lexically_normal().string() + rest;
-    }
-    lines.push_back(line);
+  try {
+    lines = ExpandNetlist(fs::absolute(path).string(), {"/"}).lines;
+  } catch (const NetlistProblem& e) {
+    throw SpiceError(ErrorKind::kParse, e.what(), path, {});
   }
-  // Extra lines go before the final .end.
-  if (!extra_lines.empty()) {
-    auto end_it = lines.end();
-    for (auto it = lines.begin(); it != lines.end(); ++it) {
-      std::string l = Lower(*it);
-      l.erase(0, l.find_first_not_of(" \t"));
-      if (l == ".end" || l.rfind(".end ", 0) == 0) {
-        end_it = it;
-        break;
-      }
-    }
-    lines.insert(end_it, extra_lines.begin(), extra_lines.end());
-  }
+  lines.insert(lines.end(), extra_lines.begin(), extra_lines.end());  // before the .end the engine adds
   impl_->LoadCircuitLines(lines);
 }
 
@@ -872,17 +849,28 @@ void CheckAlterValue(double value, const std::string& command) {
   if (!std::isfinite(value))
     throw SpiceError(ErrorKind::kUsage, "refused a non-finite alter value", command.substr(0, 120), {});
 }
+// `alter` of an EXTERNAL source crashes libngspice 39.3 (SIGSEGV): refused.
+// A device matches by its name or its last dotted part ("v.xchain.vsens1").
+void CheckNotExternal(const std::vector<std::string>& netlist, const std::string& device, const std::string& command) {
+  const std::string d = Lower(device), leaf = d.substr(d.rfind('.') + 1);
+  for (const std::string& name : ExternalSourceNames(netlist))
+    if (d == name || leaf == name)
+      throw SpiceError(ErrorKind::kUsage, "refused: '" + device + "' is an EXTERNAL source fed by seedsim and cannot be altered",
+                       command.substr(0, 120), {});
+}
 }  // namespace
 
 void Engine::Alter(const std::string& device, const std::string& param, double value) {
   CheckAlterToken("device", device, "alter " + device);
   CheckAlterToken("parameter", param, "alter " + device + " " + param);
   CheckAlterValue(value, "alter " + device + " " + param);
+  CheckNotExternal(impl_->netlist_, device, "alter " + device + " " + param);
   impl_->CheckedCommand("alter " + device + " " + param + " = " + Num(value), ErrorKind::kUsage);
 }
 void Engine::Alter(const std::string& device, double value) {
   CheckAlterToken("device", device, "alter " + device);
   CheckAlterValue(value, "alter " + device);
+  CheckNotExternal(impl_->netlist_, device, "alter " + device);
   impl_->CheckedCommand("alter " + device + " = " + Num(value), ErrorKind::kUsage);
 }
 void Engine::AlterModel(const std::string& model, const std::string& param, double value) {

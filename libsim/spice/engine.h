@@ -161,10 +161,13 @@ class Engine {
   // Loads a circuit given as netlist lines (the first line is the title; a
   // trailing ".end" is added if missing). Removes the previous circuit
   // (remcirc). Throws kParse / kUnknownModel with the offending line.
+  // The lines are trusted: ngspice acts on any .include or command in them.
+  // Untrusted netlists: spice::ExpandNetlist (netlist_reader.h) first.
   void LoadCircuit(const std::vector<std::string>& lines);
-  // Reads a netlist file and loads it. `.include` paths are resolved by
-  // ngspice relative to the working directory, so the engine rewrites
-  // relative .include/.lib paths to be relative to the file's folder.
+  // Loads a trusted netlist file (the program's own): seedsim reads it and
+  // its includes itself (spice::ExpandNetlist, any folder allowed), so
+  // ngspice opens no file and sees no command; `extra_lines` are appended.
+  // A refused or missing file throws kParse naming file and line.
   void LoadCircuitFile(const std::string& path, const std::vector<std::string>& extra_lines = {});
 
   // Feeds the EXTERNAL voltage source `name` (e.g. "vsens1"; case-insensitive)
@@ -175,7 +178,8 @@ class Engine {
   void SetExternalFilterTau(double tau_s);  // Options::external_filter_tau_s, likewise
   void ClearExternalSources();
 
-  // Changes without re-parsing. Values in SI units.
+  // Changes without re-parsing. Values in SI units. Altering an EXTERNAL
+  // source (which crashes libngspice 39.3) is refused with kUsage.
   void Alter(const std::string& device, const std::string& param, double value);
   void Alter(const std::string& device, double value);  // the device's main value (R, C, V)
   void AlterModel(const std::string& model, const std::string& param, double value);
