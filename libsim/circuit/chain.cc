@@ -30,7 +30,13 @@ void Chain::LoadBench() {
     std::snprintf(buf, sizeof buf, ".ic v(%s)=%.12g", node.c_str(), v);
     extra.push_back(buf);
   }
-  engine_.LoadCircuitFile(DataPath(options_.bench_netlist), extra);
+  if (options_.bench_lines.empty()) {
+    engine_.LoadCircuitFile(DataPath(options_.bench_netlist), extra);
+  } else {
+    std::vector<std::string> lines = options_.bench_lines;  // vetted (spice/netlist_reader.h)
+    lines.insert(lines.end(), extra.begin(), extra.end());
+    engine_.LoadCircuit(lines);
+  }
   ApplyParams();
 }
 

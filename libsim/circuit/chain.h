@@ -34,6 +34,9 @@ class Chain {
     // take short steps anyway) 0.5 ms left readings 40 µV off (seedsim bench).
     double max_step_s = 0.25e-3;
     std::vector<std::string> extra_netlist_lines;  // e.g. ".options method=gear"
+    // The bench as vetted lines (a scene's CheckSceneNetlist(...).lines, see
+    // netlist_check.h); empty: bench_netlist is loaded as a trusted file.
+    std::vector<std::string> bench_lines;
   };
 
   struct Result {

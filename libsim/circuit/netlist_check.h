@@ -1,42 +1,31 @@
 // seedsim::circuit — netlists named by untrusted scene files, kept to circuits.
 //
 // A scene's `circuit.bench_netlist` is a path written by whoever wrote the
-// scene. Before ngspice sees the file, CheckSceneNetlist
-//  - confines it: a relative path resolves against the data dir, else the
-//    scene's own folder; an absolute path must lie inside one of them; after
-//    resolving symlinks and "..", the file must still be inside that folder;
-//  - accepts only regular files of at most kMaxNetlistBytes (no FIFOs,
-//    devices, directories), checked with stat before anything is opened;
-//  - reads it as a circuit only: `.control`/`.endc` blocks, a "*ng_script"
-//    title, control-language commands (`shell`, `source`, `quit`, ...),
-//    backticks and control characters are refused;
-//  - follows `.include`/`.inc`/`.lib` lines (resolved against the including
-//    file's folder, as the engine does) under the same rules, at most 8 deep
-//    and without cycles.
-// Problems come back as NetlistProblem; its message quotes at most one line,
-// and only of a file that passed the confinement (never of other files).
+// scene. CheckSceneNetlist reads it, and every file it includes, with
+// spice::ExpandNetlist (spice/netlist_reader.h: confinement, a whitelist of
+// circuit lines, comments dropped, includes expanded by seedsim): the allowed
+// folders are the data dir and the scene's own folder (a relative path tries
+// them in that order). The result's `lines` are what reaches ngspice
+// (Engine::LoadCircuit, via Chain::Options::bench_lines): ngspice opens no
+// file of the scene's and sees no command.
+// Problems come back as NetlistProblem naming file and line; its message
+// quotes at most one line, and only of a file that passed the confinement.
 //
 // Thread-safety: pure functions of the file system state.
 #pragma once
 
-#include <cstddef>
-#include <stdexcept>
 #include <string>
 #include <vector>
 
+#include "spice/netlist_reader.h"
+
 namespace seedsim::circuit {
 
-constexpr std::size_t kMaxNetlistBytes = 1 << 20;
-
-class NetlistProblem : public std::runtime_error {
- public:
-  using std::runtime_error::runtime_error;
-};
-
-struct CheckedNetlist {
-  std::string path;                 // absolute, canonical path of the bench netlist
-  std::vector<std::string> files;   // it and every file it includes, canonical
-};
+using spice::kMaxNetlistBytes;
+using spice::NetlistProblem;
+// path: the bench, canonical; files: it and every file it includes;
+// lines: the vetted, expanded circuit (title first, no ".end").
+using CheckedNetlist = spice::ExpandedNetlist;
 
 // `value` as written in the scene; `scene_path` the scene file (its folder is
 // the second allowed root); the data dir is DataDir(). Throws NetlistProblem.

@@ -336,6 +336,10 @@ class Pipeline::Impl {
     for (const auto& [name, value] : s.params) {
       std::string lower = name;
       for (char& c : lower) c = char(std::tolower(static_cast<unsigned char>(c)));
+      const auto externals = spice::ExternalSourceNames(Bench(s).lines);
+      if (std::find(externals.begin(), externals.end(), lower) != externals.end())
+        throw scene::SceneError(s.path, s.LineOf("circuit.params." + name), "circuit.params." + name,
+                                "an EXTERNAL source (a sensor input fed by seedsim) cannot be altered");
       if (instances_.count(lower)) continue;
       // "model:NAME:PARAM" and "param:SUBCKT PARAM" overrides are set by
       // programs (Monte Carlo), never parsed from scene text (the scene
@@ -942,6 +946,7 @@ class Pipeline::Impl {
     if (!chain_ || chain_id_ != id) {
       circuit::Chain::Options o;
       o.bench_netlist = Bench(s).path;  // absolute: confined and checked
+      o.bench_lines = Bench(s).lines;   // what ngspice gets: read and vetted by seedsim
       instances_.clear();
       o.reltol = s.reltol;
       o.external_step_rel_tol = s.step_rel_tol;
