@@ -256,17 +256,24 @@ class Engine::Impl {
     Resolve(cur_plot_, "ngSpice_CurPlot");
     Resolve(all_vecs_, "ngSpice_AllVecs");
     Resolve(get_vec_info_, "ngGet_Vec_Info");
+    auto start = [this] {
+      CNumericLocale c_locale;
+      BeginCall();
+      init_(&OnSendChar, &OnSendStat, &OnControlledExit, nullptr, nullptr, &OnBgThreadRunning, this);
+      int ident = 0;
+      init_sync_(&OnGetVsrcData, &OnGetIsrcData, &OnGetSyncData, &ident, this);
+    };
     try {
-      RunInFolder(folder->path(), [this] {
-        CNumericLocale c_locale;
-        BeginCall();
-        init_(&OnSendChar, &OnSendStat, &OnControlledExit, nullptr, nullptr, &OnBgThreadRunning, this);
-        int ident = 0;
-        init_sync_(&OnGetVsrcData, &OnGetIsrcData, &OnGetSyncData, &ident, this);
-      });
+      RunInFolder(folder->path(), start);
     } catch (const std::system_error& e) {
-      Unload();
-      throw SpiceError(ErrorKind::kLoad, std::string("cannot start ngspice: ") + e.what(), options_.library_path, {});
+      // No working folder of its own (seccomp): start here only if there is no init file to run.
+      const std::string init = UserInitFile();
+      if (!init.empty()) {
+        Unload();
+        throw SpiceError(ErrorKind::kLoad, "ngspice would run the init file " + init + " (" + e.what() + "): refused",
+                         options_.library_path, {});
+      }
+      start();
     }
     if (fatal_) {
       auto log = errors_;

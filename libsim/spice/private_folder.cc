@@ -1,6 +1,7 @@
 #include "spice/private_folder.h"
 
 #include <fcntl.h>
+#include <pwd.h>
 #include <sched.h>
 #include <sys/stat.h>
 #include <unistd.h>
@@ -116,6 +117,16 @@ void RunInFolder(const std::string& folder, const std::function<void()>& fn) {
   });
   helper.join();
   if (error) std::rethrow_exception(error);
+}
+
+std::string UserInitFile() {
+  if (::access(".spiceinit", F_OK) == 0) return "./.spiceinit";
+  const struct passwd* pw = ::getpwuid(::getuid());
+  if (pw && pw->pw_dir) {
+    const std::string home = std::string(pw->pw_dir) + "/.spiceinit";
+    if (::access(home.c_str(), F_OK) == 0) return home;
+  }
+  return "";
 }
 
 }  // namespace seedsim::spice

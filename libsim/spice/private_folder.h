@@ -53,7 +53,14 @@ class PrivateFolder {
 
 // Runs `fn` on a helper thread with its own working folder `folder` and
 // waits for it; an exception thrown by `fn` is rethrown here. Throws
-// std::system_error when the folder cannot be entered.
+// std::system_error, without running `fn`, when the thread cannot have its
+// own working folder (e.g. unshare refused by a container's seccomp policy).
 void RunInFolder(const std::string& folder, const std::function<void()>& fn);
+
+// The init file libngspice 39.3's ngSpice_Init would source from the
+// process's working folder or the user's home ("./.spiceinit", else
+// "<home>/.spiceinit"), or "" when there is none. For the engine's fallback
+// when RunInFolder is refused: start only if this is "".
+std::string UserInitFile();
 
 }  // namespace seedsim::spice
