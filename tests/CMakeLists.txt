@@ -32,6 +32,15 @@ add_test(NAME untrusted_input_cli
          COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/untrusted_input_test.sh $<TARGET_FILE:seedsim> ${SEEDSIM_DATA_DIR})
 set_tests_properties(untrusted_input_cli PROPERTIES LABELS security TIMEOUT 600)
 
+# ngspice reads only what seedsim vetted (issue 25): the holes found on 92b31b1,
+# one ctest per case (tests/cli/netlist_security_test.sh).
+foreach(case spiceinit starhash_bench starhash_include incx libx tilde filesource vsens_param recursive_func)
+  add_test(NAME security_netlist_${case}
+           COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/netlist_security_test.sh ${case} $<TARGET_FILE:seedsim>
+                   ${SEEDSIM_DATA_DIR})
+  set_tests_properties(security_netlist_${case} PROPERTIES LABELS security TIMEOUT 300)
+endforeach()
+
 # `seedsim calibrate` killed with SIGKILL several times, then rerun: same tables, finished readings reused.
 add_test(NAME calibrate_resume_cli
          COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/resume_test.sh $<TARGET_FILE:seedsim> ${SEEDSIM_DATA_DIR})

@@ -2,11 +2,13 @@
 
 #include <gtest/gtest.h>
 #include <sys/stat.h>
+#include <unistd.h>
 
 #include <filesystem>
 #include <fstream>
 #include <string>
 
+#include "circuit/chain.h"
 #include "circuit/data_dir.h"
 
 namespace seedsim::circuit {
@@ -17,8 +19,9 @@ namespace fs = std::filesystem;
 class NetlistCheck : public ::testing::Test {
  protected:
   void SetUp() override {
-    root_ = fs::path(::testing::TempDir()) / ("netlist_check_" + std::to_string(::getpid()));
-    fs::remove_all(root_);
+    std::string t = (fs::path(::testing::TempDir()) / "seedsim-netlist-check-XXXXXX").string();
+    ASSERT_NE(::mkdtemp(t.data()), nullptr);  // private: no fixed name to collide with or pre-plant
+    root_ = t;
     fs::create_directories(root_ / "sub");
   }
   void TearDown() override { fs::remove_all(root_); }
@@ -38,6 +41,36 @@ TEST_F(NetlistCheck, TheProjectBenchPasses) {
   const CheckedNetlist c = CheckSceneNetlist("netlists/chain_bench.cir", "scenes/x.toml");
   EXPECT_TRUE(fs::path(c.path).is_absolute());
   EXPECT_GE(c.files.size(), 8u);  // bench, chain, five stages, two model libraries
+  EXPECT_GT(c.lines.size(), 50u);  // what ngspice gets: the expanded, vetted circuit
+}
+
+// A scene's bench reaches ngspice only as the checked lines: a "*#" command
+// in it never runs, and the chain built from them works.
+TEST_F(NetlistCheck, ASceneBenchReachesNgspiceOnlyAsVettedLines) {
+  const std::string marker = (root_ / "MARKER").string();
+  Write("sub/b.cir", "bench\n*# shell touch " + marker + "\n.include " + DataPath("netlists/chain.cir") +
+                         "\nVsens1 s1 0 external\nVsens2 s2 0 external\nVbias1 s1b s1 dc 2.5\n"
+                         "Vbias2 s2b s2 dc 2.5\nRsens1 s1b in1 1k\nRsens2 s2b in2 1k\nVdd vdd 0 dc 5\n"
+                         "Xchain in1 in2 vdd out_diff out_lpf out_bias out_env out chain\n");
+  const CheckedNetlist c = CheckNetlist("b.cir", {(root_ / "sub").string(), DataDir()});
+  Chain::Options o;
+  o.bench_netlist = c.path;
+  o.bench_lines = c.lines;
+  Chain chain(o);
+  chain.engine().Command("listing e");
+  EXPECT_FALSE(fs::exists(marker));
+}
+
+// circuit.params naming an EXTERNAL source: refused (kUsage), not a SIGSEGV.
+TEST_F(NetlistCheck, AlteringASensorSourceIsRefused) {
+  Chain chain;
+  try {
+    chain.SetParams({{"vsens1", 1.0}});
+    ADD_FAILURE() << "vsens1 altered";
+  } catch (const spice::SpiceError& e) {
+    EXPECT_EQ(e.kind(), spice::ErrorKind::kUsage) << e.what();
+  }
+  chain.SetParams({{"rsens1", 1e3}});
 }
 
 TEST_F(NetlistCheck, StaysInsideTheAllowedFolders) {
@@ -80,9 +113,9 @@ TEST_F(NetlistCheck, IncludesFollowTheSameRulesAndForeignLinesAreNeverQuoted) {
   const std::string p = Problem("inc.cir");
   EXPECT_NE(p.find("inc.cir:2: included file"), std::string::npos) << p;
   EXPECT_EQ(p.find("secret-line-xyz"), std::string::npos) << p;
-  Write("sub/inner.lib", ".control\n");
+  Write("sub/inner.lib", ".lib typ\n.control\n.endl\n");
   Write("sub/inc2.cir", "t\n.lib 'inner.lib' typ\n");
-  EXPECT_NE(Problem("inc2.cir").find("inner.lib:1: '.control'"), std::string::npos) << Problem("inc2.cir");
+  EXPECT_NE(Problem("inc2.cir").find("inner.lib:2: '.control'"), std::string::npos) << Problem("inc2.cir");
   Write("sub/loop.cir", "t\n.include loop.cir\nr1 a 0 1k\n");
   EXPECT_NE(Problem("loop.cir").find("include cycle"), std::string::npos);
   Write("sub/x.lib", "r2 b 0 1k\n");
