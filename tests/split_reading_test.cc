@@ -102,7 +102,11 @@ TEST(SplitReading, AgreesWithATightShootingReadingOverTheOperatingRange) {
 
 // Finite differences of the split reading under ±0.1 % steps of one part in
 // each of stages 1, 3 and 4: the two one-sided differences agree within 1 %
-// when the reading is a smooth function of the part.
+// when the reading is a smooth function of the part. At GUM grade: the back
+// end at reltol 1e-6 (the Monte Carlo's GUM runs read so). At the default
+// reltol 1e-4 the adaptive steps leave ~0.5 µV of step-sequence jitter
+// between readings of slightly different parts, 5-25 % of the stage-4
+// part's 11 µV difference; at 1e-6 it is below 0.01 µV.
 TEST(SplitReading, FiniteDifferencesOfThreeStagesAreSymmetric) {
   const Setting st{1, 11, 4, 1.0};
   const auto in = InputsFor(st);
@@ -110,6 +114,7 @@ TEST(SplitReading, FiniteDifferencesOfThreeStagesAreSymmetric) {
   circuit::SplitOptions so;
   so.freq_hz = st.freq_hz;
   so.block_cycles = in.average_cycles;
+  so.reltol = 1e-6;
   for (const char* part : {"r.xchain.xdiff.r1", "r.xchain.xbias.rf", "r.xchain.xenv.rd"}) {
     split.SetParams({{"rsens1", 1000.0}, {"rsens2", 1000.0}});
     // The part's value in whichever half has it (stage 3's parts are in both).

@@ -1,5 +1,6 @@
 #include "montecarlo/sample.h"
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <filesystem>
@@ -73,7 +74,12 @@ SampleRecord Evaluator::Evaluate(const std::vector<double>& values, std::uint64_
     const ValidationPoint& p = plan_.points[std::size_t(i)];
     const std::uint64_t force_seed = CounterHash(plan_.force_seed, std::uint64_t(i), NameId("force")) >> 1;
     const std::uint64_t noise_seed = CounterHash(seed, noise_index, NameId("noise") + std::uint64_t(i)) >> 1;
-    const scene::Scene s = InstrumentScene(plan_, values, p, force_seed, noise_seed);
+    scene::Scene s = InstrumentScene(plan_, values, p, force_seed, noise_seed);
+    // GUM runs are finite differences: the split reading's back end at
+    // reltol 1e-6, where its step-sequence jitter between readings of
+    // slightly different parts is below 0.01 µV (0.5 µV at the default 1e-4;
+    // tests/split_reading_test.cc).
+    if (noise_index == kGumNoiseIndex && s.reading_method == "split") s.reltol = std::min(s.reltol, 1e-6);
     const pipeline::PointResult r = pipe_->Run(s).points.at(0);
     rec.readings_v[std::size_t(i)] = r.reading_v;
     if (r.sma_bed_g_cm2 > 0) truth[std::size_t(i)] = r.sma_bed_g_cm2;
