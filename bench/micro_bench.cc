@@ -21,10 +21,12 @@
 //       --benchmark_repetitions=5 --benchmark_report_aggregates_only=true  (one line)
 // Each call returns fresh record-length arrays; with glibc's default
 // thresholds the heap is trimmed between iterations and those pages are
-// faulted in again on every call, which is most of the time left after the
-// speed-up. GLIBC_TUNABLES=glibc.malloc.trim_threshold=536870912:glibc.malloc.mmap_threshold=33554432
-// keeps the pages and shows the computation alone.
+// faulted in again on every call. main() sets the allocator as the seedsim
+// program does (apps/seedsim/main.cc), which keeps them; --plain_allocator
+// runs with glibc's defaults instead (add it to the command above for the
+// plain-allocator figures).
 #include <benchmark/benchmark.h>
+#include <malloc.h>
 
 #include <algorithm>
 #include <chrono>
@@ -33,6 +35,7 @@
 #include <optional>
 #include <random>
 #include <stdexcept>
+#include <string_view>
 #include <vector>
 
 #include "circuit/reading.h"
@@ -612,4 +615,29 @@ BENCHMARK(BM_SimulateSensors_Reference)->Arg(0)->Arg(1)->ArgNames({"mismatch"})-
 
 }  // namespace
 
-BENCHMARK_MAIN();
+// The allocator as the seedsim program sets it (apps/seedsim/main.cc: freed
+// record-length arrays stay in the heap, so a call does not fault its pages
+// in again), unless --plain_allocator is given (glibc's defaults: most of the
+// force and sensor figures are then page faults).
+int main(int argc, char** argv) {
+  bool plain = false;
+  int kept = 1;
+  for (int i = 1; i < argc; ++i) {
+    if (std::string_view(argv[i]) == "--plain_allocator")
+      plain = true;
+    else
+      argv[kept++] = argv[i];
+  }
+  argc = kept;
+  if (!plain) {
+    mallopt(M_MMAP_THRESHOLD, 32 * 1024 * 1024);
+    mallopt(M_TRIM_THRESHOLD, 64 * 1024 * 1024);
+  }
+  benchmark::AddCustomContext("allocator", plain ? "glibc defaults (--plain_allocator)"
+                                                 : "seedsim's (mmap threshold 32 MB, trim threshold 64 MB)");
+  benchmark::Initialize(&argc, argv);
+  if (benchmark::ReportUnrecognizedArguments(argc, argv)) return 1;
+  benchmark::RunSpecifiedBenchmarks();
+  benchmark::Shutdown();
+  return 0;
+}

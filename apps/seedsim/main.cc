@@ -1,5 +1,7 @@
 // seedsim: command-line entry point. Dispatches to one subcommand; maps
 // exceptions to the documented exit codes (apps/seedsim/exit_codes.h).
+#include <malloc.h>
+
 #include <cstdio>
 #include <exception>
 
@@ -22,6 +24,18 @@ int ExitCodeSet() { return g_exit_code; }
 
 int main(int argc, char** argv) {
   using namespace seedsim::app;
+  // Keep freed memory in the heap. A reading allocates and frees many
+  // record-length arrays (force records, sensor signals: 0.3-1 MB each).
+  // With glibc's defaults such blocks are mmap-ed, or the heap's free top is
+  // trimmed back to the kernel once it exceeds the (dynamic) trim threshold,
+  // so every reading faults the same pages in again; on the hosts we run on
+  // a page fault costs ~9 us, more than the force and sensor models compute
+  // (bench/micro_bench: 2-3x their time). A fixed mmap threshold of 32 MB
+  // (glibc's largest; fixing it also stops its dynamic adjustment) and a
+  // trim threshold of 64 MB keep those pages mapped between readings; the
+  // process's resident size grows by at most the latter per arena.
+  mallopt(M_MMAP_THRESHOLD, 32 * 1024 * 1024);
+  mallopt(M_TRIM_THRESHOLD, 64 * 1024 * 1024);
   CLI::App app{"seedsim: design and verification of a seed-mass monitor's analog chain"};
   app.require_subcommand(1);
   app.set_version_flag("--version", [] {
