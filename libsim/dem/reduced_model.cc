@@ -1,6 +1,7 @@
 #include "reduced_model.h"
 
 #include <algorithm>
+#include <array>
 #include <chrono>
 #include <cmath>
 #include <cstdlib>
@@ -37,9 +38,43 @@ constexpr int kMarchResync = 256;
 // Below this |h| the landing search decides a sign with the exact sine:
 // above it, the recurrence's error (< 1e-12) cannot change the sign.
 constexpr double kMarchExactBelow = 1e-9;
+// The march's step, rad, and the steps of one coarse step (below).
+constexpr double kMarchStep = kTwoPi / 2000;
+constexpr int kCoarseSteps = 16;
+constexpr int kCoarseTable = 4096;  // coarse grid points tabulated: 65,536 steps (~33 cycles of flight)
+
+// The march's grid is b_1 = dth, b_{k+1} = b_k + dth in double precision (so
+// its points carry the sums' rounding); this is b_{1 + 16 j}, j < kCoarseTable.
+const std::array<double, kCoarseTable>& CoarseGrid() {
+  static const std::array<double, kCoarseTable> grid = [] {
+    std::array<double, kCoarseTable> g{};
+    double b = kMarchStep;
+    for (int j = 0; j < kCoarseTable; ++j) {
+      g[j] = b;
+      for (int i = 0; i < kCoarseSteps; ++i) b += kMarchStep;
+    }
+    return g;
+  }();
+  return grid;
+}
 
 // Completely inelastic bouncing ball, in phase φ = ωt. Returns events whose
 // landing lies in [φ_from, φ_to).
+//
+// Each landing is the root of the ball's height over the plate,
+// h(θ) = sin φ0 + θ cos φ0 − θ²/(2Γ) − sin(φ0 + θ), θ the time since take-off
+// φ0: bracketed by the first point of the march's grid (steps of 2π/2000)
+// where h <= 0, then bisected 60 times. Both are those of the plain march and
+// bisection with the exact h, bit for bit, found with fewer evaluations:
+//  - the march takes 16 steps at once where h exceeds (1 + 1/Γ) L²/8 (L the
+//    16 steps' length) at both ends: |h''| <= 1 + 1/Γ, so h has no zero
+//    between them, and every grid point skipped has h > 0;
+//  - the bisection's midpoints farther than `tol` from the root r (found by
+//    Newton's method within the bracket) are decided by the side of r they
+//    lie on, where h is monotonic in the bracket (|h'| >= 0.05 throughout)
+//    and |h| there exceeds h's rounding error 100 times over; the others by
+//    h itself; once a midpoint equals an end, the remaining bisections
+//    change nothing.
 std::vector<Event> Bounce(double gamma, double omega, double amp, double mass, double phi_to) {
   std::vector<Event> ev;
   const double s_off = 1.0 / gamma;  // take-off when sin φ ≥ 1/Γ
@@ -47,12 +82,17 @@ std::vector<Event> Bounce(double gamma, double omega, double amp, double mass, d
   const double asin_off = std::asin(s_off);
   // First take-off from rest (vibration starts at φ = 0, bed at rest on the plate).
   double phi0 = asin_off;
-  const double dth = kTwoPi / 2000;
+  const double dth = kMarchStep;
   const double rot_c = std::cos(dth), rot_s = std::sin(dth);
+  const double rot16_c = std::cos(kCoarseSteps * dth), rot16_s = std::sin(kCoarseSteps * dth);
+  const double coarse_len = kCoarseSteps * dth * (1 + 1e-9);  // the sums' rounding included
+  const double clear = (1 + s_off) * coarse_len * coarse_len / 8 * 1.001 + kMarchExactBelow;
+  const std::array<double, kCoarseTable>& grid = CoarseGrid();
   while (phi0 < phi_to) {
     const double s0 = std::sin(phi0), c0 = std::cos(phi0);
     auto h = [&](double th) { return s0 + th * c0 - th * th / (2 * gamma) - std::sin(phi0 + th); };
     double a = 0, b = dth;
+    long k = 1;  // b is the grid's point b_k
     // h on the march's grid, with sin(φ0 + b) by a rotation recurrence in
     // steps of dth (re-evaluated exactly every kMarchResync steps); near a
     // root, exactly. The signs, so the bracket, are those of the exact h.
@@ -65,6 +105,7 @@ std::vector<Event> Bounce(double gamma, double omega, double amp, double mass, d
     auto step = [&] {
       a = b;
       b += dth;
+      ++k;
       if (++since_exact == kMarchResync) {
         since_exact = 0;
         sb = std::sin(phi0 + b);
@@ -77,13 +118,58 @@ std::vector<Event> Bounce(double gamma, double omega, double amp, double mass, d
     };
     // Skip the double/triple root at θ = 0: march until h > 0 once, then to the sign change.
     while (h_grid() <= 0 && b < 4 * dth) step();
-    while (h_grid() > 0) {
+    int fine_left = 0;  // after a refused coarse step, single steps over its length
+    for (;;) {
+      const double hb = h_grid();
+      if (hb <= 0) break;
+      const long j = (k - 1) / kCoarseSteps;
+      if (fine_left == 0 && hb > clear && (k - 1) % kCoarseSteps == 0 && j + 1 < kCoarseTable) {
+        const double bb = grid[j + 1];
+        const bool exact = since_exact + kCoarseSteps >= kMarchResync;
+        const double sbb = exact ? std::sin(phi0 + bb) : sb * rot16_c + cb * rot16_s;
+        const double cbb = exact ? std::cos(phi0 + bb) : cb * rot16_c - sb * rot16_s;
+        if (s0 + bb * c0 - bb * bb / (2 * gamma) - sbb > clear) {
+          a = grid[j];
+          for (int i = 1; i < kCoarseSteps; ++i) a += dth;  // b_{k+15}
+          b = bb;
+          k += kCoarseSteps;
+          sb = sbb;
+          cb = cbb;
+          since_exact = exact ? 0 : since_exact + kCoarseSteps;
+          continue;
+        }
+        fine_left = kCoarseSteps;
+      }
+      if (fine_left > 0) --fine_left;
       step();
       if (b > 1e4) throw std::runtime_error("reduced model: no landing found");
     }
-    for (int k = 0; k < 60; ++k) {
+    // The root by Newton's method in the bracket, to decide the bisection's
+    // early midpoints without h.
+    double r = 0.5 * (a + b), tol = -1.0;
+    {
+      double hp = 0.0, delta = 1.0;
+      for (int it = 0; it < 12 && std::fabs(delta) > 1e-12; ++it) {
+        const double sp = std::sin(phi0 + r), cp = std::cos(phi0 + r);
+        hp = c0 - r / gamma - cp;
+        if (!(hp < 0)) break;
+        delta = (s0 + r * c0 - r * r / (2 * gamma) - sp) / hp;
+        r = std::clamp(r - delta, a, b);
+      }
+      // |h''| <= 1 + 1/Γ: h' varies by at most that times the bracket's width.
+      const double slope = -hp - (1 + s_off) * (b - a);
+      // h's rounding error: the argument of the sine and the sum's terms.
+      const double h_err = 0x1p-52 * (std::fabs(phi0) + b + b * b / gamma + 4.0);
+      if (slope > 0.05 && std::fabs(delta) <= 1e-12) tol = std::max(1e-10, 100 * h_err / slope + 1e-11);
+    }
+    for (int it = 0; it < 60; ++it) {
       const double m = 0.5 * (a + b);
-      (h(m) > 0 ? a : b) = m;
+      if (m == a || m == b) {
+        (h(m) > 0 ? a : b) = m;  // a, b adjacent: the remaining bisections repeat this one
+        break;
+      }
+      const bool above = tol > 0 && std::fabs(m - r) > tol ? m < r : h(m) > 0;
+      (above ? a : b) = m;
     }
     const double th = b;
     const double phl = phi0 + th;
