@@ -114,15 +114,24 @@ std::uint64_t NoiseStreamKey(std::uint64_t noise_seed, std::uint64_t stream) {
   return Mix64(Mix64(noise_seed + kGolden) ^ (stream * 0xC2B2AE3D27D4EB4Full + 0x165667B19E3779F9ull));
 }
 
-double StandardNormal(std::uint64_t key, std::uint64_t index) {
-  const Ziggurat& zg = Table();
+namespace {
+// Draw `index` of stream `key`. Fast path (about 99 % of draws): the point
+// lies in the layer's part wholly under the density.
+inline double Draw(const Ziggurat& zg, std::uint64_t key, std::uint64_t index) {
   const std::uint64_t bits = Mix64(key + index * kGolden);
-  // Fast path (about 99 % of draws): the point lies in the layer's part
-  // wholly under the density.
   const unsigned i = unsigned(bits & (kLayers - 1));
   const double z = Unit(bits) * zg.x[i];
-  if (z < zg.x[i + 1]) return (bits >> 8) & 1u ? -z : z;
+  if (z < zg.x[i + 1]) [[likely]]
+    return (bits >> 8) & 1u ? -z : z;
   return SlowNormal(zg, bits);
+}
+}  // namespace
+
+double StandardNormal(std::uint64_t key, std::uint64_t index) { return Draw(Table(), key, index); }
+
+void StandardNormals(std::uint64_t key, std::uint64_t first, std::size_t count, double* out) {
+  const Ziggurat& zg = Table();
+  for (std::size_t j = 0; j < count; ++j) out[j] = Draw(zg, key, first + j);
 }
 
 }  // namespace seedsim::sensors

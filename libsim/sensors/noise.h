@@ -16,6 +16,7 @@
 // under the C++ static-initialisation guarantee.
 #pragma once
 
+#include <cstddef>
 #include <cstdint>
 
 namespace seedsim::sensors {
@@ -28,5 +29,9 @@ std::uint64_t NoiseStreamKey(std::uint64_t noise_seed, std::uint64_t stream);
 // Sample `index` of the standard normal stream `key` (mean 0, variance 1,
 // dimensionless).
 double StandardNormal(std::uint64_t key, std::uint64_t index);
+
+// Samples first, first + 1, ..., first + count − 1 of stream `key` into
+// out[0 .. count): the same values as StandardNormal, drawn in one loop.
+void StandardNormals(std::uint64_t key, std::uint64_t first, std::size_t count, double* out);
 
 }  // namespace seedsim::sensors

@@ -17,6 +17,8 @@ constexpr double kG = 9.80665;  // m/s²
 // Samples between exact re-evaluations of the rotation recurrence of the
 // tray's sinusoid (its rounding drift stays at ~1e-13 of the amplitude).
 constexpr std::size_t kResyncSamples = 1024;
+// Noise samples drawn at once (sensors/noise.h's StandardNormals).
+constexpr std::size_t kNoiseBlock = 256;
 
 void Check(bool ok, const char* what) {
   if (!ok) throw std::invalid_argument(std::string("sensor model: ") + what);
@@ -226,6 +228,10 @@ SensorSignals SimulateSensors(const spice::Waveform& force, const Vibration& vib
     double sn = 0.0, cs = 1.0;  // sin, cos of ω t at the current sample
     LowPass2State m_seeded1, m_bare1, m_bare2, nz1, nz2, fe_seeded1, fe_noisy2, fe_diff;
     double y_seeded1 = 0.0, y_bare1 = 0.0, y_bare2 = 0.0;  // cantilever outputs at sample k
+    // The noise of a block of samples, drawn ahead of the block's loop
+    // (sigma times the standard normal; the record's first sample 0).
+    double noise_block1[kNoiseBlock], noise_block2[kNoiseBlock];
+    std::size_t block_end = pre;  // the back end's samples below it have their noise drawn
     for (std::size_t k = 0; k < total + look; ++k) {
       if (k < total) {
         // Cantilevers: m (g + a) (+ the seeds on sensor 1; the record's first
@@ -275,8 +281,20 @@ SensorSignals SimulateSensors(const spice::Waveform& force, const Vibration& vib
         // Noise over the record only, its band-limit started at rest at 0
         // (the record's first noise sample is 0).
         const std::size_t r = i - pre;
-        if (noise1) v_seeded1 += nz1.Step(noise_lp, r == 0 ? 0.0 : sigma1_v * StandardNormal(key1, r));
-        if (noise2) v_noisy2 += nz2.Step(noise_lp, r == 0 ? 0.0 : sigma2_v * StandardNormal(key2, r));
+        if ((noise1 || noise2) && i == block_end) {
+          const std::size_t count = std::min(kNoiseBlock, n - r);
+          auto draw = [&](std::uint64_t key, double sigma, double* block) {
+            StandardNormals(key, r, count, block);
+            for (std::size_t j = 0; j < count; ++j) block[j] *= sigma;
+            if (r == 0) block[0] = 0.0;
+          };
+          if (noise1) draw(key1, sigma1_v, noise_block1);
+          if (noise2) draw(key2, sigma2_v, noise_block2);
+          block_end = i + count;
+        }
+        const std::size_t b = r % kNoiseBlock;
+        if (noise1) v_seeded1 += nz1.Step(noise_lp, noise_block1[b]);
+        if (noise2) v_noisy2 += nz2.Step(noise_lp, noise_block2[b]);
       }
       // The front end is linear: the inertia residue is its response to the
       // difference of the two sensors' inertia parts.
