@@ -1,6 +1,7 @@
 #include "sensors/noise.h"
 
 #include <array>
+#include <bit>
 #include <cmath>
 #include <numbers>
 
@@ -121,8 +122,8 @@ inline double Draw(const Ziggurat& zg, std::uint64_t key, std::uint64_t index) {
   const std::uint64_t bits = Mix64(key + index * kGolden);
   const unsigned i = unsigned(bits & (kLayers - 1));
   const double z = Unit(bits) * zg.x[i];
-  if (z < zg.x[i + 1]) [[likely]]
-    return (bits >> 8) & 1u ? -z : z;
+  if (z < zg.x[i + 1]) [[likely]]  // the sign from bit 8, without a branch (it is a coin toss)
+    return std::bit_cast<double>(std::bit_cast<std::uint64_t>(z) ^ (((bits >> 8) & 1u) << 63));
   return SlowNormal(zg, bits);
 }
 }  // namespace
