@@ -58,6 +58,28 @@ struct LowPass2State {
   }
 };
 
+// Two LowPass2 filters side by side in one SSE2 register pair: lane by lane
+// the same operations in the same order as LowPass2State::Step (the target
+// has no fused multiply-add to contract them into), so the same results.
+typedef double Lanes2 __attribute__((vector_size(16)));
+struct LowPass2Pair {
+  Lanes2 b0, b1, b2, a1, a2;
+  LowPass2Pair(const LowPass2& l, const LowPass2& r)
+      : b0{l.b0, r.b0}, b1{l.b1, r.b1}, b2{l.b2, r.b2}, a1{l.a1, r.a1}, a2{l.a2, r.a2} {}
+};
+struct LowPass2PairState {
+  Lanes2 x1{}, x2{}, y1{}, y2{};
+  void Rest(Lanes2 x0) { x1 = x2 = y1 = y2 = x0; }
+  Lanes2 Step(const LowPass2Pair& c, Lanes2 v) {
+    const Lanes2 y = c.b0 * v + c.b1 * x1 + c.b2 * x2 - c.a1 * y1 - c.a2 * y2;
+    x2 = x1;
+    x1 = v;
+    y2 = y1;
+    y1 = y;
+    return y;
+  }
+};
+
 // Streaming delay by delay_s (linear interpolation) of a record of `size`
 // samples whose first sample is held before it and whose last is held after
 // it: Out(i) is what delaying the whole record at once would give at sample
@@ -223,11 +245,19 @@ SensorSignals SimulateSensors(const spice::Waveform& force, const Vibration& vib
     bare2.emplace(dt, p2.delay_s, total, look);
   }
 
+  // Sensor 1 with the seeds and sensor 2 run side by side, one in each lane
+  // of a Lanes2 (their cantilevers, their noise band-limits, their front
+  // ends, their bias); sensor 1's bare cantilever and the residue's front end
+  // alone.
   auto run = [&](auto with_delay) {
     constexpr bool kDelayed = decltype(with_delay)::value;
     double sn = 0.0, cs = 1.0;  // sin, cos of ω t at the current sample
-    LowPass2State m_seeded1, m_bare1, m_bare2, nz1, nz2, fe_seeded1, fe_noisy2, fe_diff;
-    double y_seeded1 = 0.0, y_bare1 = 0.0, y_bare2 = 0.0;  // cantilever outputs at sample k
+    const LowPass2Pair mech_pair(mech1, mech2), noise_pair(noise_lp, noise_lp), fe_pair(fe, fe);
+    const Lanes2 mass{m1, m2}, sens{s1, s2};
+    LowPass2PairState m_seeded1_bare2, nz12, fe_seeded1_noisy2;
+    LowPass2State m_bare1, fe_diff;
+    Lanes2 y_pair{};       // cantilever outputs at sample k: sensor 1 with the seeds, sensor 2
+    double y_bare1 = 0.0;  // sensor 1's cantilever without the seeds
     // The noise of a block of samples, drawn ahead of the block's loop
     // (sigma times the standard normal; the record's first sample 0).
     double noise_block1[kNoiseBlock], noise_block2[kNoiseBlock];
@@ -247,36 +277,35 @@ SensorSignals SimulateSensors(const spice::Waveform& force, const Vibration& vib
           sn = next;
         }
         const double a = accel_amp * sn;
-        const double f1 = m1 * (g + a), f2 = m2 * (g + a);
-        const double f1_seeded = f1 + seed_force[k < pre ? 0 : k - pre];
+        const Lanes2 f = mass * (g + a);  // m1 (g + a), m2 (g + a)
+        const Lanes2 f_pair{f[0] + seed_force[k < pre ? 0 : k - pre], f[1]};
         if (k == 0) {
-          m_seeded1.Rest(f1_seeded);
-          m_bare1.Rest(f1);
-          m_bare2.Rest(f2);
+          m_seeded1_bare2.Rest(f_pair);
+          m_bare1.Rest(f[0]);
         }
-        y_seeded1 = m_seeded1.Step(mech1, f1_seeded);
-        y_bare1 = m_bare1.Step(mech1, f1);
-        y_bare2 = m_bare2.Step(mech2, f2);
+        y_pair = m_seeded1_bare2.Step(mech_pair, f_pair);
+        y_bare1 = m_bare1.Step(mech1, f[0]);
         if constexpr (kDelayed) {
-          seeded1->Push(y_seeded1);
+          seeded1->Push(y_pair[0]);
           bare1->Push(y_bare1);
-          bare2->Push(y_bare2);
+          bare2->Push(y_pair[1]);
         }
         if (k >= pre) inertia[k - pre] = m1 * a;
       }
       if (kDelayed && k < look) continue;
       const std::size_t i = k - look;  // the back end's sample
-      double v_seeded1, v_bare1, v_bare2;
+      Lanes2 v;  // sensor 1 with the seeds, sensor 2 (its inertia part; with its noise below)
+      double v_bare1;
       if constexpr (kDelayed) {
-        v_seeded1 = s1 * seeded1->Out(i);
+        v = sens * Lanes2{seeded1->Out(i), bare2->Out(i)};
         v_bare1 = s1 * bare1->Out(i);
-        v_bare2 = s2 * bare2->Out(i);
       } else {
-        v_seeded1 = s1 * y_seeded1;
+        v = sens * y_pair;
         v_bare1 = s1 * y_bare1;
-        v_bare2 = s2 * y_bare2;
       }
-      double v_noisy2 = v_bare2;
+      // The front end is linear: the inertia residue is its response to the
+      // difference of the two sensors' inertia parts.
+      const double v_diff = v_bare1 - v[1];
       if (i >= pre) {
         // Noise over the record only, its band-limit started at rest at 0
         // (the record's first noise sample is 0).
@@ -293,27 +322,28 @@ SensorSignals SimulateSensors(const spice::Waveform& force, const Vibration& vib
           block_end = i + count;
         }
         const std::size_t b = r % kNoiseBlock;
-        if (noise1) v_seeded1 += nz1.Step(noise_lp, noise_block1[b]);
-        if (noise2) v_noisy2 += nz2.Step(noise_lp, noise_block2[b]);
+        if (noise1 && noise2) {
+          v += nz12.Step(noise_pair, Lanes2{noise_block1[b], noise_block2[b]});
+        } else if (noise1 || noise2) {
+          const Lanes2 nz = nz12.Step(noise_pair, Lanes2{noise1 ? noise_block1[b] : 0.0, noise2 ? noise_block2[b] : 0.0});
+          if (noise1) v[0] += nz[0];
+          if (noise2) v[1] += nz[1];
+        }
       }
-      // The front end is linear: the inertia residue is its response to the
-      // difference of the two sensors' inertia parts.
-      const double v_diff = v_bare1 - v_bare2;
-      double out_seeded1 = v_seeded1, out_noisy2 = v_noisy2, out_diff = v_diff;
+      Lanes2 out = v;
+      double out_diff = v_diff;
       if (frontend) {
         if (i == 0) {
-          fe_seeded1.Rest(v_seeded1);
-          fe_noisy2.Rest(v_noisy2);
+          fe_seeded1_noisy2.Rest(v);
           fe_diff.Rest(v_diff);
         }
-        out_seeded1 = fe_seeded1.Step(fe, v_seeded1);
-        out_noisy2 = fe_noisy2.Step(fe, v_noisy2);
+        out = fe_seeded1_noisy2.Step(fe_pair, v);
         out_diff = fe_diff.Step(fe, v_diff);
       }
       if (i < pre) continue;
       const std::size_t r = i - pre;
-      out1[r] = clip1(out_seeded1);
-      out2[r] = clip2(out_noisy2);
+      out1[r] = out[0];  // bias and rails below
+      out2[r] = out[1];
       residual[r] = out_diff;
     }
   };
@@ -321,6 +351,16 @@ SensorSignals SimulateSensors(const spice::Waveform& force, const Vibration& vib
     run(std::true_type{});
   else
     run(std::false_type{});
+  // Bias and rails in a pass of their own (the same operations in the same
+  // order as in the main loop, where the clippers' extremes were a chain
+  // through memory).
+  auto bias_and_rails = [n](double* x, Clipper& clip) {
+    Clipper c = clip;
+    for (std::size_t r = 0; r < n; ++r) x[r] = c(x[r]);
+    clip = c;
+  };
+  bias_and_rails(out1, clip1);
+  bias_and_rails(out2, clip2);
   s.clip1 = clip1.Stats();
   s.clip2 = clip2.Stats();
   return s;
