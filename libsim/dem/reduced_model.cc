@@ -461,22 +461,36 @@ ForceWaveform RunReducedShape(const ForceRequest& req, const ReducedShape& shape
   out.sample_hz = R;
   out.t_s.resize(nsamp);
   out.floor_z_m.resize(nsamp);
-  // Tray position by a rotation recurrence, re-synchronised every 1024 samples.
-  const double cs = std::cos(omega / R), sn = std::sin(omega / R);
-  double zs = 0, zc = 1;
   for (long k = 0; k < nsamp; ++k) {
     out.force_n[k] *= R;
     // Time from the tray's phase 0 of the first written cycle (so z = A sin ωt).
     out.t_s[k] = start_phase * T + (k + 0.5) / R;
-    if ((k & 1023) == 0) {
-      zs = std::sin(omega * (out.t_s[k] + kTransientCycles * T));
-      zc = std::cos(omega * (out.t_s[k] + kTransientCycles * T));
-    } else {
-      const double ns = zs * cs + zc * sn;
-      zc = zc * cs - zs * sn;
-      zs = ns;
+  }
+  // Tray position by a rotation recurrence, re-synchronised every 1024
+  // samples. The blocks of 1024 are independent: four of them run side by
+  // side (the recurrence's latency, not its arithmetic, set the time), each
+  // the same sequence as alone.
+  const double cs = std::cos(omega / R), sn = std::sin(omega / R);
+  constexpr long kBlock = 1024, kSide = 4;
+  for (long base = 0; base < nsamp; base += kSide * kBlock) {
+    double zs[kSide], zc[kSide];
+    for (long q = 0; q < kSide; ++q) {
+      const long k = std::min(base + q * kBlock, nsamp - 1);
+      zs[q] = std::sin(omega * (out.t_s[k] + kTransientCycles * T));
+      zc[q] = std::cos(omega * (out.t_s[k] + kTransientCycles * T));
     }
-    out.floor_z_m[k] = A * zs;
+    const long len = std::min(kBlock, nsamp - base);  // the first block's length, the longest
+    for (long j = 0; j < len; ++j) {
+      for (long q = 0; q < kSide; ++q) {
+        if (j > 0) {
+          const double ns = zs[q] * cs + zc[q] * sn;
+          zc[q] = zc[q] * cs - zs[q] * sn;
+          zs[q] = ns;
+        }
+        const long k = base + q * kBlock + j;
+        if (k < nsamp) out.floor_z_m[k] = A * zs[q];
+      }
+    }
   }
   out.seed_count = n;
   out.seed_mass_kg = M;
