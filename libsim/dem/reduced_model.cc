@@ -461,10 +461,14 @@ ForceWaveform RunReducedShape(const ForceRequest& req, const ReducedShape& shape
   out.sample_hz = R;
   out.t_s.resize(nsamp);
   out.floor_z_m.resize(nsamp);
-  for (long k = 0; k < nsamp; ++k) {
-    out.force_n[k] *= R;
+  {
+    // Two loops on unaliased pointers, so that both are vectorised.
+    double* __restrict const force = out.force_n.data();
+    double* __restrict const t_s = out.t_s.data();
+    for (long k = 0; k < nsamp; ++k) force[k] *= R;
     // Time from the tray's phase 0 of the first written cycle (so z = A sin ωt).
-    out.t_s[k] = start_phase * T + (k + 0.5) / R;
+    const double t_start = start_phase * T;
+    for (long k = 0; k < nsamp; ++k) t_s[k] = t_start + (k + 0.5) / R;
   }
   // Tray position by a rotation recurrence, re-synchronised every 1024
   // samples. The blocks of 1024 are independent: four of them run side by
