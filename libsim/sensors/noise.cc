@@ -5,6 +5,15 @@
 #include <cmath>
 #include <numbers>
 
+#if defined(__x86_64__) && defined(__GNUC__)
+// GCC 12 warns (wrongly) of the deliberately undefined vectors inside the
+// AVX-512 intrinsics' own header.
+#pragma GCC diagnostic push
+#pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
+#include <immintrin.h>
+#pragma GCC diagnostic pop
+#endif
+
 namespace seedsim::sensors {
 
 namespace {
@@ -130,9 +139,62 @@ inline double Draw(const Ziggurat& zg, std::uint64_t key, std::uint64_t index) {
 
 double StandardNormal(std::uint64_t key, std::uint64_t index) { return Draw(Table(), key, index); }
 
+namespace {
+#if defined(__x86_64__) && defined(__GNUC__)
+// Eight draws at a time with AVX-512 (F + DQ: 64-bit multiplies and
+// conversions), where the processor has it: the same operations lane by lane
+// as Draw's fast path (Mix64's integer steps; an exact conversion of 53 bits,
+// an exact scaling by 2^-53 and one rounded product with x[i]; the
+// comparison; the sign bit), so the same values; a lane outside the fast
+// path goes to SlowNormal as in Draw. Returns the draws made (a multiple of 8).
+[[gnu::target("avx512f,avx512dq")]] std::size_t DrawsAvx512(const Ziggurat& zg, std::uint64_t key, std::uint64_t first,
+                                                            std::size_t count, double* out) {
+  const __m512i golden = _mm512_set1_epi64(std::int64_t(kGolden));
+  const __m512i m1 = _mm512_set1_epi64(std::int64_t(0xBF58476D1CE4E5B9ull));
+  const __m512i m2 = _mm512_set1_epi64(std::int64_t(0x94D049BB133111EBull));
+  const __m512i lane = _mm512_set_epi64(7, 6, 5, 4, 3, 2, 1, 0);
+  const __m512i layer_mask = _mm512_set1_epi64(kLayers - 1);
+  const __m512i one = _mm512_set1_epi64(1);
+  const __m512d scale = _mm512_set1_pd(0x1.0p-53);
+  const std::size_t whole = count & ~std::size_t(7);
+  for (std::size_t j = 0; j < whole; j += 8) {
+    const __m512i index = _mm512_add_epi64(_mm512_set1_epi64(std::int64_t(first + j)), lane);
+    __m512i z = _mm512_add_epi64(_mm512_set1_epi64(std::int64_t(key)), _mm512_mullo_epi64(index, golden));
+    z = _mm512_mullo_epi64(_mm512_xor_si512(z, _mm512_srli_epi64(z, 30)), m1);
+    z = _mm512_mullo_epi64(_mm512_xor_si512(z, _mm512_srli_epi64(z, 27)), m2);
+    const __m512i bits = _mm512_xor_si512(z, _mm512_srli_epi64(z, 31));
+    const __m512i i = _mm512_and_si512(bits, layer_mask);
+    const __m512d x_i = _mm512_i64gather_pd(i, zg.x.data(), 8);
+    const __m512d x_next = _mm512_i64gather_pd(_mm512_add_epi64(i, one), zg.x.data(), 8);
+    const __m512d u = _mm512_mul_pd(_mm512_cvtepu64_pd(_mm512_srli_epi64(bits, 11)), scale);
+    const __m512d v = _mm512_mul_pd(u, x_i);
+    const __mmask8 fast = _mm512_cmp_pd_mask(v, x_next, _CMP_LT_OQ);
+    const __m512i sign = _mm512_slli_epi64(_mm512_and_si512(_mm512_srli_epi64(bits, 8), one), 63);
+    _mm512_storeu_pd(out + j, _mm512_castsi512_pd(_mm512_xor_si512(_mm512_castpd_si512(v), sign)));
+    if (fast != 0xFF) [[unlikely]] {
+      alignas(64) std::uint64_t b[8];
+      _mm512_store_si512(b, bits);
+      for (int q = 0; q < 8; ++q)
+        if (!((fast >> q) & 1)) out[j + q] = SlowNormal(zg, b[q]);
+    }
+  }
+  return whole;
+}
+
+bool HasAvx512() {
+  static const bool has = __builtin_cpu_supports("avx512f") && __builtin_cpu_supports("avx512dq");
+  return has;
+}
+#endif
+}  // namespace
+
 void StandardNormals(std::uint64_t key, std::uint64_t first, std::size_t count, double* out) {
   const Ziggurat& zg = Table();
-  for (std::size_t j = 0; j < count; ++j) out[j] = Draw(zg, key, first + j);
+  std::size_t j = 0;
+#if defined(__x86_64__) && defined(__GNUC__)
+  if (HasAvx512()) j = DrawsAvx512(zg, key, first, count, out);
+#endif
+  for (; j < count; ++j) out[j] = Draw(zg, key, first + j);
 }
 
 }  // namespace seedsim::sensors
