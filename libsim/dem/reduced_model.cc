@@ -215,6 +215,58 @@ void AddSegment(std::vector<double>& bins, double t0, double R, double a, double
   }
 }
 
+// AddSegment(bins, t0, R, a, b, Fc) and then AddSegment(bins, t0, R, a, e,
+// Fd), e <= b, in one pass: every bin receives the same increments in the
+// same order (Fc's, then Fd's). Fc(t, c) and Fd(t, c, s) take c = cos ωt and
+// s = sin ωt, evaluated once where both are needed at the same t.
+template <class FC, class FD>
+void AddSegmentPair(std::vector<double>& bins, double t0, double R, double a, double b, double e, double omega, FC Fc,
+                    FD Fd) {
+  const double ua = (a - t0) * R, ub = (b - t0) * R, ue = (e - t0) * R;
+  long k0 = std::max<long>(0, static_cast<long>(std::floor(ua)));
+  const long last = static_cast<long>(bins.size()) - 1;
+  const long k1 = std::min<long>(last, static_cast<long>(std::floor(ub)));
+  const long k1e = std::min<long>(last, static_cast<long>(std::floor(ue)));
+  double prev_t = std::max(a, t0 + k0 / R), prev_te = prev_t;
+  double prev, prev_e;
+  {
+    const double x = omega * prev_t;
+    const double c = std::cos(x), s = std::sin(x);
+    prev = Fc(prev_t, c);
+    prev_e = Fd(prev_t, c, s);
+  }
+  for (long k = k0; k <= std::max(k1, k1e); ++k) {
+    const double grid = t0 + (k + 1) / R;
+    const double hi = std::min(b, grid), hi_e = std::min(e, grid);
+    const bool with_c = k <= k1 && hi > prev_t, with_d = k <= k1e && hi_e > prev_te;
+    if (with_c && with_d && hi == hi_e) {
+      const double x = omega * hi;
+      const double c = std::cos(x), s = std::sin(x);
+      const double v = Fc(hi, c), ve = Fd(hi, c, s);
+      bins[k] += v - prev;
+      bins[k] += ve - prev_e;
+      prev = v;
+      prev_t = hi;
+      prev_e = ve;
+      prev_te = hi;
+      continue;
+    }
+    if (with_c) {
+      const double v = Fc(hi, std::cos(omega * hi));
+      bins[k] += v - prev;
+      prev = v;
+      prev_t = hi;
+    }
+    if (with_d) {
+      const double x = omega * hi_e;
+      const double ve = Fd(hi_e, std::cos(x), std::sin(x));
+      bins[k] += ve - prev_e;
+      prev_e = ve;
+      prev_te = hi_e;
+    }
+  }
+}
+
 }  // namespace
 
 double Gamma(double freq_hz, double amp_m) {
@@ -361,6 +413,7 @@ ForceWaveform RunReducedShape(const ForceRequest& req, const ReducedShape& shape
   std::vector<double>& contact = out.force_n;
   std::vector<double>& pulses = out.force_n;
   auto contact_anti = [&](double t) { return W * (t + gamma * std::cos(omega * t) / omega); };
+  auto contact_anti_c = [&](double t, double cos_wt) { return W * (t + gamma * cos_wt / omega); };
   double C = 0, P = 0;  // over the whole-cycle window
   const double delay = shape.delay_s, width = shape.width_s;
   std::vector<double> pulse_t, pulse_w, pulse_j;
@@ -381,7 +434,19 @@ ForceWaveform RunReducedShape(const ForceRequest& req, const ReducedShape& shape
       // The landing pulse (not the contact phase) shifted by the jitter.
       const double tp = jitter ? tl + shape.landing_jitter_s * std::clamp(jrng.Normal(), -2.5, 2.5) : tl;
       if (e.t_off > tl) {
-        AddSegment(contact, t0, R, tl, e.t_off, contact_anti);
+        const double d = shape.dip, tau = shape.recover_s;
+        const double de = std::min(e.t_off, tl + tau);
+        // The dip's antiderivative, with cos ωt and sin ωt given.
+        auto dip_anti_cs = [&](double t, double cos_wt, double sin_wt) {
+          const double sd = t - tl;
+          return W * d * ((t - sd * sd / (2 * tau)) +
+                          gamma * ((1 - sd / tau) * cos_wt / omega + sin_wt / (omega * omega * tau)));
+        };
+        if (d > 0)
+          AddSegmentPair(contact, t0, R, tl, e.t_off, de, omega, contact_anti_c,
+                         [&](double t, double c, double s) { return -dip_anti_cs(t, c, s); });
+        else
+          AddSegment(contact, t0, R, tl, e.t_off, contact_anti);
         const double a = std::max(tl, t0), b = std::min(e.t_off, t_whole);
         if (b > a) C += contact_anti(b) - contact_anti(a);
         // Post-impact dip: the in-contact force is reduced by
@@ -389,15 +454,9 @@ ForceWaveform RunReducedShape(const ForceRequest& req, const ReducedShape& shape
         // that momentum arrives later as a half-sine hump over [tl + τ/2, tl + 3τ/2]
         // (the upper, dilated part of the bed landing after the bottom), the
         // rest with the landing impulse.
-        const double d = shape.dip, tau = shape.recover_s;
         if (d > 0) {
-          const double de = std::min(e.t_off, tl + tau);
-          auto dip_anti = [&](double t) {
-            const double sd = t - tl;
-            return W * d * ((t - sd * sd / (2 * tau)) +
-                            gamma * ((1 - sd / tau) * std::cos(omega * t) / omega + std::sin(omega * t) / (omega * omega * tau)));
-          };
-          AddSegment(contact, t0, R, tl, de, [&](double t) { return -dip_anti(t); });
+          auto dip_anti = [&](double t) { return dip_anti_cs(t, std::cos(omega * t), std::sin(omega * t)); };
+          // (its bins were added with the contact phase's, above)
           const double da = std::max(tl, t0), db = std::min(de, t_whole);
           if (db > da) C -= dip_anti(db) - dip_anti(da);
           const double jh = kHumpShare * (dip_anti(de) - dip_anti(tl));
