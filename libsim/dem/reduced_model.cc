@@ -267,6 +267,54 @@ void AddSegmentPair(std::vector<double>& bins, double t0, double R, double a, do
   }
 }
 
+// The late hump's bins (AddSegment of jh (1 − cos πu)/2, u = (t − h0)/τ
+// clamped to [0, 1], over [h0, h0 + τ)) with cos πu at the bins' boundaries
+// t0 + (k + 1)/R by a rotation recurrence in steps of π/(Rτ), re-evaluated
+// exactly every kHumpResync boundaries and at the segment's ends. The
+// recurrence follows the ideal angle; the boundaries' own rounding moves
+// the argument AddSegment evaluates, fl(π fl((t − h0)/τ)), by up to ~1e-13
+// from it (τ down to 0.2 ms), so each value is corrected to first order to
+// that argument: cos(x + δ) = cos x − δ sin x (δ² ~ 1e-26 dropped). Left:
+// the recurrence's rounding (< 1e-14 over kHumpResync steps).
+constexpr long kHumpResync = 64;
+void AddHump(std::vector<double>& bins, double t0, double R, double h0, double tau, double jh) {
+  auto u_of = [&](double t) { return std::clamp((t - h0) / tau, 0.0, 1.0); };
+  auto F = [&](double cos_pi_u) { return jh * 0.5 * (1 - cos_pi_u); };
+  const double a = h0, b = h0 + tau;
+  const double ua = (a - t0) * R, ub = (b - t0) * R;
+  long k0 = std::max<long>(0, static_cast<long>(std::floor(ua)));
+  const long k1 = std::min<long>(static_cast<long>(bins.size()) - 1, static_cast<long>(std::floor(ub)));
+  double prev_t = std::max(a, t0 + k0 / R), prev = F(std::cos(kPi * u_of(prev_t)));
+  const double step = kPi / (R * tau), rot_c = std::cos(step), rot_s = std::sin(step);
+  double c = 0.0, s = 0.0, x_sync = 0.0;  // the recurrence's cos, sin; the argument at its last exact evaluation
+  long since = kHumpResync;
+  for (long k = k0; k <= k1; ++k) {
+    const double grid = t0 + (k + 1) / R;
+    const double hi = std::min(b, grid);
+    const double u = (grid - h0) / tau;
+    const double x = kPi * u_of(grid);  // AddSegment's argument at this boundary
+    double cos_x;
+    if (since == kHumpResync || !(u > 0.0 && u < 1.0)) {
+      c = cos_x = std::cos(x);
+      s = std::sin(x);
+      x_sync = x;
+      since = u > 0.0 && u < 1.0 ? 0 : kHumpResync;
+    } else {
+      const double next = c * rot_c - s * rot_s;
+      s = s * rot_c + c * rot_s;
+      c = next;
+      cos_x = c - s * (x - (x_sync + double(since) * step));
+    }
+    ++since;
+    if (hi > prev_t) {
+      const double v = F(hi == grid ? cos_x : std::cos(kPi * u_of(hi)));
+      bins[k] += v - prev;
+      prev = v;
+      prev_t = hi;
+    }
+  }
+}
+
 }  // namespace
 
 double Gamma(double freq_hz, double amp_m) {
@@ -465,7 +513,7 @@ ForceWaveform RunReducedShape(const ForceRequest& req, const ReducedShape& shape
             const double u = std::clamp((t - h0) / tau, 0.0, 1.0);
             return jh * 0.5 * (1 - std::cos(kPi * u));
           };
-          AddSegment(contact, t0, R, h0, h0 + tau, hump_anti);
+          AddHump(contact, t0, R, h0, tau, jh);
           C += hump_anti(t_whole) - hump_anti(t0);
         }
       }
