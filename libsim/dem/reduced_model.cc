@@ -215,13 +215,71 @@ void AddSegment(std::vector<double>& bins, double t0, double R, double a, double
   }
 }
 
+// cos x and sin x at the bins' boundaries, x = fl(ω fl(t0 + fl((k + 1)/R)))
+// for boundary k (the argument the antiderivatives evaluate), within
+// kGridTrigError of std::cos and std::sin: x_s exactly every kGridSync
+// boundaries; in between, by the angle-sum formula from x_s and a table of
+// cos α_j, sin α_j, α_j = fl(j ω/R), corrected to first order for the rest
+// δ = (x − x_s) − α_j (exact by Sterbenz; |δ| ~ 1e-13, from the boundaries'
+// and the products' rounding; δ² dropped). Error: the four libm values'
+// (< 0.55 ulp each), the products' and the sum's rounding, < 4.5e-16; with
+// std::cos's own, < 5.1e-16.
+constexpr double kGridTrigError = 8e-16;
+class GridTrig {
+ public:
+  static constexpr long kGridSync = 128;
+  GridTrig(double omega, double R) {
+    for (long j = 0; j < kGridSync; ++j) {
+      alpha_[j] = double(j) * (omega / R);
+      cos_[j] = std::cos(alpha_[j]);
+      sin_[j] = std::sin(alpha_[j]);
+    }
+  }
+  // cos x, sin x for boundary k with argument x.
+  void At(long k, double x, double* c, double* s) {
+    if (k < sync_k_ || k >= sync_k_ + kGridSync) {
+      sync_k_ = k;
+      x_sync_ = x;
+      c_sync_ = *c = std::cos(x);
+      s_sync_ = *s = std::sin(x);
+      return;
+    }
+    const long j = k - sync_k_;
+    const double C = c_sync_ * cos_[j] - s_sync_ * sin_[j];
+    const double S = s_sync_ * cos_[j] + c_sync_ * sin_[j];
+    const double d = (x - x_sync_) - alpha_[j];
+    *c = C - S * d;
+    *s = S + C * d;
+  }
+
+ private:
+  std::array<double, kGridSync> alpha_{}, cos_{}, sin_{};
+  long sync_k_ = -1 - kGridSync;
+  double x_sync_ = 0, c_sync_ = 1, s_sync_ = 0;
+};
+
+// The contact law's antiderivative Fc(t, cos ωt) at boundary k, bit for bit
+// Fc(t, std::cos(ωt)): Fc is non-decreasing in the cosine and so is its
+// rounded evaluation (Γ, ω, W > 0; each rounded operation is monotonic), so
+// where Fc at the ends of GridTrig's bracket [c − e, c + e] agrees, that is
+// its value at std::cos's result, which lies inside; elsewhere (~1 % of the
+// boundaries) std::cos itself.
+template <class FC>
+double ContactAt(GridTrig& trig, long k, double t, double omega, FC Fc) {
+  const double x = omega * t;
+  double c, s;
+  trig.At(k, x, &c, &s);
+  const double lo = Fc(t, c - kGridTrigError), hi = Fc(t, c + kGridTrigError);
+  return lo == hi ? lo : Fc(t, std::cos(x));
+}
+
 // AddSegment(bins, t0, R, a, b, Fc) and then AddSegment(bins, t0, R, a, e,
 // Fd), e <= b, in one pass: every bin receives the same increments in the
 // same order (Fc's, then Fd's). Fc(t, c) and Fd(t, c, s) take c = cos ωt and
 // s = sin ωt, evaluated once where both are needed at the same t.
 template <class FC, class FD>
-void AddSegmentPair(std::vector<double>& bins, double t0, double R, double a, double b, double e, double omega, FC Fc,
-                    FD Fd) {
+void AddSegmentPair(std::vector<double>& bins, double t0, double R, double a, double b, double e, double omega,
+                    GridTrig& trig, FC Fc, FD Fd) {
   const double ua = (a - t0) * R, ub = (b - t0) * R, ue = (e - t0) * R;
   long k0 = std::max<long>(0, static_cast<long>(std::floor(ua)));
   const long last = static_cast<long>(bins.size()) - 1;
@@ -252,7 +310,7 @@ void AddSegmentPair(std::vector<double>& bins, double t0, double R, double a, do
       continue;
     }
     if (with_c) {
-      const double v = Fc(hi, std::cos(omega * hi));
+      const double v = hi == grid ? ContactAt(trig, k, hi, omega, Fc) : Fc(hi, std::cos(omega * hi));
       bins[k] += v - prev;
       prev = v;
       prev_t = hi;
@@ -277,6 +335,27 @@ void AddSegmentPair(std::vector<double>& bins, double t0, double R, double a, do
 // that argument: cos(x + δ) = cos x − δ sin x (δ² ~ 1e-26 dropped). Left:
 // the recurrence's rounding (< 1e-14 over kHumpResync steps).
 constexpr long kHumpResync = 64;
+
+// AddSegment of the contact law W (t + Γ cos(ωt)/ω), its values at the
+// bins' boundaries by ContactAt (the same values).
+template <class FC>
+void AddContactSegment(std::vector<double>& bins, double t0, double R, double a, double b, double omega, GridTrig& trig,
+                       FC Fc) {
+  const double ua = (a - t0) * R, ub = (b - t0) * R;
+  long k0 = std::max<long>(0, static_cast<long>(std::floor(ua)));
+  const long k1 = std::min<long>(static_cast<long>(bins.size()) - 1, static_cast<long>(std::floor(ub)));
+  double prev_t = std::max(a, t0 + k0 / R), prev = Fc(prev_t, std::cos(omega * prev_t));
+  for (long k = k0; k <= k1; ++k) {
+    const double grid = t0 + (k + 1) / R;
+    const double hi = std::min(b, grid);
+    if (hi > prev_t) {
+      const double v = hi == grid ? ContactAt(trig, k, hi, omega, Fc) : Fc(hi, std::cos(omega * hi));
+      bins[k] += v - prev;
+      prev = v;
+      prev_t = hi;
+    }
+  }
+}
 void AddHump(std::vector<double>& bins, double t0, double R, double h0, double tau, double jh) {
   auto u_of = [&](double t) { return std::clamp((t - h0) / tau, 0.0, 1.0); };
   auto F = [&](double cos_pi_u) { return jh * 0.5 * (1 - cos_pi_u); };
@@ -462,11 +541,12 @@ ForceWaveform RunReducedShape(const ForceRequest& req, const ReducedShape& shape
   std::vector<double>& pulses = out.force_n;
   auto contact_anti = [&](double t) { return W * (t + gamma * std::cos(omega * t) / omega); };
   auto contact_anti_c = [&](double t, double cos_wt) { return W * (t + gamma * cos_wt / omega); };
+  GridTrig trig(omega, R);
   double C = 0, P = 0;  // over the whole-cycle window
   const double delay = shape.delay_s, width = shape.width_s;
   std::vector<double> pulse_t, pulse_w, pulse_j;
   if (gamma <= 1.0) {
-    AddSegment(contact, t0, R, t0, t_end, contact_anti);
+    AddContactSegment(contact, t0, R, t0, t_end, omega, trig, contact_anti_c);
     C = contact_anti(t_whole) - contact_anti(t0);
   } else {
     const std::vector<Event> ev = took_off_before(omega * (t_end + 2 * T + delay));
@@ -491,10 +571,10 @@ ForceWaveform RunReducedShape(const ForceRequest& req, const ReducedShape& shape
                           gamma * ((1 - sd / tau) * cos_wt / omega + sin_wt / (omega * omega * tau)));
         };
         if (d > 0)
-          AddSegmentPair(contact, t0, R, tl, e.t_off, de, omega, contact_anti_c,
+          AddSegmentPair(contact, t0, R, tl, e.t_off, de, omega, trig, contact_anti_c,
                          [&](double t, double c, double s) { return -dip_anti_cs(t, c, s); });
         else
-          AddSegment(contact, t0, R, tl, e.t_off, contact_anti);
+          AddContactSegment(contact, t0, R, tl, e.t_off, omega, trig, contact_anti_c);
         const double a = std::max(tl, t0), b = std::min(e.t_off, t_whole);
         if (b > a) C += contact_anti(b) - contact_anti(a);
         // Post-impact dip: the in-contact force is reduced by
