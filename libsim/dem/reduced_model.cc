@@ -276,10 +276,13 @@ double ContactAt(GridTrig& trig, long k, double t, double omega, FC Fc) {
 // AddSegment(bins, t0, R, a, b, Fc) and then AddSegment(bins, t0, R, a, e,
 // Fd), e <= b, in one pass: every bin receives the same increments in the
 // same order (Fc's, then Fd's). Fc(t, c) and Fd(t, c, s) take c = cos ωt and
-// s = sin ωt, evaluated once where both are needed at the same t.
-template <class FC, class FD>
+// s = sin ωt, evaluated once where both are needed at the same t; where
+// Fd_monotone(t), Fd(t, c, s) is monotonic in the same sense in c and in s,
+// and both values come from GridTrig's bracket (as in ContactAt) when it
+// decides them.
+template <class FC, class FD, class FM>
 void AddSegmentPair(std::vector<double>& bins, double t0, double R, double a, double b, double e, double omega,
-                    GridTrig& trig, FC Fc, FD Fd) {
+                    GridTrig& trig, FC Fc, FD Fd, FM Fd_monotone) {
   const double ua = (a - t0) * R, ub = (b - t0) * R, ue = (e - t0) * R;
   long k0 = std::max<long>(0, static_cast<long>(std::floor(ua)));
   const long last = static_cast<long>(bins.size()) - 1;
@@ -299,8 +302,26 @@ void AddSegmentPair(std::vector<double>& bins, double t0, double R, double a, do
     const bool with_c = k <= k1 && hi > prev_t, with_d = k <= k1e && hi_e > prev_te;
     if (with_c && with_d && hi == hi_e) {
       const double x = omega * hi;
-      const double c = std::cos(x), s = std::sin(x);
-      const double v = Fc(hi, c), ve = Fd(hi, c, s);
+      double v, ve;
+      // Both from GridTrig's bracket where it decides them (Fc and, where
+      // Fd_monotone(t), Fd are monotonic in each of c and s: see ContactAt).
+      double c, s;
+      bool decided = false;
+      if (hi == grid && Fd_monotone(hi)) {
+        trig.At(k, x, &c, &s);
+        const double eps = kGridTrigError;
+        const double lo = Fc(hi, c - eps), up = Fc(hi, c + eps);
+        const double lo_e = Fd(hi, c - eps, s - eps), up_e = Fd(hi, c + eps, s + eps);
+        decided = lo == up && lo_e == up_e;
+        v = lo;
+        ve = lo_e;
+      }
+      if (!decided) {
+        c = std::cos(x);
+        s = std::sin(x);
+        v = Fc(hi, c);
+        ve = Fd(hi, c, s);
+      }
       bins[k] += v - prev;
       bins[k] += ve - prev_e;
       prev = v;
@@ -572,7 +593,9 @@ ForceWaveform RunReducedShape(const ForceRequest& req, const ReducedShape& shape
         };
         if (d > 0)
           AddSegmentPair(contact, t0, R, tl, e.t_off, de, omega, trig, contact_anti_c,
-                         [&](double t, double c, double s) { return -dip_anti_cs(t, c, s); });
+                         [&](double t, double c, double s) { return -dip_anti_cs(t, c, s); },
+                         // W d > 0 and Γ/(ω² τ) > 0: non-decreasing in s, and in c where 1 − (t − tl)/τ >= 0
+                         [&](double t) { return 1 - (t - tl) / tau >= 0.0; });
         else
           AddContactSegment(contact, t0, R, tl, e.t_off, omega, trig, contact_anti_c);
         const double a = std::max(tl, t0), b = std::min(e.t_off, t_whole);
