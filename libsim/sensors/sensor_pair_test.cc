@@ -385,6 +385,29 @@ TEST(NoiseGenerator, StreamsAreIndependentAndCounterBased) {
   EXPECT_EQ(forward, backward);
 }
 
+// StandardNormals (the sensor model's block draws; eight at a time with
+// AVX-512 where the processor has it) gives StandardNormal's values, bit for
+// bit: blocks of every length mod 8, unaligned starts, and enough draws for
+// lanes outside the ziggurat's fast path (tail and wedge, ~1 % of draws).
+TEST(NoiseGenerator, BlockDrawsAreTheSingleDraws) {
+  const std::uint64_t key = NoiseStreamKey(7, 2);
+  std::vector<double> block(300'000);
+  StandardNormals(key, 0, block.size(), block.data());
+  std::size_t outside_fast_path = 0;
+  for (std::size_t i = 0; i < block.size(); ++i) {
+    ASSERT_EQ(block[i], StandardNormal(key, i)) << "draw " << i;
+    if (std::fabs(block[i]) > 3.6541528853610092) ++outside_fast_path;  // at least the tail
+  }
+  EXPECT_GT(outside_fast_path, 10u);
+  for (std::size_t first : {1u, 5u, 1000u, 77777u})
+    for (std::size_t count : {0u, 1u, 7u, 8u, 9u, 15u, 16u, 17u, 255u, 256u}) {
+      std::vector<double> part(count + 1, -1.0);
+      StandardNormals(key, first, count, part.data());
+      for (std::size_t j = 0; j < count; ++j) ASSERT_EQ(part[j], StandardNormal(key, first + j)) << first << "+" << j;
+      EXPECT_EQ(part[count], -1.0);  // nothing written beyond
+    }
+}
+
 // The sensors' noise after its band-limit: a white sequence of σ = e_n √(fs/2)
 // through the 2nd-order Butterworth at noise_bandwidth_hz has the variance
 // σ² Σ h_k² (h: the filter's impulse response), whose estimate over N
