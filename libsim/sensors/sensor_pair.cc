@@ -238,6 +238,10 @@ SensorSignals SimulateSensors(const spice::Waveform& force, const Vibration& vib
   // cantilevers when a negative delay reads ahead.
   const std::size_t look =
       delayed ? std::max(DelayLine::Lookahead(dt, p1.delay_s, total), DelayLine::Lookahead(dt, p2.delay_s, total)) : 0;
+  // A sensor without a delay, when the back end does not run behind, reads
+  // its cantilevers directly (a delay line of shift 0 returns the sample
+  // just pushed).
+  const bool direct1 = p1.delay_s == 0.0 && look == 0, direct2 = p2.delay_s == 0.0 && look == 0;
   std::optional<DelayLine> seeded1, bare1, bare2;
   if (delayed) {
     seeded1.emplace(dt, p1.delay_s, total, look);
@@ -286,9 +290,11 @@ SensorSignals SimulateSensors(const spice::Waveform& force, const Vibration& vib
         y_pair = m_seeded1_bare2.Step(mech_pair, f_pair);
         y_bare1 = m_bare1.Step(mech1, f[0]);
         if constexpr (kDelayed) {
-          seeded1->Push(y_pair[0]);
-          bare1->Push(y_bare1);
-          bare2->Push(y_pair[1]);
+          if (!direct1) {
+            seeded1->Push(y_pair[0]);
+            bare1->Push(y_bare1);
+          }
+          if (!direct2) bare2->Push(y_pair[1]);
         }
         if (k >= pre) inertia[k - pre] = m1 * a;
       }
@@ -297,8 +303,8 @@ SensorSignals SimulateSensors(const spice::Waveform& force, const Vibration& vib
       Lanes2 v;  // sensor 1 with the seeds, sensor 2 (its inertia part; with its noise below)
       double v_bare1;
       if constexpr (kDelayed) {
-        v = sens * Lanes2{seeded1->Out(i), bare2->Out(i)};
-        v_bare1 = s1 * bare1->Out(i);
+        v = sens * Lanes2{direct1 ? y_pair[0] : seeded1->Out(i), direct2 ? y_pair[1] : bare2->Out(i)};
+        v_bare1 = s1 * (direct1 ? y_bare1 : bare1->Out(i));
       } else {
         v = sens * y_pair;
         v_bare1 = s1 * y_bare1;
