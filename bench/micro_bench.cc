@@ -25,6 +25,14 @@
 // program does (apps/seedsim/main.cc), which keeps them; --plain_allocator
 // runs with glibc's defaults instead (add it to the command above for the
 // plain-allocator figures).
+// Figures at e31192f (CPU time, median of 5, one run each, a shared 2-core
+// host under load ~4-5), ms, library vs _Reference:
+//   seedsim's allocator: ReducedShape 0.52 vs 1.77 (fluctuating 0.52 vs 2.72),
+//     SimulateSensors 1.02 vs 4.59 (mismatch 1.34 vs 4.88): force + sensors
+//     of an expected record 4.1x (with the mismatched pair 3.6x);
+//   --plain_allocator: ReducedShape 3.45 vs 7.21, SimulateSensors 5.55 vs
+//     14.0 (mismatch 5.88 vs 16.4): 2.4x, the rest page faults of the
+//     returned arrays.
 #include <benchmark/benchmark.h>
 #include <malloc.h>
 
