@@ -1,6 +1,7 @@
 #include "reduced_model.h"
 
 #include <algorithm>
+#include <array>
 #include <chrono>
 #include <cmath>
 #include <cstdlib>
@@ -37,9 +38,43 @@ constexpr int kMarchResync = 256;
 // Below this |h| the landing search decides a sign with the exact sine:
 // above it, the recurrence's error (< 1e-12) cannot change the sign.
 constexpr double kMarchExactBelow = 1e-9;
+// The march's step, rad, and the steps of one coarse step (below).
+constexpr double kMarchStep = kTwoPi / 2000;
+constexpr int kCoarseSteps = 16;
+constexpr int kCoarseTable = 4096;  // coarse grid points tabulated: 65,536 steps (~33 cycles of flight)
+
+// The march's grid is b_1 = dth, b_{k+1} = b_k + dth in double precision (so
+// its points carry the sums' rounding); this is b_{1 + 16 j}, j < kCoarseTable.
+const std::array<double, kCoarseTable>& CoarseGrid() {
+  static const std::array<double, kCoarseTable> grid = [] {
+    std::array<double, kCoarseTable> g{};
+    double b = kMarchStep;
+    for (int j = 0; j < kCoarseTable; ++j) {
+      g[j] = b;
+      for (int i = 0; i < kCoarseSteps; ++i) b += kMarchStep;
+    }
+    return g;
+  }();
+  return grid;
+}
 
 // Completely inelastic bouncing ball, in phase φ = ωt. Returns events whose
 // landing lies in [φ_from, φ_to).
+//
+// Each landing is the root of the ball's height over the plate,
+// h(θ) = sin φ0 + θ cos φ0 − θ²/(2Γ) − sin(φ0 + θ), θ the time since take-off
+// φ0: bracketed by the first point of the march's grid (steps of 2π/2000)
+// where h <= 0, then bisected 60 times. Both are those of the plain march and
+// bisection with the exact h, bit for bit, found with fewer evaluations:
+//  - the march takes 16 steps at once where h exceeds (1 + 1/Γ) L²/8 (L the
+//    16 steps' length) at both ends: |h''| <= 1 + 1/Γ, so h has no zero
+//    between them, and every grid point skipped has h > 0;
+//  - the bisection's midpoints farther than `tol` from the root r (found by
+//    Newton's method within the bracket) are decided by the side of r they
+//    lie on, where h is monotonic in the bracket (|h'| >= 0.05 throughout)
+//    and |h| there exceeds h's rounding error 100 times over; the others by
+//    h itself; once a midpoint equals an end, the remaining bisections
+//    change nothing.
 std::vector<Event> Bounce(double gamma, double omega, double amp, double mass, double phi_to) {
   std::vector<Event> ev;
   const double s_off = 1.0 / gamma;  // take-off when sin φ ≥ 1/Γ
@@ -47,12 +82,17 @@ std::vector<Event> Bounce(double gamma, double omega, double amp, double mass, d
   const double asin_off = std::asin(s_off);
   // First take-off from rest (vibration starts at φ = 0, bed at rest on the plate).
   double phi0 = asin_off;
-  const double dth = kTwoPi / 2000;
+  const double dth = kMarchStep;
   const double rot_c = std::cos(dth), rot_s = std::sin(dth);
+  const double rot16_c = std::cos(kCoarseSteps * dth), rot16_s = std::sin(kCoarseSteps * dth);
+  const double coarse_len = kCoarseSteps * dth * (1 + 1e-9);  // the sums' rounding included
+  const double clear = (1 + s_off) * coarse_len * coarse_len / 8 * 1.001 + kMarchExactBelow;
+  const std::array<double, kCoarseTable>& grid = CoarseGrid();
   while (phi0 < phi_to) {
     const double s0 = std::sin(phi0), c0 = std::cos(phi0);
     auto h = [&](double th) { return s0 + th * c0 - th * th / (2 * gamma) - std::sin(phi0 + th); };
     double a = 0, b = dth;
+    long k = 1;  // b is the grid's point b_k
     // h on the march's grid, with sin(φ0 + b) by a rotation recurrence in
     // steps of dth (re-evaluated exactly every kMarchResync steps); near a
     // root, exactly. The signs, so the bracket, are those of the exact h.
@@ -65,6 +105,7 @@ std::vector<Event> Bounce(double gamma, double omega, double amp, double mass, d
     auto step = [&] {
       a = b;
       b += dth;
+      ++k;
       if (++since_exact == kMarchResync) {
         since_exact = 0;
         sb = std::sin(phi0 + b);
@@ -77,13 +118,58 @@ std::vector<Event> Bounce(double gamma, double omega, double amp, double mass, d
     };
     // Skip the double/triple root at θ = 0: march until h > 0 once, then to the sign change.
     while (h_grid() <= 0 && b < 4 * dth) step();
-    while (h_grid() > 0) {
+    int fine_left = 0;  // after a refused coarse step, single steps over its length
+    for (;;) {
+      const double hb = h_grid();
+      if (hb <= 0) break;
+      const long j = (k - 1) / kCoarseSteps;
+      if (fine_left == 0 && hb > clear && (k - 1) % kCoarseSteps == 0 && j + 1 < kCoarseTable) {
+        const double bb = grid[j + 1];
+        const bool exact = since_exact + kCoarseSteps >= kMarchResync;
+        const double sbb = exact ? std::sin(phi0 + bb) : sb * rot16_c + cb * rot16_s;
+        const double cbb = exact ? std::cos(phi0 + bb) : cb * rot16_c - sb * rot16_s;
+        if (s0 + bb * c0 - bb * bb / (2 * gamma) - sbb > clear) {
+          a = grid[j];
+          for (int i = 1; i < kCoarseSteps; ++i) a += dth;  // b_{k+15}
+          b = bb;
+          k += kCoarseSteps;
+          sb = sbb;
+          cb = cbb;
+          since_exact = exact ? 0 : since_exact + kCoarseSteps;
+          continue;
+        }
+        fine_left = kCoarseSteps;
+      }
+      if (fine_left > 0) --fine_left;
       step();
       if (b > 1e4) throw std::runtime_error("reduced model: no landing found");
     }
-    for (int k = 0; k < 60; ++k) {
+    // The root by Newton's method in the bracket, to decide the bisection's
+    // early midpoints without h.
+    double r = 0.5 * (a + b), tol = -1.0;
+    {
+      double hp = 0.0, delta = 1.0;
+      for (int it = 0; it < 12 && std::fabs(delta) > 1e-12; ++it) {
+        const double sp = std::sin(phi0 + r), cp = std::cos(phi0 + r);
+        hp = c0 - r / gamma - cp;
+        if (!(hp < 0)) break;
+        delta = (s0 + r * c0 - r * r / (2 * gamma) - sp) / hp;
+        r = std::clamp(r - delta, a, b);
+      }
+      // |h''| <= 1 + 1/Γ: h' varies by at most that times the bracket's width.
+      const double slope = -hp - (1 + s_off) * (b - a);
+      // h's rounding error: the argument of the sine and the sum's terms.
+      const double h_err = 0x1p-52 * (std::fabs(phi0) + b + b * b / gamma + 4.0);
+      if (slope > 0.05 && std::fabs(delta) <= 1e-12) tol = std::max(1e-10, 100 * h_err / slope + 1e-11);
+    }
+    for (int it = 0; it < 60; ++it) {
       const double m = 0.5 * (a + b);
-      (h(m) > 0 ? a : b) = m;
+      if (m == a || m == b) {
+        (h(m) > 0 ? a : b) = m;  // a, b adjacent: the remaining bisections repeat this one
+        break;
+      }
+      const bool above = tol > 0 && std::fabs(m - r) > tol ? m < r : h(m) > 0;
+      (above ? a : b) = m;
     }
     const double th = b;
     const double phl = phi0 + th;
@@ -122,6 +208,206 @@ void AddSegment(std::vector<double>& bins, double t0, double R, double a, double
     const double hi = std::min(b, t0 + (k + 1) / R);
     if (hi > prev_t) {
       const double v = F(hi);
+      bins[k] += v - prev;
+      prev = v;
+      prev_t = hi;
+    }
+  }
+}
+
+// cos x and sin x at the bins' boundaries, x = fl(ω fl(t0 + fl((k + 1)/R)))
+// for boundary k (the argument the antiderivatives evaluate), within
+// kGridTrigError of std::cos and std::sin: x_s exactly every kGridSync
+// boundaries; in between, by the angle-sum formula from x_s and a table of
+// cos α_j, sin α_j, α_j = fl(j ω/R), corrected to first order for the rest
+// δ = (x − x_s) − α_j (exact by Sterbenz; |δ| ~ 1e-13, from the boundaries'
+// and the products' rounding; δ² dropped). Error: the four libm values'
+// (< 0.55 ulp each), the products' and the sum's rounding, < 4.5e-16; with
+// std::cos's own, < 5.1e-16.
+constexpr double kGridTrigError = 8e-16;
+class GridTrig {
+ public:
+  static constexpr long kGridSync = 128;
+  GridTrig(double omega, double R) {
+    for (long j = 0; j < kGridSync; ++j) {
+      alpha_[j] = double(j) * (omega / R);
+      cos_[j] = std::cos(alpha_[j]);
+      sin_[j] = std::sin(alpha_[j]);
+    }
+  }
+  // cos x, sin x for boundary k with argument x.
+  void At(long k, double x, double* c, double* s) {
+    if (k < sync_k_ || k >= sync_k_ + kGridSync) {
+      sync_k_ = k;
+      x_sync_ = x;
+      c_sync_ = *c = std::cos(x);
+      s_sync_ = *s = std::sin(x);
+      return;
+    }
+    const long j = k - sync_k_;
+    const double C = c_sync_ * cos_[j] - s_sync_ * sin_[j];
+    const double S = s_sync_ * cos_[j] + c_sync_ * sin_[j];
+    const double d = (x - x_sync_) - alpha_[j];
+    *c = C - S * d;
+    *s = S + C * d;
+  }
+
+ private:
+  std::array<double, kGridSync> alpha_{}, cos_{}, sin_{};
+  long sync_k_ = -1 - kGridSync;
+  double x_sync_ = 0, c_sync_ = 1, s_sync_ = 0;
+};
+
+// The contact law's antiderivative Fc(t, cos ωt) at boundary k, bit for bit
+// Fc(t, std::cos(ωt)): Fc is non-decreasing in the cosine and so is its
+// rounded evaluation (Γ, ω, W > 0; each rounded operation is monotonic), so
+// where Fc at the ends of GridTrig's bracket [c − e, c + e] agrees, that is
+// its value at std::cos's result, which lies inside; elsewhere (~1 % of the
+// boundaries) std::cos itself.
+template <class FC>
+double ContactAt(GridTrig& trig, long k, double t, double omega, FC Fc) {
+  const double x = omega * t;
+  double c, s;
+  trig.At(k, x, &c, &s);
+  const double lo = Fc(t, c - kGridTrigError), hi = Fc(t, c + kGridTrigError);
+  return lo == hi ? lo : Fc(t, std::cos(x));
+}
+
+// AddSegment(bins, t0, R, a, b, Fc) and then AddSegment(bins, t0, R, a, e,
+// Fd), e <= b, in one pass: every bin receives the same increments in the
+// same order (Fc's, then Fd's). Fc(t, c) and Fd(t, c, s) take c = cos ωt and
+// s = sin ωt, evaluated once where both are needed at the same t; where
+// Fd_monotone(t), Fd(t, c, s) is monotonic in the same sense in c and in s,
+// and both values come from GridTrig's bracket (as in ContactAt) when it
+// decides them.
+template <class FC, class FD, class FM>
+void AddSegmentPair(std::vector<double>& bins, double t0, double R, double a, double b, double e, double omega,
+                    GridTrig& trig, FC Fc, FD Fd, FM Fd_monotone) {
+  const double ua = (a - t0) * R, ub = (b - t0) * R, ue = (e - t0) * R;
+  long k0 = std::max<long>(0, static_cast<long>(std::floor(ua)));
+  const long last = static_cast<long>(bins.size()) - 1;
+  const long k1 = std::min<long>(last, static_cast<long>(std::floor(ub)));
+  const long k1e = std::min<long>(last, static_cast<long>(std::floor(ue)));
+  double prev_t = std::max(a, t0 + k0 / R), prev_te = prev_t;
+  double prev, prev_e;
+  {
+    const double x = omega * prev_t;
+    const double c = std::cos(x), s = std::sin(x);
+    prev = Fc(prev_t, c);
+    prev_e = Fd(prev_t, c, s);
+  }
+  for (long k = k0; k <= std::max(k1, k1e); ++k) {
+    const double grid = t0 + (k + 1) / R;
+    const double hi = std::min(b, grid), hi_e = std::min(e, grid);
+    const bool with_c = k <= k1 && hi > prev_t, with_d = k <= k1e && hi_e > prev_te;
+    if (with_c && with_d && hi == hi_e) {
+      const double x = omega * hi;
+      double v, ve;
+      // Both from GridTrig's bracket where it decides them (Fc and, where
+      // Fd_monotone(t), Fd are monotonic in each of c and s: see ContactAt).
+      double c, s;
+      bool decided = false;
+      if (hi == grid && Fd_monotone(hi)) {
+        trig.At(k, x, &c, &s);
+        const double eps = kGridTrigError;
+        const double lo = Fc(hi, c - eps), up = Fc(hi, c + eps);
+        const double lo_e = Fd(hi, c - eps, s - eps), up_e = Fd(hi, c + eps, s + eps);
+        decided = lo == up && lo_e == up_e;
+        v = lo;
+        ve = lo_e;
+      }
+      if (!decided) {
+        c = std::cos(x);
+        s = std::sin(x);
+        v = Fc(hi, c);
+        ve = Fd(hi, c, s);
+      }
+      bins[k] += v - prev;
+      bins[k] += ve - prev_e;
+      prev = v;
+      prev_t = hi;
+      prev_e = ve;
+      prev_te = hi;
+      continue;
+    }
+    if (with_c) {
+      const double v = hi == grid ? ContactAt(trig, k, hi, omega, Fc) : Fc(hi, std::cos(omega * hi));
+      bins[k] += v - prev;
+      prev = v;
+      prev_t = hi;
+    }
+    if (with_d) {
+      const double x = omega * hi_e;
+      const double ve = Fd(hi_e, std::cos(x), std::sin(x));
+      bins[k] += ve - prev_e;
+      prev_e = ve;
+      prev_te = hi_e;
+    }
+  }
+}
+
+// The late hump's bins (AddSegment of jh (1 − cos πu)/2, u = (t − h0)/τ
+// clamped to [0, 1], over [h0, h0 + τ)) with cos πu at the bins' boundaries
+// t0 + (k + 1)/R by a rotation recurrence in steps of π/(Rτ), re-evaluated
+// exactly every kHumpResync boundaries and at the segment's ends. The
+// recurrence follows the ideal angle; the boundaries' own rounding moves
+// the argument AddSegment evaluates, fl(π fl((t − h0)/τ)), by up to ~1e-13
+// from it (τ down to 0.2 ms), so each value is corrected to first order to
+// that argument: cos(x + δ) = cos x − δ sin x (δ² ~ 1e-26 dropped). Left:
+// the recurrence's rounding (< 1e-14 over kHumpResync steps).
+constexpr long kHumpResync = 64;
+
+// AddSegment of the contact law W (t + Γ cos(ωt)/ω), its values at the
+// bins' boundaries by ContactAt (the same values).
+template <class FC>
+void AddContactSegment(std::vector<double>& bins, double t0, double R, double a, double b, double omega, GridTrig& trig,
+                       FC Fc) {
+  const double ua = (a - t0) * R, ub = (b - t0) * R;
+  long k0 = std::max<long>(0, static_cast<long>(std::floor(ua)));
+  const long k1 = std::min<long>(static_cast<long>(bins.size()) - 1, static_cast<long>(std::floor(ub)));
+  double prev_t = std::max(a, t0 + k0 / R), prev = Fc(prev_t, std::cos(omega * prev_t));
+  for (long k = k0; k <= k1; ++k) {
+    const double grid = t0 + (k + 1) / R;
+    const double hi = std::min(b, grid);
+    if (hi > prev_t) {
+      const double v = hi == grid ? ContactAt(trig, k, hi, omega, Fc) : Fc(hi, std::cos(omega * hi));
+      bins[k] += v - prev;
+      prev = v;
+      prev_t = hi;
+    }
+  }
+}
+void AddHump(std::vector<double>& bins, double t0, double R, double h0, double tau, double jh) {
+  auto u_of = [&](double t) { return std::clamp((t - h0) / tau, 0.0, 1.0); };
+  auto F = [&](double cos_pi_u) { return jh * 0.5 * (1 - cos_pi_u); };
+  const double a = h0, b = h0 + tau;
+  const double ua = (a - t0) * R, ub = (b - t0) * R;
+  long k0 = std::max<long>(0, static_cast<long>(std::floor(ua)));
+  const long k1 = std::min<long>(static_cast<long>(bins.size()) - 1, static_cast<long>(std::floor(ub)));
+  double prev_t = std::max(a, t0 + k0 / R), prev = F(std::cos(kPi * u_of(prev_t)));
+  const double step = kPi / (R * tau), rot_c = std::cos(step), rot_s = std::sin(step);
+  double c = 0.0, s = 0.0, x_sync = 0.0;  // the recurrence's cos, sin; the argument at its last exact evaluation
+  long since = kHumpResync;
+  for (long k = k0; k <= k1; ++k) {
+    const double grid = t0 + (k + 1) / R;
+    const double hi = std::min(b, grid);
+    const double u = (grid - h0) / tau;
+    const double x = kPi * u_of(grid);  // AddSegment's argument at this boundary
+    double cos_x;
+    if (since == kHumpResync || !(u > 0.0 && u < 1.0)) {
+      c = cos_x = std::cos(x);
+      s = std::sin(x);
+      x_sync = x;
+      since = u > 0.0 && u < 1.0 ? 0 : kHumpResync;
+    } else {
+      const double next = c * rot_c - s * rot_s;
+      s = s * rot_c + c * rot_s;
+      c = next;
+      cos_x = c - s * (x - (x_sync + double(since) * step));
+    }
+    ++since;
+    if (hi > prev_t) {
+      const double v = F(hi == grid ? cos_x : std::cos(kPi * u_of(hi)));
       bins[k] += v - prev;
       prev = v;
       prev_t = hi;
@@ -275,11 +561,13 @@ ForceWaveform RunReducedShape(const ForceRequest& req, const ReducedShape& shape
   std::vector<double>& contact = out.force_n;
   std::vector<double>& pulses = out.force_n;
   auto contact_anti = [&](double t) { return W * (t + gamma * std::cos(omega * t) / omega); };
+  auto contact_anti_c = [&](double t, double cos_wt) { return W * (t + gamma * cos_wt / omega); };
+  GridTrig trig(omega, R);
   double C = 0, P = 0;  // over the whole-cycle window
   const double delay = shape.delay_s, width = shape.width_s;
   std::vector<double> pulse_t, pulse_w, pulse_j;
   if (gamma <= 1.0) {
-    AddSegment(contact, t0, R, t0, t_end, contact_anti);
+    AddContactSegment(contact, t0, R, t0, t_end, omega, trig, contact_anti_c);
     C = contact_anti(t_whole) - contact_anti(t0);
   } else {
     const std::vector<Event> ev = took_off_before(omega * (t_end + 2 * T + delay));
@@ -295,7 +583,21 @@ ForceWaveform RunReducedShape(const ForceRequest& req, const ReducedShape& shape
       // The landing pulse (not the contact phase) shifted by the jitter.
       const double tp = jitter ? tl + shape.landing_jitter_s * std::clamp(jrng.Normal(), -2.5, 2.5) : tl;
       if (e.t_off > tl) {
-        AddSegment(contact, t0, R, tl, e.t_off, contact_anti);
+        const double d = shape.dip, tau = shape.recover_s;
+        const double de = std::min(e.t_off, tl + tau);
+        // The dip's antiderivative, with cos ωt and sin ωt given.
+        auto dip_anti_cs = [&](double t, double cos_wt, double sin_wt) {
+          const double sd = t - tl;
+          return W * d * ((t - sd * sd / (2 * tau)) +
+                          gamma * ((1 - sd / tau) * cos_wt / omega + sin_wt / (omega * omega * tau)));
+        };
+        if (d > 0)
+          AddSegmentPair(contact, t0, R, tl, e.t_off, de, omega, trig, contact_anti_c,
+                         [&](double t, double c, double s) { return -dip_anti_cs(t, c, s); },
+                         // W d > 0 and Γ/(ω² τ) > 0: non-decreasing in s, and in c where 1 − (t − tl)/τ >= 0
+                         [&](double t) { return 1 - (t - tl) / tau >= 0.0; });
+        else
+          AddContactSegment(contact, t0, R, tl, e.t_off, omega, trig, contact_anti_c);
         const double a = std::max(tl, t0), b = std::min(e.t_off, t_whole);
         if (b > a) C += contact_anti(b) - contact_anti(a);
         // Post-impact dip: the in-contact force is reduced by
@@ -303,15 +605,9 @@ ForceWaveform RunReducedShape(const ForceRequest& req, const ReducedShape& shape
         // that momentum arrives later as a half-sine hump over [tl + τ/2, tl + 3τ/2]
         // (the upper, dilated part of the bed landing after the bottom), the
         // rest with the landing impulse.
-        const double d = shape.dip, tau = shape.recover_s;
         if (d > 0) {
-          const double de = std::min(e.t_off, tl + tau);
-          auto dip_anti = [&](double t) {
-            const double sd = t - tl;
-            return W * d * ((t - sd * sd / (2 * tau)) +
-                            gamma * ((1 - sd / tau) * std::cos(omega * t) / omega + std::sin(omega * t) / (omega * omega * tau)));
-          };
-          AddSegment(contact, t0, R, tl, de, [&](double t) { return -dip_anti(t); });
+          auto dip_anti = [&](double t) { return dip_anti_cs(t, std::cos(omega * t), std::sin(omega * t)); };
+          // (its bins were added with the contact phase's, above)
           const double da = std::max(tl, t0), db = std::min(de, t_whole);
           if (db > da) C -= dip_anti(db) - dip_anti(da);
           const double jh = kHumpShare * (dip_anti(de) - dip_anti(tl));
@@ -320,7 +616,7 @@ ForceWaveform RunReducedShape(const ForceRequest& req, const ReducedShape& shape
             const double u = std::clamp((t - h0) / tau, 0.0, 1.0);
             return jh * 0.5 * (1 - std::cos(kPi * u));
           };
-          AddSegment(contact, t0, R, h0, h0 + tau, hump_anti);
+          AddHump(contact, t0, R, h0, tau, jh);
           C += hump_anti(t_whole) - hump_anti(t0);
         }
       }
@@ -375,22 +671,40 @@ ForceWaveform RunReducedShape(const ForceRequest& req, const ReducedShape& shape
   out.sample_hz = R;
   out.t_s.resize(nsamp);
   out.floor_z_m.resize(nsamp);
-  // Tray position by a rotation recurrence, re-synchronised every 1024 samples.
-  const double cs = std::cos(omega / R), sn = std::sin(omega / R);
-  double zs = 0, zc = 1;
-  for (long k = 0; k < nsamp; ++k) {
-    out.force_n[k] *= R;
+  {
+    // Two loops on unaliased pointers, so that both are vectorised.
+    double* __restrict const force = out.force_n.data();
+    double* __restrict const t_s = out.t_s.data();
+    for (long k = 0; k < nsamp; ++k) force[k] *= R;
     // Time from the tray's phase 0 of the first written cycle (so z = A sin ωt).
-    out.t_s[k] = start_phase * T + (k + 0.5) / R;
-    if ((k & 1023) == 0) {
-      zs = std::sin(omega * (out.t_s[k] + kTransientCycles * T));
-      zc = std::cos(omega * (out.t_s[k] + kTransientCycles * T));
-    } else {
-      const double ns = zs * cs + zc * sn;
-      zc = zc * cs - zs * sn;
-      zs = ns;
+    const double t_start = start_phase * T;
+    for (long k = 0; k < nsamp; ++k) t_s[k] = t_start + (k + 0.5) / R;
+  }
+  // Tray position by a rotation recurrence, re-synchronised every 1024
+  // samples. The blocks of 1024 are independent: four of them run side by
+  // side (the recurrence's latency, not its arithmetic, set the time), each
+  // the same sequence as alone.
+  const double cs = std::cos(omega / R), sn = std::sin(omega / R);
+  constexpr long kBlock = 1024, kSide = 4;
+  for (long base = 0; base < nsamp; base += kSide * kBlock) {
+    double zs[kSide], zc[kSide];
+    for (long q = 0; q < kSide; ++q) {
+      const long k = std::min(base + q * kBlock, nsamp - 1);
+      zs[q] = std::sin(omega * (out.t_s[k] + kTransientCycles * T));
+      zc[q] = std::cos(omega * (out.t_s[k] + kTransientCycles * T));
     }
-    out.floor_z_m[k] = A * zs;
+    const long len = std::min(kBlock, nsamp - base);  // the first block's length, the longest
+    for (long j = 0; j < len; ++j) {
+      for (long q = 0; q < kSide; ++q) {
+        if (j > 0) {
+          const double ns = zs[q] * cs + zc[q] * sn;
+          zc[q] = zc[q] * cs - zs[q] * sn;
+          zs[q] = ns;
+        }
+        const long k = base + q * kBlock + j;
+        if (k < nsamp) out.floor_z_m[k] = A * zs[q];
+      }
+    }
   }
   out.seed_count = n;
   out.seed_mass_kg = M;
