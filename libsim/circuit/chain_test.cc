@@ -114,6 +114,28 @@ TEST(Reading, RisesMonotonicallyWithWeight) {
   }
 }
 
+// coarse_blocks = 0 means no coarse accuracy at all: the warm-up and every
+// block run at the chain's own accuracy, so coarse_factor changes nothing
+// (it once left the chain at coarse accuracy for every block: +1.3 mV).
+TEST(Reading, NoCoarseBlocksMeansNoCoarseAccuracy) {
+  const double f = 11.0;
+  Drive d = MakeDrive(1.0, f, 8.0 / f);
+  Chain chain;
+  ReadingOptions o;
+  o.freq_hz = f;
+  o.coarse_blocks = 0;
+  o.coarse_factor = 1.0;
+  const ReadingResult fine = MeasureReading(chain, d.s1, d.s2, o);
+  o.coarse_factor = 10.0;
+  const ReadingResult loose = MeasureReading(chain, d.s1, d.s2, o);
+  ASSERT_TRUE(fine.settled);
+  ASSERT_TRUE(loose.settled);
+  EXPECT_NEAR(loose.reading_v, fine.reading_v, ReadingOptions{}.settle_tol_v)
+      << "coarse_factor 10: " << loose.reading_v << " V, 1: " << fine.reading_v << " V";
+  std::fprintf(stderr, "coarse_blocks 0: factor 1 %.7f V (%ld points), factor 10 %.7f V (%ld points)\n", fine.reading_v,
+               fine.time_points, loose.reading_v, loose.time_points);
+}
+
 }  // namespace
 }  // namespace seedsim::circuit
 

@@ -108,7 +108,12 @@ ReadingResult MeasureShooting(Chain& chain, const spice::Waveform& s1, const spi
   };
 
   const Chain::Accuracy fine = chain.accuracy();
-  const bool coarse_runs = o.coarse_factor > 1.0;
+  // Coarse accuracy only with coarse blocks to hand back from: the first
+  // fine block is what restores the chain's own accuracy. Without coarse
+  // blocks the chain runs at its own accuracy from the start, warm-up included
+  // (a coarse warm-up with nothing after it to restore fine accuracy once left
+  // every block coarse).
+  const bool coarse_runs = o.coarse_factor > 1.0 && o.coarse_blocks > 0;
   if (coarse_runs)
     chain.SetAccuracy({std::min(1e-2, fine.reltol * o.coarse_factor), fine.external_step_rel_tol * o.coarse_factor,
                        std::max(fine.max_step_s, o.coarse_max_step_s)});

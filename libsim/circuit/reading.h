@@ -57,7 +57,7 @@ struct ReadingOptions {
   // comes from a block at the chain's own accuracy.
   double coarse_factor = 10.0;
   double coarse_max_step_s = 2e-3;
-  int coarse_blocks = 2;            // coarse blocks before the first fine one
+  int coarse_blocks = 2;            // coarse blocks before the first fine one (0: no coarse runs at all)
   // kShooting: after the last coarse block, replay its last this many cycles
   // at fine accuracy before the first fine block, so that block starts from
   // fast states as accurate as its own (0: start from the coarse block's end).
