@@ -494,8 +494,8 @@ Frame FrameFor(const std::vector<Row>& rows) {
     emin = std::min(emin, ErrOf(r));
     emax = std::max(emax, ErrOf(r));
   }
-  const double H = std::max(620.0, 150.0 + 17.0 * double(rows.size()));
-  return {1060, H, 80, 380, 40, 60, std::floor(std::log10(tmin)), std::ceil(std::log10(tmax) + 1e-9),
+  const double H = std::max(620.0, 200.0 + 17.0 * double(rows.size()));
+  return {1100, H, 80, 400, 40, 60, std::floor(std::log10(tmin)), std::ceil(std::log10(tmax) + 1e-9),
           std::floor(std::log10(emin)), std::ceil(std::log10(emax) + 1e-9)};
 }
 
@@ -539,18 +539,58 @@ std::string SvgFront(const Frame& f, const std::vector<Row>& rows) {
   return "<path d=\"" + path + "\" fill=\"none\" stroke=\"#2a7\" stroke-width=\"2\" stroke-dasharray=\"6,3\"/>\n";
 }
 
-std::string SvgPoints(const Frame& f, const std::vector<Row>& rows) {
-  std::string s;
-  for (std::size_t i = 0; i < rows.size(); ++i) {
-    const Row& r = rows[i];
-    const bool is_default = r.knob.knob == "default";
-    const double x = f.X(r.wall_s), y = f.Y(ErrOf(r));
-    s += Marker(r.knob.method, x, y, is_default ? 7 : 4.5, r.knob.changes_inputs, r.pareto);
-    s += "<text x=\"" + P(x + 8) + "\" y=\"" + P(y - 6) + "\" font-size=\"12\"" +
-         (is_default ? " font-weight=\"bold\"" : "") + " fill=\"" + StyleOf(r.knob.method).colour + "\">" +
-         std::to_string(i + 1) + "</text>\n";
+// Places each point's number where it overlaps nothing placed before
+// (markers and labels), trying spots around the marker; defaults first.
+struct Box {
+  double x0, y0, x1, y1;
+  double Overlap(const Box& o) const {
+    return std::max(0.0, std::min(x1, o.x1) - std::max(x0, o.x0)) * std::max(0.0, std::min(y1, o.y1) - std::max(y0, o.y0));
   }
-  return s;
+};
+
+Box PlaceLabel(double x, double y, double w, std::vector<Box>& placed) {
+  const double h = 12;
+  std::vector<Box> spots;
+  for (double d : {7.0, 15.0})
+    for (auto [dx, dy] : std::vector<std::pair<double, double>>{{d, -d}, {d, d + h}, {-d - w, -d}, {-d - w, d + h},
+                                                                 {d, h / 2}, {-d - w, h / 2}, {-w / 2, -d}, {-w / 2, d + h}})
+      spots.push_back({x + dx, y + dy - h, x + dx + w, y + dy});
+  Box best = spots.front();
+  double best_overlap = 1e300;
+  for (const Box& b : spots) {
+    double overlap = 0;
+    for (const Box& p : placed) overlap += b.Overlap(p);
+    if (overlap < best_overlap) best = b, best_overlap = overlap;
+    if (overlap == 0) break;
+  }
+  placed.push_back(best);
+  return best;
+}
+
+std::string SvgPoints(const Frame& f, const std::vector<Row>& rows) {
+  std::vector<std::size_t> order(rows.size());
+  for (std::size_t i = 0; i < rows.size(); ++i) order[i] = i;
+  auto is_default = [&](std::size_t i) { return rows[i].knob.knob == "default"; };
+  std::stable_partition(order.begin(), order.end(), is_default);
+  std::vector<Box> placed;
+  for (const auto& r : rows) {
+    const double x = f.X(r.wall_s), y = f.Y(ErrOf(r)), m = r.knob.knob == "default" ? 8 : 5;
+    placed.push_back({x - m, y - m, x + m, y + m});
+  }
+  std::string markers, labels;
+  for (auto it = order.rbegin(); it != order.rend(); ++it) {  // defaults drawn last, on top
+    const Row& r = rows[*it];
+    markers += Marker(r.knob.method, f.X(r.wall_s), f.Y(ErrOf(r)), is_default(*it) ? 7 : 4.5, r.knob.changes_inputs, r.pareto);
+  }
+  for (std::size_t i : order) {
+    const Row& r = rows[i];
+    const std::string text = std::to_string(i + 1);
+    const Box b = PlaceLabel(f.X(r.wall_s), f.Y(ErrOf(r)), 7.5 * double(text.size()), placed);
+    labels += "<text x=\"" + P(b.x0) + "\" y=\"" + P(b.y1 - 1) + "\" font-size=\"12\"" +
+              (is_default(i) ? " font-weight=\"bold\"" : "") + " fill=\"" + StyleOf(r.knob.method).colour + "\">" + text +
+              "</text>\n";
+  }
+  return markers + labels;
 }
 
 // Legend: the methods' markers, then the numbered rows.
@@ -568,12 +608,15 @@ std::string SvgLegend(const Frame& f, const std::vector<Row>& rows) {
   y += 19;
   s += Marker("split", x0 + 6, y, 4.5, true, false);
   s += "<text x=\"" + P(x0 + 18) + "\" y=\"" + P(y + 4) + "\" font-size=\"13\">† changes the inputs (not on a front)</text>\n";
+  y += 19;
+  s += "<text x=\"" + P(x0) + "\" y=\"" + P(y + 4) + "\" font-size=\"12\">bold: on the front; knobs are circuit.* unless named</text>\n";
   y += 26;
   for (std::size_t i = 0; i < rows.size(); ++i, y += 17) {
     const Row& r = rows[i];
-    std::string label = std::to_string(i + 1) + " " + r.knob.method + ": " + r.knob.knob +
+    std::string knob = r.knob.knob.rfind("circuit.", 0) == 0 ? r.knob.knob.substr(8) : r.knob.knob;
+    std::string label = std::to_string(i + 1) + " " + r.knob.method + ": " + knob +
                         (r.knob.value.empty() ? "" : " = " + r.knob.value) + (r.knob.changes_inputs ? " †" : "");
-    if (label.size() > 52) label = label.substr(0, 51) + "…";
+    if (label.size() > 54) label = label.substr(0, 53) + "…";
     s += "<text x=\"" + P(x0) + "\" y=\"" + P(y) + "\" font-size=\"12\"" +
          (r.pareto ? " font-weight=\"bold\"" : "") + " fill=\"" + StyleOf(r.knob.method).colour + "\">" + label +
          "</text>\n";
