@@ -609,6 +609,10 @@ class Pipeline::Impl {
         .Add("settle_max_cycles", s.settle_max_cycles)
         .Add("average_cycles", s.average_cycles)
         .Add("settle_tol_v", s.settle_tol_v);
+    // coarse_blocks = 0 with coarse_factor > 1 once read every block at
+    // coarse accuracy (circuit/reading.cc): such entries get new keys, every
+    // other entry keeps its own.
+    if (s.coarse_blocks == 0 && s.coarse_factor > 1.0) ck.Add("no_coarse_runs", 1.0);
     if (auto_avg)  // only in auto mode, so fixed-mode entries keep their keys
       ck.Add("averaging", s.averaging)
           .Add("version_auto", kAutoAveragingVersion)
