@@ -14,7 +14,7 @@ cat >tiny.toml <<'EOT'
 sma_g_cm2 = [0.2, 0.4, 0.6, 0.8, 1.0, 1.2, 1.4, 1.6]
 [calibration]
 seed_types = [1]
-freqs_hz = [11]
+freqs_hz = [10, 11, 12]
 amps_mm = [4]
 repeats = 4
 fit_repeats = 2
@@ -30,10 +30,11 @@ total=$(grep -o '[0-9]* of [0-9]* readings reused' ref.log | awk '{print $3}')
 
 # Kill the same command at increasing moments until it has been killed while
 # running at least 3 times (or finished by itself). Each rerun reuses what the
-# last one finished, so the job (40 readings) must outlast several short runs
-# even when a reading takes a tenth of a second.
+# last one finished, so the job (about 100 readings) must outlast several
+# short runs even when a reading takes 30 ms (the split reading); the first
+# moments are short for the same reason.
 kills=0
-for delay in 0.4 0.7 1.0 1.3 1.6 2.0 2.5 3.0 4.0 5.0; do
+for delay in 0.2 0.3 0.4 0.5 0.6 0.8 1.0 1.3 1.6 2.0 2.5 3.0 4.0 5.0; do
   "$SEEDSIM" calibrate tiny.toml --out res --cache rescache --jobs 2 >/dev/null 2>kill.log &
   pid=$!
   sleep "$delay"
