@@ -323,19 +323,7 @@ class Pipeline::Impl {
   // (the grammar was checked when the scene was read).
   void CheckParamNames(const scene::Scene& s) {
     circuit::Chain& chain = ChainFor(s);
-    if (instances_.empty()) {
-      chain.engine().Command("listing e");
-      for (const std::string& line : chain.engine().last_log()) {
-        const std::size_t colon = line.find(" : ");
-        if (colon == std::string::npos) continue;
-        std::istringstream ss(line.substr(colon + 3));
-        std::string name;
-        ss >> name;
-        if (name.empty() || name[0] == '.' || name[0] == '*') continue;
-        for (char& c : name) c = char(std::tolower(static_cast<unsigned char>(c)));
-        instances_.insert(name);
-      }
-    }
+    if (instances_.empty()) instances_ = circuit::InstanceNames(chain.engine());
     for (const auto& [name, value] : s.params) {
       std::string lower = name;
       for (char& c : lower) c = char(std::tolower(static_cast<unsigned char>(c)));
