@@ -944,7 +944,9 @@ class Pipeline::Impl {
   }
 
   circuit::Chain& ChainFor(const scene::Scene& s) {
-    const std::string id = s.bench_netlist + Fmt("|%.9g", s.reltol) + Fmt("|%.9g", s.step_rel_tol) +
+    // The bench as loaded (its canonical path): two scenes in different
+    // folders may name different files with the same relative path.
+    const std::string id = Bench(s).path + Fmt("|%.9g", s.reltol) + Fmt("|%.9g", s.step_rel_tol) +
                            Fmt("|%.9g", s.tmax_s) + Fmt("|%.9g", s.limiter_tau_s) + "|" + s.method;
     if (!chain_ || chain_id_ != id) {
       circuit::Chain::Options o;
