@@ -4,6 +4,7 @@
 #include <unistd.h>
 
 #include <cmath>
+#include <cstdint>
 #include <cstdio>
 #include <filesystem>
 #include <map>
@@ -27,6 +28,7 @@ namespace fs = std::filesystem;
 struct Setting {
   int seed_type;
   double freq_hz, amp_mm, sma_g_cm2;
+  std::uint64_t force_seed = 1, noise_seed = 1;
 };
 
 fs::path TempDir(const std::string& name) {
@@ -42,8 +44,8 @@ scene::Scene SceneFor(const Setting& st) {
   s.freq_hz = st.freq_hz;
   s.amp_mm = st.amp_mm;
   s.sma_g_cm2 = {st.sma_g_cm2};
-  s.force_seed = 1;
-  s.noise_seed = 1;
+  s.force_seed = st.force_seed;
+  s.noise_seed = st.noise_seed;
   return s;
 }
 
@@ -76,7 +78,10 @@ TEST(SplitReading, AgreesWithATightShootingReadingOverTheOperatingRange) {
   const Setting settings[] = {
       {1, 9, 3, 0.2},  {2, 9, 3, 1.8},  {1, 9.5, 3, 1.4}, {2, 9.5, 3, 0.6}, {1, 10, 3.5, 1.0}, {2, 11, 4, 1.0},
       {1, 11, 4, 0.2}, {2, 12, 4, 1.6}, {1, 12, 5, 1.8},  {2, 12, 5, 1.8},  {1, 13, 5, 0.4},  {2, 13, 5, 1.2},
-      {1, 13, 3, 0.8}};
+      {1, 13, 3, 0.8},
+      // The skipping bed with another draw of its landings: with conduction
+      // windows of 1 ms / 2 ms this one read 32 µV low.
+      {2, 12, 5, 1.8, 107, 207}};
   circuit::SplitChain split({});
   split.SetParams({{"rsens1", 1000.0}, {"rsens2", 1000.0}});
   double worst = 0.0;

@@ -121,8 +121,13 @@ struct SplitOptions {
   double fine_max_step_s = 0.5e-3;  // in the detector's conduction windows
   double drive_step_s = 40e-6;      // sample spacing of the drive fed to the back end
   double coarse_max_step_s = 5e-3;  // elsewhere
-  double window_lead_s = 1e-3;      // a window opens this long before the ideal detector charges
-  double window_lag_s = 2e-3;       // and closes this long after
+  // A window opens this long before the ideal detector charges and closes
+  // this long after. 1 ms / 2 ms left a skipping-bed reading (64 cycles,
+  // seed type 2, 12 Hz / 5 mm, kappa 1.8, force seed 107) 32 µV below tight
+  // shooting with an error estimate of 18 µV; 3 ms / 5 ms reads it within
+  // 2.3 µV for ~13 % more time points (tests/split_reading_test.cc).
+  double window_lead_s = 3e-3;
+  double window_lag_s = 5e-3;
   // Front end: `.ac dec` points per decade, interpolated to every harmonic
   // (0: `.ac lin` at every harmonic, exact and slow: the reference), and the
   // highest harmonic kept, Hz (the front end passes < 1e-6 above 5 kHz).
