@@ -41,6 +41,17 @@ foreach(case spiceinit starhash_bench starhash_include incx libx tilde filesourc
   set_tests_properties(security_netlist_${case} PROPERTIES LABELS security TIMEOUT 300)
 endforeach()
 
+# Monte Carlo stores that cannot mix (issue 25, item 4): one ctest per case
+# (tests/cli/store_security_test.sh; needs the sqlite3 program to craft stores).
+foreach(case refused_merge_store samples_negative jobs_huge seed_negative replay_negative other_seed_store
+             shard_index_out_of_range readonly_shard locked_folder nonphysical_draw unknown_target inf_record
+             recursive_view short_arrays incomplete_shard)
+  add_test(NAME security_store_${case}
+           COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/store_security_test.sh ${case} $<TARGET_FILE:seedsim>
+                   ${SEEDSIM_DATA_DIR})
+  set_tests_properties(security_store_${case} PROPERTIES LABELS security TIMEOUT 600)
+endforeach()
+
 # `seedsim calibrate` killed with SIGKILL several times, then rerun: same tables, finished readings reused.
 add_test(NAME calibrate_resume_cli
          COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/resume_test.sh $<TARGET_FILE:seedsim> ${SEEDSIM_DATA_DIR})

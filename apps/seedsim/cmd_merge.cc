@@ -1,5 +1,7 @@
-// `seedsim merge DIR... --out DIR`: order-independent merge of Monte Carlo
-// run directories (shards of a job array, MPI ranks) into one result.
+// `seedsim merge DIR... --scene SCENE.toml --out DIR`: order-independent merge
+// of Monte Carlo run directories (shards of a job array, MPI ranks) into one
+// result. The inputs are untrusted: read-only, checked against the plan of
+// the scene the user names (never a path stored in a shard).
 #include <cstdio>
 #include <filesystem>
 
@@ -22,24 +24,21 @@ namespace {
 
 struct MergeArgs {
   std::vector<std::string> dirs;
+  std::string scene_path;
   std::string out_dir;
   bool json = false;
 };
 
 void RunMerge(const MergeArgs& a) {
+  const mc::MonteCarloPlan plan = LoadMonteCarloScene(a.scene_path);
   std::map<std::string, std::string> meta;
   try {
-    meta = mc::MergeRuns(a.dirs, a.out_dir);
+    meta = mc::MergeRuns(plan, a.scene_path, a.dirs, a.out_dir);
   } catch (const std::invalid_argument& e) {
     throw UsageError(e.what());
-  } catch (const std::runtime_error& e) {
+  } catch (const std::runtime_error& e) {  // StoreError (file named), filesystem errors
     throw InputError(e.what());
   }
-  const std::string scene_path = meta.count("scene_path") ? meta.at("scene_path") : "";
-  const mc::MonteCarloPlan plan = LoadMonteCarloScene(scene_path);
-  if (plan.scene_text_hash != meta.at("scene_hash"))
-    throw InputError(scene_path + ": the scene file changed since the run (hash " + plan.scene_text_hash + ", run " +
-                     meta.at("scene_hash") + ")");
   const nlohmann::json j = ExportMonteCarloResults(plan, a.out_dir, std::stoull(meta.at("seed")), std::stoull(meta.at("samples")), 0.0);
   std::fprintf(stderr, "seedsim merge: %zu inputs -> %s (%llu samples)\n", a.dirs.size(), a.out_dir.c_str(),
                static_cast<unsigned long long>(j.at("samples").get<std::uint64_t>()));
@@ -52,6 +51,7 @@ void AddMergeCommand(CLI::App& app) {
   auto m = std::make_shared<MergeArgs>();
   CLI::App* mg = app.add_subcommand("merge", "merge Monte Carlo run directories (shards) into one result");
   mg->add_option("dirs", m->dirs, "run directories")->required();
+  mg->add_option("--scene", m->scene_path, "the Monte Carlo scene of the run (its hash must match the inputs')")->required();
   mg->add_option("--out", m->out_dir, "output directory")->required();
   mg->add_flag("--json", m->json, "print summary.json on standard output");
   mg->callback([m] { RunMerge(*m); });

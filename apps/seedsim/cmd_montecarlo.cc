@@ -31,11 +31,13 @@ namespace mc = seedsim::montecarlo;
 
 struct McArgs {
   std::string scene_path;
-  std::uint64_t samples = 0;
-  std::uint64_t seed = 1;
-  int jobs = 1;
+  // Signed, so that "-1" is refused rather than wrapped (CheckBounds).
+  long long samples = 0;
+  long long seed = 1;
+  long long jobs = 1;
   std::string shard = "0/1";
   long long replay = -1;
+  bool replay_given = false;
   std::string out_dir;
   std::string cache_dir;
   bool json = false;
@@ -46,6 +48,28 @@ mc::MonteCarloPlan LoadPlan(const std::string& path) {
   try {
     return mc::LoadMonteCarloPlan(path);
   } catch (const scene::SceneError& e) {
+    throw InputError(e.what());
+  }
+}
+
+// Usage errors before anything is read or computed.
+void CheckBounds(const McArgs& a) {
+  if (a.samples < 1 || std::uint64_t(a.samples) > mc::kMaxSamples)
+    throw UsageError("--samples must be in 1.." + std::to_string(mc::kMaxSamples) + ", got " + std::to_string(a.samples));
+  if (a.jobs < 1 || a.jobs > mc::kMaxJobs)
+    throw UsageError("--jobs must be in 1.." + std::to_string(mc::kMaxJobs) + ", got " + std::to_string(a.jobs));
+  if (a.seed < 0) throw UsageError("--seed must be >= 0, got " + std::to_string(a.seed));
+  if (a.replay_given && (a.replay < 0 || a.replay >= a.samples))
+    throw UsageError("--replay K needs 0 <= K < --samples (" + std::to_string(a.samples) + "), got " + std::to_string(a.replay));
+}
+
+// Circuit tolerance targets must name instances of the bench (exit 3, file and line).
+void CheckTargets(const mc::MonteCarloPlan& plan) {
+  try {
+    mc::CheckTargetsAgainstBench(plan);
+  } catch (const scene::SceneError& e) {
+    throw InputError(e.what());
+  } catch (const std::runtime_error& e) {
     throw InputError(e.what());
   }
 }
@@ -82,19 +106,25 @@ nlohmann::json Export(const mc::MonteCarloPlan& plan, const std::string& dir, st
 }
 
 void Replay(const mc::MonteCarloPlan& plan, const McArgs& a) {
-  if (a.replay < 0 || std::uint64_t(a.replay) >= a.samples)
-    throw UsageError("--replay K needs 0 <= K < --samples (" + std::to_string(a.samples) + ")");
   const std::uint64_t k = std::uint64_t(a.replay);
+  const std::uint64_t seed = std::uint64_t(a.seed), samples = std::uint64_t(a.samples);
   std::string cache = a.cache_dir.empty() ? (fs::path(a.out_dir) / "cache").string() : a.cache_dir;
-  mc::Evaluator ev(plan, {cache});
+  const std::vector<double> values = mc::DrawSample(plan, seed, k, samples);
   mc::SampleRecord r;
-  try {
-    r = ev.Evaluate(mc::DrawSample(plan, a.seed, k, a.samples), a.seed, k);
-  } catch (const std::exception& e) {
-    r = mc::SampleRecord{};
+  if (const std::string why = mc::NonPhysicalDraw(plan, values); !why.empty()) {
     r.status = "failed";
-    r.reason = std::string("simulation: ") + e.what();
-    r.values = mc::DrawSample(plan, a.seed, k, a.samples);
+    r.reason = why;
+    r.values = values;
+  } else {
+    try {
+      mc::Evaluator ev(plan, {cache});
+      r = ev.Evaluate(values, seed, k);
+    } catch (const std::exception& e) {
+      r = mc::SampleRecord{};
+      r.status = "failed";
+      r.reason = std::string("simulation: ") + e.what();
+      r.values = values;
+    }
   }
   r.index = std::int64_t(k);
   const std::string row = mc::SamplesCsvRow(plan, r);
@@ -102,16 +132,20 @@ void Replay(const mc::MonteCarloPlan& plan, const McArgs& a) {
   bool have = false;
   const fs::path db = fs::path(a.out_dir) / "results.sqlite";
   if (fs::exists(db)) {
-    mc::Store store(db.string());
-    const auto meta = store.Meta();
-    if (meta.count("seed") && (meta.at("seed") != std::to_string(a.seed) || meta.at("samples") != std::to_string(a.samples) ||
-                               meta.at("scene_hash") != plan.scene_text_hash))
-      throw UsageError(a.out_dir + " holds a run with other --seed/--samples/scene; replay with the same ones");
-    for (const auto& s : store.Load("mc"))
-      if (s.index == std::int64_t(k)) {
-        stored = mc::SamplesCsvRow(plan, s);
-        have = true;
-      }
+    try {
+      mc::Store store(db.string(), mc::Store::Mode::kReadOnly);
+      const auto meta = store.Meta();
+      if (meta.count("seed") && (meta.at("seed") != std::to_string(a.seed) || meta.at("samples") != std::to_string(a.samples) ||
+                                 meta.at("scene_hash") != plan.scene_text_hash))
+        throw UsageError(a.out_dir + " holds a run with other --seed/--samples/scene; replay with the same ones");
+      for (const auto& s : store.Load("mc", samples))
+        if (s.index == std::int64_t(k)) {
+          stored = mc::SamplesCsvRow(plan, s);
+          have = true;
+        }
+    } catch (const mc::StoreError& e) {
+      throw InputError(e.what());
+    }
   }
   const bool identical = have && stored == row;
   if (a.json) {
@@ -128,15 +162,15 @@ void Replay(const mc::MonteCarloPlan& plan, const McArgs& a) {
 }
 
 void RunMc(const McArgs& a) {
+  CheckBounds(a);
   const mc::MonteCarloPlan plan = LoadPlan(a.scene_path);
-  if (a.samples < 1) throw UsageError("--samples must be >= 1");
-  if (a.jobs < 1) throw UsageError("--jobs must be >= 1");
-  if (a.replay >= 0) return Replay(plan, a);
+  CheckTargets(plan);
+  if (a.replay_given) return Replay(plan, a);
   mc::RunOptions o;
   o.scene_path = a.scene_path;
-  o.seed = a.seed;
-  o.samples = a.samples;
-  o.jobs = a.jobs;
+  o.seed = std::uint64_t(a.seed);
+  o.samples = std::uint64_t(a.samples);
+  o.jobs = int(a.jobs);
   o.cache_dir = a.cache_dir;
   ParseShard(a.shard, &o.shard_index, &o.shard_count);
   int rank = 0, size = 1;
@@ -171,6 +205,8 @@ void RunMc(const McArgs& a) {
     s = mc::RunMonteCarlo(plan, o);
   } catch (const std::invalid_argument& e) {
     throw UsageError(e.what());
+  } catch (const mc::StoreError& e) {
+    throw InputError(e.what());
   }
   std::fprintf(stderr, "seedsim %s: %llu computed (%llu failed), %llu already stored, %.1f s, %.3f samples/s\n", label.c_str(),
                static_cast<unsigned long long>(s.computed), static_cast<unsigned long long>(s.failed),
@@ -187,7 +223,7 @@ void RunMc(const McArgs& a) {
       std::vector<std::string> dirs;
       for (int r = 0; r < size; ++r)
         dirs.push_back((fs::path(a.out_dir) / ("rank-" + std::to_string(r) + "-of-" + std::to_string(size))).string());
-      mc::MergeRuns(dirs, a.out_dir);
+      mc::MergeRuns(plan, a.scene_path, dirs, a.out_dir);
       s.wall_s = max_wall;
       s.computed = all[0];
       s.failed = all[1];
@@ -198,7 +234,7 @@ void RunMc(const McArgs& a) {
     result_dir = a.out_dir;
   }
 #endif
-  const nlohmann::json j = Export(plan, result_dir, a.seed, a.samples, s.wall_s);
+  const nlohmann::json j = Export(plan, result_dir, o.seed, o.samples, s.wall_s);
   std::fprintf(stderr, "seedsim %s: report %s\n", label.c_str(), (fs::path(result_dir) / "report.md").c_str());
   if (a.json) {
     nlohmann::json out = j;
@@ -216,24 +252,28 @@ void RunMc(const McArgs& a) {
 
 nlohmann::json ExportMonteCarloResults(const mc::MonteCarloPlan& plan, const std::string& dir, std::uint64_t seed,
                                        std::uint64_t samples, double wall_s) {
-  mc::Store store((fs::path(dir) / "results.sqlite").string());
-  return mc::WriteResults(plan, Info(plan, seed, samples, wall_s), store.Load("mc"), store.Load("gum"), dir);
+  mc::Store store((fs::path(dir) / "results.sqlite").string(), mc::Store::Mode::kReadOnly);
+  return mc::WriteResults(plan, Info(plan, seed, samples, wall_s), store.Load("mc", samples),
+                          store.Load("gum", std::uint64_t(mc::GumTaskCount(plan))), dir);
 }
 
 void AddMonteCarloCommand(CLI::App& app) {
   auto a = std::make_shared<McArgs>();
   CLI::App* c = app.add_subcommand("montecarlo", "Monte Carlo tolerance analysis: yield, contribution ranking, GUM budget");
   c->add_option("scene", a->scene_path, "Monte Carlo scene (TOML with [montecarlo] and [[tolerance]])")->required();
-  c->add_option("--samples", a->samples, "number of samples (instruments)")->required();
-  c->add_option("--seed", a->seed, "master seed: every draw derives from (seed, sample, parameter)")->required();
-  c->add_option("--jobs", a->jobs, "worker processes (default 1)");
+  c->add_option("--samples", a->samples, "number of samples (instruments), 1.." + std::to_string(mc::kMaxSamples))->required();
+  c->add_option("--seed", a->seed, "master seed >= 0: every draw derives from (seed, sample, parameter)")->required();
+  c->add_option("--jobs", a->jobs, "worker processes, 1.." + std::to_string(mc::kMaxJobs) + " (default 1)");
   c->add_option("--shard", a->shard, "I/K: only samples with index mod K == I (0-based), for job arrays");
-  c->add_option("--replay", a->replay, "recompute sample K alone and compare it with the stored row");
+  CLI::Option* replay = c->add_option("--replay", a->replay, "recompute sample K alone (0 <= K < samples) and compare it with the stored row");
   c->add_option("--out", a->out_dir, "output directory (results.sqlite, samples.csv, summary.json, report.md)")->required();
   c->add_option("--cache", a->cache_dir, "force waveform cache (default OUT/cache)");
   c->add_flag("--json", a->json, "print summary.json on standard output");
   c->add_flag("--mpi", a->mpi, "run under mpirun: each rank is a worker (shard rank/size), rank 0 merges");
-  c->callback([a] { RunMc(*a); });
+  c->callback([a, replay] {
+    a->replay_given = replay->count() > 0;
+    RunMc(*a);
+  });
 }
 
 }  // namespace seedsim::app

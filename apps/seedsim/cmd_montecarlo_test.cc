@@ -73,18 +73,18 @@ TEST(MonteCarloCli, SameResultsForOneAndTwoWorkersAndForShardsMerged) {
   ASSERT_EQ(Sh(Mc(kScene, 4, d / "sh0", "--shard 0/2")), 0);
   ASSERT_EQ(Sh(Mc(kScene, 4, d / "sh1", "--shard 1/2")), 0);
   EXPECT_EQ(Rows(d / "sh0"), 2);
-  ASSERT_EQ(Sh(kBin + " merge " + (d / "sh0").string() + " " + (d / "sh1").string() + " --out " + (d / "m01").string()), 0);
-  ASSERT_EQ(Sh(kBin + " merge " + (d / "sh1").string() + " " + (d / "sh0").string() + " --out " + (d / "m10").string()), 0);
+  ASSERT_EQ(Sh(kBin + " merge --scene " + kScene + " " + (d / "sh0").string() + " " + (d / "sh1").string() + " --out " + (d / "m01").string()), 0);
+  ASSERT_EQ(Sh(kBin + " merge --scene " + kScene + " " + (d / "sh1").string() + " " + (d / "sh0").string() + " --out " + (d / "m10").string()), 0);
   EXPECT_EQ(ref, Read(d / "m01" / "samples.csv"));
   EXPECT_EQ(ref, Read(d / "m10" / "samples.csv"));
   // Merging again adds nothing twice.
-  ASSERT_EQ(Sh(kBin + " merge " + (d / "sh0").string() + " --out " + (d / "m01").string()), 0);
+  ASSERT_EQ(Sh(kBin + " merge --scene " + kScene + " " + (d / "sh0").string() + " --out " + (d / "m01").string()), 0);
   EXPECT_EQ(ref, Read(d / "m01" / "samples.csv"));
-  // Another seed in the same directory is refused (not mixed in).
-  EXPECT_EQ(Sh(kBin + " montecarlo " + kScene + " --samples 4 --seed 7 --out " + (d / "j1").string()), 2);
+  // Another seed in the same directory is refused (not mixed in): a bad store, exit 3.
+  EXPECT_EQ(Sh(kBin + " montecarlo " + kScene + " --samples 4 --seed 7 --out " + (d / "j1").string()), 3);
   EXPECT_EQ(ref, Read(d / "j1" / "samples.csv"));
   // A run of another seed does not merge.
-  EXPECT_EQ(Sh(kBin + " merge " + (d / "sh0").string() + " " + (d / "s6").string() + " --out " + (d / "bad").string()), 3);
+  EXPECT_EQ(Sh(kBin + " merge --scene " + kScene + " " + (d / "sh0").string() + " " + (d / "s6").string() + " --out " + (d / "bad").string()), 3);
 
   // Replay: sample 2 alone reproduces its stored row bit for bit.
   ASSERT_EQ(Sh(Mc(kScene, 4, d / "j2", "--replay 2 --json > " + (d / "replay.json").string())), 0);

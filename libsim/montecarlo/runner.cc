@@ -7,7 +7,10 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <algorithm>
+#include <cctype>
 #include <chrono>
+#include <cerrno>
 #include <cstring>
 #include <deque>
 #include <filesystem>
@@ -95,17 +98,25 @@ void TestHooks(std::int64_t index) {
     const std::int64_t index = req[1];
     if (!gum) TestHooks(index);
     SampleRecord rec;
+    const std::vector<double> values =
+        gum ? GumTaskValues(plan, int(index)) : DrawSample(plan, o.seed, std::uint64_t(index), o.samples);
     try {
-      if (!ev) ev = std::make_unique<Evaluator>(plan, Evaluator::Options{o.cache_dir});
-      if (gum)
-        rec = ev->Evaluate(GumTaskValues(plan, int(index)), o.seed, kGumNoiseIndex, GumPoints(plan));
-      else
-        rec = ev->Evaluate(DrawSample(plan, o.seed, std::uint64_t(index), o.samples), o.seed, std::uint64_t(index));
+      if (const std::string why = NonPhysicalDraw(plan, values); !why.empty()) {
+        rec.status = "failed";
+        rec.reason = why;
+        rec.values = values;
+      } else {
+        if (!ev) ev = std::make_unique<Evaluator>(plan, Evaluator::Options{o.cache_dir});
+        if (gum)
+          rec = ev->Evaluate(values, o.seed, kGumNoiseIndex, GumPoints(plan));
+        else
+          rec = ev->Evaluate(values, o.seed, std::uint64_t(index));
+      }
     } catch (const std::exception& e) {
       rec = SampleRecord{};
       rec.status = "failed";
       rec.reason = std::string("simulation: ") + e.what();
-      rec.values = gum ? GumTaskValues(plan, int(index)) : DrawSample(plan, o.seed, std::uint64_t(index), o.samples);
+      rec.values = values;
     }
     rec.index = index;
     const std::string line = SerializeRecord(rec);
@@ -125,6 +136,57 @@ struct Worker {
 
 }  // namespace
 
+void CheckTargetsAgainstBench(const MonteCarloPlan& plan) {
+  bool any = false;
+  for (const auto& t : plan.tolerances)
+    any = any || std::find(SpecialTargets().begin(), SpecialTargets().end(), t.target) == SpecialTargets().end();
+  if (!any || plan.points.empty()) return;
+  // The circuit is loaded in a child process: this one stays free of ngspice (it forks the workers).
+  int p[2];
+  if (::pipe2(p, O_CLOEXEC) != 0) throw std::runtime_error("pipe failed");
+  std::fflush(nullptr);
+  const pid_t pid = ::fork();
+  if (pid < 0) throw std::runtime_error("fork failed");
+  if (pid == 0) {
+    ::prctl(PR_SET_PDEATHSIG, SIGKILL);
+    ::close(p[0]);
+    std::string out;
+    try {
+      pipeline::Pipeline::Options po;
+      po.out_dir = "";
+      po.cache_dir = "";
+      pipeline::Pipeline pipe(po);
+      std::vector<double> nominal;
+      for (const auto& t : plan.tolerances) nominal.push_back(t.nominal);
+      out = "N";
+      for (const auto& n : pipe.AlterableInstances(InstrumentScene(plan, nominal, plan.points[0], 1, 1))) out += n + "\n";
+    } catch (const std::exception& e) {
+      out = std::string("E") + e.what();
+    }
+    WriteAll(p[1], out.data(), out.size());
+    ::_exit(0);
+  }
+  ::close(p[1]);
+  std::string in;
+  char buf[4096];
+  while (true) {
+    const ssize_t r = ::read(p[0], buf, sizeof buf);
+    if (r < 0 && errno == EINTR) continue;
+    if (r <= 0) break;
+    in.append(buf, std::size_t(r));
+  }
+  ::close(p[0]);
+  int status = 0;
+  ::waitpid(pid, &status, 0);
+  if (in.empty()) throw std::runtime_error("checking the tolerance targets: the circuit-loading process died");
+  if (in[0] == 'E') throw std::runtime_error(in.substr(1));
+  std::set<std::string> names;
+  std::stringstream ss(in.substr(1));
+  for (std::string line; std::getline(ss, line);)
+    if (!line.empty()) names.insert(line);
+  CheckCircuitTargets(plan, names);
+}
+
 std::map<std::string, std::string> RunMeta(const MonteCarloPlan& plan, const RunOptions& o) {
   std::map<std::string, std::string> m;
   m["scene_path"] = o.scene_path;  // as given (relative to where the run was started)
@@ -140,25 +202,25 @@ std::map<std::string, std::string> RunMeta(const MonteCarloPlan& plan, const Run
 RunSummary RunMonteCarlo(const MonteCarloPlan& plan, const RunOptions& opt) {
   const auto start = Clock::now();
   RunOptions o = opt;
-  if (o.jobs < 1) throw std::invalid_argument("--jobs must be >= 1");
+  if (o.jobs < 1 || o.jobs > kMaxJobs) throw std::invalid_argument("--jobs must be in 1.." + std::to_string(kMaxJobs));
+  if (o.samples < 1 || o.samples > kMaxSamples)
+    throw std::invalid_argument("--samples must be in 1.." + std::to_string(kMaxSamples));
   if (o.shard_count < 1 || o.shard_index < 0 || o.shard_index >= o.shard_count)
     throw std::invalid_argument("--shard I/K needs 0 <= I < K");
   fs::create_directories(o.out_dir);
   if (o.cache_dir.empty()) o.cache_dir = (fs::path(o.out_dir) / "cache").string();
   auto log = [&](const std::string& s) { if (o.log) o.log(s); };
 
+  // One process per output folder, from here until the last worker is gone.
+  const FolderLock lock(o.out_dir);
   Store store((fs::path(o.out_dir) / "results.sqlite").string());
   const auto want = RunMeta(plan, o);
-  const auto have = store.Meta();
-  if (!have.empty()) {
-    for (const auto& [k, v] : want)
-      if (k != "scene_path" && (!have.count(k) || have.at(k) != v))
-        throw std::invalid_argument(o.out_dir + " holds a different run (" + k + " = " +
-                                 (have.count(k) ? have.at(k) : "?") + ", this run: " + v +
-                                 "); use another --out or the same command");
-  } else {
-    store.SetMeta(want);
-  }
+  // The run record is written in the transaction that creates the store.
+  const auto have = store.OpenRun(want);
+  for (const auto& [k, v] : want)
+    if (k != "scene_path" && (!have.count(k) || have.at(k) != v))
+      throw StoreError(store.path() + " holds a different run (" + k + " = " + (have.count(k) ? have.at(k) : "?") +
+                       ", this run: " + v + "); use another --out or the same command");
 
   // Pending tasks.
   std::deque<Task> queue;
@@ -324,50 +386,150 @@ std::string ReproducibleRow(const SampleRecord& r) {
   return SerializeRecord(c);
 }
 
-std::map<std::string, std::string> MergeRuns(const std::vector<std::string>& dirs, const std::string& out_dir) {
+namespace {
+
+RecordShape ShapeOf(const MonteCarloPlan& plan, const std::string& kind, std::uint64_t samples) {
+  RecordShape sh;
+  sh.values = plan.tolerances.size();
+  sh.points = plan.points.size();
+  sh.validation = ValidationPointIndices(plan).size();
+  sh.max_index = kind == "gum" ? (plan.gum ? GumTaskCount(plan) : 0) : std::int64_t(samples);
+  return sh;
+}
+
+// "I/K" -> I, K; false for anything else ("merged").
+bool ParseShardMeta(const std::string& s, std::uint64_t* i, std::uint64_t* k) {
+  const auto slash = s.find('/');
+  if (slash == std::string::npos || slash == 0 || slash + 1 >= s.size()) return false;
+  for (std::size_t c = 0; c < s.size(); ++c)
+    if (c != slash && !std::isdigit(static_cast<unsigned char>(s[c]))) return false;
+  if (slash > 9 || s.size() - slash - 1 > 9) return false;
+  *i = std::stoull(s.substr(0, slash));
+  *k = std::stoull(s.substr(slash + 1));
+  return *k >= 1 && *i < *k;
+}
+
+}  // namespace
+
+std::map<std::string, std::string> MergeRuns(const MonteCarloPlan& plan, const std::string& scene_path,
+                                             const std::vector<std::string>& dirs, const std::string& out_dir) {
   if (dirs.empty()) throw std::invalid_argument("merge needs at least one input directory");
   const fs::path out_db = fs::path(out_dir) / "results.sqlite";
-  std::map<std::string, std::string> meta;
   for (const auto& d : dirs) {
     const fs::path db = fs::path(d) / "results.sqlite";
-    if (!fs::exists(db)) throw std::invalid_argument(d + ": no results.sqlite (not a montecarlo output directory)");
+    if (!fs::is_regular_file(db)) throw StoreError(d + ": no results.sqlite (not a montecarlo output directory)");
     if (fs::exists(out_db) && fs::equivalent(db, out_db)) throw std::invalid_argument("--out must differ from the inputs: " + d);
   }
   fs::create_directories(out_dir);
-  Store out(out_db.string());
-  const std::vector<std::string> same = {"scene_hash", "seed", "samples", "sampling", "format"};
-  auto check = [&](const std::map<std::string, std::string>& m, const std::string& where) {
-    for (const auto& k : same) {
+  const FolderLock lock(out_dir);
+
+  // The run every input must be: the plan's scene and sampling, one seed and N.
+  std::map<std::string, std::string> meta = {
+      {"scene_hash", plan.scene_text_hash},
+      {"sampling", plan.sampling == Sampling::kLatinHypercube ? "lhs" : "mc"},
+      {"format", "1"}};
+  std::uint64_t seed = 0, samples = 0;
+  // Every record found, checked; by kind and index.
+  std::map<std::string, std::map<std::int64_t, SampleRecord>> have;
+  auto read = [&](const std::string& dir, const fs::path& db) {
+    Store in(db.string(), Store::Mode::kReadOnly);
+    const auto m = in.Meta();
+    if (m.empty()) throw StoreError(db.string() + ": no run record (an interrupted or refused merge?): not mergeable");
+    for (const char* k : {"scene_hash", "sampling", "format"}) {
       const std::string v = m.count(k) ? m.at(k) : "?";
-      if (!meta.count(k)) meta[k] = v;
-      else if (meta.at(k) != v)
-        throw std::runtime_error(where + " is another run (" + k + " = " + v + ", expected " + meta.at(k) + ")");
+      if (v != meta.at(k))
+        throw StoreError(db.string() + " is another run (" + k + " = " + v.substr(0, 80) + ", expected " + meta.at(k) + ")");
     }
-    if (!meta.count("scene_path") && m.count("scene_path")) meta["scene_path"] = m.at("scene_path");
-  };
-  const auto out_meta = out.Meta();
-  if (!out_meta.empty()) check(out_meta, out_dir);
-  std::map<std::string, std::map<std::int64_t, std::string>> have;
-  for (const char* kind : {"mc", "gum"})
-    for (const auto& r : out.Load(kind)) have[kind][r.index] = ReproducibleRow(r);
-  for (const auto& d : dirs) {
-    Store in((fs::path(d) / "results.sqlite").string());
-    check(in.Meta(), d);
-    for (const char* kind : {"mc", "gum"})
-      for (const auto& r : in.Load(kind)) {
+    for (const char* k : {"seed", "samples"}) {
+      const std::string v = m.count(k) ? m.at(k) : "?";
+      if (!meta.count(k)) {
+        const bool digits = !v.empty() && v.size() <= 19 && std::all_of(v.begin(), v.end(), [](char c) { return c >= '0' && c <= '9'; });
+        if (!digits || (std::string(k) == "samples" && (std::stoull(v) < 1 || std::stoull(v) > kMaxSamples)))
+          throw StoreError(db.string() + ": run record " + k + " = '" + v.substr(0, 40) + "' is not a valid value");
+        meta[k] = v;
+      } else if (meta.at(k) != v) {
+        throw StoreError(db.string() + " is another run (" + k + " = " + v.substr(0, 40) + ", expected " + meta.at(k) + ")");
+      }
+    }
+    seed = std::stoull(meta.at("seed"));
+    samples = std::stoull(meta.at("samples"));
+    const std::string shard = m.count("shard") ? m.at("shard") : "?";
+    std::uint64_t si = 0, sk = 1;
+    const bool is_shard = ParseShardMeta(shard, &si, &sk);
+    if (!is_shard && shard != "merged") throw StoreError(db.string() + ": run record shard = '" + shard.substr(0, 40) + "' is not I/K or merged");
+    for (const std::string kind : {"mc", "gum"}) {
+      const RecordShape shape = ShapeOf(plan, kind, samples);
+      const auto rows = in.Load(kind, std::uint64_t(shape.max_index));
+      std::set<std::int64_t> seen;
+      for (const SampleRecord& r : rows) {
+        const std::vector<double> expected =
+            r.index >= 0 && r.index < shape.max_index
+                ? (kind == "gum" ? GumTaskValues(plan, int(r.index)) : DrawSample(plan, seed, std::uint64_t(r.index), samples))
+                : std::vector<double>{};
+        std::string why = RecordProblem(shape, r, &expected);
+        if (why.empty() && is_shard && kind == "mc" && std::uint64_t(r.index) % sk != si)
+          why = "sample " + std::to_string(r.index) + " does not belong to shard " + shard;
+        if (why.empty() && is_shard && kind == "gum" && si != 0) why = "GUM runs belong to shard 0";
+        if (why.empty() && !seen.insert(r.index).second) why = "index stored twice";
+        if (!why.empty()) throw StoreError(db.string() + ": " + kind + " " + std::to_string(r.index) + ": " + why);
         const std::string row = ReproducibleRow(r);
         auto it = have[kind].find(r.index);
         if (it != have[kind].end()) {
-          if (it->second != row)
-            throw std::runtime_error(d + ": " + kind + " " + std::to_string(r.index) + " differs from the same sample in another input");
+          if (ReproducibleRow(it->second) != row)
+            throw StoreError(dir + ": " + kind + " " + std::to_string(r.index) + " differs from the same sample in another input");
           continue;
         }
-        out.Insert(kind, r);
-        have[kind][r.index] = row;
+        have[kind].emplace(r.index, r);
       }
-  }
+      // A shard is merged only when finished (a partial one would look like failures it does not have).
+      if (is_shard) {
+        std::uint64_t want = 0;
+        if (kind == "mc") want = si < samples ? (samples - si + sk - 1) / sk : 0;
+        else want = si == 0 ? std::uint64_t(shape.max_index) : 0;
+        if (kind == "gum" && rows.empty()) want = 0;  // a run without GUM runs (include_gum off)
+        if (rows.size() != want)
+          throw StoreError(db.string() + ": shard " + shard + " holds " + std::to_string(rows.size()) + " of its " +
+                           std::to_string(want) + " " + (kind == "mc" ? "samples" : "GUM runs") +
+                           "; finish it (the same montecarlo command resumes) before merging");
+      }
+    }
+  };
+  // What the output already holds (merging again adds only what is new), then every input.
+  if (fs::exists(out_db)) read(out_dir, out_db);
+  for (const auto& d : dirs) read(d, fs::path(d) / "results.sqlite");
+
+  // Written whole: a new file next to the old one, renamed over it.
   meta["shard"] = "merged";
-  out.SetMeta(meta);
+  meta["scene_path"] = scene_path;
+  const fs::path partial = fs::path(out_dir) / ".results.sqlite.partial";
+  for (const char* ext : {"", "-journal", "-wal", "-shm"}) fs::remove(partial.string() + ext);
+  {
+    Store out(partial.string());
+    out.UseBulkJournal();
+    out.OpenRun(meta);
+    for (const std::string kind : {"mc", "gum"}) {
+      std::vector<const SampleRecord*> batch;
+      for (const auto& [idx, r] : have[kind]) {
+        batch.push_back(&r);
+        if (batch.size() == 10000) {
+          out.InsertBatch(kind, batch);
+          batch.clear();
+        }
+      }
+      if (!batch.empty()) out.InsertBatch(kind, batch);
+    }
+  }
+  if (fs::exists(out_db)) {
+    // Fold the old store's WAL into it and remove it, so no WAL is left to be
+    // replayed onto the new file.
+    { Store old(out_db.string()); old.Checkpoint(); }
+    for (const char* ext : {"-wal", "-shm"}) fs::remove(out_db.string() + ext);
+  }
+  fs::rename(partial, out_db);
+  if (const int fd = ::open(out_dir.c_str(), O_RDONLY | O_DIRECTORY | O_CLOEXEC); fd >= 0) {
+    ::fsync(fd);
+    ::close(fd);
+  }
   return meta;
 }
 

@@ -55,9 +55,21 @@ struct RunSummary {
   double wall_s = 0.0;
 };
 
-// Throws std::invalid_argument for bad options and when the store belongs to
-// another run (different scene, seed, sample count, sampling or shard).
+// Throws std::invalid_argument for bad options; StoreError (naming the file)
+// when out_dir is locked by another process or its store belongs to another
+// run (different scene, seed, sample count, sampling or shard) or has no run
+// record. Takes a FolderLock on out_dir for the whole run.
 RunSummary RunMonteCarlo(const MonteCarloPlan& plan, const RunOptions& options);
+
+// Bounds of a run (larger values are refused with std::invalid_argument).
+constexpr std::uint64_t kMaxSamples = 10'000'000;
+constexpr int kMaxJobs = 1024;
+
+// Loads the scene's bench circuit (in a child process: the caller stays free
+// of ngspice) and throws scene::SceneError (file, line of the [[tolerance]])
+// for a circuit tolerance target that names no alterable instance of it;
+// std::runtime_error when the bench itself cannot be loaded.
+void CheckTargetsAgainstBench(const MonteCarloPlan& plan);
 
 // The meta record a run writes (and a resume or merge must match).
 std::map<std::string, std::string> RunMeta(const MonteCarloPlan& plan, const RunOptions& options);
@@ -67,11 +79,18 @@ std::map<std::string, std::string> RunMeta(const MonteCarloPlan& plan, const Run
 namespace seedsim::montecarlo {
 
 // Order-independent merge of run directories (shards, MPI ranks) into
-// out_dir/results.sqlite: every input must be the same run (scene hash, seed,
-// samples, sampling); a sample present in several inputs must be identical
-// there (else std::runtime_error); it is stored once. Merging again into the
-// same out_dir adds only what is new. Returns the meta of the merged run.
-std::map<std::string, std::string> MergeRuns(const std::vector<std::string>& dirs, const std::string& out_dir);
+// out_dir/results.sqlite. The inputs are untrusted and opened read-only;
+// each must be a finished shard (or a merge) of the run of `plan` (scene
+// hash, sampling) with one seed and sample count, every record fitting the
+// plan (RecordProblem, drawn values those of its index) and in its shard.
+// A sample present in several inputs must be identical there; it is stored
+// once. Merging again into the same out_dir adds only what is new. The output
+// is written whole (a new file renamed into place), under a FolderLock.
+// Throws StoreError (naming the file) for a refused input or a locked
+// folder, std::invalid_argument for bad arguments. Returns the merged meta
+// (scene_path = `scene_path`).
+std::map<std::string, std::string> MergeRuns(const MonteCarloPlan& plan, const std::string& scene_path,
+                                             const std::vector<std::string>& dirs, const std::string& out_dir);
 
 // The reproducible part of a record (everything but attempts and wall time).
 std::string ReproducibleRow(const SampleRecord& r);

@@ -1,7 +1,9 @@
 #include "montecarlo/tolerance.h"
 
 #include <algorithm>
+#include <cctype>
 #include <cmath>
+#include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <set>
@@ -394,6 +396,59 @@ scene::Scene InstrumentScene(const MonteCarloPlan& plan, const std::vector<doubl
     else s.params[g] = x;
   }
   return s;
+}
+
+}  // namespace seedsim::montecarlo
+
+namespace seedsim::montecarlo {
+
+std::string NonPhysicalDraw(const MonteCarloPlan& plan, const std::vector<double>& values) {
+  auto fmt = [](double x) {
+    char buf[40];
+    std::snprintf(buf, sizeof buf, "%.4g", x);
+    return std::string(buf);
+  };
+  for (std::size_t i = 0; i < plan.tolerances.size() && i < values.size(); ++i) {
+    const Tolerance& t = plan.tolerances[i];
+    const double x = values[i];
+    const std::string& g = t.target;
+    std::string need;  // what the value must be, when it is not
+    if (g == "sensors.damping_ratio") {
+      if (!(x >= 0)) need = "a damping ratio must be >= 0";
+    } else if (g == "sensors.tray_mass_kg" || g == "sensors.natural_freq_hz" || g == "opamp.gbw" || g == "diode.is") {
+      if (!(x > 0)) need = "must be > 0";
+    } else if (g == "vibration.freq_hz" || g == "vibration.amp_mm") {
+      for (const ValidationPoint& p : plan.points) {
+        const double base = g == "vibration.freq_hz" ? p.f_hz : p.amp_mm;
+        if (!((t.relative ? base * x : base + x) > 0)) need = "the vibration " + std::string(g == "vibration.freq_hz" ? "frequency" : "amplitude") + " must be > 0";
+      }
+    } else if (std::find(kSpecial.begin(), kSpecial.end(), g) == kSpecial.end() && !g.empty()) {
+      const char letter = char(std::tolower(static_cast<unsigned char>(g[0])));
+      if (!(x > 0)) {
+        if (letter == 'r') need = "a resistance must be > 0 ohm";
+        else if (letter == 'c') need = "a capacitance must be > 0 F";
+        else if (letter == 'l') need = "an inductance must be > 0 H";
+      }
+    }
+    if (!need.empty()) return "non-physical draw: " + g + " = " + fmt(x) + " (" + need + ")";
+  }
+  return "";
+}
+
+void CheckCircuitTargets(const MonteCarloPlan& plan, const std::set<std::string>& instances) {
+  for (const Tolerance& t : plan.tolerances) {
+    if (std::find(kSpecial.begin(), kSpecial.end(), t.target) != kSpecial.end()) continue;
+    std::string lower = t.target;
+    for (char& c : lower) c = char(std::tolower(static_cast<unsigned char>(c)));
+    if (instances.count(lower)) continue;
+    throw scene::SceneError(plan.base.path, t.line, "tolerance.target",
+                            "unknown target '" + t.target + "': no instance of that name in the bench netlist " +
+                                plan.base.bench_netlist + " (nor one of " + [] {
+                                  std::string s;
+                                  for (const auto& k : kSpecial) s += (s.empty() ? "" : ", ") + k;
+                                  return s;
+                                }() + "); see netlists/README.md");
+  }
 }
 
 }  // namespace seedsim::montecarlo

@@ -24,6 +24,7 @@
 
 #include <cstdint>
 #include <map>
+#include <set>
 #include <string>
 #include <vector>
 
@@ -106,5 +107,17 @@ scene::Scene InstrumentScene(const MonteCarloPlan& plan, const std::vector<doubl
 
 // Targets other than circuit.params names (those are any other name).
 const std::vector<std::string>& SpecialTargets();
+
+// Empty when every drawn value of `values` (plan order) is physical, else
+// "non-physical draw: TARGET = VALUE (why)": resistances, capacitances,
+// inductances (circuit targets r*, c*, l*), tray mass, natural frequency,
+// op-amp GBW, diode Is and the vibration at every point must be > 0, a
+// damping ratio >= 0. Such a sample is recorded as failed with this reason.
+std::string NonPhysicalDraw(const MonteCarloPlan& plan, const std::vector<double>& values);
+
+// Throws scene::SceneError (scene file, the [[tolerance]]'s line, key
+// tolerance.target) for a circuit target that is not one of `instances`
+// (lower-case instance names of the loaded bench circuit).
+void CheckCircuitTargets(const MonteCarloPlan& plan, const std::set<std::string>& instances);
 
 }  // namespace seedsim::montecarlo

@@ -350,6 +350,18 @@ class Pipeline::Impl {
     }
   }
 
+
+ public:  // for Pipeline::AlterableInstances
+  std::set<std::string> AlterableInstances(const scene::Scene& s) {
+    circuit::Chain& chain = ChainFor(s);
+    if (instances_.empty()) instances_ = circuit::InstanceNames(chain.engine());
+    std::set<std::string> names = instances_;
+    for (const auto& e : spice::ExternalSourceNames(Bench(s).lines)) names.erase(e);
+    return names;
+  }
+
+ private:
+
   static bool NeedsCircuit(const scene::Scene& s) {
     return s.want_reading || s.want_spectra || !s.node_waveforms.empty();
   }
@@ -1219,6 +1231,7 @@ dem::ForceWaveform Pipeline::ReadingForce(const scene::Scene& scene, double sma_
   return impl_->ReadingForce(scene, sma_g_cm2);
 }
 void Pipeline::WriteInto(std::string dir) { impl_->write_dir_ = std::move(dir); }
+std::set<std::string> Pipeline::AlterableInstances(const scene::Scene& scene) { return impl_->AlterableInstances(scene); }
 analysis::CycleScatter Pipeline::PilotScatter(const scene::Scene& scene, double sma_g_cm2) {
   return impl_->PilotScatter(scene, sma_g_cm2);
 }

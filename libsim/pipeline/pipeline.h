@@ -16,6 +16,7 @@
 #include <map>
 #include <memory>
 #include <optional>
+#include <set>
 #include <string>
 #include <vector>
 
@@ -145,6 +146,10 @@ class Pipeline {
   // Files are written into `dir` (a staging folder, see OutputFolder) while
   // results still name them under <out_dir>/<scene name>/. Empty: no redirection.
   void WriteInto(std::string dir);
+  // Lower-case names of the instances of `scene`'s bench circuit that
+  // circuit.params may alter (EXTERNAL sensor inputs excluded); loads the
+  // circuit. Throws scene::SceneError for a bench that fails its checks.
+  std::set<std::string> AlterableInstances(const scene::Scene& scene);
 
   // What a reading of `scene` at κ = sma_g_cm2 feeds the chain: the two
   // sensors' force-proportional voltages (the bench adds the sensors' bias),
