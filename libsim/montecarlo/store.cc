@@ -105,12 +105,9 @@ std::vector<double> Doubles(const json& j, const char* key) {
 }  // namespace
 
 SampleRecord DeserializeRecord(const std::string& s) {
-  json j;
-  try {
-    j = json::parse(s);
-  } catch (const json::exception& e) {
-    throw std::invalid_argument(std::string("not JSON: ") + e.what());
-  }
+  // Parsed without exceptions (a refused text is the common case for untrusted rows).
+  const json j = json::parse(s, nullptr, false);
+  if (j.is_discarded()) throw std::invalid_argument("not JSON");
   if (!j.is_object()) throw std::invalid_argument("not a JSON object");
   SampleRecord r;
   r.index = Integer(j, "index", INT64_MIN, INT64_MAX);

@@ -16,3 +16,7 @@ seedsim_fuzzer(fuzz_scene SOURCES fuzz_scene.cc ${L}/scene/scene.cc ${L}/scene/p
 seedsim_fuzzer(fuzz_param_name SOURCES fuzz_param_name.cc ${L}/scene/param_name.cc)
 seedsim_fuzzer(fuzz_calibration_tables SOURCES fuzz_calibration_tables.cc ${L}/calibration/tables.cc
                ${L}/calibration/fit.cc ${L}/calibration/interp.cc LIBS GSL::gsl)
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(FUZZ_SQLITE3 REQUIRED IMPORTED_TARGET sqlite3)
+seedsim_fuzzer(fuzz_merge_record SOURCES fuzz_merge_record.cc ${L}/montecarlo/store.cc
+               LIBS nlohmann_json::nlohmann_json PkgConfig::FUZZ_SQLITE3)
