@@ -486,7 +486,6 @@ std::map<std::string, std::string> MergeRuns(const MonteCarloPlan& plan, const s
         std::uint64_t want = 0;
         if (kind == "mc") want = si < samples ? (samples - si + sk - 1) / sk : 0;
         else want = si == 0 ? std::uint64_t(shape.max_index) : 0;
-        if (kind == "gum" && rows.empty()) want = 0;  // a run without GUM runs (include_gum off)
         if (rows.size() != want)
           throw StoreError(db.string() + ": shard " + shard + " holds " + std::to_string(rows.size()) + " of its " +
                            std::to_string(want) + " " + (kind == "mc" ? "samples" : "GUM runs") +
