@@ -120,3 +120,24 @@ TEST(Tolerance, TheDefaultSceneLoads) {
 }
 
 }  // namespace seedsim::montecarlo
+
+namespace seedsim::montecarlo {
+
+// Non-physical draws are named (target, value, why); physical ones pass.
+TEST(Tolerance, NonPhysicalDrawsAreNamed) {
+  const MonteCarloPlan plan = LoadMonteCarloPlan(std::string(SEEDSIM_SOURCE_DIR) + "/libsim/montecarlo/testdata/small.toml");
+  std::vector<double> v;
+  for (const auto& t : plan.tolerances) v.push_back(t.nominal);
+  EXPECT_EQ(NonPhysicalDraw(plan, v), "");
+  v[0] = -7.8e29;  // r.xchain.xdiff.r1
+  EXPECT_EQ(NonPhysicalDraw(plan, v), "non-physical draw: r.xchain.xdiff.r1 = -7.8e+29 (a resistance must be > 0 ohm)");
+  v[0] = 0.0;
+  EXPECT_NE(NonPhysicalDraw(plan, v).find("r.xchain.xdiff.r1 = 0 "), std::string::npos);
+  for (const auto& t : plan.tolerances) v[&t - &plan.tolerances[0]] = t.nominal;
+  v[2] = -4e-3;  // an op-amp offset (V) may be negative
+  EXPECT_EQ(NonPhysicalDraw(plan, v), "");
+  v[4] = -1e-9;  // diode.is
+  EXPECT_NE(NonPhysicalDraw(plan, v).find("diode.is = -1e-09 (must be > 0)"), std::string::npos);
+}
+
+}  // namespace seedsim::montecarlo
