@@ -4,6 +4,7 @@
 #include <sys/file.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cctype>
 #include <cerrno>
 #include <climits>
@@ -34,20 +35,22 @@ std::string JoinDoubles(const std::vector<double>& v) {
 std::vector<double> SplitDoubles(const std::string& s) {
   std::vector<double> v;
   if (s.empty()) return v;
+  const char* const text = s.c_str();  // NUL-terminated: strtod stops at ';' or the end
   std::size_t from = 0;
   while (true) {
-    const std::size_t to = s.find(';', from);
-    const std::string cell = s.substr(from, to == std::string::npos ? std::string::npos : to - from);
-    if (cell == "nan") {
+    std::size_t to = s.find(';', from);
+    if (to == std::string::npos) to = s.size();
+    const std::size_t n = to - from;
+    if (n == 3 && s.compare(from, 3, "nan") == 0) {
       v.push_back(NAN);
     } else {
       char* end = nullptr;
-      const double x = cell.empty() ? 0.0 : std::strtod(cell.c_str(), &end);
-      if (cell.empty() || end != cell.c_str() + cell.size() || std::isspace(static_cast<unsigned char>(cell[0])))
-        throw std::invalid_argument("not a number: '" + cell.substr(0, 40) + "'");
+      const double x = n == 0 ? 0.0 : std::strtod(text + from, &end);
+      if (n == 0 || end != text + to || std::isspace(static_cast<unsigned char>(text[from])))
+        throw std::invalid_argument("not a number: '" + s.substr(from, std::min<std::size_t>(n, 40)) + "'");
       v.push_back(x);
     }
-    if (to == std::string::npos) break;
+    if (to == s.size()) break;
     from = to + 1;
   }
   return v;
