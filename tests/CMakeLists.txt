@@ -17,7 +17,8 @@ add_test(NAME install_consumer
 set_tests_properties(install_consumer PROPERTIES LABELS install TIMEOUT 900)
 
 # The seedsim program: exit codes and messages (tests/cli_test.cmake).
-foreach(case bad_calibration_csv measure_outside_range measure_thick_bed_note run_progress_versions_no_cache cache_commands)
+foreach(case bad_calibration_csv measure_outside_range measure_thick_bed_note run_progress_versions_no_cache cache_commands did_you_mean
+             results_on_stdout)
   add_test(NAME cli_${case}
            COMMAND ${CMAKE_COMMAND} -DSEEDSIM=$<TARGET_FILE:seedsim> -DSOURCE_DIR=${CMAKE_SOURCE_DIR}
                    -DWORK_DIR=${CMAKE_BINARY_DIR}/cli_test_${case} -DCASE=${case} -DVERSION=${PROJECT_VERSION}

@@ -806,7 +806,7 @@ void RunBench(const BenchArgs& a) {
   pipeline::WriteFileAtomically((fs::path(a.out_dir) / "pareto.svg").string(), ParetoSvg(rows));
   pipeline::WriteFileAtomically((fs::path(a.out_dir) / "bench.md").string(), Markdown(a, run, rows, on_points));
   const Speedup s = SplitSpeedup(rows);
-  std::fprintf(stderr,
+  std::fprintf(ResultStream(a.json),
                "seedsim bench: %zu rows × %zu settings in %.0f s; split %.1fx faster than shooting (median %.4f s "
                "against %.4f s; %.0f against %.0f time points); split default %s the Pareto front; %s\n",
                rows.size(), run.settings().size(),
@@ -825,7 +825,8 @@ void AddBenchCommand(CLI::App& app) {
   cmd->add_option("--out", args->out_dir, "output folder (bench.csv, bench.md, pareto.svg)")->required();
   cmd->add_option("--scene", args->scene_path, "calibration scene giving sensors, circuit and noise")
       ->capture_default_str();
-  cmd->add_option("--jobs", args->jobs, "worker threads for the calibration headline (default: cores)");
+  cmd->add_option("--jobs", args->jobs, "worker threads for the calibration headline, 1..256 (default: all cores)")
+      ->check(CLI::Range(1, 256));
   cmd->add_flag("--json", args->json, "print one JSON summary on standard output");
   cmd->callback([args] { RunBench(*args); });
 }

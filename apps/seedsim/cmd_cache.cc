@@ -24,11 +24,12 @@ double Mb(std::uint64_t bytes) { return double(bytes) / 1e6; }
 void Info(const CacheCmdArgs& a) {
   const pipeline::CacheUsage u = pipeline::ScanCache(a.cache.dir);
   const double cap = a.cache.max_mb >= 0 ? a.cache.max_mb : pipeline::kDefaultCacheMaxMb;
-  std::fprintf(stderr, "seedsim cache: %s: %zu entries, %.1f MB (cap %g MB%s)\n", a.cache.dir.c_str(), u.entries,
+  std::FILE* result = ResultStream(a.json);  // the result: stdout (stderr with --json)
+  std::fprintf(result, "seedsim cache: %s: %zu entries, %.1f MB (cap %g MB%s)\n", a.cache.dir.c_str(), u.entries,
                Mb(u.bytes), cap, cap == 0 ? ", none" : "");
   nlohmann::json stages = nlohmann::json::object();
   for (const auto& [name, st] : u.stages) {
-    std::fprintf(stderr, "  %-10s %6zu entries %10.1f MB\n", name.c_str(), st.entries, Mb(st.bytes));
+    std::fprintf(result, "  %-10s %6zu entries %10.1f MB\n", name.c_str(), st.entries, Mb(st.bytes));
     stages[name] = {{"entries", st.entries}, {"size_mb", Mb(st.bytes)}};
   }
   if (a.json) {
@@ -43,7 +44,7 @@ void Info(const CacheCmdArgs& a) {
 
 void Clear(const CacheCmdArgs& a) {
   const pipeline::Eviction e = pipeline::ClearCache(a.cache.dir);
-  std::fprintf(stderr, "seedsim cache: removed %zu entries (%.1f MB) from %s\n", e.entries, Mb(e.bytes),
+  std::fprintf(ResultStream(a.json), "seedsim cache: removed %zu entries (%.1f MB) from %s\n", e.entries, Mb(e.bytes),
                a.cache.dir.c_str());
   if (a.json) {
     nlohmann::json j = {{"cache_dir", a.cache.dir}, {"removed_entries", e.entries}, {"removed_mb", Mb(e.bytes)}};

@@ -105,7 +105,7 @@ void RunCalibrate(const CalibrateArgs& a) {
   o.cache_max_mb = a.cache.MaxMb();
   o.reduced_params_path = ReducedParamsArg(a.reduced_params);
   o.on_progress = CliProgress();
-  std::fprintf(stderr, "seedsim calibrate: %s, %d workers\n", a.scene_path.c_str(), o.jobs);
+  std::fprintf(stderr, "seedsim calibrate: %s, %s\n", a.scene_path.c_str(), Plural(std::size_t(o.jobs), "worker").c_str());
   calibration::CalibrationResult r;
   try {
     r = calibration::Calibrate(plan, o);
@@ -122,9 +122,10 @@ void RunCalibrate(const CalibrateArgs& a) {
     for (const char* f : {"calibration.csv", "global.csv", "interpolation.csv", "errors.csv", "readings.csv"})
       pipeline::WriteFileAtomically((fs::path(a.tables_dir) / f).string(), ReadWhole(fs::path(a.out_dir) / f));
   }
-  std::fprintf(stderr, "seedsim calibrate: headline error %.3f %% of reading (max), RMS %.3f %%; %zu readings in %.2f s; report %s\n",
+  std::FILE* result = ResultStream(a.json);  // the final summary: stdout (stderr with --json)
+  std::fprintf(result, "seedsim calibrate: headline error %.3f %% of reading (max), RMS %.3f %%; %zu readings in %.2f s; report %s\n",
                r.max_error_pct, r.rms_error_pct, r.readings.size(), r.wall_s, (fs::path(a.out_dir) / "report.md").c_str());
-  std::fprintf(stderr, "seedsim calibrate: off grid (%zu adversarial settings): max error %.3f %% of reading (global model %.3f %%)\n",
+  std::fprintf(result, "seedsim calibrate: off grid (%zu adversarial settings): max error %.3f %% of reading (global model %.3f %%)\n",
                r.adversarial.size(), r.offgrid_max_error_pct, r.global_offgrid_max_error_pct);
   // The gate covers the on-grid headline and the off-grid settings (fixed and adversarial).
   // With --max-offgrid-error the off-grid settings must also meet that (tighter) bound.
@@ -142,17 +143,17 @@ void RunCalibrate(const CalibrateArgs& a) {
   }
   if (failed) {
     if (!(r.gate_error_pct <= a.max_error_pct))
-      std::fprintf(stderr, "seedsim calibrate: GATE FAILED: error %.3f %% > %.3f %% (on grid %.3f %%, off grid %.3f %%)\n",
+      std::fprintf(result, "seedsim calibrate: GATE FAILED: error %.3f %% > %.3f %% (on grid %.3f %%, off grid %.3f %%)\n",
                    r.gate_error_pct, a.max_error_pct, r.max_error_pct, r.offgrid_max_error_pct);
     if (offgrid_failed)
-      std::fprintf(stderr, "seedsim calibrate: GATE FAILED: off grid %.3f %% > %.3f %% (--max-offgrid-error)\n",
+      std::fprintf(result, "seedsim calibrate: GATE FAILED: off grid %.3f %% > %.3f %% (--max-offgrid-error)\n",
                    r.offgrid_max_error_pct, a.max_offgrid_error_pct);
     SetExitCode(kGateFailed);
   } else if (gate) {
-    std::fprintf(stderr, "seedsim calibrate: gate passed: %.3f %% <= %.3f %% (on grid %.3f %%, off grid %.3f %%)\n",
+    std::fprintf(result, "seedsim calibrate: gate passed: %.3f %% <= %.3f %% (on grid %.3f %%, off grid %.3f %%)\n",
                  r.gate_error_pct, a.max_error_pct, r.max_error_pct, r.offgrid_max_error_pct);
     if (a.max_offgrid_error_given)
-      std::fprintf(stderr, "seedsim calibrate: off-grid gate passed: %.3f %% <= %.3f %%\n", r.offgrid_max_error_pct,
+      std::fprintf(result, "seedsim calibrate: off-grid gate passed: %.3f %% <= %.3f %%\n", r.offgrid_max_error_pct,
                    a.max_offgrid_error_pct);
   }
 }
@@ -253,7 +254,7 @@ void RunMeasure(const MeasureArgs& a) {
   const double truth = p.sma_bed_g_cm2 > 0 ? p.sma_bed_g_cm2 : a.sma;
   const double error_pct = (estimate - truth) / truth * 100.0;
   for (const auto& n : notes) std::fprintf(stderr, "seedsim measure: note: %s\n", n.c_str());
-  std::fprintf(stderr,
+  std::fprintf(ResultStream(a.json),
                "seedsim measure: reading %.6f V -> sma %.4f g/cm2 (true %.4f: the bed's whole seeds for the requested "
                "%.4f; error %.3f %%, %s model, %s force model)\n",
                p.reading_v, estimate, truth, a.sma, error_pct, model.c_str(), a.force_model.c_str());
@@ -264,7 +265,7 @@ void RunMeasure(const MeasureArgs& a) {
                         {"gamma", calibration::PeakAcceleration(a.freq_hz, a.amp_mm)},
                         {"average_cycles", p.average_cycles}, {"average_s", p.average_s},
                         {"averaging", p.averaging}, {"reading_scatter_rel", p.reading_scatter_rel},
-                        {"scatter_budget_rel", p.scatter_budget_rel}, {"budget_met", p.budget_met},
+                        {"scatter_budget_rel", p.scatter_budget_rel}, {"budget_met", p.scatter_cycles > 0 ? nlohmann::json(p.budget_met) : nlohmann::json(nullptr)},  // null: not estimated
                         {"average_cycles_for_budget", p.average_cycles_for_budget},
                         {"average_s_for_budget", p.average_s_for_budget},
                         {"reading_path", p.reading_path}};

@@ -75,7 +75,7 @@ void RunChain(const ChainArgs& a) {
       s2.values[i] = a.sensor_bias_v + a.sensitivity_v_per_n * inertia;
     }
     circuit::Chain::Result r = chain.Run(s1, s2, a.duration_s, average_s);
-    std::fprintf(stderr, "chain: weight %.3f N -> reading %.6f V (%ld points, %.3f s)\n", weight,
+    std::fprintf(ResultStream(a.json), "seedsim chain: weight %.3f N -> reading %.6f V (%ld points, %.3f s)\n", weight,
                  r.reading_v, r.time_points, r.wall_s);
     points.push_back({{"weight_n", weight}, {"reading_v", r.reading_v},
                       {"time_points", r.time_points}, {"wall_s", r.wall_s}});
@@ -100,7 +100,7 @@ void RunChain(const ChainArgs& a) {
        << table.str() << "\nTotal wall time: " << wall << " s.\n";
     pipeline::WriteFileAtomically((fs::path(a.out_dir) / "report.md").string(), md.str());
     pipeline::WriteFileAtomically((fs::path(a.out_dir) / "summary.json").string(), summary.dump(2) + "\n");
-    std::fprintf(stderr, "chain: report written to %s\n", (fs::path(a.out_dir) / "report.md").c_str());
+    std::fprintf(stderr, "seedsim chain: report written to %s\n", (fs::path(a.out_dir) / "report.md").c_str());
   }
   if (a.json) std::printf("%s\n", summary.dump().c_str());
 }

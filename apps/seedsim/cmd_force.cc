@@ -28,17 +28,15 @@ struct ForceArgs {
   std::string model, out, params_path;
   CacheArgs cache;
   uint64_t seed = 0;
-  double patch_mm = 20, sample_hz = 20000;
+  double patch_mm = 20, sample_hz = 50000;  // the scene key force.sample_hz's default
   bool json = false;
   int spheres = 5, threads = 1, warmup = -1;
   double dt_fraction = 0.2;
   std::vector<double> direction, sensor;
 };
 
-void Run(const ForceArgs& a, CLI::App* cmd) {
+void Run(const ForceArgs& a) {
   const auto wall0 = std::chrono::steady_clock::now();
-  for (const char* name : {"--seed-type", "--freq-hz", "--amp-mm", "--sma-g-cm2", "--model", "--duration-s", "--seed", "--out"})
-    if (cmd->get_option(name)->count() == 0) throw UsageError(std::string("seedsim force: ") + name + " is required");
   if (a.seed_type != 1 && a.seed_type != 2) throw UsageError("--seed-type must be 1 or 2");
   if (a.model != "full" && a.model != "reduced") throw UsageError("--model must be 'full' or 'reduced'");
   if (!(a.freq_hz > 0 && a.freq_hz <= 200)) throw UsageError("--freq-hz must be in (0, 200]");
@@ -46,7 +44,7 @@ void Run(const ForceArgs& a, CLI::App* cmd) {
   if (!(a.sma > 0 && a.sma <= 10)) throw UsageError("--sma-g-cm2 must be in (0, 10]");
   if (!(a.duration_s > 0 && a.duration_s <= 1000)) throw UsageError("--duration-s must be in (0, 1000]");
   if (!(a.patch_mm > 0 && a.patch_mm <= 500)) throw UsageError("--patch-mm must be in (0, 500]");
-  if (!(a.sample_hz >= 20000 && a.sample_hz <= 50000)) throw UsageError("--sample-hz must be in [20000, 50000]");
+  if (!(a.sample_hz >= 5000 && a.sample_hz <= 200000)) throw UsageError("--sample-hz must be in [5000, 200000]");
   if (a.threads != 1 && a.threads != 2) throw UsageError("--threads must be 1 or 2");
   if (a.spheres < 1 || a.spheres > 64) throw UsageError("--spheres must be in 1..64");
   if (!(a.dt_fraction > 0)) throw UsageError("--dt-fraction must be > 0");
@@ -115,9 +113,9 @@ void Run(const ForceArgs& a, CLI::App* cmd) {
       if (max_mb > 0) pipeline::EnforceCacheLimit(a.cache.dir, pipeline::MbToBytes(max_mb));
     }
   } catch (const std::invalid_argument& e) {
-    throw UsageError(std::string("seedsim force: ") + e.what());
+    throw UsageError(e.what());
   } catch (const std::runtime_error& e) {
-    std::cerr << "seedsim force: model failed: " << e.what() << "\n";
+    std::cerr << "seedsim force: error: model failed: " << e.what() << "\n";
     SetExitCode(kSimulationError);
     return;
   }
@@ -128,13 +126,13 @@ void Run(const ForceArgs& a, CLI::App* cmd) {
   try {
     dem::WriteCsv(w, a.out);
   } catch (const std::exception& e) {
-    std::cerr << "seedsim force: " << e.what() << "\n";
+    std::cerr << "seedsim force: error: " << e.what() << "\n";
     SetExitCode(kFailure);
     return;
   }
   const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
-  std::cerr << "seedsim force: " << w.force_n.size() << " samples -> " << a.out << "; mean/weight = "
-            << w.mean_force_n / w.weight_n << " over " << w.whole_cycles << " cycles\n";
+  (a.json ? std::cerr : std::cout) << "seedsim force: " << w.force_n.size() << " samples -> " << a.out << "; mean/weight = "
+                                   << w.mean_force_n / w.weight_n << " over " << w.whole_cycles << " cycles\n";
   if (a.json) {
     nlohmann::ordered_json j;
     j["model"] = a.model;
@@ -182,17 +180,20 @@ void Run(const ForceArgs& a, CLI::App* cmd) {
 void AddForceCommand(CLI::App& app) {
   auto args = std::make_shared<ForceArgs>();
   CLI::App* cmd = app.add_subcommand("force", "Force of the seed bed on the vibrating tray (full DEM or reduced model)");
-  cmd->add_option("--seed-type", args->seed_type, "seed type: 1 (3.75x1.60x1.05 mm) or 2 (2.85x1.55x1.35 mm)");
-  cmd->add_option("--freq-hz", args->freq_hz, "vibration frequency f, Hz");
-  cmd->add_option("--amp-mm", args->amp_mm, "vibration amplitude A (single amplitude), mm");
-  cmd->add_option("--sma-g-cm2", args->sma, "seeds mass per unit area kappa, g/cm^2");
-  cmd->add_option("--model", args->model, "full (multi-sphere DEM) or reduced (fitted bouncing-bed model)");
-  cmd->add_option("--duration-s", args->duration_s, "vibrated time written out, s (settling and warm-up not written)");
-  cmd->add_option("--seed", args->seed, "random seed (insertion / cycle-to-cycle scatter)");
+  cmd->add_option("--seed-type", args->seed_type, "seed type: 1 (3.75x1.60x1.05 mm) or 2 (2.85x1.55x1.35 mm)")->required();
+  cmd->add_option("--freq-hz", args->freq_hz, "vibration frequency f, Hz")->required();
+  cmd->add_option("--amp-mm", args->amp_mm, "vibration amplitude A (single amplitude), mm")->required();
+  cmd->add_option("--sma-g-cm2", args->sma, "seeds mass per unit area kappa, g/cm^2")->required();
+  cmd->add_option("--model", args->model, "full (multi-sphere DEM) or reduced (fitted bouncing-bed model)")->required();
+  cmd->add_option("--duration-s", args->duration_s, "vibrated time written out, s (settling and warm-up not written)")
+      ->required();
+  cmd->add_option("--seed", args->seed, "random seed (insertion / cycle-to-cycle scatter)")->required();
   cmd->add_option("--patch-mm", args->patch_mm, "side of the square periodic tray patch, mm (default 20)");
-  cmd->add_option("--sample-hz", args->sample_hz, "output sample rate, 20000-50000 Hz (default 20000); samples are interval averages");
-  cmd->add_option("--out", args->out, "output CSV: t_s,floor_z_m,force_n[,sensor_force_n]");
-  cmd->add_flag("--json", args->json, "print a JSON summary on stdout");
+  cmd->add_option("--sample-hz", args->sample_hz,
+                  "output sample rate, 5000-200000 Hz (default 50000, as the scene key force.sample_hz); samples are "
+                  "interval averages");
+  cmd->add_option("--out", args->out, "output CSV: t_s,floor_z_m,force_n[,sensor_force_n]")->required();
+  cmd->add_flag("--json", args->json, "print one JSON summary on standard output");
   cmd->add_option("--spheres", args->spheres, "full model: sub-spheres per seed (default 5; 1 = single sphere)");
   cmd->add_option("--threads", args->threads, "full model: threads, 1 or 2 (results identical)");
   cmd->add_option("--dt-fraction", args->dt_fraction, "full model: time step as a fraction of the Rayleigh time (default 0.2, max 1)");
@@ -201,7 +202,7 @@ void AddForceCommand(CLI::App& app) {
   cmd->add_option("--sensor", args->sensor, "full model: sensor footprint x0,x1,y0,y1 (fractions of the patch)")->delimiter(',');
   cmd->add_option("--params", args->params_path, "reduced model: parameter file (default models/reduced/params.json)");
   AddCacheOptions(cmd, args->cache);
-  cmd->callback([args, cmd] { Run(*args, cmd); });
+  cmd->callback([args] { Run(*args); });
 }
 
 }  // namespace seedsim::app

@@ -9,6 +9,7 @@
 #include "montecarlo/tolerance.h"
 #include "seedsim/commands.h"
 #include "seedsim/exit_codes.h"
+#include "seedsim/output.h"
 
 namespace seedsim::app {
 
@@ -41,8 +42,8 @@ void RunMerge(const MergeArgs& a) {
     throw InputError(scene_path + ": the scene file changed since the run (hash " + plan.scene_text_hash + ", run " +
                      meta.at("scene_hash") + ")");
   const nlohmann::json j = ExportMonteCarloResults(plan, a.out_dir, std::stoull(meta.at("seed")), std::stoull(meta.at("samples")), 0.0);
-  std::fprintf(stderr, "seedsim merge: %zu inputs -> %s (%llu samples)\n", a.dirs.size(), a.out_dir.c_str(),
-               static_cast<unsigned long long>(j.at("samples").get<std::uint64_t>()));
+  std::fprintf(stderr, "seedsim merge: %s -> %s (%s)\n", Plural(a.dirs.size(), "input").c_str(), a.out_dir.c_str(),
+               Plural(j.at("samples").get<std::uint64_t>(), "sample").c_str());
   if (a.json) std::printf("%s\n", j.dump().c_str());
 }
 

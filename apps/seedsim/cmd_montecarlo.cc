@@ -19,6 +19,7 @@
 #include "montecarlo/sample.h"
 #include "montecarlo/store.h"
 #include "montecarlo/tolerance.h"
+#include "pipeline/cache_limit.h"
 #include "seedsim/commands.h"
 #include "seedsim/exit_codes.h"
 #include "seedsim/mc_progress.h"
@@ -37,7 +38,7 @@ struct McArgs {
   std::string shard = "0/1";
   long long replay = -1;
   std::string out_dir;
-  std::string cache_dir;
+  CacheArgs cache;  // dir "" = OUT/cache
   bool json = false;
   bool mpi = false;
 };
@@ -85,7 +86,7 @@ void Replay(const mc::MonteCarloPlan& plan, const McArgs& a) {
   if (a.replay < 0 || std::uint64_t(a.replay) >= a.samples)
     throw UsageError("--replay K needs 0 <= K < --samples (" + std::to_string(a.samples) + ")");
   const std::uint64_t k = std::uint64_t(a.replay);
-  std::string cache = a.cache_dir.empty() ? (fs::path(a.out_dir) / "cache").string() : a.cache_dir;
+  std::string cache = a.cache.dir.empty() ? (fs::path(a.out_dir) / "cache").string() : a.cache.dir;
   mc::Evaluator ev(plan, {cache});
   mc::SampleRecord r;
   try {
@@ -119,7 +120,7 @@ void Replay(const mc::MonteCarloPlan& plan, const McArgs& a) {
     if (have) j["identical"] = identical;
     std::printf("%s\n", j.dump().c_str());
   } else {
-    std::fprintf(stderr, "%s\n%s\n", mc::SamplesCsvHeader(plan).c_str(), row.c_str());
+    std::printf("%s\n%s\n", mc::SamplesCsvHeader(plan).c_str(), row.c_str());  // the result: stdout
   }
   if (have)
     std::fprintf(stderr, "seedsim montecarlo: replay of sample %llu %s the stored row\n",
@@ -137,7 +138,7 @@ void RunMc(const McArgs& a) {
   o.seed = a.seed;
   o.samples = a.samples;
   o.jobs = a.jobs;
-  o.cache_dir = a.cache_dir;
+  o.cache_dir = a.cache.dir;
   ParseShard(a.shard, &o.shard_index, &o.shard_count);
   int rank = 0, size = 1;
   if (a.mpi) {
@@ -163,9 +164,10 @@ void RunMc(const McArgs& a) {
     bar.Break();
     std::fprintf(stderr, "seedsim %s: %s\n", label.c_str(), s.c_str());
   };
-  std::fprintf(stderr, "seedsim %s: %s, %llu samples (shard %d/%d), seed %llu, %d workers, %zu readings per sample\n",
-               label.c_str(), a.scene_path.c_str(), static_cast<unsigned long long>(a.samples), o.shard_index,
-               o.shard_count, static_cast<unsigned long long>(a.seed), o.jobs, plan.points.size());
+  std::fprintf(stderr, "seedsim %s: %s, %s (shard %d/%d), seed %llu, %s, %s per sample\n", label.c_str(),
+               a.scene_path.c_str(), Plural(a.samples, "sample").c_str(), o.shard_index, o.shard_count,
+               static_cast<unsigned long long>(a.seed), Plural(std::size_t(o.jobs), "worker").c_str(),
+               Plural(plan.points.size(), "reading").c_str());
   mc::RunSummary s;
   try {
     s = mc::RunMonteCarlo(plan, o);
@@ -198,6 +200,12 @@ void RunMc(const McArgs& a) {
     result_dir = a.out_dir;
   }
 #endif
+  {
+    // The cache size cap, as for every other command; after every rank is done (--cache-max-mb, default 2048 MB; 0 = none).
+    const std::string used = o.cache_dir.empty() ? (fs::path(o.out_dir) / "cache").string() : o.cache_dir;
+    const double max_mb = a.cache.MaxMb().value_or(pipeline::kDefaultCacheMaxMb);
+    if (max_mb > 0 && fs::exists(used)) pipeline::EnforceCacheLimit(used, pipeline::MbToBytes(max_mb));
+  }
   const nlohmann::json j = Export(plan, result_dir, a.seed, a.samples, s.wall_s);
   std::fprintf(stderr, "seedsim %s: report %s\n", label.c_str(), (fs::path(result_dir) / "report.md").c_str());
   if (a.json) {
@@ -226,11 +234,12 @@ void AddMonteCarloCommand(CLI::App& app) {
   c->add_option("scene", a->scene_path, "Monte Carlo scene (TOML with [montecarlo] and [[tolerance]])")->required();
   c->add_option("--samples", a->samples, "number of samples (instruments)")->required();
   c->add_option("--seed", a->seed, "master seed: every draw derives from (seed, sample, parameter)")->required();
-  c->add_option("--jobs", a->jobs, "worker processes (default 1)");
+  a->jobs = int(std::max(1u, std::thread::hardware_concurrency()));
+  c->add_option("--jobs", a->jobs, "worker processes (default: all cores)");
   c->add_option("--shard", a->shard, "I/K: only samples with index mod K == I (0-based), for job arrays");
   c->add_option("--replay", a->replay, "recompute sample K alone and compare it with the stored row");
   c->add_option("--out", a->out_dir, "output directory (results.sqlite, samples.csv, summary.json, report.md)")->required();
-  c->add_option("--cache", a->cache_dir, "force waveform cache (default OUT/cache)");
+  AddCacheOptions(c, a->cache, false, "OUT/cache");
   c->add_flag("--json", a->json, "print summary.json on standard output");
   c->add_flag("--mpi", a->mpi, "run under mpirun: each rank is a worker (shard rank/size), rank 0 merges");
   c->callback([a] { RunMc(*a); });

@@ -136,7 +136,16 @@ void RunScene(const RunArgs& a) {
   const std::string summary_path = (std::filesystem::path(final_dir) / "summary.json").string();
   pipeline::WriteFileAtomically((std::filesystem::path(folder->staging()) / "summary.json").string(), j.dump(2) + "\n");
   folder->Commit();
-  std::fprintf(stderr, "seedsim: %s done in %.3f s; summary in %s\n", s.name.c_str(), r.wall_s, summary_path.c_str());
+  std::fprintf(stderr, "seedsim run: %s done in %.3f s; summary in %s\n", s.name.c_str(), r.wall_s, summary_path.c_str());
+  // The result: one line per point (stdout; stderr with --json).
+  for (const auto& p : r.points) {
+    std::fprintf(ResultStream(a.json), "%s: sma %g g/cm2 (bed %.4f g/cm2, %d seeds): mean force %.6g N (weight %.6g N)",
+                 s.name.c_str(), p.sma_g_cm2, p.sma_bed_g_cm2, int(p.seed_count), p.mean_force_n, p.weight_n);
+    if (p.has_reading)
+      std::fprintf(ResultStream(a.json), "; reading %.6f V (%s, %s path)", p.reading_v, p.settled ? "settled" : "NOT settled",
+                   p.reading_path.c_str());
+    std::fprintf(ResultStream(a.json), "\n");
+  }
   if (a.json) std::printf("%s\n", j.dump().c_str());
 }
 

@@ -36,7 +36,7 @@ int main(int argc, char** argv) {
   // process's resident size grows by at most the latter per arena.
   mallopt(M_MMAP_THRESHOLD, 32 * 1024 * 1024);
   mallopt(M_TRIM_THRESHOLD, 64 * 1024 * 1024);
-  CLI::App app{"seedsim: design and verification of a seed-mass monitor's analog chain"};
+  CLI::App app{"seedsim: design and verification of a seed-mass monitor's analog chain", "seedsim"};
   app.require_subcommand(1);
   app.set_version_flag("--version", [] {
     return std::string("seedsim ") + seedsim::kVersion + " (ngspice " + seedsim::spice::NgspiceVersion() + ")";
@@ -53,22 +53,25 @@ int main(int argc, char** argv) {
   AddCacheCommand(app);
   AddMonteCarloCommand(app);
   AddMergeCommand(app);
+  // Every error is one line on stderr: "seedsim <command>: error: ...", for
+  // usage errors with " (see 'seedsim <command> --help')" (output.h).
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
-    const int rc = app.exit(e);  // prints help or the parse error to the right stream
-    return rc == 0 ? kOk : kUsage;
+    if (e.get_exit_code() == 0) return app.exit(e);  // --help, --version: on standard output, exit 0
+    PrintError(CommandPath(app), ParseErrorMessage(app, e), true);
+    return kUsage;
   } catch (const UsageError& e) {
-    std::fprintf(stderr, "seedsim: error: %s\n", e.what());
+    PrintError(CommandPath(app), e.what(), true);
     return kUsage;
   } catch (const InputError& e) {
-    std::fprintf(stderr, "seedsim: input error: %s\n", e.what());
+    PrintError(CommandPath(app), e.what(), false);
     return kInputError;
   } catch (const seedsim::spice::SpiceError& e) {
-    std::fprintf(stderr, "seedsim: simulation error: %s\n", e.what());
+    PrintError(CommandPath(app), std::string("simulation failed: ") + e.what(), false);
     return kSimulationError;
   } catch (const std::exception& e) {
-    std::fprintf(stderr, "seedsim: internal error: %s\n", e.what());
+    PrintError(CommandPath(app), std::string("internal error: ") + e.what(), false);
     return kFailure;
   }
   return ExitCodeSet();

@@ -2,8 +2,10 @@
 // (silenced by the global --quiet flag) and the version keys of JSON outputs.
 #pragma once
 
+#include <cstdio>
 #include <optional>
 #include <string>
+#include <vector>
 
 #include <CLI/CLI.hpp>
 #include <nlohmann/json.hpp>
@@ -33,7 +35,38 @@ struct CacheArgs {
   std::string Dir() const { return no_cache ? std::string() : dir; }   // "" = no cache
   std::optional<double> MaxMb() const { return max_mb >= 0 ? std::optional<double>(max_mb) : std::nullopt; }
 };
-void AddCacheOptions(CLI::App* cmd, CacheArgs& args, bool with_no_cache = true);
+// default_dir: where a command without --cache-dir puts its cache when that
+// is not the shared default (montecarlo: "OUT/cache"); args.dir stays "" then.
+void AddCacheOptions(CLI::App* cmd, CacheArgs& args, bool with_no_cache = true, const char* default_dir = nullptr);
+
+// Where a human-readable result (a reading, kappa-hat, a table, a final
+// summary) goes: standard output, or standard error with --json (standard
+// output then carries only the JSON object). Diagnostics always go to stderr.
+inline std::FILE* ResultStream(bool json) { return json ? stderr : stdout; }
+
+// "1 worker", "2 workers" (many: the plural when not one + "s").
+std::string Plural(std::size_t n, const std::string& one, const std::string& many = "");
+
+// --- Errors (main.cc prints every error through these) ---------------------
+// The command a parse stopped in: "seedsim", "seedsim run", "seedsim cache info".
+std::string CommandPath(const CLI::App& app);
+// The deepest subcommand selected on the command line (app itself if none).
+const CLI::App& SelectedCommand(const CLI::App& app);
+// One error line on stderr: "<command>: error: <message>", and with hint
+// " (see '<command> --help')".
+void PrintError(const std::string& command, const std::string& message, bool hint);
+// Optimal-string-alignment (Damerau-Levenshtein) distance of a and b.
+std::size_t EditDistance(const std::string& a, const std::string& b);
+// The candidates closest to typed: at edit distance <= 2 (and less than the
+// candidate's length), or starting with typed (2 characters or more); only
+// those at the smallest distance. Empty if none.
+std::vector<std::string> DidYouMean(const std::string& typed, const std::vector<std::string>& candidates);
+// "; did you mean 'a'?" or "; did you mean 'a' or 'b'?", "" for none.
+std::string DidYouMeanText(const std::vector<std::string>& suggestions);
+// The error message for a CLI11 parse error in app (after a failed app.parse):
+// an unknown command or option (with did-you-mean) when the command line held
+// one, else CLI11's own message.
+std::string ParseErrorMessage(const CLI::App& app, const CLI::ParseError& e);
 
 // Adds "seedsim_version" and "ngspice_version" (the libngspice loaded at run
 // time) to a JSON summary.

@@ -12,7 +12,7 @@ namespace seedsim::dem {
 
 class ForceRecorder {
  public:
-  // sample_hz must be in [1e3, 1e6]; the CLI restricts it to 20–50 kHz.
+  // sample_hz must be in [1e3, 1e6]; the CLI restricts it to 5–200 kHz (as the scene key force.sample_hz).
   ForceRecorder(double sample_hz, double t0, int channels = 1);
   // Force values (one per channel) held constant over [t, t + dt).
   void Add(double t, double dt, const double* force);
