@@ -201,9 +201,11 @@ void RunMc(const McArgs& a) {
   }
 #endif
   {
-    // The cache size cap, as for every other command; after every rank is done (--cache-max-mb, default 2048 MB; 0 = none).
+    // The cache size cap, as for every other command, once every rank is done: --cache-max-mb, else the
+    // scene's cache.max_mb, else 2048 MB; 0 = none.
     const std::string used = o.cache_dir.empty() ? (fs::path(o.out_dir) / "cache").string() : o.cache_dir;
-    const double max_mb = a.cache.MaxMb().value_or(pipeline::kDefaultCacheMaxMb);
+    const double max_mb = a.cache.MaxMb().value_or(plan.base.cache_max_mb >= 0 ? plan.base.cache_max_mb
+                                                                                : pipeline::kDefaultCacheMaxMb);
     if (max_mb > 0 && fs::exists(used)) pipeline::EnforceCacheLimit(used, pipeline::MbToBytes(max_mb));
   }
   const nlohmann::json j = Export(plan, result_dir, a.seed, a.samples, s.wall_s);
