@@ -3,6 +3,10 @@
 // seedsim::app::SetExitCode (see exit_codes.h). Rules for every subcommand:
 //  - with --json, standard output carries exactly one JSON object and nothing
 //    else; logs and progress go to standard error;
+//  - the human-readable result (a reading, kappa-hat, a table, a final
+//    summary) goes to ResultStream(json) (output.h): stdout without --json;
+//  - errors are thrown, never printed: main prints each as one line
+//    "seedsim <command>: error: ..." (output.h PrintError);
 //  - bad arguments throw seedsim::app::UsageError (exit code kUsage).
 #pragma once
 
