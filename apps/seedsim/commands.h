@@ -5,8 +5,9 @@
 //    else; logs and progress go to standard error;
 //  - the human-readable result (a reading, kappa-hat, a table, a final
 //    summary) goes to ResultStream(json) (output.h): stdout without --json;
-//  - errors are thrown, never printed: main prints each as one line
-//    "seedsim <command>: error: ..." (output.h PrintError);
+//  - errors are thrown; main prints each as one line
+//    "seedsim <command>: error: ..." (output.h PrintError); one printed by a
+//    command itself has the same form;
 //  - bad arguments throw seedsim::app::UsageError (exit code kUsage).
 #pragma once
 
