@@ -148,6 +148,8 @@ elseif(CASE STREQUAL "did_you_mean")
   expect("seedsim run: error: " "${err}" "stderr (input error)")
   expect("bad.toml:2" "${err}" "stderr (input error)")
   # Help on standard output; required options marked.
+  seedsim(0 --help)
+  expect("See 'seedsim <command> --help'" "${out}" "seedsim --help")
   seedsim(0 force --help)
   expect("--seed-type" "${out}" "force --help")
   string(REGEX MATCH "--seed-type[^\n]*REQUIRED" marked "${out}")

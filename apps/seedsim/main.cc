@@ -53,6 +53,8 @@ int main(int argc, char** argv) {
   AddCacheCommand(app);
   AddMonteCarloCommand(app);
   AddMergeCommand(app);
+  // After the commands: subcommands would inherit it.
+  app.footer("See 'seedsim <command> --help' for the options of a command.");
   // Every error is one line on stderr: "seedsim <command>: error: ...", for
   // usage errors with " (see 'seedsim <command> --help')" (output.h).
   try {
