@@ -791,6 +791,11 @@ void RunBench(const BenchArgs& a) {
   } catch (const scene::SceneError& e) {
     throw InputError(e.what());
   }
+  try {  // written in place: only a new, empty or seedsim-written folder (pipeline/manifest.h)
+    pipeline::ClaimOutputFolder(a.out_dir, {"bench.csv", "bench.md", "pareto.svg", "runs"}, "--out");
+  } catch (const pipeline::OutputRefused& e) {
+    throw OutputError(e.what());
+  }
   const auto start = std::chrono::steady_clock::now();
   BenchRun run(a, plan);
   progress::Reporter report(CliProgress(), "bench", run.Units() + double(HeadlineCount(a, run.knobs())), "readings");

@@ -3,12 +3,15 @@
 // inverted with the committed calibration.
 #include <unistd.h>
 
+#include <cerrno>
 #include <cmath>
+#include <cstring>
 #include <cstdio>
 #include <memory>
 #include <filesystem>
 #include <fstream>
 #include <thread>
+#include <vector>
 
 #include <nlohmann/json.hpp>
 
@@ -50,6 +53,43 @@ std::string ReducedParamsArg(const std::string& path) {
   return path;
 }
 
+// The committed tables `calibrate --tables DIR` writes. DIR may hold other
+// files (scenes); these five are overwritten only when DIR's manifest lists
+// them (pipeline/manifest.h), i.e. seedsim wrote them.
+const std::vector<std::string> kTableFiles = {"calibration.csv", "global.csv", "interpolation.csv", "errors.csv",
+                                              "readings.csv"};
+
+void CheckTables(const std::string& dir) {
+  try {
+    pipeline::CheckOwnedFiles(dir, kTableFiles, "--tables");
+  } catch (const pipeline::OutputRefused& e) {
+    throw OutputError(e.what());
+  }
+}
+
+// Writes the tables as a set: all five are written aside first (a private
+// folder in DIR), then renamed into place, then DIR's manifest.
+void WriteTables(const std::string& report_dir, const std::string& dir) {
+  CheckTables(dir);
+  fs::create_directories(dir);
+  std::string aside = (fs::path(dir) / ".seedsim-tables-XXXXXX").string();
+  if (!::mkdtemp(aside.data())) throw OutputError("--tables: cannot write in '" + dir + "': " + std::strerror(errno));
+  struct Cleanup {
+    std::string p;
+    ~Cleanup() {
+      std::error_code ec;
+      fs::remove_all(p, ec);
+    }
+  } cleanup{aside};
+  for (const auto& f : kTableFiles) pipeline::WriteFileAtomically((fs::path(aside) / f).string(), ReadWhole(fs::path(report_dir) / f));
+  std::vector<std::string> listed = pipeline::ManifestFiles(dir);
+  for (const auto& f : kTableFiles) {
+    fs::rename(fs::path(aside) / f, fs::path(dir) / f);
+    listed.push_back(f);
+  }
+  pipeline::WriteManifest(dir, listed);
+}
+
 struct CalibrateArgs {
   std::string scene_path;
   std::string out_dir;
@@ -79,9 +119,10 @@ void RunCalibrate(const CalibrateArgs& a) {
     throw UsageError("--jobs must be 1.." + std::to_string(kMaxJobs) + ", got " + std::to_string(a.jobs));
   if (const std::string why = pipeline::OutputParentProblem(fs::path(a.out_dir).lexically_normal().parent_path().string());
       !why.empty())
-    throw UsageError("--out: " + why);
+    throw OutputError("--out: " + why);
   if (!a.tables_dir.empty())
-    if (const std::string why = pipeline::OutputParentProblem(a.tables_dir); !why.empty()) throw UsageError("--tables: " + why);
+    if (const std::string why = pipeline::OutputParentProblem(a.tables_dir); !why.empty()) throw OutputError("--tables: " + why);
+  if (!a.tables_dir.empty()) CheckTables(a.tables_dir);  // refused before the sweep, not after it
   calibration::CalibrationPlan plan;
   try {
     plan = calibration::LoadCalibrationPlan(a.scene_path);
@@ -91,10 +132,10 @@ void RunCalibrate(const CalibrateArgs& a) {
   std::unique_ptr<pipeline::OutputFolder> folder;
   try {
     folder = std::make_unique<pipeline::OutputFolder>(a.out_dir);
-  } catch (const std::invalid_argument& e) {
-    throw UsageError(std::string("--out: ") + e.what());
+  } catch (const pipeline::OutputRefused& e) {
+    throw OutputError(e.what());  // exit 3: a folder seedsim did not write is never replaced
   } catch (const std::filesystem::filesystem_error& e) {
-    throw UsageError(std::string("--out: cannot write: ") + e.what());
+    throw OutputError(std::string("--out: cannot write: ") + e.what());
   }
   calibration::CalibrateOptions o;
   // More workers than cores only share the cores (each holds an ngspice copy).
@@ -117,11 +158,7 @@ void RunCalibrate(const CalibrateArgs& a) {
   // The report folder appears as a whole: written aside, then swapped in.
   calibration::WriteCalibrationOutputs(plan, r, folder->staging());
   folder->Commit();
-  if (!a.tables_dir.empty()) {
-    fs::create_directories(a.tables_dir);
-    for (const char* f : {"calibration.csv", "global.csv", "interpolation.csv", "errors.csv", "readings.csv"})
-      pipeline::WriteFileAtomically((fs::path(a.tables_dir) / f).string(), ReadWhole(fs::path(a.out_dir) / f));
-  }
+  if (!a.tables_dir.empty()) WriteTables(a.out_dir, a.tables_dir);
   std::fprintf(stderr, "seedsim calibrate: headline error %.3f %% of reading (max), RMS %.3f %%; %zu readings in %.2f s; report %s\n",
                r.max_error_pct, r.rms_error_pct, r.readings.size(), r.wall_s, (fs::path(a.out_dir) / "report.md").c_str());
   std::fprintf(stderr, "seedsim calibrate: off grid (%zu adversarial settings): max error %.3f %% of reading (global model %.3f %%)\n",

@@ -5,7 +5,9 @@
 
 #include <nlohmann/json.hpp>
 
+#include "montecarlo/results.h"
 #include "montecarlo/runner.h"
+#include "pipeline/manifest.h"
 #include "montecarlo/tolerance.h"
 #include "seedsim/commands.h"
 #include "seedsim/exit_codes.h"
@@ -28,6 +30,11 @@ struct MergeArgs {
 
 void RunMerge(const MergeArgs& a) {
   std::map<std::string, std::string> meta;
+  try {
+    pipeline::ClaimOutputFolder(a.out_dir, mc::RunFolderEntries(), "--out");  // only a folder seedsim wrote
+  } catch (const pipeline::OutputRefused& e) {
+    throw OutputError(e.what());
+  }
   try {
     meta = mc::MergeRuns(a.dirs, a.out_dir);
   } catch (const std::invalid_argument& e) {

@@ -14,6 +14,7 @@
 #endif
 
 #include "montecarlo/results.h"
+#include "pipeline/manifest.h"
 #include "seedsim/output.h"
 #include "montecarlo/runner.h"
 #include "montecarlo/sample.h"
@@ -81,10 +82,23 @@ nlohmann::json Export(const mc::MonteCarloPlan& plan, const std::string& dir, st
   return ExportMonteCarloResults(plan, dir, seed, samples, wall_s);
 }
 
+// --out is written in place: only a new, empty or seedsim-written folder
+// (pipeline/manifest.h); else exit 3 naming the first foreign entry.
+void ClaimOut(const std::string& dir, std::vector<std::string> extra = {}) {
+  std::vector<std::string> names = mc::RunFolderEntries();
+  names.insert(names.end(), extra.begin(), extra.end());
+  try {
+    pipeline::ClaimOutputFolder(dir, names, "--out");
+  } catch (const pipeline::OutputRefused& e) {
+    throw OutputError(e.what());
+  }
+}
+
 void Replay(const mc::MonteCarloPlan& plan, const McArgs& a) {
   if (a.replay < 0 || std::uint64_t(a.replay) >= a.samples)
     throw UsageError("--replay K needs 0 <= K < --samples (" + std::to_string(a.samples) + ")");
   const std::uint64_t k = std::uint64_t(a.replay);
+  ClaimOut(a.out_dir);  // the default cache is OUT/cache
   std::string cache = a.cache_dir.empty() ? (fs::path(a.out_dir) / "cache").string() : a.cache_dir;
   mc::Evaluator ev(plan, {cache});
   mc::SampleRecord r;
@@ -148,12 +162,17 @@ void RunMc(const McArgs& a) {
     MPI_Comm_size(MPI_COMM_WORLD, &size);
     o.shard_index = rank;
     o.shard_count = size;
-    o.out_dir = (fs::path(a.out_dir) / ("rank-" + std::to_string(rank) + "-of-" + std::to_string(size))).string();
+    std::vector<std::string> ranks;
+    for (int r = 0; r < size; ++r) ranks.push_back("rank-" + std::to_string(r) + "-of-" + std::to_string(size));
+    ClaimOut(a.out_dir, ranks);
+    o.out_dir = (fs::path(a.out_dir) / ranks[std::size_t(rank)]).string();
+    ClaimOut(o.out_dir);
     if (o.cache_dir.empty()) o.cache_dir = (fs::path(a.out_dir) / "cache").string();
 #else
     throw UsageError("--mpi: this seedsim was built without MPI (cmake -DSEEDSIM_MPI=ON with libopenmpi-dev)");
 #endif
   } else {
+    ClaimOut(a.out_dir);
     o.out_dir = a.out_dir;
   }
   const std::string label = a.mpi ? "montecarlo rank " + std::to_string(rank) : "montecarlo";

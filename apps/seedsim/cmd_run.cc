@@ -107,15 +107,15 @@ void RunScene(const RunArgs& a) {
     throw InputError(e.what());
   }
   if (const std::string why = pipeline::OutputParentProblem(a.out_dir); !why.empty())
-    throw UsageError("--out: " + why);
+    throw OutputError("--out: " + why);
   const std::string final_dir = (std::filesystem::path(a.out_dir) / s.name).string();
   std::unique_ptr<pipeline::OutputFolder> folder;
   try {
     folder = std::make_unique<pipeline::OutputFolder>(final_dir);
-  } catch (const std::invalid_argument& e) {
-    throw UsageError(std::string("--out: ") + e.what());
+  } catch (const pipeline::OutputRefused& e) {
+    throw OutputError(e.what());  // exit 3: a folder seedsim did not write is never replaced
   } catch (const std::filesystem::filesystem_error& e) {
-    throw UsageError(std::string("--out: cannot write: ") + e.what());
+    throw OutputError(std::string("--out: cannot write: ") + e.what());
   }
   pipeline::Pipeline::Options o;
   o.out_dir = a.out_dir;

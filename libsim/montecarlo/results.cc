@@ -260,6 +260,12 @@ std::string SamplesCsvRow(const MonteCarloPlan& plan, const SampleRecord& r) {
   return s;
 }
 
+std::vector<std::string> RunFolderEntries() {
+  return {"results.sqlite", "results.sqlite-wal", "results.sqlite-shm", "results.sqlite-journal", "cache",
+          "samples.csv",    "points.csv",         "summary.json",       "report.md",              "histogram.svg",
+          "tornado_nominal.svg", "tornado_factory.svg"};
+}
+
 nlohmann::json WriteResults(const MonteCarloPlan& plan, const ResultInfo& info, const std::vector<SampleRecord>& mc,
                             const std::vector<SampleRecord>& gum, const std::string& dir) {
   fs::create_directories(dir);

@@ -43,6 +43,11 @@ struct ResultInfo {
   double wall_s = 0.0;         // of the run, if known (0: not reported)
 };
 
+// The entries a `montecarlo`/`merge` --out folder holds (the store and its
+// SQLite side files, the default cache folder, the result files), for the
+// folder's manifest (pipeline::ClaimOutputFolder).
+std::vector<std::string> RunFolderEntries();
+
 // Writes the result files into dir and returns summary.json's object.
 nlohmann::json WriteResults(const MonteCarloPlan& plan, const ResultInfo& info, const std::vector<SampleRecord>& mc,
                             const std::vector<SampleRecord>& gum, const std::string& dir);

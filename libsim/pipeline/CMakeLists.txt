@@ -1,6 +1,6 @@
 # The pipeline: scene -> force -> sensors -> circuit -> measurement -> outputs,
 # with content-hash caches.
-add_library(seedsim_pipeline pipeline.cc reading_block.cc content_cache.cc cache_limit.cc)
+add_library(seedsim_pipeline pipeline.cc manifest.cc reading_block.cc content_cache.cc cache_limit.cc)
 seedsim_component(seedsim_pipeline)
 target_link_libraries(seedsim_pipeline PUBLIC seedsim_scene seedsim_circuit seedsim_sensors seedsim_dem seedsim_progress
                       PRIVATE seedsim_analysis)

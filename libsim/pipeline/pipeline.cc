@@ -33,6 +33,7 @@
 #include "dem/reduced_model.h"
 #include "pipeline/cache_limit.h"
 #include "pipeline/content_cache.h"
+#include "pipeline/manifest.h"
 #include "sensors/sensor_pair.h"
 
 namespace seedsim::pipeline {
@@ -120,25 +121,31 @@ void WriteFileAtomically(const std::string& path, const std::string& text) {
   const fs::path p(path);
   if (p.has_parent_path()) fs::create_directories(p.parent_path());
   const fs::path tmp = p.string() + ".tmp" + std::to_string(::getpid());
+  // Failures are filesystem_error with the errno (ENOSPC, EROFS, EACCES...),
+  // so callers can tell a full or read-only disk from a bug.
+  auto fail = [&](const char* what) {
+    const int e = errno ? errno : EIO;
+    std::error_code ec;
+    fs::remove(tmp, ec);
+    throw fs::filesystem_error(what, tmp, std::error_code(e, std::generic_category()));
+  };
   {
+    errno = 0;
     std::ofstream out(tmp, std::ios::binary);
-    if (!out) throw std::runtime_error("cannot write " + tmp.string());
+    if (!out) fail("cannot write");
     out << text;
     out.flush();
-    if (!out) throw std::runtime_error("write failed: " + tmp.string());
+    if (!out) fail("write failed");
+    out.close();
+    if (!out) fail("write failed");
   }
   fs::rename(tmp, p);
 }
 
 namespace {
-bool OnlySeedsimFiles(const fs::path& dir) {
-  std::error_code ec;
-  for (const auto& e : fs::directory_iterator(dir, ec)) {
-    const std::string ext = e.path().extension().string();
-    if (!e.is_regular_file() || !(ext == ".csv" || ext == ".json" || ext == ".md" || ext == ".svg")) return false;
-  }
-  return !ec;
-}
+// Marks a staging folder as OutputFolder's (removed on Commit), so that only
+// seedsim's own stale staging folders are ever cleaned up.
+constexpr const char* kStagingMark = ".seedsim-staging";
 }  // namespace
 
 std::string OutputParentProblem(const std::string& dir) {
@@ -162,21 +169,26 @@ OutputFolder::OutputFolder(std::string final_dir) : final_(std::move(final_dir))
   final_ = f.string();
   const fs::path parent = f.has_parent_path() ? f.parent_path() : fs::path(".");
   const std::string name = f.filename().string();
+  CheckOwnedFolder(final_, "--out");
   std::error_code ec;
-  if (fs::exists(f, ec) && (!fs::is_directory(f, ec) || !OnlySeedsimFiles(f)))
-    throw std::invalid_argument("'" + final_ + "' exists and holds files seedsim did not write (or is not a folder); "
-                                "give a new or empty folder, or remove it");
   const std::string prefix = "." + name + ".partial-";
   for (const auto& e : fs::directory_iterator(parent, ec)) {
     const std::string n = e.path().filename().string();
     if (n.rfind(prefix, 0) != 0) continue;
+    // Only real folders that carry the staging mark are seedsim's.
+    if (e.is_symlink() || !e.is_directory() || !fs::is_regular_file(fs::symlink_status(e.path() / kStagingMark)))
+      continue;
     const long pid = std::strtol(n.c_str() + prefix.size(), nullptr, 10);
     if (pid > 0 && (::kill(pid_t(pid), 0) == 0 || errno == EPERM)) continue;  // its writer is still running
     fs::remove_all(e.path(), ec);
   }
-  staging_ = (parent / (prefix + std::to_string(::getpid()))).string();
-  fs::remove_all(staging_, ec);
-  fs::create_directories(staging_);
+  // A fresh, unpredictable name (mkdtemp): nothing planted can be taken for it.
+  fs::create_directories(parent);
+  std::string templ = (parent / (prefix + std::to_string(::getpid()) + "-XXXXXX")).string();
+  if (!::mkdtemp(templ.data()))
+    throw fs::filesystem_error("cannot create a staging folder", fs::path(templ), std::error_code(errno, std::generic_category()));
+  staging_ = templ;
+  WriteFileAtomically((fs::path(staging_) / kStagingMark).string(), "");
 }
 
 OutputFolder::~OutputFolder() {
@@ -188,6 +200,10 @@ OutputFolder::~OutputFolder() {
 
 void OutputFolder::Commit() {
   std::error_code ec;
+  fs::remove(fs::path(staging_) / kStagingMark, ec);
+  WriteManifestOfContents(staging_);  // the mark, written last
+  // Checked again: a file the user put there during the run is not removed.
+  CheckOwnedFolder(final_, "--out");
   if (fs::exists(final_, ec)) {
     if (::renameat2(AT_FDCWD, staging_.c_str(), AT_FDCWD, final_.c_str(), RENAME_EXCHANGE) != 0)
       throw std::runtime_error("cannot put " + final_ + " in place: " + std::strerror(errno));

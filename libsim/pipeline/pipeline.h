@@ -21,6 +21,7 @@
 
 #include "analysis/scatter.h"
 #include "dem/force_model.h"
+#include "pipeline/manifest.h"
 #include "progress/progress.h"
 #include "scene/scene.h"
 
@@ -178,18 +179,22 @@ class Pipeline {
 };
 
 // Writes `text` to `path` through a temporary file and a rename, so a
-// half-written file never appears under the final name.
+// half-written file never appears under the final name. Throws
+// std::filesystem::filesystem_error (with the errno) when it cannot.
 void WriteFileAtomically(const std::string& path, const std::string& text);
 
 // An output folder written as a whole: files go into a temporary sibling
-// "<parent>/.<name>.partial-<pid>"; Commit() puts it in place in one step
+// "<parent>/.<name>.partial-<pid>-<random>"; Commit() puts it in place in one step
 // (an atomic exchange with the old folder when there is one, which is then
 // removed), so the folder is always either the old run or the new one, never
 // a mixture. Without Commit() the staging folder is removed. Stale staging
 // folders of dead processes are removed on construction.
-// An existing final folder is only ever replaced when it holds nothing but
-// files seedsim writes (*.csv, *.json, *.md, *.svg, no sub-folders);
-// otherwise the constructor throws std::invalid_argument.
+// Commit() writes the folder's manifest (pipeline/manifest.h) last. An
+// existing final folder is only ever replaced when it is seedsim's (its
+// manifest lists every entry in it; checked on construction and again on
+// Commit); otherwise OutputRefused is thrown. Stale staging folders are only
+// removed when they carry seedsim's staging mark; the staging folder's name
+// ends in a random part (mkdtemp).
 // Thread-safety: one object per folder, used from one thread.
 class OutputFolder {
  public:
