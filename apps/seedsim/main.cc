@@ -2,8 +2,10 @@
 // exceptions to the documented exit codes (apps/seedsim/exit_codes.h).
 #include <malloc.h>
 
+#include <cerrno>
 #include <cstdio>
 #include <exception>
+#include <system_error>
 
 #include <CLI/CLI.hpp>
 
@@ -11,6 +13,7 @@
 #include "seedsim/exit_codes.h"
 #include "seedsim/output.h"
 #include "seedsim/version.h"
+#include "pipeline/manifest.h"
 #include "spice/engine.h"
 #include "spice/ngspice_version.h"
 
@@ -19,6 +22,15 @@ namespace {
 int g_exit_code = kOk;
 }
 void SetExitCode(int code) { g_exit_code = code; }
+bool IsEnvironmentErrno(int e) {
+  switch (e) {
+    case ENOSPC: case EDQUOT: case EROFS: case EACCES: case EPERM: case ENOTDIR: case EISDIR: case EEXIST:
+    case ENAMETOOLONG: case ELOOP: case EMLINK: case EFBIG: case ENOENT: case EXDEV:
+      return true;
+    default:
+      return false;
+  }
+}
 int ExitCodeSet() { return g_exit_code; }
 }  // namespace seedsim::app
 
@@ -61,12 +73,28 @@ int main(int argc, char** argv) {
   } catch (const UsageError& e) {
     std::fprintf(stderr, "seedsim: error: %s\n", e.what());
     return kUsage;
+  } catch (const OutputError& e) {
+    std::fprintf(stderr, "seedsim: output error: %s\n", e.what());
+    return kInputError;
+  } catch (const seedsim::pipeline::OutputRefused& e) {
+    std::fprintf(stderr, "seedsim: output error: %s\n", e.what());
+    return kInputError;
   } catch (const InputError& e) {
     std::fprintf(stderr, "seedsim: input error: %s\n", e.what());
     return kInputError;
   } catch (const seedsim::spice::SpiceError& e) {
     std::fprintf(stderr, "seedsim: simulation error: %s\n", e.what());
     return kSimulationError;
+  } catch (const std::system_error& e) {
+    // A full or read-only disk, a file where a folder must be...: the
+    // environment's answer, not a bug (exit 3, as for a refused output folder).
+    if (e.code().category() == std::generic_category() || e.code().category() == std::system_category())
+      if (IsEnvironmentErrno(e.code().value())) {
+        std::fprintf(stderr, "seedsim: output error: %s\n", e.what());
+        return kInputError;
+      }
+    std::fprintf(stderr, "seedsim: internal error: %s\n", e.what());
+    return kFailure;
   } catch (const std::exception& e) {
     std::fprintf(stderr, "seedsim: internal error: %s\n", e.what());
     return kFailure;

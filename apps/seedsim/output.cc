@@ -4,6 +4,8 @@
 #include <memory>
 
 #include "pipeline/cache_limit.h"
+#include "pipeline/pipeline.h"
+#include "seedsim/exit_codes.h"
 #include "seedsim/version.h"
 #include "spice/ngspice_version.h"
 
@@ -20,6 +22,12 @@ progress::Callback CliProgress() {
   if (Quiet()) return {};
   static const std::shared_ptr<progress::TextRenderer> renderer = std::make_shared<progress::TextRenderer>();
   return progress::TextRenderer::AsCallback(renderer);
+}
+
+std::string CacheArgs::Dir() const {
+  if (no_cache) return "";
+  if (const std::string why = pipeline::OutputParentProblem(dir); !why.empty()) throw OutputError("--cache-dir: " + why);
+  return dir;
 }
 
 void AddCacheOptions(CLI::App* cmd, CacheArgs& a, bool with_no_cache) {

@@ -30,7 +30,9 @@ struct CacheArgs {
   std::string dir;
   bool no_cache = false;
   double max_mb = -1;  // -1: not given
-  std::string Dir() const { return no_cache ? std::string() : dir; }   // "" = no cache
+  // The cache folder in force ("" = no cache). Throws OutputError (exit 3) when
+  // it cannot be a cache: exists and is not a folder, or cannot be created or written.
+  std::string Dir() const;
   std::optional<double> MaxMb() const { return max_mb >= 0 ? std::optional<double>(max_mb) : std::nullopt; }
 };
 void AddCacheOptions(CLI::App* cmd, CacheArgs& args, bool with_no_cache = true);

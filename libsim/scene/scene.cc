@@ -1,6 +1,8 @@
 #include "scene/scene.h"
 
+#include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <functional>
@@ -399,6 +401,27 @@ Scene ParseScene(const std::string& text, const std::string& path) {
   s.mismatch_mass_rel = r.Number("sensors.mismatch.mass_rel", 0, -0.5, 0.5);
   s.mismatch_natural_freq_rel = r.Number("sensors.mismatch.natural_freq_rel", 0, -0.5, 0.5);
   s.mismatch_phase_deg = r.Number("sensors.mismatch.phase_deg", 0, -45, 45);
+  // Each in range, but the sensor model's filters need their corners below
+  // the force record's Nyquist frequency (sample_hz / 2).
+  {
+    const double nyquist_hz = 0.5 * s.sample_hz;
+    auto node = [&](const char* a, const char* b) {
+      const toml::node* n = root.at_path(a).node();
+      return n ? n : root.at_path(b).node();
+    };
+    auto nyq = [&](double f_hz, const char* key, const std::string& what) {
+      if (f_hz < nyquist_hz) return;
+      char msg[256];
+      std::snprintf(msg, sizeof msg, "%s %g Hz must be below half of force.sample_hz (%g Hz)", what.c_str(), f_hz,
+                    nyquist_hz);
+      r.Fail(node(key, "force.sample_hz"), key, msg);
+    };
+    nyq(s.sensor.natural_freq_hz * (1.0 + std::max(0.0, s.mismatch_natural_freq_rel)), "sensors.natural_freq_hz",
+        s.mismatch_natural_freq_rel > 0 ? "the sensors' natural frequency (sensor 2's, with sensors.mismatch.natural_freq_rel)"
+                                        : "the sensors' natural frequency");
+    if (s.sensor.noise_v_per_sqrt_hz > 0) nyq(s.noise_bandwidth_hz, "sensors.noise_bandwidth_hz", "the noise bandwidth");
+    if (s.frontend_bandwidth_hz > 0) nyq(s.frontend_bandwidth_hz, "sensors.frontend_bandwidth_hz", "the front-end bandwidth");
+  }
   s.bench_netlist = r.String("circuit.bench_netlist", s.bench_netlist);
   s.reltol = r.Number("circuit.reltol", 1e-4, 1e-8, 1e-2);
   s.step_rel_tol = r.Number("circuit.step_rel_tol", 1e-4, 1e-8, 1e-1);

@@ -203,10 +203,10 @@ for n in 2 3; do
   expect "spectra-average-cycles-$n-psi" grep -q '"psi_deg"' "$T/last.stdout"
 done
 touch afile
-check out-is-a-file 2 "--out" -- run param_ok.toml --out afile --cache "$CACHE"
-check out-unwritable 2 "--out" -- run param_ok.toml --out /proc/seedsim-out --cache "$CACHE"
-check calibrate-out-is-a-file 2 "--out" -- calibrate tiny.toml --out afile --cache "$CACHE"
-check calibrate-out-unwritable 2 "--out" -- calibrate tiny.toml --out /proc/seedsim-out --cache "$CACHE"
+check out-is-a-file 3 "--out" -- run param_ok.toml --out afile --cache "$CACHE"
+check out-unwritable 3 "--out" -- run param_ok.toml --out /proc/seedsim-out --cache "$CACHE"
+check calibrate-out-is-a-file 3 "--out" -- calibrate tiny.toml --out afile --cache "$CACHE"
+check calibrate-out-unwritable 3 "--out" -- calibrate tiny.toml --out /proc/seedsim-out --cache "$CACHE"
 for d in 0.05 0.1 0.36; do
   printf '[force]\nduration_s = %s\n' "$d" >dur.toml
   check "duration-$d" 3 "dur.toml:2: key 'force.duration_s': .* shorter than" -- run dur.toml --out out --cache "$CACHE"
