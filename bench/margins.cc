@@ -12,10 +12,14 @@
 // figures go to --out (CSV, volts).
 #include <CLI/CLI.hpp>
 
+#include <stdlib.h>
+
 #include <algorithm>
 #include <cstdio>
+#include <filesystem>
 #include <fstream>
 #include <map>
+#include <stdexcept>
 #include <string>
 #include <vector>
 
@@ -35,7 +39,19 @@ int main(int argc, char** argv) {
 
   const calibration::CalibrationPlan plan = calibration::LoadCalibrationPlan(scene_path);
   pipeline::Pipeline::Options po;
-  po.out_dir = "/tmp/seedsim-margins";
+  // The pipeline's output files go to a private temporary folder (mkdtemp),
+  // removed on exit: only margins.csv is this tool's output.
+  struct Scratch {
+    std::string p = (std::filesystem::temp_directory_path() / "seedsim-margins-XXXXXX").string();
+    Scratch() {
+      if (!::mkdtemp(p.data())) throw std::runtime_error("cannot make a temporary folder " + p);
+    }
+    ~Scratch() {
+      std::error_code ec;
+      std::filesystem::remove_all(p, ec);
+    }
+  } scratch;
+  po.out_dir = scratch.p;
   po.cache_dir = "";
   std::vector<std::string> warnings;
   po.on_warning = [&](const std::string& m) { warnings.push_back(m); };

@@ -20,6 +20,8 @@
 
 #include <gtest/gtest.h>
 
+#include "testing/private_temp.h"
+
 #include "circuit/chain.h"
 #include "circuit/data_dir.h"
 #include "circuit/reading.h"
@@ -45,7 +47,7 @@ scene::Scene BaseScene() {
 }
 
 fs::path TempDir(const std::string& name) {
-  fs::path d = fs::temp_directory_path() / ("seedsim-numerics-" + name + "-" + std::to_string(::getpid()));
+  fs::path d = seedsim::testing::PrivateTemp() / name;
   fs::create_directories(d);
   return d;
 }

@@ -13,6 +13,8 @@
 
 #include <gtest/gtest.h>
 
+#include "testing/private_temp.h"
+
 #include "circuit/chain.h"
 #include "circuit/data_dir.h"
 #include "circuit/reading.h"
@@ -32,7 +34,7 @@ struct Setting {
 };
 
 fs::path TempDir(const std::string& name) {
-  fs::path d = fs::temp_directory_path() / ("seedsim-split-" + name + "-" + std::to_string(::getpid()));
+  fs::path d = seedsim::testing::PrivateTemp() / name;
   fs::create_directories(d);
   return d;
 }

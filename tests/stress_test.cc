@@ -21,6 +21,8 @@
 //    error naming each rung tried.
 #include <gtest/gtest.h>
 
+#include "testing/private_temp.h"
+
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
@@ -43,7 +45,7 @@ namespace {
 namespace fs = std::filesystem;
 
 fs::path TempDir(const std::string& name) {
-  const fs::path d = fs::temp_directory_path() / ("seedsim_stress_test_" + name + "_" + std::to_string(::getpid()));
+  const fs::path d = seedsim::testing::PrivateTemp() / name;
   fs::remove_all(d);
   fs::create_directories(d);
   return d;

@@ -8,6 +8,8 @@
 
 #include <gtest/gtest.h>
 
+#include "testing/private_temp.h"
+
 #include <chrono>
 #include <cstdlib>
 #include <filesystem>
@@ -15,6 +17,7 @@
 #include <regex>
 #include <set>
 #include <sstream>
+#include <stdexcept>
 #include <thread>
 
 #include "montecarlo/store.h"
@@ -26,8 +29,10 @@ namespace fs = std::filesystem;
 const std::string kBin = SEEDSIM_BIN;
 const std::string kScene = std::string(SEEDSIM_SOURCE_DIR) + "/libsim/montecarlo/testdata/small.toml";
 
+using seedsim::testing::PrivateTemp;
+
 fs::path TempDir(const std::string& name) {
-  const fs::path d = fs::temp_directory_path() / ("seedsim-mc-test-" + name + "-" + std::to_string(::getpid()));
+  const fs::path d = PrivateTemp() / name;
   fs::remove_all(d);
   fs::create_directories(d);
   return d;
@@ -42,7 +47,7 @@ std::string Read(const fs::path& p) {
 
 // Runs a shell command (arguments are our own paths, no user text); returns the exit status.
 int Sh(const std::string& cmd) {
-  const int rc = std::system((cmd + " 2>>" + (fs::temp_directory_path() / "seedsim-mc-test.log").string()).c_str());
+  const int rc = std::system((cmd + " 2>>" + (PrivateTemp() / "commands.log").string()).c_str());
   return WIFEXITED(rc) ? WEXITSTATUS(rc) : -1;
 }
 

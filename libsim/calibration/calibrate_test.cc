@@ -4,6 +4,8 @@
 
 #include <gtest/gtest.h>
 
+#include "testing/private_temp.h"
+
 #include <algorithm>
 #include <cstdlib>
 #include <filesystem>
@@ -25,7 +27,7 @@ std::string Slurp(const fs::path& p) {
 }
 
 fs::path Fresh(const std::string& name) {
-  const fs::path d = fs::temp_directory_path() / ("seedsim_calibrate_test_" + name);
+  const fs::path d = seedsim::testing::PrivateTemp() / name;
   fs::remove_all(d);
   return d;
 }

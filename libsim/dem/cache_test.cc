@@ -1,6 +1,8 @@
 // Force cache: round trip, key coverage, corrupt / partial entries never used.
 #include <gtest/gtest.h>
 
+#include "testing/private_temp.h"
+
 #include <unistd.h>
 
 #include <cstdio>
@@ -19,7 +21,7 @@ namespace {
 namespace fs = std::filesystem;
 
 std::string TempDir() {
-  const fs::path p = fs::temp_directory_path() / ("seedsim_cache_test_" + std::to_string(::getpid()));
+  const fs::path p = seedsim::testing::PrivateTemp() / "cache";
   fs::remove_all(p);
   return p.string();
 }

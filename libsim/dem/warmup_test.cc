@@ -3,6 +3,8 @@
 // of the same bed (same insertion seed, so the same trajectory).
 #include <gtest/gtest.h>
 
+#include "testing/private_temp.h"
+
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -129,7 +131,7 @@ TEST(Warmup, TheCacheKeepsTheWarmUpFiguresAndTellsTheModesApart) {
   rb.warmup_com_tol_rel = 0.01;
   EXPECT_NE(ForceCache::KeyFor(ra, "full", "x"), ForceCache::KeyFor(rb, "full", "x"));
   const std::string dir =
-      (std::filesystem::temp_directory_path() / ("seedsim_warmup_test_" + std::to_string(::getpid()))).string();
+      (seedsim::testing::PrivateTemp() / "warmup").string();
   ForceCache c(dir);
   ForceWaveform w;
   w.model = "full";

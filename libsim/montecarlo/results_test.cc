@@ -5,13 +5,19 @@
 
 #include <gtest/gtest.h>
 
+#include "testing/private_temp.h"
+
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <stdexcept>
+#include <string>
 
 namespace seedsim::montecarlo {
 
 namespace {
+using seedsim::testing::PrivateTemp;
+
 const std::string kScene = std::string(SEEDSIM_SOURCE_DIR) + "/libsim/montecarlo/testdata/small.toml";
 
 // A run where the error at the (only) validation point is y = f(inputs).
@@ -49,7 +55,7 @@ MonteCarloPlan PlanWithGum() {
     text.assign(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
   }
   text.replace(text.find("gum = false"), 11, "gum = true");
-  const auto path = std::filesystem::temp_directory_path() / "seedsim-results-test.toml";
+  const auto path = PrivateTemp() / "scene.toml";
   std::ofstream(path) << text;
   return LoadMonteCarloPlan(path.string());
 }
@@ -68,7 +74,7 @@ TEST(Results, WilsonAndPercentiles) {
 
 TEST(Results, NormalDominatedBudgetIsValidatedAndRanked) {
   const MonteCarloPlan plan = PlanWithGum();
-  const auto dir = std::filesystem::temp_directory_path() / "seedsim-results-normal";
+  const auto dir = PrivateTemp() / "normal";
   // The op-amp offset (index 2, V) dominates: 1 mV -> 1 %; the rf resistor adds a little.
   auto f = [](const MonteCarloPlan& p, const std::vector<double>& v) {
     return 1000.0 * v[2] + 2.0 * (v[1] / p.tolerances[1].nominal - 1.0) * 100.0 * 0.1;
@@ -90,7 +96,7 @@ TEST(Results, NormalDominatedBudgetIsValidatedAndRanked) {
 
 TEST(Results, ShortRunIsInconclusive) {
   const MonteCarloPlan plan = PlanWithGum();
-  const auto dir = std::filesystem::temp_directory_path() / "seedsim-results-short";
+  const auto dir = PrivateTemp() / "short";
   auto f = [](const MonteCarloPlan&, const std::vector<double>& v) { return 1000.0 * v[2]; };
   const nlohmann::json s = Synthetic(plan, 40, f, dir.string());
   EXPECT_EQ(s["gum"]["nominal"]["jcgm101"], "inconclusive");
@@ -99,7 +105,7 @@ TEST(Results, ShortRunIsInconclusive) {
 
 TEST(Results, UniformDominatedBudgetIsFlagged) {
   const MonteCarloPlan plan = PlanWithGum();
-  const auto dir = std::filesystem::temp_directory_path() / "seedsim-results-uniform";
+  const auto dir = PrivateTemp() / "uniform";
   // Only the sensor mismatch (uniform +-1 %) matters: the MC 95 % interval is
   // +-0.95 tol, the GUM one +-1.96 tol/sqrt(3) = +-1.13 tol: JCGM 101 rejects it.
   auto f = [](const MonteCarloPlan&, const std::vector<double>& v) { return 300.0 * v[3]; };

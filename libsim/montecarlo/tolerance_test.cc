@@ -2,15 +2,21 @@
 
 #include <gtest/gtest.h>
 
+#include "testing/private_temp.h"
+
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <stdexcept>
+#include <string>
 
 namespace seedsim::montecarlo {
 
 namespace {
+using seedsim::testing::PrivateTemp;
+
 std::string Write(const std::string& name, const std::string& text) {
-  const auto p = std::filesystem::temp_directory_path() / ("seedsim-tol-" + name + ".toml");
+  const auto p = PrivateTemp() / (name + ".toml");
   std::ofstream(p) << text;
   return p.string();
 }

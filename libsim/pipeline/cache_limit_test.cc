@@ -4,6 +4,8 @@
 
 #include <gtest/gtest.h>
 
+#include "testing/private_temp.h"
+
 #include <chrono>
 #include <cstdlib>
 #include <filesystem>
@@ -19,7 +21,7 @@ namespace {
 namespace fs = std::filesystem;
 
 fs::path Fresh(const std::string& name) {
-  const fs::path d = fs::temp_directory_path() / ("seedsim_cache_limit_test_" + name);
+  const fs::path d = seedsim::testing::PrivateTemp() / name;
   fs::remove_all(d);
   fs::create_directories(d);
   return d;

@@ -4,6 +4,8 @@
 
 #include <gtest/gtest.h>
 
+#include "testing/private_temp.h"
+
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
@@ -31,7 +33,7 @@ seedsim::pipeline::Pipeline::Options DirOptions(const std::filesystem::path& dir
 namespace fs = std::filesystem;
 
 fs::path TempDir(const std::string& name) {
-  const fs::path d = fs::temp_directory_path() / ("seedsim_pipeline_test_" + name);
+  const fs::path d = seedsim::testing::PrivateTemp() / name;
   fs::remove_all(d);
   fs::create_directories(d);
   return d;

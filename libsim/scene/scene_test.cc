@@ -5,6 +5,8 @@
 
 #include <gtest/gtest.h>
 
+#include "testing/private_temp.h"
+
 #include <filesystem>
 #include <cstdlib>
 #include <fstream>
@@ -15,7 +17,7 @@ namespace {
 std::string Write(const std::string& name, const std::string& text) {
   // One folder per process: ctest runs the cases of this file as parallel
   // processes, and they all write bad.toml.
-  const auto dir = std::filesystem::temp_directory_path() / ("seedsim_scene_test_" + std::to_string(::getpid()));
+  const auto dir = seedsim::testing::PrivateTemp();
   std::filesystem::create_directories(dir);
   const auto path = dir / name;
   std::ofstream(path) << text;
