@@ -41,6 +41,19 @@ foreach(case spiceinit starhash_bench starhash_include incx libx tilde filesourc
   set_tests_properties(security_netlist_${case} PROPERTIES LABELS security TIMEOUT 300)
 endforeach()
 
+# Output folders seedsim replaces only when its manifest lists every entry,
+# and user/environment errors on their documented exit code (issue 25, items
+# 2 and 7), one ctest per case (tests/cli/output_security_test.sh).
+foreach(case user_folder_run user_folder_calibrate user_file_added_later bad_manifest planted_staging
+             montecarlo_user_folder tables_user_file bench_user_folder committed_manifests
+             nyquist_scene cache_dir_file out_disk_full out_read_only cache_read_only
+             montecarlo_read_only)
+  add_test(NAME security_output_${case}
+           COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/output_security_test.sh ${case} $<TARGET_FILE:seedsim>
+                   ${SEEDSIM_DATA_DIR})
+  set_tests_properties(security_output_${case} PROPERTIES LABELS security TIMEOUT 600 SKIP_RETURN_CODE 77)
+endforeach()
+
 # `seedsim calibrate` killed with SIGKILL several times, then rerun: same tables, finished readings reused.
 add_test(NAME calibrate_resume_cli
          COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/resume_test.sh $<TARGET_FILE:seedsim> ${SEEDSIM_DATA_DIR})

@@ -2,6 +2,8 @@
 // limit, and agreement with the full DEM on held-out (f, A, κ) points.
 #include <gtest/gtest.h>
 
+#include "testing/private_temp.h"
+
 #include <cmath>
 #include <cstdio>
 #include <thread>
@@ -208,7 +210,7 @@ TEST(Reduced, MarkedNodesFlagTheRequestsNearThem) {
 TEST(Reduced, ATableWithoutUnvalidatedNodesFlagsNone) {
   // Files written before the unvalidated_node table (the version-6 trials) load
   // with no unvalidated node; a malformed table is an error naming it.
-  const std::string dir = testing::TempDir();
+  const std::string dir = seedsim::testutil::PrivateTemp().string();
   ReducedParams p = LoadReducedParams(DefaultReducedParamsPath());
   ReducedParams bare = p;
   bare.unvalidated[0].clear();

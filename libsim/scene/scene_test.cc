@@ -17,7 +17,7 @@ namespace {
 std::string Write(const std::string& name, const std::string& text) {
   // One folder per process: ctest runs the cases of this file as parallel
   // processes, and they all write bad.toml.
-  const auto dir = seedsim::testing::PrivateTemp();
+  const auto dir = seedsim::testutil::PrivateTemp();
   std::filesystem::create_directories(dir);
   const auto path = dir / name;
   std::ofstream(path) << text;
@@ -138,7 +138,7 @@ TEST(Scene, EveryKeyIsDocumentedInScenesReadme) {
 
 // Every documented numeric default is the one the code uses (an empty scene).
 TEST(Scene, DocumentedDefaultsAreTheCodesDefaults) {
-  const std::string path = ::testing::TempDir() + "seedsim_scene_defaults.toml";
+  const std::string path = (seedsim::testutil::PrivateTemp() / "defaults.toml").string();
   std::ofstream(path) << "[scene]\nname = \"defaults\"\n";
   const Scene s = LoadScene(path);
   const std::map<std::string, double> actual = {

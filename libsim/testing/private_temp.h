@@ -1,4 +1,4 @@
-// seedsim::testing — a private temporary folder for a test program (tests
+// seedsim::testutil — a private temporary folder for a test program (tests
 // and tools only; header-only, not installed).
 //
 // PrivateTemp(): made on first use with mkdtemp under temp_directory_path()
@@ -14,7 +14,7 @@
 #include <string>
 #include <system_error>
 
-namespace seedsim::testing {
+namespace seedsim::testutil {
 
 inline const std::filesystem::path& PrivateTemp() {
   static const struct Folder {
@@ -32,4 +32,4 @@ inline const std::filesystem::path& PrivateTemp() {
   return folder.p;
 }
 
-}  // namespace seedsim::testing
+}  // namespace seedsim::testutil
