@@ -13,10 +13,10 @@
 namespace seedsim::montecarlo {
 
 namespace {
-using seedsim::testing::PrivateTemp;
+using seedsim::testutil::PrivateTemp;
 
 std::string Write(const std::string& name, const std::string& text) {
-  const auto p = PrivateTemp() / (name + ".toml");
+  const auto p = PrivateTemp() / ("seedsim-tol-" + name + ".toml");  // the name the messages are checked for
   std::ofstream(p) << text;
   return p.string();
 }
