@@ -47,7 +47,7 @@ scene::Scene BaseScene() {
 }
 
 fs::path TempDir(const std::string& name) {
-  fs::path d = seedsim::testing::PrivateTemp() / name;
+  fs::path d = seedsim::testutil::PrivateTemp() / name;
   fs::create_directories(d);
   return d;
 }

@@ -34,7 +34,7 @@ struct Setting {
 };
 
 fs::path TempDir(const std::string& name) {
-  fs::path d = seedsim::testing::PrivateTemp() / name;
+  fs::path d = seedsim::testutil::PrivateTemp() / name;
   fs::create_directories(d);
   return d;
 }

@@ -45,7 +45,7 @@ namespace {
 namespace fs = std::filesystem;
 
 fs::path TempDir(const std::string& name) {
-  const fs::path d = seedsim::testing::PrivateTemp() / name;
+  const fs::path d = seedsim::testutil::PrivateTemp() / name;
   fs::remove_all(d);
   fs::create_directories(d);
   return d;

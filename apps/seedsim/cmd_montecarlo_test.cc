@@ -29,7 +29,7 @@ namespace fs = std::filesystem;
 const std::string kBin = SEEDSIM_BIN;
 const std::string kScene = std::string(SEEDSIM_SOURCE_DIR) + "/libsim/montecarlo/testdata/small.toml";
 
-using seedsim::testing::PrivateTemp;
+using seedsim::testutil::PrivateTemp;
 
 fs::path TempDir(const std::string& name) {
   const fs::path d = PrivateTemp() / name;

@@ -27,7 +27,7 @@ std::string Slurp(const fs::path& p) {
 }
 
 fs::path Fresh(const std::string& name) {
-  const fs::path d = seedsim::testing::PrivateTemp() / name;
+  const fs::path d = seedsim::testutil::PrivateTemp() / name;
   fs::remove_all(d);
   return d;
 }

@@ -21,7 +21,7 @@ namespace {
 namespace fs = std::filesystem;
 
 std::string TempDir() {
-  const fs::path p = seedsim::testing::PrivateTemp() / "cache";
+  const fs::path p = seedsim::testutil::PrivateTemp() / "cache";
   fs::remove_all(p);
   return p.string();
 }

@@ -131,7 +131,7 @@ TEST(Warmup, TheCacheKeepsTheWarmUpFiguresAndTellsTheModesApart) {
   rb.warmup_com_tol_rel = 0.01;
   EXPECT_NE(ForceCache::KeyFor(ra, "full", "x"), ForceCache::KeyFor(rb, "full", "x"));
   const std::string dir =
-      (seedsim::testing::PrivateTemp() / "warmup").string();
+      (seedsim::testutil::PrivateTemp() / "warmup").string();
   ForceCache c(dir);
   ForceWaveform w;
   w.model = "full";

@@ -16,7 +16,7 @@
 namespace seedsim::montecarlo {
 
 namespace {
-using seedsim::testing::PrivateTemp;
+using seedsim::testutil::PrivateTemp;
 
 const std::string kScene = std::string(SEEDSIM_SOURCE_DIR) + "/libsim/montecarlo/testdata/small.toml";
 

@@ -33,7 +33,7 @@ seedsim::pipeline::Pipeline::Options DirOptions(const std::filesystem::path& dir
 namespace fs = std::filesystem;
 
 fs::path TempDir(const std::string& name) {
-  const fs::path d = seedsim::testing::PrivateTemp() / name;
+  const fs::path d = seedsim::testutil::PrivateTemp() / name;
   fs::remove_all(d);
   fs::create_directories(d);
   return d;
