@@ -2,15 +2,21 @@
 
 #include <gtest/gtest.h>
 
+#include "testing/private_temp.h"
+
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <stdexcept>
+#include <string>
 
 namespace seedsim::montecarlo {
 
 namespace {
+using seedsim::testutil::PrivateTemp;
+
 std::string Write(const std::string& name, const std::string& text) {
-  const auto p = std::filesystem::temp_directory_path() / ("seedsim-tol-" + name + ".toml");
+  const auto p = PrivateTemp() / ("seedsim-tol-" + name + ".toml");  // the name the messages are checked for
   std::ofstream(p) << text;
   return p.string();
 }
