@@ -47,17 +47,18 @@ find_package(tomlplusplus CONFIG QUIET)
 seedsim_require(tomlplusplus_FOUND "toml++" "libtomlplusplus-dev")
 find_package(CLI11 CONFIG QUIET)
 seedsim_require(CLI11_FOUND "CLI11" "libcli11-dev")
-find_package(fmt CONFIG QUIET)
-seedsim_require(fmt_FOUND "fmt" "libfmt-dev")
 find_package(Threads REQUIRED)
-find_package(GTest CONFIG QUIET)
-seedsim_require(GTest_FOUND "GoogleTest" "libgtest-dev")
-find_package(benchmark CONFIG QUIET)
-seedsim_require(benchmark_FOUND "Google Benchmark" "libbenchmark-dev")
+# The tests and benchmarks (GoogleTest, Google Benchmark) can be left out.
+option(SEEDSIM_BUILD_TESTS "build and register the tests and benchmarks" ON)
+if(SEEDSIM_BUILD_TESTS)
+  find_package(GTest CONFIG QUIET)
+  seedsim_require(GTest_FOUND "GoogleTest" "libgtest-dev")
+  find_package(benchmark CONFIG QUIET)
+  seedsim_require(benchmark_FOUND "Google Benchmark" "libbenchmark-dev")
+endif()
 
-# Where the program finds netlists/ and models/ unless SEEDSIM_DATA_DIR says
-# otherwise (libsim/circuit/data_dir.h: the environment, then the install's
-# share/seedsim, then this source tree).
+# The data (netlists/, models/, ...) of a program run from this build tree:
+# libsim/circuit/data_dir.h (an installed program uses <prefix>/share/seedsim).
 set(SEEDSIM_DATA_DIR "${CMAKE_CURRENT_SOURCE_DIR}")
 include(GNUInstallDirs)
 include(cmake/seedsim_install.cmake)
@@ -66,8 +67,14 @@ enable_testing()
 include(GoogleTest)
 
 # seedsim_test(NAME SOURCES... LIBS ...): one gtest executable registered with ctest.
+# With SEEDSIM_BUILD_TESTS=OFF it only declares a target that is never built
+# (so the CMakeLists may still set its properties) and registers nothing.
 function(seedsim_test name)
   cmake_parse_arguments(T "" "" "SOURCES;LIBS;LABELS" ${ARGN})
+  if(NOT SEEDSIM_BUILD_TESTS)
+    add_executable(${name} EXCLUDE_FROM_ALL ${T_SOURCES})
+    return()
+  endif()
   add_executable(${name} ${T_SOURCES})
   target_link_libraries(${name} PRIVATE ${T_LIBS} GTest::gtest_main)
   gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60
@@ -76,6 +83,8 @@ endfunction()
 
 add_subdirectory(libsim)
 add_subdirectory(apps)
-add_subdirectory(tests)
-add_subdirectory(bench)
+if(SEEDSIM_BUILD_TESTS)
+  add_subdirectory(tests)
+  add_subdirectory(bench)
+endif()
 seedsim_finish_install()

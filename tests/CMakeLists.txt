@@ -9,11 +9,11 @@ seedsim_test(numerics_test SOURCES numerics_test.cc
              LIBS seedsim_pipeline seedsim_circuit seedsim_scene LABELS numerics)
 target_compile_definitions(numerics_test PRIVATE SEEDSIM_NGSPICE_PROGRAM="${SEEDSIM_NGSPICE_PROGRAM}")
 
-# Install into a temporary prefix and build examples/consumer with find_package(seedsim).
+# Install into a private temporary prefix; with the source tree hidden, build
+# examples/consumer with find_package(seedsim) and check it uses the installed data.
 add_test(NAME install_consumer
          COMMAND ${CMAKE_COMMAND} -DBUILD_DIR=${CMAKE_BINARY_DIR} -DSOURCE_DIR=${CMAKE_SOURCE_DIR}
-                 -DWORK_DIR=${CMAKE_BINARY_DIR}/install_test -DVERSION=${PROJECT_VERSION}
-                 -P ${CMAKE_CURRENT_SOURCE_DIR}/install_test.cmake)
+                 -DVERSION=${PROJECT_VERSION} -P ${CMAKE_CURRENT_SOURCE_DIR}/install_test.cmake)
 set_tests_properties(install_consumer PROPERTIES LABELS install TIMEOUT 900)
 
 # The seedsim program: exit codes and messages (tests/cli_test.cmake).

@@ -56,7 +56,7 @@ namespace fs = std::filesystem;
 struct BenchArgs {
   bool quick = false;
   std::string out_dir;
-  std::string scene_path = "calibration/default.toml";
+  std::string scene_path;  // "": calibration/default.toml of the data folder
   int jobs = 0;
   bool json = false;
 };
@@ -758,6 +758,7 @@ nlohmann::json Json(const BenchArgs& a, const BenchRun& run, const std::vector<R
   j["split_speedup"] = s.ratio;
   j["split_speedup_min"] = s.ratio_min;
   j["split_speedup_max"] = s.ratio_max;
+  AddVersionKeys(j);
   j["split_circuit_speedup"] = s.circuit_ratio;
   j["split_wall_s_median"] = s.split_wall_s;
   j["shooting_wall_s_median"] = s.shooting_wall_s;
@@ -783,8 +784,10 @@ nlohmann::json Json(const BenchArgs& a, const BenchRun& run, const std::vector<R
   return j;
 }
 
-void RunBench(const BenchArgs& a) {
-  if (a.out_dir.empty()) throw UsageError("bench needs --out DIR");
+void RunBench(const BenchArgs& given) {
+  if (given.out_dir.empty()) throw UsageError("bench needs --out DIR");
+  BenchArgs a = given;
+  if (a.scene_path.empty()) a.scene_path = circuit::DataPath("calibration/default.toml");
   calibration::CalibrationPlan plan;
   try {
     plan = calibration::LoadCalibrationPlan(a.scene_path);
@@ -823,8 +826,8 @@ void AddBenchCommand(CLI::App& app) {
   CLI::App* cmd = app.add_subcommand("bench", "Run time against error of both reading methods and every accuracy knob");
   cmd->add_flag("--quick", args->quick, "two settings, the default rows and two split knobs, headline for the defaults (CI)");
   cmd->add_option("--out", args->out_dir, "output folder (bench.csv, bench.md, pareto.svg)")->required();
-  cmd->add_option("--scene", args->scene_path, "calibration scene giving sensors, circuit and noise")
-      ->capture_default_str();
+  cmd->add_option("--scene", args->scene_path,
+                  "calibration scene giving sensors, circuit and noise (default: calibration/default.toml of the data folder)");
   cmd->add_option("--jobs", args->jobs, "worker threads for the calibration headline (default: cores)");
   cmd->add_flag("--json", args->json, "print one JSON summary on standard output");
   cmd->callback([args] { RunBench(*args); });

@@ -117,6 +117,7 @@ void Replay(const mc::MonteCarloPlan& plan, const McArgs& a) {
   if (a.json) {
     nlohmann::json j = {{"sample", k}, {"row", row}, {"header", mc::SamplesCsvHeader(plan)}, {"stored", have}};
     if (have) j["identical"] = identical;
+    AddVersionKeys(j);
     std::printf("%s\n", j.dump().c_str());
   } else {
     std::fprintf(stderr, "%s\n%s\n", mc::SamplesCsvHeader(plan).c_str(), row.c_str());

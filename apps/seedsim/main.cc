@@ -10,6 +10,7 @@
 #include "seedsim/commands.h"
 #include "seedsim/exit_codes.h"
 #include "seedsim/output.h"
+#include "circuit/data_dir.h"
 #include "seedsim/version.h"
 #include "spice/engine.h"
 #include "spice/ngspice_version.h"
@@ -39,7 +40,8 @@ int main(int argc, char** argv) {
   CLI::App app{"seedsim: design and verification of a seed-mass monitor's analog chain"};
   app.require_subcommand(1);
   app.set_version_flag("--version", [] {
-    return std::string("seedsim ") + seedsim::kVersion + " (ngspice " + seedsim::spice::NgspiceVersion() + ")";
+    return std::string("seedsim ") + seedsim::kVersion + " (git " + seedsim::GitCommit() + ", ngspice " +
+           seedsim::spice::NgspiceVersion() + ")";
   });
   // Global flags, accepted before or after the subcommand.
   bool quiet = false;
@@ -62,6 +64,9 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "seedsim: error: %s\n", e.what());
     return kUsage;
   } catch (const InputError& e) {
+    std::fprintf(stderr, "seedsim: input error: %s\n", e.what());
+    return kInputError;
+  } catch (const seedsim::circuit::DataDirNotFound& e) {
     std::fprintf(stderr, "seedsim: input error: %s\n", e.what());
     return kInputError;
   } catch (const seedsim::spice::SpiceError& e) {

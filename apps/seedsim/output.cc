@@ -36,10 +36,12 @@ void AddCacheOptions(CLI::App* cmd, CacheArgs& a, bool with_no_cache) {
 
 void AddVersionKeys(nlohmann::json& j) {
   j["seedsim_version"] = kVersion;
+  j["git_commit"] = GitCommit();
   j["ngspice_version"] = spice::NgspiceVersion();
 }
 void AddVersionKeys(nlohmann::ordered_json& j) {
   j["seedsim_version"] = kVersion;
+  j["git_commit"] = GitCommit();
   j["ngspice_version"] = spice::NgspiceVersion();
 }
 

@@ -35,8 +35,8 @@ struct CacheArgs {
 };
 void AddCacheOptions(CLI::App* cmd, CacheArgs& args, bool with_no_cache = true);
 
-// Adds "seedsim_version" and "ngspice_version" (the libngspice loaded at run
-// time) to a JSON summary.
+// Adds "seedsim_version", "git_commit" (seedsim::GitCommit()) and
+// "ngspice_version" (the libngspice loaded at run time) to a JSON summary.
 void AddVersionKeys(nlohmann::json& j);
 void AddVersionKeys(nlohmann::ordered_json& j);
 

@@ -41,7 +41,7 @@
 
 #include <vector>
 
-#include "spice/engine.h"  // spice::Waveform
+#include <seedsim/spice/engine.h>  // spice::Waveform
 
 namespace seedsim::analysis {
 

@@ -14,10 +14,10 @@
 #include <string>
 #include <vector>
 
-#include "calibration/fit.h"
-#include "calibration/interp.h"
-#include "progress/progress.h"
-#include "scene/scene.h"
+#include <seedsim/calibration/fit.h>
+#include <seedsim/calibration/interp.h>
+#include <seedsim/progress/progress.h>
+#include <seedsim/scene/scene.h>
 
 namespace seedsim::calibration {
 

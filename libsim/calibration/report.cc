@@ -443,6 +443,7 @@ void WriteCalibrationOutputs(const CalibrationPlan& plan, const CalibrationResul
       {"wall_s", res.wall_s},
       {"jobs", res.jobs},
       {"seedsim_version", kVersion},
+      {"git_commit", GitCommit()},
       {"ngspice_version", spice::NgspiceVersion()}};
   WriteFileAtomically((d / "summary.json").string(), summary.dump(2) + "\n");
 

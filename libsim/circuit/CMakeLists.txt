@@ -2,10 +2,13 @@
 # Where the data files are (data_dir.h): its own small library, shared with dem/.
 add_library(seedsim_datadir data_dir.cc)
 seedsim_component(seedsim_datadir)
-target_compile_definitions(seedsim_datadir PRIVATE SEEDSIM_DEFAULT_DATA_DIR="${SEEDSIM_DATA_DIR}"
+# The source tree is used only by programs inside this build tree.
+target_compile_definitions(seedsim_datadir PRIVATE SEEDSIM_SOURCE_DATA_DIR="${SEEDSIM_DATA_DIR}"
+                           SEEDSIM_BUILD_DIR="${CMAKE_BINARY_DIR}"
                            SEEDSIM_INSTALLED_DATA_DIR="${CMAKE_INSTALL_FULL_DATADIR}/seedsim"
                            SEEDSIM_INSTALL_DATA_SUBDIR="${CMAKE_INSTALL_DATADIR}/seedsim")
 seedsim_test(data_dir_test SOURCES data_dir_test.cc LIBS seedsim_datadir LABELS circuit)
+target_compile_definitions(data_dir_test PRIVATE SEEDSIM_TEST_SOURCE_DIR="${SEEDSIM_DATA_DIR}")
 
 add_library(seedsim_circuit chain.cc reading.cc split_reading.cc test_signals.cc netlist_check.cc)
 seedsim_component(seedsim_circuit)

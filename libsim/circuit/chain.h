@@ -9,7 +9,7 @@
 #include <string>
 #include <vector>
 
-#include "spice/engine.h"
+#include <seedsim/spice/engine.h>
 
 namespace seedsim::circuit {
 

@@ -2,6 +2,8 @@
 
 #include <gtest/gtest.h>
 
+#include <stdlib.h>
+
 #include <cstdlib>
 #include <filesystem>
 #include <string>
@@ -36,13 +38,34 @@ TEST(DataDir, EnvironmentWins) {
   EXPECT_EQ(DataPath("/abs/file.cir"), "/abs/file.cir");
 }
 
-TEST(DataDir, InstallShareFolderComesBeforeTheSourceTree) {
+// A private folder holding netlists/, removed at the end.
+struct DataFolder {
+  fs::path dir;
+  DataFolder() {
+    std::string t = (fs::temp_directory_path() / "seedsim_data_dir_test.XXXXXX").string();
+    dir = ::mkdtemp(t.data());
+    fs::create_directory(dir / "netlists");
+  }
+  ~DataFolder() {
+    std::error_code ec;
+    fs::remove_all(dir, ec);
+  }
+};
+
+// The source tree this test was built from (the ctest environment names it).
+fs::path SourceTree() { return fs::path(SEEDSIM_TEST_SOURCE_DIR); }
+
+TEST(DataDir, InstallShareFolderComesFirstThenTheSourceTreeThenThePrefix) {
   const auto c = DataDirCandidates();
   ASSERT_EQ(c.size(), 3u);
   // The first candidate is relative to this test program: <build>/libsim/share/seedsim.
   const fs::path prog = fs::read_symlink("/proc/self/exe").parent_path();
   EXPECT_EQ(fs::path(c[0]), (prog.parent_path() / "share" / "seedsim").lexically_normal());
-  EXPECT_TRUE(fs::is_directory(fs::path(c[1]) / "netlists")) << c[1];  // the source tree
+  // This program lives in the build tree, so the source tree is a candidate.
+  EXPECT_EQ(fs::path(c[1]), SourceTree());
+  EXPECT_TRUE(fs::is_directory(fs::path(c[1]) / "netlists")) << c[1];
+  // Last, the configured install prefix.
+  EXPECT_EQ(fs::path(c[2]).filename(), "seedsim");
 }
 
 TEST(DataDir, WithoutEnvironmentFallsBackToTheSourceTree) {
@@ -50,6 +73,27 @@ TEST(DataDir, WithoutEnvironmentFallsBackToTheSourceTree) {
   ::unsetenv("SEEDSIM_DATA_DIR");
   // The test program lives in the build tree, which has no share/seedsim.
   const std::string d = DataDir();
-  EXPECT_EQ(d, DataDirCandidates()[1]);
+  EXPECT_EQ(fs::path(d), SourceTree());
   EXPECT_TRUE(fs::exists(fs::path(d) / "netlists" / "chain_bench.cir"));
+}
+
+TEST(DataDir, PackageConfigFolderComesBeforeTheSourceTree) {
+  EnvGuard g;
+  ::unsetenv("SEEDSIM_DATA_DIR");
+  DataFolder data;
+  seedsim::circuit::SetPackageDataDir(data.dir.string());
+  const auto c = DataDirCandidates();
+  const std::string found = DataDir();
+  seedsim::circuit::SetPackageDataDir("");
+  ASSERT_EQ(c.size(), 4u);
+  EXPECT_EQ(fs::path(c[1]), data.dir);
+  EXPECT_EQ(fs::path(c[2]), SourceTree());
+  EXPECT_EQ(fs::path(found), data.dir);
+  EXPECT_EQ(fs::path(DataDir()), SourceTree());  // cleared again
+}
+
+TEST(DataDir, EmptyEnvironmentIsIgnored) {
+  EnvGuard g;
+  ::setenv("SEEDSIM_DATA_DIR", "", 1);
+  EXPECT_EQ(fs::path(DataDir()), SourceTree());
 }

@@ -40,7 +40,7 @@
 #include <utility>
 #include <vector>
 
-#include "circuit/chain.h"
+#include <seedsim/circuit/chain.h>
 
 namespace seedsim::circuit {
 

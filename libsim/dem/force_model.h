@@ -8,7 +8,7 @@
 #include <string>
 #include <vector>
 
-#include "progress/progress.h"
+#include <seedsim/progress/progress.h>
 
 namespace seedsim::dem {
 

@@ -55,7 +55,7 @@
 #include <string>
 #include <vector>
 
-#include "force_model.h"
+#include <seedsim/dem/force_model.h>
 
 namespace seedsim::dem {
 

@@ -12,6 +12,8 @@
 
 #include "montecarlo/store.h"
 #include "pipeline/pipeline.h"
+#include "seedsim/version.h"
+#include "spice/ngspice_version.h"
 
 namespace seedsim::montecarlo {
 
@@ -515,6 +517,9 @@ nlohmann::json WriteResults(const MonteCarloPlan& plan, const ResultInfo& info, 
   }
   summary["modes"] = by_mode;
   if (!gum_j.empty()) summary["gum"] = gum_j;
+  summary["seedsim_version"] = kVersion;
+  summary["git_commit"] = GitCommit();
+  summary["ngspice_version"] = spice::NgspiceVersion();
   pipeline::WriteFileAtomically((fs::path(dir) / "summary.json").string(), summary.dump(2) + "\n");
 
   // Plots.

@@ -24,7 +24,7 @@
 
 #include <nlohmann/json.hpp>
 
-#include "montecarlo/sample.h"
+#include <seedsim/montecarlo/sample.h>
 
 namespace seedsim::montecarlo {
 

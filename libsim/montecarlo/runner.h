@@ -29,8 +29,8 @@
 #include <string>
 #include <vector>
 
-#include "montecarlo/sample.h"
-#include "montecarlo/tolerance.h"
+#include <seedsim/montecarlo/sample.h>
+#include <seedsim/montecarlo/tolerance.h>
 
 namespace seedsim::montecarlo {
 

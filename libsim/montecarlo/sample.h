@@ -22,9 +22,9 @@
 #include <string>
 #include <vector>
 
-#include "calibration/calibrate.h"
-#include "montecarlo/tolerance.h"
-#include "pipeline/pipeline.h"
+#include <seedsim/calibration/calibrate.h>
+#include <seedsim/montecarlo/tolerance.h>
+#include <seedsim/pipeline/pipeline.h>
 
 namespace seedsim::montecarlo {
 

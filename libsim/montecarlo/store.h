@@ -14,7 +14,7 @@
 #include <string>
 #include <vector>
 
-#include "montecarlo/sample.h"
+#include <seedsim/montecarlo/sample.h>
 
 struct sqlite3;
 

@@ -27,8 +27,8 @@
 #include <string>
 #include <vector>
 
-#include "montecarlo/counter_rng.h"
-#include "scene/scene.h"
+#include <seedsim/montecarlo/counter_rng.h>
+#include <seedsim/scene/scene.h>
 
 namespace seedsim::montecarlo {
 

@@ -19,10 +19,10 @@
 #include <string>
 #include <vector>
 
-#include "analysis/scatter.h"
-#include "dem/force_model.h"
-#include "progress/progress.h"
-#include "scene/scene.h"
+#include <seedsim/analysis/scatter.h>
+#include <seedsim/dem/force_model.h>
+#include <seedsim/progress/progress.h>
+#include <seedsim/scene/scene.h>
 
 namespace seedsim::pipeline {
 

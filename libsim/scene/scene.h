@@ -12,7 +12,7 @@
 #include <string>
 #include <vector>
 
-#include "sensors/sensor_pair.h"
+#include <seedsim/sensors/sensor_pair.h>
 
 namespace seedsim::scene {
 

@@ -29,7 +29,7 @@
 #include <optional>
 #include <vector>
 
-#include "spice/engine.h"  // spice::Waveform: uniformly sampled signal
+#include <seedsim/spice/engine.h>  // spice::Waveform: uniformly sampled signal
 
 namespace seedsim::sensors {
 

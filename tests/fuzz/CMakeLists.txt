@@ -5,7 +5,7 @@ set(FUZZ_FLAGS -fsanitize=fuzzer,address,undefined -fno-sanitize-recover=undefin
 function(seedsim_fuzzer name)
   cmake_parse_arguments(F "" "" "SOURCES;LIBS" ${ARGN})
   add_executable(${name} ${F_SOURCES})
-  target_include_directories(${name} PRIVATE ${PROJECT_SOURCE_DIR}/libsim)
+  target_include_directories(${name} PRIVATE ${PROJECT_SOURCE_DIR}/libsim ${SEEDSIM_BUILD_INCLUDE_DIR})
   target_compile_options(${name} PRIVATE ${FUZZ_FLAGS})
   target_link_options(${name} PRIVATE ${FUZZ_FLAGS})
   target_link_libraries(${name} PRIVATE ${F_LIBS})
