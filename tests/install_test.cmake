@@ -14,7 +14,7 @@
 #     each reports the install's share/seedsim as its data folder.
 # Where mount namespaces are not permitted, the hidden phase runs with the
 # trees in place (a warning says so).
-# Arguments: -DBUILD_DIR= -DSOURCE_DIR= -DVERSION=  (internal: -DPHASE=hidden -DWORK_DIR=)
+# Arguments: -DBUILD_DIR= -DSOURCE_DIR= -DVERSION=  (internal: -DPHASE=main|hidden -DWORK_DIR=)
 cmake_minimum_required(VERSION 3.25)
 
 function(run)
@@ -105,10 +105,24 @@ int main() {
 endif()
 
 # ---------------------------------------------------------------------------
+# Phase 0: a private temporary folder for phase 1, removed whatever happens.
+# ---------------------------------------------------------------------------
+if(NOT PHASE)
+  execute_process(COMMAND mktemp -d -t seedsim_install_test.XXXXXX OUTPUT_VARIABLE WORK_DIR
+                  OUTPUT_STRIP_TRAILING_WHITESPACE COMMAND_ERROR_IS_FATAL ANY)
+  execute_process(COMMAND ${CMAKE_COMMAND} -DPHASE=main "-DWORK_DIR=${WORK_DIR}" "-DBUILD_DIR=${BUILD_DIR}"
+                  "-DSOURCE_DIR=${SOURCE_DIR}" "-DVERSION=${VERSION}" -P "${CMAKE_CURRENT_LIST_FILE}" RESULT_VARIABLE rc)
+  file(REMOVE_RECURSE "${WORK_DIR}")
+  if(NOT rc EQUAL 0)
+    message(FATAL_ERROR "install test failed (${rc})")
+  endif()
+  message(STATUS "install test passed")
+  return()
+endif()
+
+# ---------------------------------------------------------------------------
 # Phase 1: install and check the package, then run phase 2.
 # ---------------------------------------------------------------------------
-execute_process(COMMAND mktemp -d -t seedsim_install_test.XXXXXX OUTPUT_VARIABLE WORK_DIR
-                OUTPUT_STRIP_TRAILING_WHITESPACE COMMAND_ERROR_IS_FATAL ANY)
 foreach(tree "${SOURCE_DIR}" "${BUILD_DIR}")
   string(FIND "${WORK_DIR}/" "${tree}/" at)
   if(at EQUAL 0)
@@ -220,26 +234,28 @@ string(FIND "${BUILD_DIR}/" "${SOURCE_DIR}/" at)
 if(NOT at EQUAL 0)
   list(APPEND hide "${BUILD_DIR}")
 endif()
+# As root a mount namespace; otherwise a user namespace that maps the caller to root.
 find_program(UNSHARE unshare)
 set(hidden 0)
 if(UNSHARE)
   file(MAKE_DIRECTORY "${WORK_DIR}/probe")
-  execute_process(COMMAND ${UNSHARE} --mount --propagation private sh "${WORK_DIR}/hide.sh" "${WORK_DIR}/probe" -- true
-                  RESULT_VARIABLE rc OUTPUT_QUIET ERROR_QUIET)
-  if(rc EQUAL 0)
-    set(hidden 1)
-  endif()
+  foreach(how "--mount" "--user;--map-root-user;--mount")
+    execute_process(COMMAND ${UNSHARE} ${how} --propagation private sh "${WORK_DIR}/hide.sh" "${WORK_DIR}/probe" -- true
+                    RESULT_VARIABLE rc OUTPUT_QUIET ERROR_QUIET)
+    if(rc EQUAL 0)
+      set(hidden 1)
+      set(unshare_how ${how})
+      break()
+    endif()
+  endforeach()
 endif()
 set(phase2 ${CMAKE_COMMAND} -DPHASE=hidden -DHIDDEN=${hidden} "-DWORK_DIR=${WORK_DIR}" "-DSOURCE_DIR=${SOURCE_DIR}"
     "-DVERSION=${VERSION}" -P "${WORK_DIR}/${script_name}")
 if(hidden)
   message(STATUS "source tree hidden: ${hide}")
-  run(${UNSHARE} --mount --propagation private sh "${WORK_DIR}/hide.sh" ${hide} -- ${phase2})
+  run(${UNSHARE} ${unshare_how} --propagation private sh "${WORK_DIR}/hide.sh" ${hide} -- ${phase2})
 else()
   message(WARNING "unshare --mount is not permitted here: the consumer is built with the source tree in place")
   run(${phase2})
 endif()
 message(STATUS "${run_out}")
-
-file(REMOVE_RECURSE "${WORK_DIR}")
-message(STATUS "install test passed")
