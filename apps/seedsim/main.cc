@@ -12,6 +12,7 @@
 #include "seedsim/commands.h"
 #include "seedsim/exit_codes.h"
 #include "seedsim/output.h"
+#include "circuit/data_dir.h"
 #include "seedsim/version.h"
 #include "pipeline/manifest.h"
 #include "spice/engine.h"
@@ -51,7 +52,8 @@ int main(int argc, char** argv) {
   CLI::App app{"seedsim: design and verification of a seed-mass monitor's analog chain", "seedsim"};
   app.require_subcommand(1);
   app.set_version_flag("--version", [] {
-    return std::string("seedsim ") + seedsim::kVersion + " (ngspice " + seedsim::spice::NgspiceVersion() + ")";
+    return std::string("seedsim ") + seedsim::kVersion + " (git " + seedsim::GitCommit() + ", ngspice " +
+           seedsim::spice::NgspiceVersion() + ")";
   });
   // Global flags, accepted before or after the subcommand.
   bool quiet = false;
@@ -86,6 +88,9 @@ int main(int argc, char** argv) {
     return kInputError;
   } catch (const InputError& e) {
     PrintError(CommandPath(app), e.what(), false);
+    return kInputError;
+  } catch (const seedsim::circuit::DataDirNotFound& e) {
+    std::fprintf(stderr, "seedsim: input error: %s\n", e.what());
     return kInputError;
   } catch (const seedsim::spice::SpiceError& e) {
     PrintError(CommandPath(app), std::string("simulation failed: ") + e.what(), false);

@@ -167,10 +167,12 @@ std::string ParseErrorMessage(const CLI::App& app, const CLI::ParseError& e) {
 
 void AddVersionKeys(nlohmann::json& j) {
   j["seedsim_version"] = kVersion;
+  j["git_commit"] = GitCommit();
   j["ngspice_version"] = spice::NgspiceVersion();
 }
 void AddVersionKeys(nlohmann::ordered_json& j) {
   j["seedsim_version"] = kVersion;
+  j["git_commit"] = GitCommit();
   j["ngspice_version"] = spice::NgspiceVersion();
 }
 

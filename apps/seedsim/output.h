@@ -70,8 +70,8 @@ std::string DidYouMeanText(const std::vector<std::string>& suggestions);
 // one, else CLI11's own message.
 std::string ParseErrorMessage(const CLI::App& app, const CLI::ParseError& e);
 
-// Adds "seedsim_version" and "ngspice_version" (the libngspice loaded at run
-// time) to a JSON summary.
+// Adds "seedsim_version", "git_commit" (seedsim::GitCommit()) and
+// "ngspice_version" (the libngspice loaded at run time) to a JSON summary.
 void AddVersionKeys(nlohmann::json& j);
 void AddVersionKeys(nlohmann::ordered_json& j);
 

@@ -22,10 +22,10 @@
 #include <string>
 #include <vector>
 
-#include "calibration/calibrate.h"
-#include "montecarlo/record.h"
-#include "montecarlo/tolerance.h"
-#include "pipeline/pipeline.h"
+#include <seedsim/calibration/calibrate.h>
+#include <seedsim/montecarlo/record.h>
+#include <seedsim/montecarlo/tolerance.h>
+#include <seedsim/pipeline/pipeline.h>
 
 namespace seedsim::montecarlo {
 

@@ -23,7 +23,7 @@
 #include <string>
 #include <vector>
 
-#include "montecarlo/record.h"
+#include <seedsim/montecarlo/record.h>
 
 struct sqlite3;
 
