@@ -65,7 +65,7 @@ void ParseShard(const std::string& s, int* i, int* k) {
 }
 
 mc::ResultInfo Info(const mc::MonteCarloPlan& plan, std::uint64_t seed, std::uint64_t samples, double wall_s) {
-  return {seed, samples, plan.sampling == mc::Sampling::kLatinHypercube ? "lhs" : "mc", wall_s};
+  return {seed, samples, mc::SamplingName(plan.sampling), wall_s};
 }
 
 }  // namespace

@@ -3,6 +3,7 @@
 #include <cmath>
 #include <limits>
 #include <numbers>
+#include <stdexcept>
 
 namespace seedsim::montecarlo {
 
@@ -90,7 +91,18 @@ std::uint64_t PermuteIndex(std::uint64_t i, std::uint64_t n, std::uint64_t key) 
   return x;
 }
 
+const char* SamplingName(Sampling sampling) {
+  switch (sampling) {
+    case Sampling::kPlain: return "mc";
+    case Sampling::kLatinHypercube: return "lhs";
+    case Sampling::kLatinHypercubeIc: return "lhs_ic";
+  }
+  return "?";
+}
+
 double SampleUniform(Sampling sampling, std::uint64_t seed, std::uint64_t index, std::uint64_t n, std::uint64_t id) {
+  if (sampling == Sampling::kLatinHypercubeIc)
+    throw std::invalid_argument("SampleUniform: lhs_ic strata depend on every parameter; use DrawSample");
   const double u = CounterUniform(seed, index, id);
   if (sampling == Sampling::kPlain || n <= 1) return u;
   const std::uint64_t key = CounterHash(seed, 0xFFFFFFFFFFFFFFFFull, id);

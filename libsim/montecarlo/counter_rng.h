@@ -35,11 +35,18 @@ double NormalQuantile(double u);
 // The keyed permutation of [0, n): a bijection, evaluated at i < n.
 std::uint64_t PermuteIndex(std::uint64_t i, std::uint64_t n, std::uint64_t key);
 
-enum class Sampling { kPlain, kLatinHypercube };
+// kLatinHypercubeIc: Latin hypercube with Iman–Conover rank-correlation
+// control (montecarlo/decorrelated_lhs.h); its strata depend on every
+// parameter of the run, so SampleUniform cannot give them (DrawSample does).
+enum class Sampling { kPlain, kLatinHypercube, kLatinHypercubeIc };
+
+// The scene/store name of a sampling: "mc", "lhs", "lhs_ic".
+const char* SamplingName(Sampling sampling);
 
 // The uniform in (0, 1) used for parameter `id` of sample `index` out of
 // `n` samples: plain Monte Carlo or Latin hypercube (stratum
 // PermuteIndex(index, n, key(seed, id)) plus a uniform offset inside it).
+// Throws std::invalid_argument for kLatinHypercubeIc.
 double SampleUniform(Sampling sampling, std::uint64_t seed, std::uint64_t index, std::uint64_t n, std::uint64_t id);
 
 }  // namespace seedsim::montecarlo

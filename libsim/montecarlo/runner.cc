@@ -131,7 +131,7 @@ std::map<std::string, std::string> RunMeta(const MonteCarloPlan& plan, const Run
   m["scene_hash"] = plan.scene_text_hash;
   m["seed"] = std::to_string(o.seed);
   m["samples"] = std::to_string(o.samples);
-  m["sampling"] = plan.sampling == Sampling::kLatinHypercube ? "lhs" : "mc";
+  m["sampling"] = SamplingName(plan.sampling);
   m["shard"] = std::to_string(o.shard_index) + "/" + std::to_string(o.shard_count);
   m["format"] = "1";
   return m;

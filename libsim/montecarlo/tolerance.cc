@@ -10,6 +10,7 @@
 #include <toml++/toml.h>
 
 #include "circuit/data_dir.h"
+#include "montecarlo/decorrelated_lhs.h"
 
 namespace seedsim::montecarlo {
 
@@ -246,7 +247,10 @@ MonteCarloPlan LoadMonteCarloPlan(const std::string& path) {
   if (p.HasMode("nominal") && !std::filesystem::exists(std::filesystem::path(p.tables_dir) / "calibration.csv"))
     r.Fail(mc->get("tables"), pre + "tables", "no calibration.csv in " + p.tables_dir + " (the nominal calibration tables)");
   p.spec_pct = r.Number(*mc, pre, "spec_pct", p.spec_pct, 0.001, 100);
-  p.sampling = r.String(*mc, pre, "sampling", "lhs", {"lhs", "mc"}) == "lhs" ? Sampling::kLatinHypercube : Sampling::kPlain;
+  {
+    const std::string sm = r.String(*mc, pre, "sampling", "lhs", {"lhs", "lhs_ic", "mc"});
+    p.sampling = sm == "lhs" ? Sampling::kLatinHypercube : sm == "lhs_ic" ? Sampling::kLatinHypercubeIc : Sampling::kPlain;
+  }
   p.recycle_every = int(r.Integer(*mc, pre, "recycle_every", p.recycle_every, 1, 1000000));
   p.sample_timeout_s = r.Number(*mc, pre, "sample_timeout_s", p.sample_timeout_s, 1, 1e6);
   p.gum = r.Bool(*mc, pre, "gum", p.gum);
@@ -341,14 +345,28 @@ MonteCarloPlan LoadMonteCarloPlan(const std::string& path) {
 }
 
 std::vector<double> DrawSample(const MonteCarloPlan& plan, std::uint64_t seed, std::uint64_t index, std::uint64_t n) {
+  // lhs_ic: the strata of all the run's independent draws (lots, groups,
+  // instances, in this order) are chosen together (decorrelated_lhs.h).
+  std::shared_ptr<const Strata> ic;
+  std::size_t col = 0;
+  if (plan.sampling == Sampling::kLatinHypercubeIc) {
+    std::vector<std::uint64_t> ids;
+    for (const auto& [name, dev] : plan.lots) ids.push_back(NameId("lot:" + name));
+    for (const auto& [name, rho] : plan.groups) ids.push_back(NameId("group:" + name));
+    for (const Tolerance& t : plan.tolerances) ids.push_back(NameId("instance:" + t.target));
+    ic = CachedDecorrelatedStrata(seed, n, ids);
+  }
+  auto uniform = [&](std::uint64_t id) {
+    if (!ic) return SampleUniform(plan.sampling, seed, index, n, id);
+    const std::uint32_t stratum = (*ic)[col++].at(index);
+    return (double(stratum) + CounterUniform(seed, index, id)) / double(n);
+  };
   std::map<std::string, double> lot_draw, group_z;
-  for (const auto& [name, dev] : plan.lots)
-    lot_draw[name] = dev.FromUniform(SampleUniform(plan.sampling, seed, index, n, NameId("lot:" + name)));
-  for (const auto& [name, rho] : plan.groups)
-    group_z[name] = NormalQuantile(SampleUniform(plan.sampling, seed, index, n, NameId("group:" + name)));
+  for (const auto& [name, dev] : plan.lots) lot_draw[name] = dev.FromUniform(uniform(NameId("lot:" + name)));
+  for (const auto& [name, rho] : plan.groups) group_z[name] = NormalQuantile(uniform(NameId("group:" + name)));
   std::vector<double> v;
   for (const Tolerance& t : plan.tolerances) {
-    double u = SampleUniform(plan.sampling, seed, index, n, NameId("instance:" + t.target));
+    double u = uniform(NameId("instance:" + t.target));
     if (!t.group.empty()) {
       const double rho = plan.groups.at(t.group);
       u = NormalCdf(std::sqrt(rho) * group_z.at(t.group) + std::sqrt(1 - rho) * NormalQuantile(u));
