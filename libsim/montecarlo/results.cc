@@ -10,6 +10,7 @@
 
 #include <Eigen/Dense>
 
+#include "montecarlo/sensitivity.h"
 #include "montecarlo/store.h"
 #include "pipeline/pipeline.h"
 
@@ -54,54 +55,23 @@ double Sd(const std::vector<double>& v) {
   return std::sqrt(s / double(v.size() - 1));
 }
 
-// Share of variance of y per input column: squared standardised regression
-// coefficients (enough samples) or squared correlation coefficients.
-std::vector<double> Contributions(std::size_t p, const std::vector<std::vector<double>>& x, const std::vector<double>& y,
-                                  std::string* method, double* r2) {
-  const std::size_t n = y.size();
-  std::vector<double> share(p, 0.0);
-  *r2 = NAN;
-  if (n < 3 || p == 0) {
-    *method = "none (too few samples)";
-    return share;
+// Share of variance of y per input column (montecarlo/sensitivity.h), with
+// the plan's lots and correlation groups as sets of their own.
+std::vector<InputSet> PlanSets(const MonteCarloPlan& plan) {
+  std::vector<InputSet> sets;
+  for (const auto& [name, dev] : plan.lots) {
+    InputSet s{"lot " + name, {}};
+    for (std::size_t i = 0; i < plan.tolerances.size(); ++i)
+      if (plan.tolerances[i].lot == name) s.members.push_back(i);
+    if (!s.members.empty()) sets.push_back(s);
   }
-  const double my = Mean(y), sy = Sd(y);
-  std::vector<double> mx(p), sx(p);
-  for (std::size_t j = 0; j < p; ++j) {
-    std::vector<double> c(n);
-    for (std::size_t i = 0; i < n; ++i) c[i] = x[i][j];
-    mx[j] = Mean(c);
-    sx[j] = Sd(c);
+  for (const auto& [name, rho] : plan.groups) {
+    InputSet s{"group " + name, {}};
+    for (std::size_t i = 0; i < plan.tolerances.size(); ++i)
+      if (plan.tolerances[i].group == name) s.members.push_back(i);
+    if (!s.members.empty()) sets.push_back(s);
   }
-  if (!(sy > 0)) {
-    *method = "none (no variation)";
-    return share;
-  }
-  if (n >= p + 10) {
-    Eigen::MatrixXd A(n, p + 1);
-    Eigen::VectorXd b(n);
-    for (std::size_t i = 0; i < n; ++i) {
-      A(Eigen::Index(i), 0) = 1.0;
-      for (std::size_t j = 0; j < p; ++j)
-        A(Eigen::Index(i), Eigen::Index(j + 1)) = sx[j] > 0 ? (x[i][j] - mx[j]) / sx[j] : 0.0;
-      b(Eigen::Index(i)) = (y[i] - my) / sy;
-    }
-    const Eigen::VectorXd beta = A.colPivHouseholderQr().solve(b);
-    const Eigen::VectorXd res = b - A * beta;
-    *r2 = 1.0 - res.squaredNorm() / b.squaredNorm();
-    for (std::size_t j = 0; j < p; ++j) share[j] = beta(Eigen::Index(j + 1)) * beta(Eigen::Index(j + 1));
-    *method = "squared standardised regression coefficients (linear regression on all inputs)";
-  } else {
-    for (std::size_t j = 0; j < p; ++j) {
-      if (!(sx[j] > 0)) continue;
-      double sxy = 0;
-      for (std::size_t i = 0; i < n; ++i) sxy += (x[i][j] - mx[j]) * (y[i] - my);
-      const double r = sxy / double(n - 1) / (sx[j] * sy);
-      share[j] = r * r;
-    }
-    *method = "squared correlation coefficients (fewer samples than inputs + 10: no joint regression)";
-  }
-  return share;
+  return sets;
 }
 
 std::string Esc(const std::string& s) {
@@ -318,16 +288,21 @@ nlohmann::json WriteResults(const MonteCarloPlan& plan, const ResultInfo& info, 
   // Contributions (per mode, worst error).
   std::vector<std::vector<double>> X;
   for (const SampleRecord* r : ok) X.push_back(r->values);
-  std::map<std::string, std::vector<double>> shares;
+  std::map<std::string, std::vector<double>> shares, signs;
   std::map<std::string, std::string> methods;
-  std::map<std::string, double> r2s;
+  std::map<std::string, double> r2s, floors;
+  std::map<std::string, bool> supported;
+  std::map<std::string, std::vector<double>> gum_shares;  // filled by the GUM budget below (the fallback ranking)
+  const std::vector<InputSet> sets = PlanSets(plan);
   // On the signed per-point errors (the worst |error| is not linear in the
   // inputs: a centred error's |.| hides every correlation), the shares of the
-  // points averaged with their error variances as weights.
+  // points averaged with their error variances as weights: each point's
+  // shares add up to its R², so the averages add up to the weighted R².
   for (auto& st : modes) {
-    std::vector<double> agg(p, 0.0);
-    double wsum = 0, r2w = 0;
-    std::string method;
+    std::vector<double> agg(p, 0.0), sgn(p, 0.0), set_agg(sets.size(), 0.0);
+    double wsum = 0, r2w = 0, floor_share = NAN;
+    bool sup = true;
+    std::string method = "none (no validation point with varying error)";
     for (std::size_t v = 0; v < vidx.size(); ++v) {
       std::vector<std::vector<double>> x;
       std::vector<double> y;
@@ -337,25 +312,55 @@ nlohmann::json WriteResults(const MonteCarloPlan& plan, const ResultInfo& info, 
         x.push_back(X[i]);
         y.push_back(e);
       }
-      double r2 = NAN;
-      const auto sh = Contributions(p, x, y, &method, &r2);
       const double var = y.size() > 1 ? Sd(y) * Sd(y) : 0.0;
       if (!(var > 0)) continue;
-      for (std::size_t k = 0; k < p; ++k) agg[k] += var * sh[k];
+      const ContributionRanking cr = RankContributions(x, y, sets);
+      method = cr.method;
+      if (!cr.supported) {
+        sup = false;
+        continue;
+      }
+      floor_share = std::isnan(floor_share) ? cr.noise_floor_share : std::max(floor_share, cr.noise_floor_share);
+      for (std::size_t k = 0; k < p; ++k) agg[k] += var * cr.share[k], sgn[k] += var * cr.src[k];
+      for (std::size_t k = 0; k < sets.size(); ++k) set_agg[k] += var * cr.set_share[k];
       wsum += var;
-      if (std::isfinite(r2)) r2w += var * r2;
+      r2w += var * cr.r2;
+    }
+    if (!sup) {
+      std::fill(agg.begin(), agg.end(), 0.0);
+      std::fill(set_agg.begin(), set_agg.end(), 0.0);
+      wsum = 0;
     }
     for (double& a : agg) a = wsum > 0 ? a / wsum : 0.0;
+    for (double& a : set_agg) a = wsum > 0 ? a / wsum : 0.0;
+    for (double& a : sgn) a = a > 0 ? 1.0 : a < 0 ? -1.0 : 0.0;
     shares[st.mode] = agg;
-    methods[st.mode] = method + ", on the signed error of each validation point, averaged over the points weighted by their error variance";
-    r2s[st.mode] = wsum > 0 && r2w > 0 ? r2w / wsum : NAN;
+    signs[st.mode] = sgn;
+    supported[st.mode] = sup && wsum > 0;
+    floors[st.mode] = floor_share;
+    methods[st.mode] = supported[st.mode]
+                           ? method + "; on the signed error of each validation point, averaged over the points weighted by their error variance"
+                           : method;
+    r2s[st.mode] = wsum > 0 ? r2w / wsum : NAN;
     nlohmann::json c = nlohmann::json::array();
     std::vector<std::size_t> order(p);
     std::iota(order.begin(), order.end(), 0);
     std::sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) { return shares[st.mode][a] > shares[st.mode][b]; });
-    for (std::size_t k : order) c.push_back({{"input", plan.tolerances[k].target}, {"share_of_variance", shares[st.mode][k]}});
+    for (std::size_t k : order)
+      c.push_back({{"input", plan.tolerances[k].target}, {"share_of_variance", shares[st.mode][k]},
+                   {"signed_share", sgn[k] * shares[st.mode][k]}});
+    nlohmann::json cs = nlohmann::json::array();
+    for (std::size_t k = 0; k < sets.size(); ++k) {
+      nlohmann::json members = nlohmann::json::array();
+      for (std::size_t m : sets[k].members) members.push_back(plan.tolerances[m].target);
+      cs.push_back({{"set", sets[k].name}, {"members", members}, {"share_of_variance", set_agg[k]}});
+    }
     st.j["contributions"] = c;
+    st.j["contribution_sets"] = cs;
     st.j["contribution_method"] = methods[st.mode];
+    st.j["contribution_supported"] = supported[st.mode];
+    st.j["contribution_share_sum"] = std::accumulate(agg.begin(), agg.end(), 0.0);
+    st.j["contribution_noise_floor_share"] = floors[st.mode];
     st.j["regression_r2"] = r2s[st.mode];
   }
 
@@ -408,6 +413,11 @@ nlohmann::json WriteResults(const MonteCarloPlan& plan, const ResultInfo& info, 
           uc2 += 2 * c[i] * c[k] * cov;
         }
       const double uc = std::sqrt(std::max(0.0, uc2));
+      {
+        std::vector<double>& gs = gum_shares[m];  // signed share of u_c² (the ranking when the samples are too few)
+        gs.assign(p, 0.0);
+        for (std::size_t i = 0; i < p; ++i) gs[i] = uc2 > 0 ? (c[i] < 0 ? -1.0 : 1.0) * ui[i] * ui[i] / uc2 : 0.0;
+      }
       const double k95 = 1.959963984540054;  // all inputs Type B: nu_eff infinite
       const double U = k95 * uc;
       // The same quantity from the Monte Carlo samples.
@@ -441,9 +451,8 @@ nlohmann::json WriteResults(const MonteCarloPlan& plan, const ResultInfo& info, 
           xx.push_back(r->values);
           yy.push_back(y_of(r));
         }
-      std::string meth;
-      double r2;
-      const auto mc_share = Contributions(p, xx, yy, &meth, &r2);
+      const ContributionRanking mc_rank = RankContributions(xx, yy);
+      const std::vector<double>& mc_share = mc_rank.share;
       std::vector<std::size_t> order(p);
       std::iota(order.begin(), order.end(), 0);
       std::sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) { return ui[a] > ui[b]; });
@@ -457,7 +466,7 @@ nlohmann::json WriteResults(const MonteCarloPlan& plan, const ResultInfo& info, 
         std::string dist = std::string(dn) + (t.lot.empty() ? "" : " + lot " + t.lot) + (t.group.empty() ? "" : " (group " + t.group + ")");
         gum_md << "| " << t.target << " | " << G(t.nominal, "%.6g") << " | B | " << dist << " | " << G(u[i], "%.4g") << " | "
                << G(c[i], "%.4g") << " | " << G(ui[i], "%.4g") << " | " << G(uc2 > 0 ? ui[i] * ui[i] / uc2 * 100 : 0, "%.1f")
-               << " % | " << G(mc_share[i] * 100, "%.1f") << " % |\n";
+               << " % | " << (mc_rank.supported ? G(mc_share[i] * 100, "%.1f") + " %" : std::string("n/a")) << " |\n";
         rows.push_back({{"input", t.target}, {"u", u[i]}, {"c", c[i]}, {"u_y_pct", ui[i]}});
       }
       jm["budget"] = rows;
@@ -525,10 +534,13 @@ nlohmann::json WriteResults(const MonteCarloPlan& plan, const ResultInfo& info, 
   pipeline::WriteFileAtomically((fs::path(dir) / "histogram.svg").string(), HistogramSvg(wa, wb, la, lb, plan.spec_pct));
   for (const auto& st : modes) {
     std::vector<std::pair<std::string, double>> rows;
-    for (std::size_t i = 0; i < p; ++i) rows.push_back({plan.tolerances[i].target, shares[st.mode][i]});
+    const bool from_gum = !supported[st.mode] && gum_shares.count(st.mode);
+    for (std::size_t i = 0; i < p; ++i)
+      rows.push_back({plan.tolerances[i].target, from_gum ? std::fabs(gum_shares[st.mode][i]) : shares[st.mode][i]});
     std::sort(rows.begin(), rows.end(), [](const auto& a, const auto& b) { return a.second > b.second; });
     pipeline::WriteFileAtomically((fs::path(dir) / ("tornado_" + st.mode + ".svg")).string(),
-                                  TornadoSvg(rows, "Contribution to the measurement error, " + st.mode + " calibration"));
+                                  TornadoSvg(rows, "Contribution to the measurement error, " + st.mode + " calibration" +
+                                                        (from_gum ? " (GUM: too few samples)" : "")));
   }
 
   // report.md
@@ -553,14 +565,33 @@ nlohmann::json WriteResults(const MonteCarloPlan& plan, const ResultInfo& info, 
   md << "\n![histogram of the worst-case error](histogram.svg)\n\n## Contribution ranking\n\n";
   for (const auto& st : modes) {
     md << "### " << st.mode << " calibration\n\nMethod: " << methods[st.mode];
-    if (std::isfinite(r2s[st.mode])) md << "; R² of the linear model " << G(r2s[st.mode], "%.3f");
-    md << ". With " << ok.size() << " samples a share below about " << G(ok.size() > 1 ? 400.0 / double(ok.size()) : 100.0, "%.2g")
-       << " % (4/N) cannot be told from zero: spurious correlations of that size are expected";
-    md << ".\n\n![tornado " << st.mode << "](tornado_" << st.mode << ".svg)\n\n| rank | input | share of variance |\n|---:|---|---:|\n";
-    int rank = 0;
-    for (const auto& c : st.j["contributions"]) {
-      if (++rank > 10) break;
-      md << "| " << rank << " | " << c["input"].get<std::string>() << " | " << G(Num(c["share_of_variance"]) * 100, "%.1f") << " % |\n";
+    if (supported[st.mode]) {
+      md << ". R² of the linear model " << G(r2s[st.mode], "%.3f") << ": the shares below add up to "
+         << G(100 * Num(st.j["contribution_share_sum"]), "%.1f") << " % of the variance; the rest is not linear in the "
+         << "inputs (or is sensor noise). Noise floor: an input with no effect gets about "
+         << G(100 * floors[st.mode], "%.2g") << " % (1/(N - 1)) by chance; shares below a few times that cannot be told "
+         << "from zero. Sign: + when the error grows with the input.\n\n![tornado " << st.mode << "](tornado_" << st.mode
+         << ".svg)\n\n| rank | input | share of variance (signed) |\n|---:|---|---:|\n";
+      int rank = 0;
+      for (const auto& c : st.j["contributions"]) {
+        if (++rank > 10) break;
+        md << "| " << rank << " | " << c["input"].get<std::string>() << " | " << G(Num(c["signed_share"]) * 100, "%+.1f") << " % |\n";
+      }
+      for (const auto& c : st.j["contribution_sets"])
+        md << "| set | " << c["set"].get<std::string>() << " (" << c["members"].size() << " inputs) | "
+           << G(Num(c["share_of_variance"]) * 100, "%.1f") << " % |\n";
+    } else if (gum_shares.count(st.mode)) {
+      md << ". The ranking below is the GUM budget's instead (share of u_c², signed by the sensitivity coefficient, "
+            "correlation terms not included).\n\n![tornado "
+         << st.mode << "](tornado_" << st.mode << ".svg)\n\n| rank | input | GUM share of u_c² (signed) |\n|---:|---|---:|\n";
+      const auto& gs = gum_shares[st.mode];
+      std::vector<std::size_t> order(p);
+      std::iota(order.begin(), order.end(), 0);
+      std::sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) { return std::fabs(gs[a]) > std::fabs(gs[b]); });
+      for (std::size_t r = 0; r < std::min<std::size_t>(10, p); ++r)
+        md << "| " << r + 1 << " | " << plan.tolerances[order[r]].target << " | " << G(gs[order[r]] * 100, "%+.1f") << " % |\n";
+    } else {
+      md << ". No ranking: run more samples (at least inputs + 10) or enable the GUM runs.\n";
     }
     md << "\n";
   }

@@ -8,6 +8,10 @@
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <map>
+#include <numeric>
+
+#include <stdlib.h>
 
 namespace seedsim::montecarlo {
 
@@ -111,6 +115,67 @@ TEST(Results, UniformDominatedBudgetIsFlagged) {
   std::ifstream md(dir / "report.md");
   const std::string text((std::istreambuf_iterator<char>(md)), std::istreambuf_iterator<char>());
   EXPECT_NE(text.find("GUM NOT validated"), std::string::npos);
+  std::filesystem::remove_all(dir);
+}
+
+namespace {
+std::filesystem::path PrivateDir() {
+  std::string t = (std::filesystem::temp_directory_path() / "seedsim-results-XXXXXX").string();
+  if (!mkdtemp(t.data())) throw std::runtime_error("mkdtemp failed");
+  return t;
+}
+std::string Slurp(const std::filesystem::path& p) {
+  std::ifstream in(p);
+  return std::string((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+}
+}  // namespace
+
+TEST(Results, SharesAddUpToR2AndZeroEffectGetsNothing) {
+  const MonteCarloPlan plan = PlanWithGum();
+  const auto dir = PrivateDir();
+  // Offset (index 2) and rf (index 1, on the reel lot) matter; r1 (index 0) has no effect.
+  auto f = [](const MonteCarloPlan& p, const std::vector<double>& v) {
+    return 1000.0 * v[2] - 50.0 * (v[1] / p.tolerances[1].nominal - 1.0) * 100.0;
+  };
+  const nlohmann::json s = Synthetic(plan, 2000, f, (dir / "out").string());
+  const auto& m = s["modes"]["nominal"];
+  ASSERT_TRUE(m["contribution_supported"].get<bool>()) << m["contribution_method"];
+  const double r2 = m["regression_r2"].get<double>();
+  EXPECT_NEAR(r2, 1.0, 1e-9);  // linear in the inputs
+  EXPECT_NEAR(m["contribution_share_sum"].get<double>(), r2, 1e-12);
+  const double floor_share = m["contribution_noise_floor_share"].get<double>();
+  EXPECT_DOUBLE_EQ(floor_share, 1.0 / 1999.0);
+  std::map<std::string, double> share, sign;
+  for (const auto& c : m["contributions"]) {
+    share[c["input"]] = c["share_of_variance"].get<double>();
+    sign[c["input"]] = c["signed_share"].get<double>();
+  }
+  EXPECT_LT(share["r.xchain.xdiff.r1"], 3 * floor_share);
+  EXPECT_LT(share["diode.is"], 3 * floor_share);
+  // Known shares: variances of the two terms (the lot adds to rf's deviation).
+  const double u_vos = plan.tolerances[2].StandardUncertaintySi(plan.lots) * 1000.0;
+  const double u_rf = plan.tolerances[1].StandardUncertaintySi(plan.lots) / plan.tolerances[1].nominal * 5000.0;
+  EXPECT_NEAR(share["v.xchain.xdiff.xu1.vos"], u_vos * u_vos / (u_vos * u_vos + u_rf * u_rf), 0.02);
+  EXPECT_LT(sign["r.xchain.xbias.rf"], 0);  // the error falls as rf grows
+  EXPECT_GT(sign["v.xchain.xdiff.xu1.vos"], 0);
+  ASSERT_EQ(m["contribution_sets"].size(), 1u);  // lot reel: rf only
+  EXPECT_EQ(m["contribution_sets"][0]["set"], "lot reel");
+  EXPECT_DOUBLE_EQ(m["contribution_sets"][0]["share_of_variance"].get<double>(), share["r.xchain.xbias.rf"]);
+  std::filesystem::remove_all(dir);
+}
+
+TEST(Results, TooFewSamplesFallBackToTheGumRanking) {
+  const MonteCarloPlan plan = PlanWithGum();
+  const auto dir = PrivateDir();
+  auto f = [](const MonteCarloPlan&, const std::vector<double>& v) { return 1000.0 * v[2]; };
+  const std::size_t n = plan.tolerances.size() + 9;  // one short of inputs + 10
+  const nlohmann::json s = Synthetic(plan, int(n), f, (dir / "out").string());
+  const auto& m = s["modes"]["nominal"];
+  EXPECT_FALSE(m["contribution_supported"].get<bool>());
+  EXPECT_NE(m["contribution_method"].get<std::string>().find("too few"), std::string::npos);
+  const std::string md = Slurp(dir / "out" / "report.md");
+  EXPECT_NE(md.find("GUM budget's instead"), std::string::npos);
+  EXPECT_NE(md.find("| 1 | v.xchain.xdiff.xu1.vos | +100.0 % |"), std::string::npos) << md;
   std::filesystem::remove_all(dir);
 }
 
