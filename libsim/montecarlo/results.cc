@@ -10,6 +10,7 @@
 
 #include <Eigen/Dense>
 
+#include "montecarlo/gum_repeatability.h"
 #include "montecarlo/sensitivity.h"
 #include "montecarlo/store.h"
 #include "pipeline/pipeline.h"
@@ -412,13 +413,34 @@ nlohmann::json WriteResults(const MonteCarloPlan& plan, const ResultInfo& info, 
           if (!a.group.empty() && a.group == b.group) cov += plan.groups.at(a.group) * uinst[i] * uinst[k];
           uc2 += 2 * c[i] * c[k] * cov;
         }
+      // Type A: sensor-noise repeatability of one reading (gum_repeatability.h).
+      std::vector<double> rep_y;
+      for (int r = 0; r < GumRepeatCount(plan); ++r) {
+        const SampleRecord* rr = gmap.at(std::int64_t(GumFirstRepeatTask(plan) + r));
+        rep_y.push_back(rr->status == "ok" ? y_of(rr) : NAN);
+      }
+      const TypeA type_a = RepeatabilityFromOutputs(rep_y);
+      uc2 += type_a.u * type_a.u;
+      // Rows whose run pair moved no reading by more than the numerical floor.
+      const double floor_v = ReadingFloorV(plan);
+      std::vector<bool> below_floor(p, false);
+      for (std::size_t i = 0; i < p; ++i) {
+        const SampleRecord* lo = gmap.at(std::int64_t(2 * i + 1));
+        const SampleRecord* hi = gmap.at(std::int64_t(2 * i + 2));
+        double dv = 0;
+        for (int q : GumPoints(plan))
+          if (std::size_t(q) < hi->readings_v.size() && std::size_t(q) < lo->readings_v.size())
+            dv = std::max(dv, std::fabs(hi->readings_v[std::size_t(q)] - lo->readings_v[std::size_t(q)]) / 2);
+        below_floor[i] = !(dv >= std::sqrt(2.0) * floor_v);  // half-difference under 2 sd of its jitter
+      }
       const double uc = std::sqrt(std::max(0.0, uc2));
       {
         std::vector<double>& gs = gum_shares[m];  // signed share of u_c² (the ranking when the samples are too few)
         gs.assign(p, 0.0);
         for (std::size_t i = 0; i < p; ++i) gs[i] = uc2 > 0 ? (c[i] < 0 ? -1.0 : 1.0) * ui[i] * ui[i] / uc2 : 0.0;
       }
-      const double k95 = 1.959963984540054;  // all inputs Type B: nu_eff infinite
+      const double nu_eff = EffectiveDof(uc, type_a.u, type_a.dof);  // Welch–Satterthwaite; Type B rows: infinite
+      const double k95 = CoverageFactor95(nu_eff);
       const double U = k95 * uc;
       // The same quantity from the Monte Carlo samples.
       std::vector<double> ymc;
@@ -442,7 +464,9 @@ nlohmann::json WriteResults(const MonteCarloPlan& plan, const ResultInfo& info, 
                            {"mc_mean_pct", Mean(ymc)}, {"mc_sd_pct", Sd(ymc)}, {"mc_low_pct", ylo}, {"mc_high_pct", yhi},
                            {"delta_pct", delta}, {"d_low_pct", dlo},       {"d_high_pct", dhi}, {"validated", agree},
                            {"jcgm101", verdict}, {"mc_endpoint_sd_pct", s_end},
-                           {"gum_runs_ok", gum_ok}};
+                           {"gum_runs_ok", gum_ok}, {"nu_eff", std::isfinite(nu_eff) ? nlohmann::json(nu_eff) : nlohmann::json("infinite")},
+                           {"type_a", {{"u_pct", type_a.u}, {"dof", type_a.dof}, {"repeats", rep_y.size()}, {"mean_pct", type_a.mean}}},
+                           {"reading_floor_v", floor_v}};
       // Per input budget + MC share at this point.
       std::vector<std::vector<double>> xx;
       std::vector<double> yy;
@@ -459,25 +483,37 @@ nlohmann::json WriteResults(const MonteCarloPlan& plan, const ResultInfo& info, 
       gum_md << "#### Mode " << m << "\n\n"
              << "| input | estimate (SI) | type | distribution | u(x_i) (SI) | c_i (%/SI) | u_i(y) (%) | share of u_c² | MC share of variance |\n"
              << "|---|---:|---|---|---:|---:|---:|---:|---:|\n";
+      if (!rep_y.empty())
+        gum_md << "| sensor-noise repeatability (" << rep_y.size() << " readings of the nominal instrument, own noise seeds) | "
+               << G(type_a.mean, "%.4g") << " % | A | normal, nu = " << type_a.dof << " | " << G(type_a.u, "%.4g") << " % | 1 | "
+               << G(type_a.u, "%.4g") << " | " << G(uc2 > 0 ? type_a.u * type_a.u / uc2 * 100 : 0, "%.1f") << " % | n/a |\n";
+      int floored = 0;
       nlohmann::json rows = nlohmann::json::array();
       for (std::size_t i : order) {
         const Tolerance& t = plan.tolerances[i];
         const char* dn = t.instance.dist == Dist::kUniform ? "uniform" : t.instance.dist == Dist::kNormal ? "normal" : "truncated normal";
         std::string dist = std::string(dn) + (t.lot.empty() ? "" : " + lot " + t.lot) + (t.group.empty() ? "" : " (group " + t.group + ")");
         gum_md << "| " << t.target << " | " << G(t.nominal, "%.6g") << " | B | " << dist << " | " << G(u[i], "%.4g") << " | "
-               << G(c[i], "%.4g") << " | " << G(ui[i], "%.4g") << " | " << G(uc2 > 0 ? ui[i] * ui[i] / uc2 * 100 : 0, "%.1f")
+               << G(c[i], "%.4g") << " | " << G(ui[i], "%.4g") << (below_floor[i] ? " (below floor)" : "") << " | "
+               << G(uc2 > 0 ? ui[i] * ui[i] / uc2 * 100 : 0, "%.1f")
                << " % | " << (mc_rank.supported ? G(mc_share[i] * 100, "%.1f") + " %" : std::string("n/a")) << " |\n";
-        rows.push_back({{"input", t.target}, {"u", u[i]}, {"c", c[i]}, {"u_y_pct", ui[i]}});
+        rows.push_back({{"input", t.target}, {"u", u[i]}, {"c", c[i]}, {"u_y_pct", ui[i]}, {"below_numerical_floor", bool(below_floor[i])}});
+        floored += below_floor[i] ? 1 : 0;
       }
       jm["budget"] = rows;
+      jm["rows_below_floor"] = floored;
+      if (floored)
+        gum_md << "\n" << floored << " of " << p << " rows are **below the numerical floor**: their run pair moved no reading by more than "
+               << G(std::sqrt(2.0) * floor_v * 1e6, "%.2g") << " uV (the reading's step-sequence jitter, " << G(floor_v * 1e6, "%.2g")
+               << " uV sd): their c_i measure the simulator, not the part.\n";
       char line[1200];
       std::snprintf(line, sizeof line,
-                    "\ny = %.4g %%, u_c = %.3g %% (correlations from lots and groups included), nu_eff = infinite (all "
-                    "inputs Type B), k = 1.96, U(95 %%) = %.3g %%: GUM interval [%.4g, %.4g] %%. Monte Carlo (%zu samples): "
+                    "\ny = %.4g %%, u_c = %.3g %% (correlations from lots and groups included, Type A repeatability %.3g %%), "
+                    "nu_eff = %s, k = %.3g, U(95 %%) = %.3g %%: GUM interval [%.4g, %.4g] %%. Monte Carlo (%zu samples): "
                     "mean %.4g %%, sd %.3g %%, 95 %% interval [%.4g, %.4g] %%. JCGM 101 check with delta = %.2g %% "
                     "(u_c to 2 significant digits): d_low = %.3g %%, d_high = %.3g %%; standard deviation of the Monte Carlo "
                     "endpoints %.3g %% -> **%s**%s\n\n",
-                    y0, uc, U, y0 - U, y0 + U, ymc.size(), Mean(ymc), Sd(ymc), ylo, yhi, delta, dlo, dhi, s_end,
+                    y0, uc, type_a.u, std::isfinite(nu_eff) ? G(nu_eff, "%.3g").c_str() : "infinite", k95, U, y0 - U, y0 + U, ymc.size(), Mean(ymc), Sd(ymc), ylo, yhi, delta, dlo, dhi, s_end,
                     agree ? "GUM validated"
                     : disagree ? "GUM NOT validated: the linear budget disagrees with Monte Carlo beyond the tolerance"
                                : "inconclusive: the Monte Carlo run is too short to resolve the JCGM 101 tolerance (needs 2 s_end <= delta)",
@@ -597,7 +633,8 @@ nlohmann::json WriteResults(const MonteCarloPlan& plan, const ResultInfo& info, 
   }
   md << "## GUM budget (JCGM 100) beside Monte Carlo (JCGM 101)\n\n"
      << "Sensitivity coefficients by central differences: two instruments per input, at nominal -/+ its standard "
-        "uncertainty, every other input nominal (same force and noise seeds).\n\n"
+        "uncertainty, every other input nominal (same force and noise seeds); then readings of the nominal instrument "
+        "with their own noise seeds, as every Monte Carlo sample has, for the Type A repeatability row.\n\n"
      << gum_md.str() << "## Worst-case corners (capped)\n\n";
   for (const auto& l : corner_lines) md << "- " << l << "\n";
   for (const auto& st : modes) {

@@ -3,6 +3,8 @@
 // percentiles, contribution ranking, GUM budget and its JCGM 101 check.
 #include "montecarlo/results.h"
 
+#include "montecarlo/gum_repeatability.h"
+
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -176,6 +178,69 @@ TEST(Results, TooFewSamplesFallBackToTheGumRanking) {
   const std::string md = Slurp(dir / "out" / "report.md");
   EXPECT_NE(md.find("GUM budget's instead"), std::string::npos);
   EXPECT_NE(md.find("| 1 | v.xchain.xdiff.xu1.vos | +100.0 % |"), std::string::npos) << md;
+  std::filesystem::remove_all(dir);
+}
+
+TEST(Results, GumTypeARepeatabilityMakesGumAndMonteCarloCompareTheSameQuantity) {
+  const MonteCarloPlan plan = PlanWithGum();
+  ASSERT_EQ(GumTaskCount(plan), GumFirstRepeatTask(plan) + GumRepeatCount(plan));
+  ASSERT_GE(GumRepeatCount(plan), 2);
+  EXPECT_EQ(GumTaskNoiseIndex(plan, 0), kGumNoiseIndex);
+  EXPECT_NE(GumTaskNoiseIndex(plan, GumFirstRepeatTask(plan)), GumTaskNoiseIndex(plan, GumFirstRepeatTask(plan) + 1));
+  EXPECT_EQ(GumTaskValues(plan, GumFirstRepeatTask(plan)), GumTaskValues(plan, 0));  // repeats: the nominal instrument
+  const auto dir = PrivateDir();
+  // y = 1000·vos + sensor noise of sd sigma in every Monte Carlo sample (own noise seed).
+  const double sigma = 0.8;
+  auto noise = [](std::uint64_t i) { return NormalQuantile(CounterUniform(77, i, 1)); };
+  std::vector<SampleRecord> mc, gum;
+  const int n = 40000;
+  for (int i = 0; i < n; ++i) {
+    SampleRecord r;
+    r.index = i;
+    r.values = DrawSample(plan, 3, std::uint64_t(i), std::uint64_t(n));
+    const double y = 1000.0 * r.values[2] + sigma * noise(std::uint64_t(i));
+    r.readings_v.assign(plan.points.size(), 3.0);
+    r.err_nominal_pct = {y};
+    r.err_factory_pct = {y};
+    r.worst_nominal_pct = r.worst_factory_pct = std::fabs(y);
+    mc.push_back(r);
+  }
+  const int first = GumFirstRepeatTask(plan), reps = GumRepeatCount(plan);
+  for (int t = 0; t < GumTaskCount(plan); ++t) {
+    SampleRecord r;
+    r.index = t;
+    r.values = GumTaskValues(plan, t);
+    double y = 1000.0 * r.values[2];
+    // Repeats: offsets with sample sd exactly sigma.
+    if (t >= first) y += sigma * (double(t - first) - 0.5 * (reps - 1)) / std::sqrt(double(reps) * (reps + 1) / 12.0);
+    r.err_nominal_pct = {y};
+    r.err_factory_pct = {y};
+    r.readings_v.assign(plan.points.size(), 3.0 + 1e-3 * 1000.0 * r.values[2]);  // only vos moves the reading
+    gum.push_back(r);
+  }
+  const nlohmann::json s = WriteResults(plan, {3, std::uint64_t(n), "lhs", 0.0}, mc, gum, (dir / "out").string());
+  const auto& g = s["gum"]["nominal"];
+  const double u_b = plan.tolerances[2].StandardUncertaintySi(plan.lots) * 1000.0;
+  EXPECT_NEAR(g["type_a"]["u_pct"].get<double>(), sigma, 1e-12);
+  EXPECT_EQ(g["type_a"]["dof"].get<int>(), reps - 1);
+  const double uc = g["u_c_pct"].get<double>();
+  EXPECT_NEAR(uc, std::hypot(u_b, sigma), 1e-9);
+  const double nu = g["nu_eff"].get<double>();
+  EXPECT_NEAR(nu, (reps - 1) * std::pow(uc / sigma, 4), 1e-9);
+  EXPECT_GT(g["k"].get<double>(), 1.96);
+  EXPECT_NEAR(g["U95_pct"].get<double>(), g["k"].get<double>() * uc, 1e-12);
+  // The Monte Carlo spread now matches the budget (without Type A it would be u_b alone).
+  EXPECT_NEAR(g["mc_sd_pct"].get<double>(), uc, 0.02 * uc);
+  EXPECT_GT(std::fabs(g["mc_sd_pct"].get<double>() - u_b), 0.1 * uc);
+  // Floor flags: r1 moved no reading, vos did.
+  for (const auto& row : g["budget"]) {
+    if (row["input"] == "r.xchain.xdiff.r1") EXPECT_TRUE(row["below_numerical_floor"].get<bool>());
+    if (row["input"] == "v.xchain.xdiff.xu1.vos") EXPECT_FALSE(row["below_numerical_floor"].get<bool>());
+  }
+  EXPECT_EQ(g["rows_below_floor"].get<int>(), int(plan.tolerances.size()) - 1);
+  const std::string md = Slurp(dir / "out" / "report.md");
+  EXPECT_NE(md.find("sensor-noise repeatability"), std::string::npos);
+  EXPECT_NE(md.find("below the numerical floor"), std::string::npos);
   std::filesystem::remove_all(dir);
 }
 

@@ -1,5 +1,7 @@
 #include "montecarlo/runner.h"
 
+#include "montecarlo/gum_repeatability.h"
+
 #include <fcntl.h>
 #include <poll.h>
 #include <signal.h>
@@ -98,7 +100,7 @@ void TestHooks(std::int64_t index) {
     try {
       if (!ev) ev = std::make_unique<Evaluator>(plan, Evaluator::Options{o.cache_dir});
       if (gum)
-        rec = ev->Evaluate(GumTaskValues(plan, int(index)), o.seed, kGumNoiseIndex, GumPoints(plan));
+        rec = ev->Evaluate(GumTaskValues(plan, int(index)), o.seed, GumTaskNoiseIndex(plan, int(index)), GumPoints(plan));
       else
         rec = ev->Evaluate(DrawSample(plan, o.seed, std::uint64_t(index), o.samples), o.seed, std::uint64_t(index));
     } catch (const std::exception& e) {

@@ -8,6 +8,7 @@
 #include <Eigen/Dense>
 
 #include "calibration/fit.h"
+#include "montecarlo/gum_repeatability.h"
 
 namespace seedsim::montecarlo {
 
@@ -133,12 +134,14 @@ std::vector<int> GumPoints(const MonteCarloPlan& plan) {
   return pts;
 }
 
-int GumTaskCount(const MonteCarloPlan& plan) { return plan.gum ? 1 + 2 * int(plan.tolerances.size()) : 0; }
+int GumTaskCount(const MonteCarloPlan& plan) {
+  return plan.gum ? GumFirstRepeatTask(plan) + GumRepeatCount(plan) : 0;  // + the Type A repeats (gum_repeatability.h)
+}
 
 std::vector<double> GumTaskValues(const MonteCarloPlan& plan, int task) {
   std::vector<double> v;
   for (const auto& t : plan.tolerances) v.push_back(t.nominal);
-  if (task > 0) {
+  if (task > 0 && task < GumFirstRepeatTask(plan)) {  // repeats: the nominal instrument
     const std::size_t i = std::size_t((task - 1) / 2);
     const double u = plan.tolerances[i].StandardUncertaintySi(plan.lots);
     v[i] += (task % 2 == 1 ? -u : u);

@@ -72,7 +72,9 @@ class Evaluator {
 
 // The GUM sensitivity runs: task 0 is the nominal instrument, task 2i+1 has
 // input i at nominal − u_i, task 2i+2 at nominal + u_i (u_i its standard
-// uncertainty), every other input nominal. Only the GUM point's setting is read.
+// uncertainty), every other input nominal; then the Type A repeats of the
+// nominal instrument (gum_repeatability.h; their noise seeds from
+// GumTaskNoiseIndex). Only the GUM point's setting is read.
 std::vector<double> GumTaskValues(const MonteCarloPlan& plan, int task);
 std::vector<int> GumPoints(const MonteCarloPlan& plan);
 int GumTaskCount(const MonteCarloPlan& plan);
