@@ -24,6 +24,7 @@
 // Thread-safety: pure functions.
 #pragma once
 
+#include <cmath>
 #include <cstdint>
 #include <vector>
 
