@@ -11,6 +11,7 @@
 #include <Eigen/Dense>
 
 #include "montecarlo/gum_repeatability.h"
+#include "montecarlo/order_stats.h"
 #include "montecarlo/sensitivity.h"
 #include "montecarlo/store.h"
 #include "pipeline/pipeline.h"
@@ -284,6 +285,15 @@ nlohmann::json WriteResults(const MonteCarloPlan& plan, const ResultInfo& info, 
             {"error_p95_pct", Percentile(st.worst, 95)},
             {"error_p99_pct", Percentile(st.worst, 99)},
             {"error_max_pct", st.worst.empty() ? NAN : *std::max_element(st.worst.begin(), st.worst.end())}};
+    {  // order-statistic intervals of the tail quantiles, yield against spec (order_stats.h)
+      auto num = [](double v) { return std::isnan(v) ? nlohmann::json(nullptr) : nlohmann::json(v); };
+      const QuantileInterval c95 = QuantileCi(st.worst, 0.95), c99 = QuantileCi(st.worst, 0.99);
+      st.j["error_p95_ci95_pct"] = {num(c95.lo), num(c95.hi)};
+      st.j["error_p99_ci95_pct"] = {num(c99.lo), num(c99.hi)};
+      nlohmann::json curve = nlohmann::json::array();
+      for (const auto& [spec, y] : YieldVsSpec(st.worst, st.evaluated)) curve.push_back({spec, 100 * y});
+      st.j["yield_vs_spec_pct"] = curve;  // [worst error %, yield %] pairs
+    }
     modes.push_back(std::move(st));
   }
   // Contributions (per mode, worst error).

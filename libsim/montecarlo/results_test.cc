@@ -114,6 +114,11 @@ TEST(Results, UniformDominatedBudgetIsFlagged) {
   EXPECT_EQ(s["gum"]["nominal"]["jcgm101"], "not validated");
   EXPECT_NEAR(s["gum"]["nominal"]["mc_high_pct"].get<double>(), 0.95 * 3.0, 0.02);
   EXPECT_NEAR(s["yield_pct"].get<double>(), 100.0, 1e-9);  // |y| <= 3 % < 3.5 %
+  // Order-statistic interval of p95 around the sample p95, the yield curve ending at 100 %.
+  const auto& mn = s["modes"]["nominal"];
+  EXPECT_LE(mn["error_p95_ci95_pct"][0].get<double>(), mn["error_p95_pct"].get<double>());
+  EXPECT_GE(mn["error_p95_ci95_pct"][1].get<double>(), mn["error_p95_pct"].get<double>());
+  EXPECT_DOUBLE_EQ(mn["yield_vs_spec_pct"].back()[1].get<double>(), 100.0);
   std::ifstream md(dir / "report.md");
   const std::string text((std::istreambuf_iterator<char>(md)), std::istreambuf_iterator<char>());
   EXPECT_NE(text.find("GUM NOT validated"), std::string::npos);

@@ -7,7 +7,12 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <filesystem>
 
+#include <stdlib.h>
+
+#include "montecarlo/results.h"
+#include "montecarlo/sample.h"
 #include "montecarlo/tolerance.h"
 
 namespace seedsim::montecarlo {
@@ -72,6 +77,47 @@ TEST(Surrogate, RefusesTooSmallADesign) {
   std::vector<double> y;
   for (std::uint64_t i = 0; i < 10; ++i) x.push_back(DrawSample(plan, 1, i, 10)), y.push_back(1.0);
   EXPECT_THROW(FitSurrogate(x, y), std::invalid_argument);  // 6 inputs need 14
+}
+
+// Real readings (libngspice, the reduced force model): a surrogate fitted to
+// 30 instruments of the test scene predicts 8 others, read directly, within
+// its cross-validated error, and its yield on 10^5 draws lies inside the
+// direct samples' interval.
+TEST(Surrogate, AgreesWithDirectSamplesOnTheSmallScene) {
+  const MonteCarloPlan plan = LoadMonteCarloPlan(kScene);
+  std::string cache = (std::filesystem::temp_directory_path() / "seedsim-surrogate-XXXXXX").string();
+  ASSERT_NE(mkdtemp(cache.data()), nullptr);
+  Evaluator ev(plan, Evaluator::Options{cache});
+  const std::uint64_t n = 30, held = 8;
+  std::vector<std::vector<double>> x;
+  std::vector<double> y;
+  std::uint64_t direct_pass = 0;
+  for (std::uint64_t i = 0; i < n; ++i) {
+    const SampleRecord r = ev.Evaluate(DrawSample(plan, 1, i, n), 1, i);
+    x.push_back(r.values);
+    y.push_back(r.err_nominal_pct.at(0));
+    direct_pass += r.worst_nominal_pct <= plan.spec_pct;
+  }
+  const Surrogate s = FitSurrogate(x, y);
+  double se = 0;
+  for (std::uint64_t i = 0; i < held; ++i) {
+    const SampleRecord r = ev.Evaluate(DrawSample(plan, 2, i, held), 2, i);
+    const double e = s.Predict(r.values) - r.err_nominal_pct.at(0);
+    se += e * e;
+    direct_pass += r.worst_nominal_pct <= plan.spec_pct;
+  }
+  const double rms_held = std::sqrt(se / double(held));
+  const std::uint64_t big = 100000;
+  const SurrogateYield sy = SurrogateYieldOf({s}, [&](std::uint64_t i) { return DrawSample(plan, 3, i, big); }, big, plan.spec_pct);
+  const WilsonInterval w = Wilson(direct_pass, n + held);
+  std::printf("real: q2 %.3f, rms_fit %.4f %%, rms_loo %.4f %%, held-out rms %.4f %%, surrogate yield %.4f [%.4f, %.4f], direct %llu/%llu [%.3f, %.3f]\n",
+              s.q2, s.rms_fit, s.rms_loo, rms_held, sy.yield, sy.yield_sure, sy.yield_maybe,
+              (unsigned long long)direct_pass, (unsigned long long)(n + held), w.lo, w.hi);
+  EXPECT_TRUE(std::isfinite(s.rms_loo));
+  EXPECT_LT(rms_held, 2.0 * s.rms_loo);
+  EXPECT_GE(sy.yield, w.lo);
+  EXPECT_LE(sy.yield, w.hi + 1e-12);  // Wilson hi is 1 up to rounding
+  std::filesystem::remove_all(cache);
 }
 
 }  // namespace seedsim::montecarlo
