@@ -97,6 +97,27 @@ TEST(MonteCarloCli, SameResultsForOneAndTwoWorkersAndForShardsMerged) {
   fs::remove_all(d);
 }
 
+// sampling = "lhs_ic": the strata come from one table over the whole run
+// (Iman–Conover), computed by every worker and shard alike.
+TEST(MonteCarloCli, DecorrelatedLhsSameForOneAndTwoWorkersAndForShardsMerged) {
+  const fs::path d = TempDir("lhsic");
+  std::string scene = Read(kScene);
+  scene.replace(scene.find("sampling = \"lhs\""), 16, "sampling = \"lhs_ic\"");
+  std::ofstream(d / "ic.toml") << scene;
+  const std::string ic = (d / "ic.toml").string();
+  ASSERT_EQ(Sh(Mc(ic, 4, d / "j1", "--jobs 1")), 0);
+  ASSERT_EQ(Sh(Mc(ic, 4, d / "j2", "--jobs 2")), 0);
+  ASSERT_EQ(Sh(Mc(ic, 4, d / "sh0", "--shard 0/2")), 0);
+  ASSERT_EQ(Sh(Mc(ic, 4, d / "sh1", "--shard 1/2")), 0);
+  ASSERT_EQ(Sh(kBin + " merge " + (d / "sh1").string() + " " + (d / "sh0").string() + " --out " + (d / "m").string()), 0);
+  const std::string ref = Read(d / "j1" / "samples.csv");
+  EXPECT_EQ(Rows(d / "j1"), 4);
+  EXPECT_EQ(ref, Read(d / "j2" / "samples.csv"));
+  EXPECT_EQ(ref, Read(d / "m" / "samples.csv"));
+  EXPECT_NE(Read(d / "j1" / "summary.json").find("\"sampling\": \"lhs_ic\""), std::string::npos);
+  fs::remove_all(d);
+}
+
 TEST(MonteCarloCli, MpiTwoRanksEqualSerial) {
 #ifndef SEEDSIM_MPIRUN
   GTEST_SKIP() << "built without MPI";
