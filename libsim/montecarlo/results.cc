@@ -14,6 +14,7 @@
 #include "montecarlo/order_stats.h"
 #include "montecarlo/sensitivity.h"
 #include "montecarlo/store.h"
+#include "montecarlo/surrogate.h"
 #include "pipeline/pipeline.h"
 
 namespace seedsim::montecarlo {
@@ -296,6 +297,52 @@ nlohmann::json WriteResults(const MonteCarloPlan& plan, const ResultInfo& info, 
     }
     modes.push_back(std::move(st));
   }
+  // Surrogate yield (surrogate.h): per mode, one response surface per
+  // validation point fitted to these direct samples, then 10^5 plain Monte
+  // Carlo draws on the surrogates (their own seed); the direct yield stays the
+  // reference.
+  std::map<std::string, std::string> surrogate_md;
+  for (auto& st : modes) {
+    const std::uint64_t draws = 100000;
+    if (ok.size() < 2 * p + 2) {
+      st.j["surrogate"] = {{"available", false}, {"why", "fewer direct samples than 2 x inputs + 2"}};
+      continue;
+    }
+    std::vector<Surrogate> sur;
+    double q2_min = INFINITY, loo_max = 0;
+    try {
+      for (std::size_t v = 0; v < vidx.size(); ++v) {
+        std::vector<std::vector<double>> x;
+        std::vector<double> y;
+        for (const SampleRecord* r : ok) {
+          x.push_back(r->values);
+          y.push_back(st.mode == "nominal" ? r->err_nominal_pct[v] : r->err_factory_pct[v]);
+        }
+        sur.push_back(FitSurrogate(x, y));
+        q2_min = std::min(q2_min, sur.back().q2);
+        loo_max = std::max(loo_max, sur.back().rms_loo);
+      }
+    } catch (const std::invalid_argument& e) {
+      st.j["surrogate"] = {{"available", false}, {"why", e.what()}};
+      continue;
+    }
+    MonteCarloPlan plain = plan;
+    plain.sampling = Sampling::kPlain;
+    const std::uint64_t sseed = SplitMix64(info.seed ^ NameId("surrogate draws"));
+    const SurrogateYield sy = SurrogateYieldOf(sur, [&](std::uint64_t i) { return DrawSample(plain, sseed, i, draws); }, draws, plan.spec_pct);
+    st.j["surrogate"] = {{"available", true},          {"design_samples", ok.size()},
+                         {"draws", draws},             {"yield_pct", 100 * sy.yield},
+                         {"yield_band_pct", {100 * sy.yield_sure, 100 * sy.yield_maybe}},
+                         {"max_rms_loo_pct", loo_max}, {"min_q2", q2_min}};
+    char line[400];
+    std::snprintf(line, sizeof line,
+                  "Surrogate (quadratic response surface per validation point on the %zu direct samples, leave-one-out error "
+                  "up to %.3g %%, q2 >= %.3f): yield %.2f %% on %llu draws, %.2f-%.2f %% with the spec moved by -/+ 2 x that error.",
+                  ok.size(), loo_max, q2_min, 100 * sy.yield, static_cast<unsigned long long>(draws), 100 * sy.yield_sure,
+                  100 * sy.yield_maybe);
+    surrogate_md[st.mode] = line;
+  }
+
   // Contributions (per mode, worst error).
   std::vector<std::vector<double>> X;
   for (const SampleRecord* r : ok) X.push_back(r->values);
@@ -608,6 +655,7 @@ nlohmann::json WriteResults(const MonteCarloPlan& plan, const ResultInfo& info, 
        << G(Num(j["error_p50_pct"]), "%.3g") << " % | " << G(Num(j["error_p95_pct"]), "%.3g") << " % | "
        << G(Num(j["error_p99_pct"]), "%.3g") << " % | " << G(Num(j["error_max_pct"]), "%.3g") << " % |\n";
   }
+  for (const auto& [mode, line] : surrogate_md) md << "\nMode " << mode << ": " << line << "\n";
   md << "\n![histogram of the worst-case error](histogram.svg)\n\n## Contribution ranking\n\n";
   for (const auto& st : modes) {
     md << "### " << st.mode << " calibration\n\nMethod: " << methods[st.mode];

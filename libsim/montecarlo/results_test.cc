@@ -164,6 +164,10 @@ TEST(Results, SharesAddUpToR2AndZeroEffectGetsNothing) {
   const double u_rf = plan.tolerances[1].StandardUncertaintySi(plan.lots) / plan.tolerances[1].nominal * 5000.0;
   EXPECT_NEAR(share["v.xchain.xdiff.xu1.vos"], u_vos * u_vos / (u_vos * u_vos + u_rf * u_rf), 0.02);
   EXPECT_LT(sign["r.xchain.xbias.rf"], 0);  // the error falls as rf grows
+  // The surrogate (exact here: y is linear) reproduces the direct yield within its sampling error.
+  ASSERT_TRUE(m["surrogate"]["available"].get<bool>()) << m["surrogate"];
+  EXPECT_LT(m["surrogate"]["max_rms_loo_pct"].get<double>(), 1e-6);
+  EXPECT_NEAR(m["surrogate"]["yield_pct"].get<double>(), m["yield_pct"].get<double>(), 3.0);
   EXPECT_GT(sign["v.xchain.xdiff.xu1.vos"], 0);
   ASSERT_EQ(m["contribution_sets"].size(), 1u);  // lot reel: rf only
   EXPECT_EQ(m["contribution_sets"][0]["set"], "lot reel");
