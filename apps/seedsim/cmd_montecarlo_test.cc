@@ -109,7 +109,7 @@ TEST(MonteCarloCli, DecorrelatedLhsSameForOneAndTwoWorkersAndForShardsMerged) {
   ASSERT_EQ(Sh(Mc(ic, 4, d / "j2", "--jobs 2")), 0);
   ASSERT_EQ(Sh(Mc(ic, 4, d / "sh0", "--shard 0/2")), 0);
   ASSERT_EQ(Sh(Mc(ic, 4, d / "sh1", "--shard 1/2")), 0);
-  ASSERT_EQ(Sh(kBin + " merge " + (d / "sh1").string() + " " + (d / "sh0").string() + " --out " + (d / "m").string()), 0);
+  ASSERT_EQ(Sh(kBin + " merge --scene " + ic + " " + (d / "sh1").string() + " " + (d / "sh0").string() + " --out " + (d / "m").string()), 0);
   const std::string ref = Read(d / "j1" / "samples.csv");
   EXPECT_EQ(Rows(d / "j1"), 4);
   EXPECT_EQ(ref, Read(d / "j2" / "samples.csv"));
