@@ -10,7 +10,11 @@
 
 #include <Eigen/Dense>
 
+#include "montecarlo/gum_repeatability.h"
+#include "montecarlo/order_stats.h"
+#include "montecarlo/sensitivity.h"
 #include "montecarlo/store.h"
+#include "montecarlo/surrogate.h"
 #include "pipeline/pipeline.h"
 #include "seedsim/version.h"
 #include "spice/ngspice_version.h"
@@ -56,54 +60,23 @@ double Sd(const std::vector<double>& v) {
   return std::sqrt(s / double(v.size() - 1));
 }
 
-// Share of variance of y per input column: squared standardised regression
-// coefficients (enough samples) or squared correlation coefficients.
-std::vector<double> Contributions(std::size_t p, const std::vector<std::vector<double>>& x, const std::vector<double>& y,
-                                  std::string* method, double* r2) {
-  const std::size_t n = y.size();
-  std::vector<double> share(p, 0.0);
-  *r2 = NAN;
-  if (n < 3 || p == 0) {
-    *method = "none (too few samples)";
-    return share;
+// Share of variance of y per input column (montecarlo/sensitivity.h), with
+// the plan's lots and correlation groups as sets of their own.
+std::vector<InputSet> PlanSets(const MonteCarloPlan& plan) {
+  std::vector<InputSet> sets;
+  for (const auto& [name, dev] : plan.lots) {
+    InputSet s{"lot " + name, {}};
+    for (std::size_t i = 0; i < plan.tolerances.size(); ++i)
+      if (plan.tolerances[i].lot == name) s.members.push_back(i);
+    if (!s.members.empty()) sets.push_back(s);
   }
-  const double my = Mean(y), sy = Sd(y);
-  std::vector<double> mx(p), sx(p);
-  for (std::size_t j = 0; j < p; ++j) {
-    std::vector<double> c(n);
-    for (std::size_t i = 0; i < n; ++i) c[i] = x[i][j];
-    mx[j] = Mean(c);
-    sx[j] = Sd(c);
+  for (const auto& [name, rho] : plan.groups) {
+    InputSet s{"group " + name, {}};
+    for (std::size_t i = 0; i < plan.tolerances.size(); ++i)
+      if (plan.tolerances[i].group == name) s.members.push_back(i);
+    if (!s.members.empty()) sets.push_back(s);
   }
-  if (!(sy > 0)) {
-    *method = "none (no variation)";
-    return share;
-  }
-  if (n >= p + 10) {
-    Eigen::MatrixXd A(n, p + 1);
-    Eigen::VectorXd b(n);
-    for (std::size_t i = 0; i < n; ++i) {
-      A(Eigen::Index(i), 0) = 1.0;
-      for (std::size_t j = 0; j < p; ++j)
-        A(Eigen::Index(i), Eigen::Index(j + 1)) = sx[j] > 0 ? (x[i][j] - mx[j]) / sx[j] : 0.0;
-      b(Eigen::Index(i)) = (y[i] - my) / sy;
-    }
-    const Eigen::VectorXd beta = A.colPivHouseholderQr().solve(b);
-    const Eigen::VectorXd res = b - A * beta;
-    *r2 = 1.0 - res.squaredNorm() / b.squaredNorm();
-    for (std::size_t j = 0; j < p; ++j) share[j] = beta(Eigen::Index(j + 1)) * beta(Eigen::Index(j + 1));
-    *method = "squared standardised regression coefficients (linear regression on all inputs)";
-  } else {
-    for (std::size_t j = 0; j < p; ++j) {
-      if (!(sx[j] > 0)) continue;
-      double sxy = 0;
-      for (std::size_t i = 0; i < n; ++i) sxy += (x[i][j] - mx[j]) * (y[i] - my);
-      const double r = sxy / double(n - 1) / (sx[j] * sy);
-      share[j] = r * r;
-    }
-    *method = "squared correlation coefficients (fewer samples than inputs + 10: no joint regression)";
-  }
-  return share;
+  return sets;
 }
 
 std::string Esc(const std::string& s) {
@@ -324,21 +297,81 @@ nlohmann::json WriteResults(const MonteCarloPlan& plan, const ResultInfo& info, 
             {"error_p95_pct", Percentile(st.worst, 95)},
             {"error_p99_pct", Percentile(st.worst, 99)},
             {"error_max_pct", st.worst.empty() ? NAN : *std::max_element(st.worst.begin(), st.worst.end())}};
+    {  // order-statistic intervals of the tail quantiles, yield against spec (order_stats.h)
+      auto num = [](double v) { return std::isnan(v) ? nlohmann::json(nullptr) : nlohmann::json(v); };
+      const QuantileInterval c95 = QuantileCi(st.worst, 0.95), c99 = QuantileCi(st.worst, 0.99);
+      st.j["error_p95_ci95_pct"] = {num(c95.lo), num(c95.hi)};
+      st.j["error_p99_ci95_pct"] = {num(c99.lo), num(c99.hi)};
+      nlohmann::json curve = nlohmann::json::array();
+      for (const auto& [spec, y] : YieldVsSpec(st.worst, st.evaluated)) curve.push_back({spec, 100 * y});
+      st.j["yield_vs_spec_pct"] = curve;  // [worst error %, yield %] pairs
+    }
     modes.push_back(std::move(st));
   }
+  // Surrogate yield (surrogate.h): per mode, one response surface per
+  // validation point fitted to these direct samples, then 10^5 plain Monte
+  // Carlo draws on the surrogates (their own seed); the direct yield stays the
+  // reference.
+  std::map<std::string, std::string> surrogate_md;
+  for (auto& st : modes) {
+    const std::uint64_t draws = 100000;
+    if (ok.size() < 2 * p + 2) {
+      st.j["surrogate"] = {{"available", false}, {"why", "fewer direct samples than 2 x inputs + 2"}};
+      continue;
+    }
+    std::vector<Surrogate> sur;
+    double q2_min = INFINITY, loo_max = 0;
+    try {
+      for (std::size_t v = 0; v < vidx.size(); ++v) {
+        std::vector<std::vector<double>> x;
+        std::vector<double> y;
+        for (const SampleRecord* r : ok) {
+          x.push_back(r->values);
+          y.push_back(st.mode == "nominal" ? r->err_nominal_pct[v] : r->err_factory_pct[v]);
+        }
+        sur.push_back(FitSurrogate(x, y));
+        q2_min = std::min(q2_min, sur.back().q2);
+        loo_max = std::max(loo_max, sur.back().rms_loo);
+      }
+    } catch (const std::invalid_argument& e) {
+      st.j["surrogate"] = {{"available", false}, {"why", e.what()}};
+      continue;
+    }
+    MonteCarloPlan plain = plan;
+    plain.sampling = Sampling::kPlain;
+    const std::uint64_t sseed = SplitMix64(info.seed ^ NameId("surrogate draws"));
+    const SurrogateYield sy = SurrogateYieldOf(sur, [&](std::uint64_t i) { return DrawSample(plain, sseed, i, draws); }, draws, plan.spec_pct);
+    st.j["surrogate"] = {{"available", true},          {"design_samples", ok.size()},
+                         {"draws", draws},             {"yield_pct", 100 * sy.yield},
+                         {"yield_band_pct", {100 * sy.yield_sure, 100 * sy.yield_maybe}},
+                         {"max_rms_loo_pct", loo_max}, {"min_q2", q2_min}};
+    char line[400];
+    std::snprintf(line, sizeof line,
+                  "Surrogate (quadratic response surface per validation point on the %zu direct samples, leave-one-out error "
+                  "up to %.3g %%, q2 >= %.3f): yield %.2f %% on %llu draws, %.2f-%.2f %% with the spec moved by -/+ 2 x that error.",
+                  ok.size(), loo_max, q2_min, 100 * sy.yield, static_cast<unsigned long long>(draws), 100 * sy.yield_sure,
+                  100 * sy.yield_maybe);
+    surrogate_md[st.mode] = line;
+  }
+
   // Contributions (per mode, worst error).
   std::vector<std::vector<double>> X;
   for (const SampleRecord* r : ok) X.push_back(r->values);
-  std::map<std::string, std::vector<double>> shares;
+  std::map<std::string, std::vector<double>> shares, signs;
   std::map<std::string, std::string> methods;
-  std::map<std::string, double> r2s;
+  std::map<std::string, double> r2s, floors;
+  std::map<std::string, bool> supported;
+  std::map<std::string, std::vector<double>> gum_shares;  // filled by the GUM budget below (the fallback ranking)
+  const std::vector<InputSet> sets = PlanSets(plan);
   // On the signed per-point errors (the worst |error| is not linear in the
   // inputs: a centred error's |.| hides every correlation), the shares of the
-  // points averaged with their error variances as weights.
+  // points averaged with their error variances as weights: each point's
+  // shares add up to its R², so the averages add up to the weighted R².
   for (auto& st : modes) {
-    std::vector<double> agg(p, 0.0);
-    double wsum = 0, r2w = 0;
-    std::string method;
+    std::vector<double> agg(p, 0.0), sgn(p, 0.0), set_agg(sets.size(), 0.0);
+    double wsum = 0, r2w = 0, floor_share = NAN;
+    bool sup = true;
+    std::string method = "none (no validation point with varying error)";
     for (std::size_t v = 0; v < vidx.size(); ++v) {
       std::vector<std::vector<double>> x;
       std::vector<double> y;
@@ -348,25 +381,55 @@ nlohmann::json WriteResults(const MonteCarloPlan& plan, const ResultInfo& info, 
         x.push_back(X[i]);
         y.push_back(e);
       }
-      double r2 = NAN;
-      const auto sh = Contributions(p, x, y, &method, &r2);
       const double var = y.size() > 1 ? Sd(y) * Sd(y) : 0.0;
       if (!(var > 0)) continue;
-      for (std::size_t k = 0; k < p; ++k) agg[k] += var * sh[k];
+      const ContributionRanking cr = RankContributions(x, y, sets);
+      method = cr.method;
+      if (!cr.supported) {
+        sup = false;
+        continue;
+      }
+      floor_share = std::isnan(floor_share) ? cr.noise_floor_share : std::max(floor_share, cr.noise_floor_share);
+      for (std::size_t k = 0; k < p; ++k) agg[k] += var * cr.share[k], sgn[k] += var * cr.src[k];
+      for (std::size_t k = 0; k < sets.size(); ++k) set_agg[k] += var * cr.set_share[k];
       wsum += var;
-      if (std::isfinite(r2)) r2w += var * r2;
+      r2w += var * cr.r2;
+    }
+    if (!sup) {
+      std::fill(agg.begin(), agg.end(), 0.0);
+      std::fill(set_agg.begin(), set_agg.end(), 0.0);
+      wsum = 0;
     }
     for (double& a : agg) a = wsum > 0 ? a / wsum : 0.0;
+    for (double& a : set_agg) a = wsum > 0 ? a / wsum : 0.0;
+    for (double& a : sgn) a = a > 0 ? 1.0 : a < 0 ? -1.0 : 0.0;
     shares[st.mode] = agg;
-    methods[st.mode] = method + ", on the signed error of each validation point, averaged over the points weighted by their error variance";
-    r2s[st.mode] = wsum > 0 && r2w > 0 ? r2w / wsum : NAN;
+    signs[st.mode] = sgn;
+    supported[st.mode] = sup && wsum > 0;
+    floors[st.mode] = floor_share;
+    methods[st.mode] = supported[st.mode]
+                           ? method + "; on the signed error of each validation point, averaged over the points weighted by their error variance"
+                           : method;
+    r2s[st.mode] = wsum > 0 ? r2w / wsum : NAN;
     nlohmann::json c = nlohmann::json::array();
     std::vector<std::size_t> order(p);
     std::iota(order.begin(), order.end(), 0);
     std::sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) { return shares[st.mode][a] > shares[st.mode][b]; });
-    for (std::size_t k : order) c.push_back({{"input", plan.tolerances[k].target}, {"share_of_variance", shares[st.mode][k]}});
+    for (std::size_t k : order)
+      c.push_back({{"input", plan.tolerances[k].target}, {"share_of_variance", shares[st.mode][k]},
+                   {"signed_share", sgn[k] * shares[st.mode][k]}});
+    nlohmann::json cs = nlohmann::json::array();
+    for (std::size_t k = 0; k < sets.size(); ++k) {
+      nlohmann::json members = nlohmann::json::array();
+      for (std::size_t m : sets[k].members) members.push_back(plan.tolerances[m].target);
+      cs.push_back({{"set", sets[k].name}, {"members", members}, {"share_of_variance", set_agg[k]}});
+    }
     st.j["contributions"] = c;
+    st.j["contribution_sets"] = cs;
     st.j["contribution_method"] = methods[st.mode];
+    st.j["contribution_supported"] = supported[st.mode];
+    st.j["contribution_share_sum"] = std::accumulate(agg.begin(), agg.end(), 0.0);
+    st.j["contribution_noise_floor_share"] = floors[st.mode];
     st.j["regression_r2"] = r2s[st.mode];
   }
 
@@ -418,8 +481,34 @@ nlohmann::json WriteResults(const MonteCarloPlan& plan, const ResultInfo& info, 
           if (!a.group.empty() && a.group == b.group) cov += plan.groups.at(a.group) * uinst[i] * uinst[k];
           uc2 += 2 * c[i] * c[k] * cov;
         }
+      // Type A: sensor-noise repeatability of one reading (gum_repeatability.h).
+      std::vector<double> rep_y;
+      for (int r = 0; r < GumRepeatCount(plan); ++r) {
+        const SampleRecord* rr = gmap.at(std::int64_t(GumFirstRepeatTask(plan) + r));
+        rep_y.push_back(rr->status == "ok" ? y_of(rr) : NAN);
+      }
+      const TypeA type_a = RepeatabilityFromOutputs(rep_y);
+      uc2 += type_a.u * type_a.u;
+      // Rows whose run pair moved no reading by more than the numerical floor.
+      const double floor_v = ReadingFloorV(plan);
+      std::vector<bool> below_floor(p, false);
+      for (std::size_t i = 0; i < p; ++i) {
+        const SampleRecord* lo = gmap.at(std::int64_t(2 * i + 1));
+        const SampleRecord* hi = gmap.at(std::int64_t(2 * i + 2));
+        double dv = 0;
+        for (int q : GumPoints(plan))
+          if (std::size_t(q) < hi->readings_v.size() && std::size_t(q) < lo->readings_v.size())
+            dv = std::max(dv, std::fabs(hi->readings_v[std::size_t(q)] - lo->readings_v[std::size_t(q)]) / 2);
+        below_floor[i] = !(dv >= std::sqrt(2.0) * floor_v);  // half-difference under 2 sd of its jitter
+      }
       const double uc = std::sqrt(std::max(0.0, uc2));
-      const double k95 = 1.959963984540054;  // all inputs Type B: nu_eff infinite
+      {
+        std::vector<double>& gs = gum_shares[m];  // signed share of u_c² (the ranking when the samples are too few)
+        gs.assign(p, 0.0);
+        for (std::size_t i = 0; i < p; ++i) gs[i] = uc2 > 0 ? (c[i] < 0 ? -1.0 : 1.0) * ui[i] * ui[i] / uc2 : 0.0;
+      }
+      const double nu_eff = EffectiveDof(uc, type_a.u, type_a.dof);  // Welch–Satterthwaite; Type B rows: infinite
+      const double k95 = CoverageFactor95(nu_eff);
       const double U = k95 * uc;
       // The same quantity from the Monte Carlo samples.
       std::vector<double> ymc;
@@ -443,7 +532,9 @@ nlohmann::json WriteResults(const MonteCarloPlan& plan, const ResultInfo& info, 
                            {"mc_mean_pct", Mean(ymc)}, {"mc_sd_pct", Sd(ymc)}, {"mc_low_pct", ylo}, {"mc_high_pct", yhi},
                            {"delta_pct", delta}, {"d_low_pct", dlo},       {"d_high_pct", dhi}, {"validated", agree},
                            {"jcgm101", verdict}, {"mc_endpoint_sd_pct", s_end},
-                           {"gum_runs_ok", gum_ok}};
+                           {"gum_runs_ok", gum_ok}, {"nu_eff", std::isfinite(nu_eff) ? nlohmann::json(nu_eff) : nlohmann::json("infinite")},
+                           {"type_a", {{"u_pct", type_a.u}, {"dof", type_a.dof}, {"repeats", rep_y.size()}, {"mean_pct", type_a.mean}}},
+                           {"reading_floor_v", floor_v}};
       // Per input budget + MC share at this point.
       std::vector<std::vector<double>> xx;
       std::vector<double> yy;
@@ -452,34 +543,45 @@ nlohmann::json WriteResults(const MonteCarloPlan& plan, const ResultInfo& info, 
           xx.push_back(r->values);
           yy.push_back(y_of(r));
         }
-      std::string meth;
-      double r2;
-      const auto mc_share = Contributions(p, xx, yy, &meth, &r2);
+      const ContributionRanking mc_rank = RankContributions(xx, yy);
+      const std::vector<double>& mc_share = mc_rank.share;
       std::vector<std::size_t> order(p);
       std::iota(order.begin(), order.end(), 0);
       std::sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) { return ui[a] > ui[b]; });
       gum_md << "#### Mode " << m << "\n\n"
              << "| input | estimate (SI) | type | distribution | u(x_i) (SI) | c_i (%/SI) | u_i(y) (%) | share of u_c² | MC share of variance |\n"
              << "|---|---:|---|---|---:|---:|---:|---:|---:|\n";
+      if (!rep_y.empty())
+        gum_md << "| sensor-noise repeatability (" << rep_y.size() << " readings of the nominal instrument, own noise seeds) | "
+               << G(type_a.mean, "%.4g") << " % | A | normal, nu = " << type_a.dof << " | " << G(type_a.u, "%.4g") << " % | 1 | "
+               << G(type_a.u, "%.4g") << " | " << G(uc2 > 0 ? type_a.u * type_a.u / uc2 * 100 : 0, "%.1f") << " % | n/a |\n";
+      int floored = 0;
       nlohmann::json rows = nlohmann::json::array();
       for (std::size_t i : order) {
         const Tolerance& t = plan.tolerances[i];
         const char* dn = t.instance.dist == Dist::kUniform ? "uniform" : t.instance.dist == Dist::kNormal ? "normal" : "truncated normal";
         std::string dist = std::string(dn) + (t.lot.empty() ? "" : " + lot " + t.lot) + (t.group.empty() ? "" : " (group " + t.group + ")");
         gum_md << "| " << t.target << " | " << G(t.nominal, "%.6g") << " | B | " << dist << " | " << G(u[i], "%.4g") << " | "
-               << G(c[i], "%.4g") << " | " << G(ui[i], "%.4g") << " | " << G(uc2 > 0 ? ui[i] * ui[i] / uc2 * 100 : 0, "%.1f")
-               << " % | " << G(mc_share[i] * 100, "%.1f") << " % |\n";
-        rows.push_back({{"input", t.target}, {"u", u[i]}, {"c", c[i]}, {"u_y_pct", ui[i]}});
+               << G(c[i], "%.4g") << " | " << G(ui[i], "%.4g") << (below_floor[i] ? " (below floor)" : "") << " | "
+               << G(uc2 > 0 ? ui[i] * ui[i] / uc2 * 100 : 0, "%.1f")
+               << " % | " << (mc_rank.supported ? G(mc_share[i] * 100, "%.1f") + " %" : std::string("n/a")) << " |\n";
+        rows.push_back({{"input", t.target}, {"u", u[i]}, {"c", c[i]}, {"u_y_pct", ui[i]}, {"below_numerical_floor", bool(below_floor[i])}});
+        floored += below_floor[i] ? 1 : 0;
       }
       jm["budget"] = rows;
+      jm["rows_below_floor"] = floored;
+      if (floored)
+        gum_md << "\n" << floored << " of " << p << " rows are **below the numerical floor**: their run pair moved no reading by more than "
+               << G(std::sqrt(2.0) * floor_v * 1e6, "%.2g") << " uV (the reading's step-sequence jitter, " << G(floor_v * 1e6, "%.2g")
+               << " uV sd): their c_i measure the simulator, not the part.\n";
       char line[1200];
       std::snprintf(line, sizeof line,
-                    "\ny = %.4g %%, u_c = %.3g %% (correlations from lots and groups included), nu_eff = infinite (all "
-                    "inputs Type B), k = 1.96, U(95 %%) = %.3g %%: GUM interval [%.4g, %.4g] %%. Monte Carlo (%zu samples): "
+                    "\ny = %.4g %%, u_c = %.3g %% (correlations from lots and groups included, Type A repeatability %.3g %%), "
+                    "nu_eff = %s, k = %.3g, U(95 %%) = %.3g %%: GUM interval [%.4g, %.4g] %%. Monte Carlo (%zu samples): "
                     "mean %.4g %%, sd %.3g %%, 95 %% interval [%.4g, %.4g] %%. JCGM 101 check with delta = %.2g %% "
                     "(u_c to 2 significant digits): d_low = %.3g %%, d_high = %.3g %%; standard deviation of the Monte Carlo "
                     "endpoints %.3g %% -> **%s**%s\n\n",
-                    y0, uc, U, y0 - U, y0 + U, ymc.size(), Mean(ymc), Sd(ymc), ylo, yhi, delta, dlo, dhi, s_end,
+                    y0, uc, type_a.u, std::isfinite(nu_eff) ? G(nu_eff, "%.3g").c_str() : "infinite", k95, U, y0 - U, y0 + U, ymc.size(), Mean(ymc), Sd(ymc), ylo, yhi, delta, dlo, dhi, s_end,
                     agree ? "GUM validated"
                     : disagree ? "GUM NOT validated: the linear budget disagrees with Monte Carlo beyond the tolerance"
                                : "inconclusive: the Monte Carlo run is too short to resolve the JCGM 101 tolerance (needs 2 s_end <= delta)",
@@ -539,10 +641,13 @@ nlohmann::json WriteResults(const MonteCarloPlan& plan, const ResultInfo& info, 
   pipeline::WriteFileAtomically((fs::path(dir) / "histogram.svg").string(), HistogramSvg(wa, wb, la, lb, plan.spec_pct));
   for (const auto& st : modes) {
     std::vector<std::pair<std::string, double>> rows;
-    for (std::size_t i = 0; i < p; ++i) rows.push_back({plan.tolerances[i].target, shares[st.mode][i]});
+    const bool from_gum = !supported[st.mode] && gum_shares.count(st.mode);
+    for (std::size_t i = 0; i < p; ++i)
+      rows.push_back({plan.tolerances[i].target, from_gum ? std::fabs(gum_shares[st.mode][i]) : shares[st.mode][i]});
     std::sort(rows.begin(), rows.end(), [](const auto& a, const auto& b) { return a.second > b.second; });
     pipeline::WriteFileAtomically((fs::path(dir) / ("tornado_" + st.mode + ".svg")).string(),
-                                  TornadoSvg(rows, "Contribution to the measurement error, " + st.mode + " calibration"));
+                                  TornadoSvg(rows, "Contribution to the measurement error, " + st.mode + " calibration" +
+                                                        (from_gum ? " (GUM: too few samples)" : "")));
   }
 
   // report.md
@@ -564,23 +669,44 @@ nlohmann::json WriteResults(const MonteCarloPlan& plan, const ResultInfo& info, 
        << G(Num(j["error_p50_pct"]), "%.3g") << " % | " << G(Num(j["error_p95_pct"]), "%.3g") << " % | "
        << G(Num(j["error_p99_pct"]), "%.3g") << " % | " << G(Num(j["error_max_pct"]), "%.3g") << " % |\n";
   }
+  for (const auto& [mode, line] : surrogate_md) md << "\nMode " << mode << ": " << line << "\n";
   md << "\n![histogram of the worst-case error](histogram.svg)\n\n## Contribution ranking\n\n";
   for (const auto& st : modes) {
     md << "### " << st.mode << " calibration\n\nMethod: " << methods[st.mode];
-    if (std::isfinite(r2s[st.mode])) md << "; R² of the linear model " << G(r2s[st.mode], "%.3f");
-    md << ". With " << ok.size() << " samples a share below about " << G(ok.size() > 1 ? 400.0 / double(ok.size()) : 100.0, "%.2g")
-       << " % (4/N) cannot be told from zero: spurious correlations of that size are expected";
-    md << ".\n\n![tornado " << st.mode << "](tornado_" << st.mode << ".svg)\n\n| rank | input | share of variance |\n|---:|---|---:|\n";
-    int rank = 0;
-    for (const auto& c : st.j["contributions"]) {
-      if (++rank > 10) break;
-      md << "| " << rank << " | " << c["input"].get<std::string>() << " | " << G(Num(c["share_of_variance"]) * 100, "%.1f") << " % |\n";
+    if (supported[st.mode]) {
+      md << ". R² of the linear model " << G(r2s[st.mode], "%.3f") << ": the shares below add up to "
+         << G(100 * Num(st.j["contribution_share_sum"]), "%.1f") << " % of the variance; the rest is not linear in the "
+         << "inputs (or is sensor noise). Noise floor: an input with no effect gets about "
+         << G(100 * floors[st.mode], "%.2g") << " % (1/(N - 1)) by chance; shares below a few times that cannot be told "
+         << "from zero. Sign: + when the error grows with the input.\n\n![tornado " << st.mode << "](tornado_" << st.mode
+         << ".svg)\n\n| rank | input | share of variance (signed) |\n|---:|---|---:|\n";
+      int rank = 0;
+      for (const auto& c : st.j["contributions"]) {
+        if (++rank > 10) break;
+        md << "| " << rank << " | " << c["input"].get<std::string>() << " | " << G(Num(c["signed_share"]) * 100, "%+.1f") << " % |\n";
+      }
+      for (const auto& c : st.j["contribution_sets"])
+        md << "| set | " << c["set"].get<std::string>() << " (" << c["members"].size() << " inputs) | "
+           << G(Num(c["share_of_variance"]) * 100, "%.1f") << " % |\n";
+    } else if (gum_shares.count(st.mode)) {
+      md << ". The ranking below is the GUM budget's instead (share of u_c², signed by the sensitivity coefficient, "
+            "correlation terms not included).\n\n![tornado "
+         << st.mode << "](tornado_" << st.mode << ".svg)\n\n| rank | input | GUM share of u_c² (signed) |\n|---:|---|---:|\n";
+      const auto& gs = gum_shares[st.mode];
+      std::vector<std::size_t> order(p);
+      std::iota(order.begin(), order.end(), 0);
+      std::sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) { return std::fabs(gs[a]) > std::fabs(gs[b]); });
+      for (std::size_t r = 0; r < std::min<std::size_t>(10, p); ++r)
+        md << "| " << r + 1 << " | " << plan.tolerances[order[r]].target << " | " << G(gs[order[r]] * 100, "%+.1f") << " % |\n";
+    } else {
+      md << ". No ranking: run more samples (at least inputs + 10) or enable the GUM runs.\n";
     }
     md << "\n";
   }
   md << "## GUM budget (JCGM 100) beside Monte Carlo (JCGM 101)\n\n"
      << "Sensitivity coefficients by central differences: two instruments per input, at nominal -/+ its standard "
-        "uncertainty, every other input nominal (same force and noise seeds).\n\n"
+        "uncertainty, every other input nominal (same force and noise seeds); then readings of the nominal instrument "
+        "with their own noise seeds, as every Monte Carlo sample has, for the Type A repeatability row.\n\n"
      << gum_md.str() << "## Worst-case corners (capped)\n\n";
   for (const auto& l : corner_lines) md << "- " << l << "\n";
   for (const auto& st : modes) {

@@ -1,5 +1,7 @@
 #include "montecarlo/runner.h"
 
+#include "montecarlo/gum_repeatability.h"
+
 #include <fcntl.h>
 #include <poll.h>
 #include <signal.h>
@@ -108,7 +110,7 @@ void TestHooks(std::int64_t index) {
       } else {
         if (!ev) ev = std::make_unique<Evaluator>(plan, Evaluator::Options{o.cache_dir});
         if (gum)
-          rec = ev->Evaluate(values, o.seed, kGumNoiseIndex, GumPoints(plan));
+          rec = ev->Evaluate(values, o.seed, GumTaskNoiseIndex(plan, int(index)), GumPoints(plan));
         else
           rec = ev->Evaluate(values, o.seed, std::uint64_t(index));
       }
@@ -193,7 +195,7 @@ std::map<std::string, std::string> RunMeta(const MonteCarloPlan& plan, const Run
   m["scene_hash"] = plan.scene_text_hash;
   m["seed"] = std::to_string(o.seed);
   m["samples"] = std::to_string(o.samples);
-  m["sampling"] = plan.sampling == Sampling::kLatinHypercube ? "lhs" : "mc";
+  m["sampling"] = SamplingName(plan.sampling);
   m["shard"] = std::to_string(o.shard_index) + "/" + std::to_string(o.shard_count);
   m["format"] = "1";
   return m;
@@ -426,7 +428,7 @@ std::map<std::string, std::string> MergeRuns(const MonteCarloPlan& plan, const s
   // The run every input must be: the plan's scene and sampling, one seed and N.
   std::map<std::string, std::string> meta = {
       {"scene_hash", plan.scene_text_hash},
-      {"sampling", plan.sampling == Sampling::kLatinHypercube ? "lhs" : "mc"},
+      {"sampling", SamplingName(plan.sampling)},
       {"format", "1"}};
   std::uint64_t seed = 0, samples = 0;
   // Every record found, checked; by kind and index.
