@@ -118,7 +118,11 @@ std::string FormatTick(double v, double step) {
   if (std::fabs(v) < 1e-12 * std::max(1.0, std::fabs(step))) v = 0.0;
   const double a = std::fabs(v);
   if ((a >= 1e6 || (a > 0 && a < 1e-4)) || step < 1e-6) {
-    std::snprintf(b, sizeof b, "%.3g", v);
+    // Exponent form with the significant digits the step needs (ticks 10 µ
+    // apart near 1.5e-3 must not all print as "0.0015").
+    int sig = 3;
+    if (a > 0 && step > 0) sig = std::clamp(int(std::floor(std::log10(a)) - std::floor(std::log10(step) + 1e-9)) + 1, 1, 15);
+    std::snprintf(b, sizeof b, "%.*g", sig, v);
     return b;
   }
   int decimals = 0;
@@ -180,6 +184,7 @@ void Chart::VLine(double x, const std::string& c, const std::string& d) {
   s.dash = d;
   items_.push_back({Item::kVLine, s, {}, {}, x});
 }
+void Chart::LegendNote(std::string text) { notes_.push_back(std::move(text)); }
 
 std::vector<std::pair<std::string, std::string>> Chart::LegendEntries() const {
   std::vector<std::pair<std::string, std::string>> e;
@@ -197,11 +202,31 @@ std::vector<std::pair<std::string, std::string>> Chart::LegendEntries() const {
   return e;
 }
 
-double Chart::LegendWidth() const {
+std::vector<std::string> Chart::LegendColours(const std::string& label) const {
+  std::vector<std::string> c;
+  auto add = [&](const std::string& l, const std::string& colour) {
+    if (l == label && std::find(c.begin(), c.end(), colour) == c.end()) c.push_back(colour);
+  };
+  for (const Item& it : items_) {
+    if (it.kind == Item::kBand) add(it.b.label, it.b.colour);
+    else if (it.kind == Item::kBars) add(it.bar.label, it.bar.colour);
+    else if (it.kind != Item::kHLine && it.kind != Item::kVLine) add(it.s.label, it.s.colour);
+  }
+  return c;
+}
+
+double Chart::NaturalLegendWidth() const {
   if (!o_.legend) return 0;
   double w = 0;
-  for (const auto& [l, c] : LegendEntries()) w = std::max(w, TextWidth(l, 11));
-  return w > 0 ? w + 40 : 0;
+  for (const auto& [l, c] : LegendEntries()) w = std::max(w, TextWidth(l, 11) + 40);
+  for (const std::string& n : notes_) w = std::max(w, TextWidth(n, 10) + 22);
+  return w;
+}
+
+double Chart::LegendWidth() const {
+  if (!o_.legend) return 0;
+  if (o_.legend_width_px) return *o_.legend_width_px;
+  return NaturalLegendWidth();
 }
 
 double Chart::Tx(double x) const { return o_.log_x ? std::log10(x) : x; }
@@ -329,6 +354,15 @@ std::string Chart::Group(double dx, double dy) const {
   for (const Item& it : items_) {
     if (it.kind != Item::kBand) continue;
     const BandSeries& b = it.b;
+    if (!(b.opacity > 0)) {  // outline only: both edges as solid lines
+      for (const std::vector<double>* edge : {&b.hi, &b.lo}) {
+        s << "<polyline fill=\"none\" stroke=\"" << b.colour << "\" stroke-width=\"1.1\" stroke-opacity=\"0.9\" points=\"";
+        for (std::size_t i = 0; i < b.x.size() && i < edge->size(); ++i)
+          if (ok(b.x[i], (*edge)[i])) s << Px(PixelX(b.x[i])) << "," << Px(PixelY((*edge)[i])) << " ";
+        s << "\"/>\n";
+      }
+      continue;
+    }
     s << "<polygon fill=\"" << b.colour << "\" fill-opacity=\"" << Px(b.opacity) << "\" stroke=\"" << b.colour
       << "\" stroke-opacity=\"0.5\" stroke-width=\"0.8\" points=\"";
     for (std::size_t i = 0; i < b.x.size(); ++i)
@@ -380,28 +414,41 @@ std::string Chart::Group(double dx, double dy) const {
     double ly = T + 8;
     const double lx = R + 14;
     for (const auto& [label, colour] : LegendEntries()) {
-      // Find the item kind for the symbol.
-      bool band = false, pts = false, bars = false;
-      std::string dash;
+      // One symbol per entry showing every series with this label: a band's
+      // swatch (filled, or outlined for outline bands), bars, a line across it,
+      // a dot on top.
+      const BandSeries* band = nullptr;
+      const BarSeries* bars = nullptr;
+      const Series *line = nullptr, *pts = nullptr;
       for (const Item& it : items_) {
-        if (it.kind == Item::kBand && it.b.label == label) band = true;
-        else if (it.kind == Item::kBars && it.bar.label == label) bars = true;
-        else if (it.kind == Item::kPoints && it.s.label == label) pts = true;
-        else if ((it.kind == Item::kLine || it.kind == Item::kLinePoints) && it.s.label == label) dash = it.s.dash;
-        else continue;
-        break;
+        if (it.kind == Item::kBand && it.b.label == label && !band) band = &it.b;
+        else if (it.kind == Item::kBars && it.bar.label == label && !bars) bars = &it.bar;
+        else if (it.kind == Item::kPoints && it.s.label == label && !pts) pts = &it.s;
+        else if ((it.kind == Item::kLine || it.kind == Item::kLinePoints) && it.s.label == label && !line) line = &it.s;
+        if (it.kind == Item::kLinePoints && it.s.label == label && !pts) pts = &it.s;
       }
-      if (band || bars)
-        s << "<rect x=\"" << Px(lx) << "\" y=\"" << Px(ly - 6) << "\" width=\"18\" height=\"10\" fill=\"" << colour
-          << "\" fill-opacity=\"" << (bars ? "0.8" : "0.25") << "\" stroke=\"" << colour << "\"/>\n";
-      else if (pts)
-        s << "<circle cx=\"" << Px(lx + 9) << "\" cy=\"" << Px(ly - 1) << "\" r=\"3\" fill=\"" << colour << "\"/>\n";
-      else
+      if (band) {
+        const bool outline = !(band->opacity > 0);
+        s << "<rect x=\"" << Px(lx) << "\" y=\"" << Px(ly - 7) << "\" width=\"18\" height=\"12\" fill=\"" << band->colour
+          << "\" fill-opacity=\"" << (outline ? "0" : "0.25") << "\" stroke=\"" << band->colour << "\""
+          << (outline ? " stroke-width=\"1.1\"" : "") << "/>\n";
+      }
+      if (bars)
+        s << "<rect x=\"" << Px(lx) << "\" y=\"" << Px(ly - 6) << "\" width=\"18\" height=\"10\" fill=\"" << bars->colour
+          << "\" fill-opacity=\"0.8\" stroke=\"" << bars->colour << "\"/>\n";
+      if (line)
         s << "<line x1=\"" << Px(lx) << "\" y1=\"" << Px(ly - 1) << "\" x2=\"" << Px(lx + 18) << "\" y2=\"" << Px(ly - 1)
-          << "\" stroke=\"" << colour << "\" stroke-width=\"2\"" << (dash.empty() ? "" : " stroke-dasharray=\"" + dash + "\"")
-          << "/>\n";
+          << "\" stroke=\"" << line->colour << "\" stroke-width=\"2\""
+          << (line->dash.empty() ? "" : " stroke-dasharray=\"" + line->dash + "\"") << "/>\n";
+      if (pts)
+        s << "<circle cx=\"" << Px(lx + 9) << "\" cy=\"" << Px(ly - 1) << "\" r=\"3\" fill=\"" << pts->colour
+          << "\" stroke=\"#fff\" stroke-width=\"0.6\"/>\n";
       s << Text(lx + 24, ly + 3, label, 11, "start");
       ly += 17;
+    }
+    for (const std::string& n : notes_) {
+      s << Text(lx, ly + 3, n, 10, "start", "fill=\"#444\"");
+      ly += 15;
     }
   }
   s << "</g>\n";
@@ -422,11 +469,41 @@ std::string Stack(const std::vector<const Chart*>& panels) {
   return s + "</svg>\n";
 }
 
+std::string Grid(const std::vector<const Chart*>& panels, int columns, const std::string& title) {
+  columns = std::max(1, columns);
+  double cw = 0, chh = 0;
+  for (const Chart* c : panels) cw = std::max(cw, c->width_px()), chh = std::max(chh, c->height_px());
+  const std::size_t rows = (panels.size() + std::size_t(columns) - 1) / std::size_t(columns);
+  const double top = title.empty() ? 0.0 : 30.0;
+  const double w = cw * double(std::min<std::size_t>(panels.size(), std::size_t(columns))), h = top + chh * double(rows);
+  std::string s = Header(w, h);
+  if (!title.empty()) s += Text(w / 2, 21, title, 15, "middle", "font-weight=\"bold\"");
+  for (std::size_t k = 0; k < panels.size(); ++k)
+    s += panels[k]->Group(cw * double(k % std::size_t(columns)), top + chh * double(k / std::size_t(columns)));
+  return s + "</svg>\n";
+}
+
 // --- Heatmap ---------------------------------------------------------------------
 Heatmap::Heatmap(Options o, std::vector<double> xs, std::vector<double> ys)
     : o_(std::move(o)), xs_(std::move(xs)), ys_(std::move(ys)), v_(xs_.size() * ys_.size(), NAN) {}
 
 void Heatmap::Set(std::size_t i, std::size_t j, double v) { v_.at(i * ys_.size() + j) = v; }
+void Heatmap::Marks(MarkSeries m) { marks_.push_back(std::move(m)); }
+
+double Heatmap::Top() const {
+  for (const MarkSeries& m : marks_)
+    if (!m.label.empty()) return kTop + kLegendRow;
+  return kTop;
+}
+
+double Heatmap::PixelX(double x) const {
+  if (xs_.size() < 2 || xs_.back() == xs_.front()) return CellCentreX(0);
+  return CellCentreX(0) + (x - xs_.front()) / (xs_.back() - xs_.front()) * (CellCentreX(xs_.size() - 1) - CellCentreX(0));
+}
+double Heatmap::PixelY(double y) const {
+  if (ys_.size() < 2 || ys_.back() == ys_.front()) return CellCentreY(0);
+  return CellCentreY(0) + (y - ys_.front()) / (ys_.back() - ys_.front()) * (CellCentreY(ys_.size() - 1) - CellCentreY(0));
+}
 
 double Heatmap::CellCentreX(std::size_t i) const {
   const double w = (PlotRight() - kLeft) / double(std::max<std::size_t>(1, xs_.size()));
@@ -434,7 +511,7 @@ double Heatmap::CellCentreX(std::size_t i) const {
 }
 double Heatmap::CellCentreY(std::size_t j) const {
   const double B = o_.height_px - kBottom;
-  const double h = (B - kTop) / double(std::max<std::size_t>(1, ys_.size()));
+  const double h = (B - Top()) / double(std::max<std::size_t>(1, ys_.size()));
   return B - (double(j) + 0.5) * h;  // row 0 at the bottom
 }
 
@@ -443,18 +520,34 @@ void Heatmap::ColourRange(double* lo, double* hi) const {
   for (double v : v_)
     if (Finite(v)) l = std::min(l, v), h = std::max(h, v);
   if (!(h >= l)) l = 0, h = 1;
-  if (l >= 0) l = 0;
-  NiceRange(&l, &h, 5);
+  if (o_.log_colour) {
+    // Decades around the data: up to three below the top one.
+    h = h > 0 ? std::pow(10.0, std::ceil(std::log10(h) - 1e-9)) : 1.0;
+    l = std::max(l, h * 1e-3);
+    l = l > 0 ? std::pow(10.0, std::floor(std::log10(l) + 1e-9)) : h * 1e-3;
+  } else {
+    if (l >= 0) l = 0;
+    NiceRange(&l, &h, 5);
+  }
   *lo = o_.v_min ? *o_.v_min : l;
   *hi = o_.v_max ? *o_.v_max : h;
-  if (!(*hi > *lo)) *hi = *lo + 1;
+  if (o_.log_colour && !(*lo > 0)) *lo = *hi * 1e-3;
+  if (!(*hi > *lo)) *hi = o_.log_colour ? *lo * 10 : *lo + 1;
+}
+
+double Heatmap::Scale(double v, double lo, double hi) const {
+  if (o_.log_colour) {
+    if (!(v > lo)) return 0.0;
+    return std::clamp((std::log10(v) - std::log10(lo)) / (std::log10(hi) - std::log10(lo)), 0.0, 1.0);
+  }
+  return std::clamp((v - lo) / (hi - lo), 0.0, 1.0);
 }
 
 std::string Heatmap::ColourOf(double v) const {
   if (!Finite(v)) return "#dddddd";
   double lo, hi;
   ColourRange(&lo, &hi);
-  const double t = std::clamp((v - lo) / (hi - lo), 0.0, 1.0);
+  const double t = Scale(v, lo, hi);
   // Sequential yellow -> orange -> red scale.
   static const int stops[5][3] = {{255, 255, 204}, {254, 204, 92}, {253, 141, 60}, {240, 59, 32}, {189, 0, 38}};
   const double p = t * 4;
@@ -470,66 +563,124 @@ std::string Heatmap::ColourOf(double v) const {
 std::string Heatmap::Svg() const {
   std::ostringstream s;
   s << Header(o_.width_px, o_.height_px);
-  const double L = kLeft, R = PlotRight(), T = kTop, B = o_.height_px - kBottom;
+  const double L = kLeft, R = PlotRight(), T = Top(), B = o_.height_px - kBottom;
   const double cw = (R - L) / double(std::max<std::size_t>(1, xs_.size()));
   const double ch = (B - T) / double(std::max<std::size_t>(1, ys_.size()));
   s << Text((L + R) / 2, 20, o_.title, 13, "middle", "font-weight=\"bold\"");
   double lo, hi;
   ColourRange(&lo, &hi);
+  double dmin = std::numeric_limits<double>::infinity(), dmax = -dmin;  // the data's extent, for the bar's end labels
   for (std::size_t i = 0; i < xs_.size(); ++i)
     for (std::size_t j = 0; j < ys_.size(); ++j) {
       const double v = v_[i * ys_.size() + j];
+      if (Finite(v)) dmin = std::min(dmin, v), dmax = std::max(dmax, v);
       const double x = L + double(i) * cw, y = B - double(j + 1) * ch;
+      const std::string fill = ColourOf(v);
       s << "<rect x=\"" << Px(x) << "\" y=\"" << Px(y) << "\" width=\"" << Px(cw) << "\" height=\"" << Px(ch)
-        << "\" fill=\"" << ColourOf(v) << "\" stroke=\"#fff\" stroke-width=\"1.5\"/>\n";
+        << "\" fill=\"" << fill << "\"";
+      if (o_.cell_gap_px > 0)
+        s << " stroke=\"#fff\" stroke-width=\"" << Px(o_.cell_gap_px) << "\"";
+      else
+        s << " stroke=\"" << fill << "\" stroke-width=\"0.6\"";  // covers antialiasing seams between cells
+      s << "/>\n";
       if (!o_.cell_format.empty() && Finite(v)) {
         char txt[48];
         std::snprintf(txt, sizeof txt, o_.cell_format.c_str(), v);
-        const bool dark = (v - lo) / (hi - lo) > 0.62;
+        const bool dark = Scale(v, lo, hi) > 0.62;
         s << Text(CellCentreX(i), CellCentreY(j) + 4, txt, 12, "middle", dark ? "fill=\"#fff\"" : "fill=\"#111\"");
       }
     }
-  // Cell-centred ticks with the cell's value.
+  // Marks at their data positions.
+  for (const MarkSeries& m : marks_)
+    for (std::size_t k = 0; k < m.x.size() && k < m.y.size(); ++k) {
+      const double px = PixelX(m.x[k]), py = PixelY(m.y[k]);
+      if (m.shape == "diamond")
+        s << "<polygon points=\"" << Px(px) << "," << Px(py - 6) << " " << Px(px + 5) << "," << Px(py) << " " << Px(px)
+          << "," << Px(py + 6) << " " << Px(px - 5) << "," << Px(py) << "\" fill=\"" << m.colour
+          << "\" stroke=\"#fff\" stroke-width=\"1\"/>\n";
+      else if (m.shape == "square")
+        s << "<rect x=\"" << Px(px - 4) << "\" y=\"" << Px(py - 4) << "\" width=\"8\" height=\"8\" fill=\"" << m.colour
+          << "\" stroke=\"#fff\" stroke-width=\"1\"/>\n";
+      else
+        s << "<circle cx=\"" << Px(px) << "\" cy=\"" << Px(py) << "\" r=\"3.6\" fill=\"none\" stroke=\"#fff\" stroke-width=\"3\"/>\n"
+          << "<circle cx=\"" << Px(px) << "\" cy=\"" << Px(py) << "\" r=\"3.6\" fill=\"none\" stroke=\"" << m.colour
+          << "\" stroke-width=\"1.4\"/>\n";
+    }
+  // Axis ticks: one per cell at its centre with the cell's value, or nice
+  // ticks on a linear axis through the cell centres.
   auto label = [](double v) {
     char b[32];
     std::snprintf(b, sizeof b, "%g", v);
     return std::string(b);
   };
-  for (std::size_t i = 0; i < xs_.size(); ++i) {
-    const double px = CellCentreX(i);
+  auto xtick = [&](double px, const std::string& text) {
     s << "<line x1=\"" << Px(px) << "\" y1=\"" << Px(B) << "\" x2=\"" << Px(px) << "\" y2=\"" << Px(B + 4)
       << "\" stroke=\"#333\"/>\n"
-      << Text(px, B + 16, label(xs_[i]));
-  }
-  for (std::size_t j = 0; j < ys_.size(); ++j) {
-    const double py = CellCentreY(j);
+      << Text(px, B + 16, text);
+  };
+  auto ytick = [&](double py, const std::string& text) {
     s << "<line x1=\"" << Px(L - 4) << "\" y1=\"" << Px(py) << "\" x2=\"" << Px(L) << "\" y2=\"" << Px(py)
       << "\" stroke=\"#333\"/>\n"
-      << Text(L - 7, py + 4, label(ys_[j]), 11, "end");
+      << Text(L - 7, py + 4, text, 11, "end");
+  };
+  if (o_.numeric_axes && xs_.size() > 1 && ys_.size() > 1) {
+    const auto xt = NiceTicks(std::min(xs_.front(), xs_.back()), std::max(xs_.front(), xs_.back()), 6);
+    const auto yt = NiceTicks(std::min(ys_.front(), ys_.back()), std::max(ys_.front(), ys_.back()), 5);
+    const double xst = xt.size() > 1 ? xt[1] - xt[0] : 1.0, yst = yt.size() > 1 ? yt[1] - yt[0] : 1.0;
+    for (double v : xt) xtick(PixelX(v), FormatTick(v, xst));
+    for (double v : yt) ytick(PixelY(v), FormatTick(v, yst));
+  } else {
+    for (std::size_t i = 0; i < xs_.size(); ++i) xtick(CellCentreX(i), label(xs_[i]));
+    for (std::size_t j = 0; j < ys_.size(); ++j) ytick(CellCentreY(j), label(ys_[j]));
   }
   s << "<rect x=\"" << Px(L) << "\" y=\"" << Px(T) << "\" width=\"" << Px(R - L) << "\" height=\"" << Px(B - T)
     << "\" fill=\"none\" stroke=\"#333\"/>\n";
   s << Text((L + R) / 2, o_.height_px - 10, o_.x_label, 12);
   const double ym = (T + B) / 2;
   s << Text(16, ym, o_.y_label, 12, "middle", "transform=\"rotate(-90 16 " + Px(ym) + ")\"");
-  // Colour bar: 40 slices, nice ticks, label.
+  // Legend of the marks, one row under the title.
+  {
+    double lx = L;
+    const double ly = kTop + 4;
+    for (const MarkSeries& m : marks_) {
+      if (m.label.empty()) continue;
+      if (m.shape == "diamond")
+        s << "<polygon points=\"" << Px(lx + 6) << "," << Px(ly - 6) << " " << Px(lx + 11) << "," << Px(ly) << " "
+          << Px(lx + 6) << "," << Px(ly + 6) << " " << Px(lx + 1) << "," << Px(ly) << "\" fill=\"" << m.colour << "\"/>\n";
+      else if (m.shape == "square")
+        s << "<rect x=\"" << Px(lx + 2) << "\" y=\"" << Px(ly - 4) << "\" width=\"8\" height=\"8\" fill=\"" << m.colour << "\"/>\n";
+      else
+        s << "<circle cx=\"" << Px(lx + 6) << "\" cy=\"" << Px(ly) << "\" r=\"3.6\" fill=\"none\" stroke=\"" << m.colour
+          << "\" stroke-width=\"1.4\"/>\n";
+      s << Text(lx + 16, ly + 4, m.label, 11, "start");
+      lx += 16 + TextWidth(m.label, 11) + 18;
+    }
+  }
+  // Colour bar: 40 slices, nice ticks (decades on a log scale), label.
   const double bx = R + kBarGap;
   const int slices = 40;
+  auto at = [&](double t) {  // value at fraction t of the bar
+    return o_.log_colour ? lo * std::pow(hi / lo, t) : lo + (hi - lo) * t;
+  };
   for (int k = 0; k < slices; ++k) {
-    const double v0 = lo + (hi - lo) * k / slices;
     const double y0 = B - (B - T) * double(k + 1) / slices;
     s << "<rect x=\"" << Px(bx) << "\" y=\"" << Px(y0) << "\" width=\"" << Px(kBarWidth) << "\" height=\""
-      << Px((B - T) / slices + 0.5) << "\" fill=\"" << ColourOf(v0 + (hi - lo) * 0.5 / slices) << "\"/>\n";
+      << Px((B - T) / slices + 0.5) << "\" fill=\"" << ColourOf(at((k + 0.5) / slices)) << "\"/>\n";
   }
   s << "<rect x=\"" << Px(bx) << "\" y=\"" << Px(T) << "\" width=\"" << Px(kBarWidth) << "\" height=\"" << Px(B - T)
     << "\" fill=\"none\" stroke=\"#333\"/>\n";
-  const std::vector<double> bt = NiceTicks(lo, hi, 5);
+  const std::vector<double> bt = o_.log_colour ? LogTicks(lo, hi) : NiceTicks(lo, hi, 5);
   const double bstep = bt.size() > 1 ? bt[1] - bt[0] : 1.0;
+  const double rel = 1e-9 * std::max(std::fabs(lo), std::fabs(hi));
   for (double v : bt) {
-    const double py = B - (v - lo) / (hi - lo) * (B - T);
+    const double py = B - Scale(v, lo, hi) * (B - T);
+    std::string text = o_.log_colour ? FormatTick(v, v) : FormatTick(v, bstep);
+    // Ends of a capped scale: the colour there stands for everything beyond.
+    if (std::fabs(v - hi) <= rel && dmax > hi * (1 + 1e-9) + rel) text = "≥ " + text;
+    if (std::fabs(v - lo) <= rel && dmin < lo - rel && (o_.log_colour || lo != 0)) text = "≤ " + text;
     s << "<line x1=\"" << Px(bx + kBarWidth) << "\" y1=\"" << Px(py) << "\" x2=\"" << Px(bx + kBarWidth + 4)
       << "\" y2=\"" << Px(py) << "\" stroke=\"#333\"/>\n"
-      << Text(bx + kBarWidth + 7, py + 4, FormatTick(v, bstep), 11, "start");
+      << Text(bx + kBarWidth + 7, py + 4, text, 11, "start");
   }
   const double lxp = bx + kBarWidth + 50;
   s << Text(lxp, ym, o_.colour_label, 12, "middle", "transform=\"rotate(-90 " + Px(lxp) + " " + Px(ym) + ")\"");

@@ -192,3 +192,142 @@ TEST(Heatmap, TicksAtCellCentresAndAColourBar) {
   EXPECT_GE(Count(svg, "<rect"), 15 + 40);                    // cells + colour bar slices
   EXPECT_NE(svg.find(">1.20</text>"), std::string::npos);     // cell text
 }
+
+namespace {
+// The numeric tick labels of an SVG: text elements right of / under the axes
+// that parse fully as numbers, with their x pixel.
+std::vector<std::pair<double, double>> NumericLabels(const std::string& svg, const std::string& anchor) {
+  std::vector<std::pair<double, double>> out;
+  const std::regex re("<text x=\"([0-9.]+)\" y=\"[0-9.]+\" font-size=\"11\" text-anchor=\"" + anchor + "\">([-0-9.e]+)</text>");
+  for (auto it = std::sregex_iterator(svg.begin(), svg.end(), re); it != std::sregex_iterator(); ++it)
+    out.push_back({std::stod((*it)[1]), std::stod((*it)[2])});
+  return out;
+}
+// 1, 2 or 5 × 10^n, to the precision of a difference of printed labels.
+bool IsNiceStep(double step) {
+  const double m = step / std::pow(10.0, std::floor(std::log10(step) + 1e-6));
+  for (double c : {1.0, 2.0, 5.0, 10.0})
+    if (std::fabs(m - c) < 1e-6 * c) return true;
+  return false;
+}
+}  // namespace
+
+// The tick chooser picks round numbers for any data range: the labels an axis
+// prints are evenly spaced multiples of 1, 2 or 5 × 10^n, at most 12 of them,
+// never repeated, with no more decimals than the step needs.
+TEST(Ticks, ChartAxesPrintNiceNumbersForAwkwardRanges) {
+  std::mt19937_64 rng(3);
+  std::uniform_real_distribution<double> u(-5, 5), e(-4, 3);
+  for (int k = 0; k < 300; ++k) {
+    const double lo = u(rng) * std::pow(10.0, e(rng)), w = std::pow(10.0, e(rng)) * (1 + u(rng) / 6);
+    Chart c({.title = "t"});
+    c.Points({"", {0, 1}, {lo, lo + w}, "#000"});
+    const auto labels = NumericLabels(c.Svg(), "end");  // y tick labels
+    ASSERT_GE(labels.size(), 3u) << lo << " " << w;
+    ASSERT_LE(labels.size(), 13u) << lo << " " << w;
+    const double step = labels[0].second - labels[1].second;  // drawn bottom to top: values rise
+    EXPECT_TRUE(IsNiceStep(std::fabs(step))) << lo << " " << w << " step " << step;
+    for (std::size_t i = 1; i < labels.size(); ++i) {
+      EXPECT_NEAR(labels[i].second - labels[i - 1].second, -step, 1e-6 * std::fabs(step) + 1e-12 * std::fabs(lo)) << lo << " " << w;
+      EXPECT_NE(labels[i].second, labels[i - 1].second);
+    }
+  }
+  EXPECT_EQ(FormatTick(3.5, 0.5), "3.5");
+  EXPECT_EQ(FormatTick(10, 0.5), "10.0");
+}
+
+// Every band is in the legend: a band sharing its line's label shares one
+// entry whose swatch has the band's colour; a band of its own label gets its
+// own entry; outline bands (opacity 0) get an unfilled swatch.
+TEST(Chart, LegendListsEveryBandInItsOwnColour) {
+  Chart c({.title = "curves"});
+  std::vector<double> x = {0.2, 1.0, 1.8};
+  for (int a = 0; a < 4; ++a) {
+    const std::string label = "A = " + std::to_string(3 + a) + " mm";
+    c.Band({x, {1.0 + a, 2.0 + a, 3.0 + a}, {1.2 + a, 2.2 + a, 3.2 + a}, Colour(a), label});
+    c.Line({label, x, {1.1 + a, 2.1 + a, 3.1 + a}, Colour(a)});
+  }
+  c.Band({x, {0, 0, 0}, {0.1, 0.1, 0.1}, "#777777", "band alone", 0.0});
+  c.LegendNote("shaded: 95 % prediction band");
+  const auto e = c.LegendEntries();
+  ASSERT_EQ(e.size(), 5u);
+  const std::string svg = c.Svg();
+  const double right = c.PixelX(1.8);
+  for (int a = 0; a < 4; ++a) {
+    EXPECT_EQ(e[std::size_t(a)].second, Colour(a));
+    EXPECT_EQ(c.LegendColours(e[std::size_t(a)].first), std::vector<std::string>{Colour(a)});
+    // The swatch: a rect right of the plot area, filled with the band's colour, a line across it.
+    std::smatch m;
+    ASSERT_TRUE(std::regex_search(svg, m, std::regex("<rect x=\"([0-9.]+)\"[^>]*width=\"18\" height=\"12\" fill=\"" + Colour(a) +
+                                                     "\" fill-opacity=\"0.25\"")))
+        << a;
+    EXPECT_GT(std::stod(m[1]), right);
+    EXPECT_TRUE(std::regex_search(svg, std::regex("<line x1=\"" + std::string(m[1]) + "\"[^>]*stroke=\"" + Colour(a) + "\"")))
+        << a;
+  }
+  EXPECT_EQ(e[4].first, "band alone");
+  EXPECT_NE(svg.find("height=\"12\" fill=\"#777777\" fill-opacity=\"0\""), std::string::npos);
+  EXPECT_NE(svg.find(">shaded: 95 % prediction band</text>"), std::string::npos);
+  // Outline bands are two edge lines, not a filled polygon.
+  EXPECT_EQ(Count(svg, "<polygon"), 4);
+  // A legend width set alike on panels lines their plot areas up.
+  Chart d({.title = "other"});
+  d.Line({"x", x, x, "#000"});
+  d.SetLegendWidth(c.LegendWidth());
+  EXPECT_DOUBLE_EQ(d.LegendWidth(), c.LegendWidth());
+}
+
+TEST(Chart, GridLaysOutSmallMultiples) {
+  Chart a({.title = "A = 3 mm", .width_px = 400, .height_px = 300}), b({.title = "A = 4 mm", .width_px = 400, .height_px = 300}),
+      c({.title = "A = 5 mm", .width_px = 400, .height_px = 300});
+  for (Chart* p : {&a, &b, &c}) p->Line({"9 Hz", {1, 2}, {1, 2}, "#000"});
+  const std::string svg = Grid({&a, &b, &c}, 2, "scatter");
+  EXPECT_NE(svg.find("width=\"800.00\" height=\"630.00\""), std::string::npos);
+  EXPECT_NE(svg.find("translate(400.00,30.00)"), std::string::npos);
+  EXPECT_NE(svg.find("translate(0.00,330.00)"), std::string::npos);
+  EXPECT_NE(svg.find(">scatter</text>"), std::string::npos);
+  EXPECT_EQ(Count(svg, "<svg"), 1);
+}
+
+// A field on a fine mesh: nice ticks instead of one label per cell (which
+// overlapped as "10.210.410.6"), marks at their data positions with a legend,
+// and a log colour scale whose ends say what lies beyond them.
+TEST(Heatmap, NumericAxesMarksAndALogColourScale) {
+  std::vector<double> f, a;
+  for (int i = 0; i < 41; ++i) f.push_back(9 + 4.0 * i / 40), a.push_back(3 + 2.0 * i / 40);
+  Heatmap m({.title = "estimate", .x_label = "f (Hz)", .y_label = "A (mm)", .colour_label = "estimate (%)",
+             .width_px = 680, .height_px = 460, .v_min = 0.01, .v_max = 10.0, .cell_format = "",
+             .numeric_axes = true, .cell_gap_px = 0, .log_colour = true},
+            f, a);
+  for (std::size_t i = 0; i < 41; ++i)
+    for (std::size_t j = 0; j < 41; ++j) m.Set(i, j, i == 0 && j == 0 ? 0.0 : 0.02 * double(i + j));
+  m.Marks({.label = "calibrated setting", .x = {9, 9.5, 13}, .y = {3, 3.5, 5}});
+  m.Marks({.label = "adversarial setting", .x = {10.4}, .y = {3.15}, .shape = "diamond", .colour = "#1f77b4"});
+  const std::string svg = m.Svg();
+  const auto xl = NumericLabels(svg, "middle");
+  ASSERT_GE(xl.size(), 4u);
+  ASSERT_LE(xl.size(), 12u);
+  const double step = xl[1].second - xl[0].second;
+  EXPECT_TRUE(IsNiceStep(step)) << step;
+  for (std::size_t i = 1; i < xl.size(); ++i) {
+    EXPECT_NEAR(xl[i].second - xl[i - 1].second, step, 1e-9);
+    EXPECT_GT(xl[i].first - xl[i - 1].first, 40.0);  // room for a label each
+    EXPECT_NEAR(xl[i].first, m.PixelX(xl[i].second), 0.01);
+  }
+  // Marks at their values: 9.5 Hz sits on the mesh column of 9.5 Hz.
+  EXPECT_NEAR(m.PixelX(9.5), m.CellCentreX(5), 1e-9);
+  EXPECT_NEAR(m.PixelY(3.5), m.CellCentreY(10), 1e-9);
+  EXPECT_TRUE(std::regex_search(svg, std::regex("<circle cx=\"" + std::to_string(m.CellCentreX(5)).substr(0, 5))));
+  EXPECT_NE(svg.find(">calibrated setting</text>"), std::string::npos);
+  EXPECT_NE(svg.find(">adversarial setting</text>"), std::string::npos);
+  EXPECT_GT(m.CellCentreY(40), Heatmap::kTop + Heatmap::kLegendRow);  // the legend row sits above the cells
+  // Log scale: a decade is the same step of colour anywhere; at and below v_min the lowest colour.
+  EXPECT_EQ(m.ColourOf(0.01), "#ffffcc");
+  EXPECT_EQ(m.ColourOf(0.0), "#ffffcc");
+  EXPECT_EQ(m.ColourOf(10.0), "#bd0026");
+  EXPECT_EQ(m.ColourOf(50.0), "#bd0026");
+  EXPECT_EQ(m.ColourOf(std::sqrt(0.01 * 10.0)), "#fd8d3c");  // half way in log: the middle stop
+  EXPECT_NE(svg.find(">≤ 0.01</text>"), std::string::npos);      // data below the scale's end
+  EXPECT_NE(svg.find(">1</text>"), std::string::npos);           // decade ticks on the bar
+  EXPECT_EQ(svg.find("stroke=\"#fff\" stroke-width=\"1.50\""), std::string::npos);  // no cell gaps in a field
+}
