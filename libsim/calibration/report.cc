@@ -7,7 +7,9 @@
 #include <cstdio>
 #include <filesystem>
 #include <optional>
+#include <limits>
 #include <map>
+#include <memory>
 #include <sstream>
 
 #include <nlohmann/json.hpp>
@@ -34,36 +36,71 @@ bool SameSetting(const Reading& r, int type, double f, double a) {
   return r.seed_type == type && r.f_hz == f && r.amp_mm == a && !r.offgrid;
 }
 
-// Reading against κ per amplitude (fit line, 95 % prediction band, held-out
-// readings), with the residuals of the held-out readings underneath.
+// A percentage in a report table: three significant figures (1.05, 0.975,
+// 0.0312); the CSV and JSON files keep full precision.
+std::string Pct(double v) {
+  char buf[40];
+  std::snprintf(buf, sizeof buf, "%.3g", v);
+  return buf;
+}
+
+// Three panels per (seed type, f), one colour per amplitude, each reading
+// alone: (1) reading against κ (fit line, 95 % prediction band, held-out
+// readings); (2) the same less one straight reference line, in mV, where the
+// amplitudes' curves, which lie on top of each other in (1), come apart; (3)
+// the held-out readings' residuals from their own fit, with each fit's band
+// drawn as outlines (filled bands of four amplitudes overlap into grey).
 std::string CurvePlot(const CalibrationPlan& plan, const CalibrationResult& res, int type, double f, double kmin,
                       double kmax) {
   // κ axis from 0 to a tick past κ_max, so points at the ends are not cut.
   double x0 = 0, x1 = kmax * 1.04;
   plot::NiceRange(&x0, &x1, 6);
-  plot::Chart curve({.title = "seed #" + std::to_string(type) + ", f = " + G(f) + " Hz",
-                     .x_label = "SMA κ, the bed's actual (g/cm²)",
+  const std::string kappa_label = "SMA κ, the bed's actual (g/cm²)";
+  const std::string band = G(plan.band_level * 100) + " %";
+  // The reference line of panel 2: through the amplitudes' mean fitted reading
+  // at the smallest and the largest κ.
+  double r0 = 0, r1 = 0;
+  int nfit = 0;
+  for (const SettingFit& sf : res.fits)
+    if (sf.seed_type == type && sf.f_hz == f) {
+      r0 += sf.model.chosen().Eval(kmin);
+      r1 += sf.model.chosen().Eval(kmax);
+      ++nfit;
+    }
+  if (nfit > 0) r0 /= nfit, r1 /= nfit;
+  auto ref = [&](double k) { return kmax > kmin ? r0 + (r1 - r0) * (k - kmin) / (kmax - kmin) : r0; };
+  plot::Chart curve({.title = "seed #" + std::to_string(type) + ", f = " + G(f) + " Hz: reading against κ",
+                     .x_label = kappa_label,
                      .y_label = "reading (V)",
-                     .width_px = 640,
-                     .height_px = 360,
+                     .width_px = 760,
+                     .height_px = 300,
                      .x_min = x0,
                      .x_max = x1});
-  plot::Chart resid({.title = "residuals of held-out readings (reading − fit)",
-                     .x_label = "SMA κ, the bed's actual (g/cm²)",
+  plot::Chart dev({.title = "less a straight line (the mean fit at κ = " + G(kmin) + " and " + G(kmax) + ")",
+                   .x_label = kappa_label,
+                   .y_label = "reading − line (mV)",
+                   .width_px = 760,
+                   .height_px = 300,
+                   .x_min = x0,
+                   .x_max = x1,
+                   .zero_line = true});
+  plot::Chart resid({.title = "held-out readings less their own fit",
+                     .x_label = kappa_label,
                      .y_label = "residual (mV)",
-                     .width_px = 640,
-                     .height_px = 220,
+                     .width_px = 760,
+                     .height_px = 260,
                      .x_min = x0,
                      .x_max = x1,
                      .zero_line = true});
   int ci = 0;
-  bool band_labelled = false;
+  const double n_amps = double(plan.amps_mm.size());
   for (double a : plan.amps_mm) {
+    const int ai = ci;
     const std::string colour = plot::Colour(ci++);
     for (const SettingFit& sf : res.fits) {
       if (sf.seed_type != type || sf.f_hz != f || sf.amp_mm != a) continue;
       const PolyFit& fit = sf.model.chosen();
-      std::vector<double> x, y, lo, hi, rlo, rhi;
+      std::vector<double> x, y, lo, hi, dy, dlo, dhi, rlo, rhi;
       for (int i = 0; i <= 40; ++i) {
         const double k = kmin + (kmax - kmin) * i / 40.0;
         const double h = fit.PredictionHalfWidth(k, plan.band_level);
@@ -71,27 +108,48 @@ std::string CurvePlot(const CalibrationPlan& plan, const CalibrationResult& res,
         y.push_back(fit.Eval(k));
         lo.push_back(y.back() - h);
         hi.push_back(y.back() + h);
+        dy.push_back((y.back() - ref(k)) * 1e3);
+        dlo.push_back(dy.back() - h * 1e3);
+        dhi.push_back(dy.back() + h * 1e3);
         rlo.push_back(-h * 1e3);
         rhi.push_back(h * 1e3);
       }
-      const std::string band_label = band_labelled ? "" : G(plan.band_level * 100) + " % prediction band";
-      band_labelled = true;
-      curve.Band({x, lo, hi, colour, band_label, 0.16});
-      resid.Band({x, rlo, rhi, colour, band_label, 0.07});  // light: the amplitudes' bands overlap here
+      // One legend entry per amplitude: its band's swatch, its line, its dots.
       const std::string label = "A = " + G(a) + " mm" + (sf.model.chosen_degree == 2 ? " (quadratic)" : " (linear)");
+      curve.Band({x, lo, hi, colour, label, 0.16});
+      dev.Band({x, dlo, dhi, colour, label, 0.16});
+      resid.Band({x, rlo, rhi, colour, label, 0.0});  // outlines: the amplitudes' bands overlap here
       curve.Line({label, x, y, colour, 1.8, ""});
-      std::vector<double> px, py, pr;
+      dev.Line({label, x, dy, colour, 1.8, ""});
+      std::vector<double> px, py, pd, prx, pr;
+      // Residual dots of the amplitudes side by side about their κ (they would hide each other).
+      const double dodge = 0.012 * (x1 - x0) / 2.0 * (double(ai) - (n_amps - 1) / 2.0);
       for (const Reading& r : res.readings)
         if (SameSetting(r, type, f, a) && r.repeat >= plan.fit_repeats) {
           px.push_back(r.TrueKappa());
           py.push_back(r.reading_v);
+          pd.push_back((r.reading_v - ref(r.TrueKappa())) * 1e3);
+          prx.push_back(r.TrueKappa() + dodge);
           pr.push_back((r.reading_v - fit.Eval(r.TrueKappa())) * 1e3);
         }
-      curve.Points({"", px, py, colour, 3.0, ""});
-      resid.Points({label, px, pr, colour, 3.0, ""});
+      curve.Points({label, px, py, colour, 3.0, ""});
+      dev.Points({label, px, pd, colour, 3.0, ""});
+      resid.Points({label, prx, pr, colour, 3.0, ""});
     }
   }
-  return plot::Stack({&curve, &resid});
+  curve.LegendNote("line: the fit chosen (calibration.csv)");
+  curve.LegendNote("shaded: its " + band + " prediction band");
+  curve.LegendNote("dots: held-out readings");
+  dev.LegendNote("line and shading: the fit and its");
+  dev.LegendNote(band + " prediction band, less the line");
+  dev.LegendNote("dots: held-out readings, less the line");
+  resid.LegendNote("outlines: each fit's " + band + " prediction");
+  resid.LegendNote("band about zero");
+  resid.LegendNote("dots: held-out reading − fit, spread");
+  resid.LegendNote("apart in κ by amplitude to stay visible");
+  const double lw = std::max({curve.NaturalLegendWidth(), dev.NaturalLegendWidth(), resid.NaturalLegendWidth()});
+  for (plot::Chart* c : {&curve, &dev, &resid}) c->SetLegendWidth(lw);
+  return plot::Stack({&curve, &dev, &resid});
 }
 
 // The off-grid section: the interpolation's kernel and leave-one-out figures,
@@ -129,32 +187,74 @@ std::string OffgridSection(const CalibrationPlan& plan, const CalibrationResult&
     md << buf;
   }
   md << "\nFixed off-grid settings (`calibration.offgrid_*`) and every reading's error are in `errors.csv` (model "
-        "`interp` and `global`).\n\n";
+        "`interp` and `global`). The maps show the estimate (1 sd, % of reading, at the worst κ) over the calibrated "
+        "rectangle on a log colour scale, with the calibrated settings (rings), the fixed off-grid settings (squares) "
+        "and the adversarial settings (diamonds).\n\n";
   const double f_lo = *std::min_element(plan.freqs_hz.begin(), plan.freqs_hz.end());
   const double f_hi = *std::max_element(plan.freqs_hz.begin(), plan.freqs_hz.end());
   const double a_lo = *std::min_element(plan.amps_mm.begin(), plan.amps_mm.end());
   const double a_hi = *std::max_element(plan.amps_mm.begin(), plan.amps_mm.end());
-  const int m = 21;
+  // A mesh whose steps (f: 1/40, A: 1/40 of the rectangle's side) put every
+  // calibrated setting of the default grid on a mesh point.
+  const int m = 41;
   std::vector<double> fv, av;
   for (int i = 0; i < m; ++i) {
     fv.push_back(f_lo + (f_hi - f_lo) * i / (m - 1));
     av.push_back(a_lo + (a_hi - a_lo) * i / (m - 1));
   }
+  std::vector<std::vector<double>> est(plan.seed_types.size());
+  double est_max = 0, est_min = std::numeric_limits<double>::infinity();
   for (std::size_t t = 0; t < plan.seed_types.size() && t < res.interp.size(); ++t) {
     const CurveInterpolator& ip = res.interp[t];
     if (ip.empty()) continue;
-    plot::Heatmap map({.title = "interpolation error estimate (1 sd, % of reading), seed #" + std::to_string(plan.seed_types[t]),
+    for (int i = 0; i < m; ++i)
+      for (int j = 0; j < m; ++j) {
+        est[t].push_back(ip.ErrorEstimatePct(fv[std::size_t(i)], av[std::size_t(j)], kappas));
+        if (std::isfinite(est[t].back())) est_max = std::max(est_max, est[t].back());
+        if (est[t].back() > 0) est_min = std::min(est_min, est[t].back());
+      }
+  }
+  // A log colour scale shared by the seed types' maps (a linear scale left most
+  // of the map pale): from a round value (1, 2 or 5 × 10^n) at or below the
+  // smallest estimate, at most three decades down, to the decade above the largest.
+  const double v_hi = est_max > 0 ? std::pow(10.0, std::ceil(std::log10(est_max) - 1e-9)) : 1.0;
+  double v_lo = v_hi * 1e-3;
+  if (std::isfinite(est_min) && est_min > v_lo) {
+    const double dec = std::pow(10.0, std::floor(std::log10(est_min) + 1e-9));
+    v_lo = est_min >= 5 * dec ? 5 * dec : est_min >= 2 * dec ? 2 * dec : dec;
+  }
+  for (std::size_t t = 0; t < plan.seed_types.size() && t < res.interp.size(); ++t) {
+    const CurveInterpolator& ip = res.interp[t];
+    if (ip.empty()) continue;
+    const int type = plan.seed_types[t];
+    plot::Heatmap map({.title = "interpolation error estimate (1 sd, worst κ), seed #" + std::to_string(type),
                        .x_label = "f (Hz)",
                        .y_label = "A (mm)",
-                       .colour_label = "estimate (% of reading)",
-                       .width_px = 640,
-                       .height_px = 420,
-                       .v_min = 0.0,
-                       .cell_format = ""},
+                       .colour_label = "estimate (% of reading, log scale)",
+                       .width_px = 680,
+                       .height_px = 460,
+                       .v_min = v_lo,
+                       .v_max = v_hi,
+                       .cell_format = "",
+                       .numeric_axes = true,
+                       .cell_gap_px = 0,
+                       .log_colour = true},
                       fv, av);
     for (int i = 0; i < m; ++i)
-      for (int j = 0; j < m; ++j) map.Set(std::size_t(i), std::size_t(j), ip.ErrorEstimatePct(fv[std::size_t(i)], av[std::size_t(j)], kappas));
-    const std::string name = "interp_estimate_seed" + std::to_string(plan.seed_types[t]) + ".svg";
+      for (int j = 0; j < m; ++j) map.Set(std::size_t(i), std::size_t(j), est[t][std::size_t(i * m + j)]);
+    plot::Heatmap::MarkSeries nodes{.label = "calibrated setting", .shape = "circle", .colour = "#000"};
+    for (double f : plan.freqs_hz)
+      for (double a : plan.amps_mm) nodes.x.push_back(f), nodes.y.push_back(a);
+    map.Marks(nodes);
+    plot::Heatmap::MarkSeries fixed{.label = "fixed off-grid setting", .shape = "square", .colour = "#2ca02c"};
+    for (std::size_t k = 0; k < plan.offgrid_freqs_hz.size() && k < plan.offgrid_amps_mm.size(); ++k)
+      fixed.x.push_back(plan.offgrid_freqs_hz[k]), fixed.y.push_back(plan.offgrid_amps_mm[k]);
+    if (!fixed.x.empty()) map.Marks(fixed);
+    plot::Heatmap::MarkSeries adv{.label = "adversarial setting", .shape = "diamond", .colour = "#1f77b4"};
+    for (const AdversarialSetting& a : res.adversarial)
+      if (a.seed_type == type) adv.x.push_back(a.f_hz), adv.y.push_back(a.amp_mm);
+    if (!adv.x.empty()) map.Marks(adv);
+    const std::string name = "interp_estimate_seed" + std::to_string(type) + ".svg";
     pipeline::WriteFileAtomically((d / name).string(), map.Svg());
     md << "![" << name << "](" << name << ")\n";
   }
@@ -162,8 +262,11 @@ std::string OffgridSection(const CalibrationPlan& plan, const CalibrationResult&
   return md.str();
 }
 
-// Reading scatter against averaging time per setting of one seed type
-// (log–log), with the budget as a line and each setting's budget point marked.
+// Reading scatter against averaging time for one seed type (log–log): small
+// multiples, one panel per amplitude on shared axes, one line per frequency
+// (colour), the budget as a dotted line and a dot where a setting that needs
+// more than one cycle meets it. Settings entirely below the chart (no flight)
+// are still listed in their panel's legend.
 std::string AveragingPlot(const CalibrationPlan& plan, const CalibrationResult& res, int type) {
   constexpr double kYMinPct = 1e-3;  // lines below this (settings without flight) are left off
   const double budget_pct = res.scatter_budget_rel * 100.0;
@@ -175,43 +278,56 @@ std::string AveragingPlot(const CalibrationPlan& plan, const CalibrationResult& 
     }
   t_max = std::pow(10.0, std::ceil(std::log10(t_max)));
   const double t_min = 0.05;
-  plot::Chart c({.title = "reading scatter against averaging time, seed #" + std::to_string(type),
-                 .x_label = "averaging time (s)",
-                 .y_label = "reading scatter, 1 σ (% of seed signal)",
-                 .width_px = 780,
-                 .height_px = 460,
-                 .log_x = true,
-                 .log_y = true,
-                 .x_min = t_min,
-                 .x_max = t_max,
-                 .y_min = kYMinPct,
-                 .y_max = std::pow(10.0, std::ceil(std::log10(y_max)))});
-  const char* dashes[] = {"", "7,3", "2,2", "9,3,2,3", "4,4"};
-  c.Line({"budget " + G(budget_pct) + " %", {t_min, t_max}, {budget_pct, budget_pct}, "#000000", 1.2, "1,3"});
-  for (std::size_t fi = 0; fi < plan.freqs_hz.size(); ++fi)
-    for (std::size_t ai = 0; ai < plan.amps_mm.size(); ++ai)
+  std::vector<std::unique_ptr<plot::Chart>> panels;
+  for (double a : plan.amps_mm) {
+    auto c = std::make_unique<plot::Chart>(plot::Chart::Options{
+        .title = "A = " + G(a) + " mm",
+        .x_label = "averaging time (s)",
+        .y_label = "scatter, 1 σ (% of seed signal)",
+        .width_px = 560,
+        .height_px = 340,
+        .log_x = true,
+        .log_y = true,
+        .x_min = t_min,
+        .x_max = t_max,
+        .y_min = kYMinPct,
+        .y_max = std::pow(10.0, std::ceil(std::log10(y_max)))});
+    c->Line({"budget " + G(budget_pct) + " %", {t_min, t_max}, {budget_pct, budget_pct}, "#000000", 1.2, "1,3"});
+    c->Points({"budget met (fewest cycles)", {}, {}, "#555555", 3.0, ""});  // legend entry for the dots below
+    bool any_below = false;
+    for (std::size_t fi = 0; fi < plan.freqs_hz.size(); ++fi)
       for (const SettingAveraging& sa : res.averaging) {
-        if (sa.seed_type != type || sa.f_hz != plan.freqs_hz[fi] || sa.amp_mm != plan.amps_mm[ai]) continue;
+        if (sa.seed_type != type || sa.f_hz != plan.freqs_hz[fi] || sa.amp_mm != a) continue;
         std::vector<double> x, y;
         int last = 0;
         for (int i = 0; i <= 80; ++i) {
           const int n = int(std::lround(std::pow(10.0, std::log10(t_max * sa.f_hz) * i / 80.0)));
           if (n <= last || n / sa.f_hz < t_min) continue;
           last = n;
-          const double s = sa.RelativeScatter(n) * 100.0;
-          if (s < kYMinPct) break;
+          const double sc = sa.RelativeScatter(n) * 100.0;
+          if (sc < kYMinPct) break;
           x.push_back(n / sa.f_hz);
-          y.push_back(s);
+          y.push_back(sc);
         }
-        if (x.empty()) continue;  // below the chart (no flight): in the table
         const std::string colour = plot::Colour(int(fi));
         char label[96];
-        std::snprintf(label, sizeof label, "%g Hz, %g mm (Γ %.2f)", sa.f_hz, sa.amp_mm, sa.gamma);
-        c.Line({label, x, y, colour, 1.6, dashes[ai % 5]});
+        std::snprintf(label, sizeof label, "%g Hz (Γ %.2f)%s", sa.f_hz, sa.gamma, x.empty() ? " *" : "");
+        any_below = any_below || x.empty();
+        c->Line({label, x, y, colour, 1.6, ""});
         if (sa.cycles_for_budget > 1)  // a setting within the budget at one cycle: no dot at the line's start
-          c.Points({"", {sa.seconds_for_budget}, {sa.RelativeScatter(sa.cycles_for_budget) * 100.0}, colour, 3.0, ""});
+          c->Points({"", {sa.seconds_for_budget}, {sa.RelativeScatter(sa.cycles_for_budget) * 100.0}, colour, 3.2, ""});
       }
-  return c.Svg();
+    if (any_below) c->LegendNote("* below 0.001 % (no flight)");
+    panels.push_back(std::move(c));
+  }
+  double lw = 0;
+  for (const auto& c : panels) lw = std::max(lw, c->NaturalLegendWidth());
+  std::vector<const plot::Chart*> ptrs;
+  for (const auto& c : panels) {
+    c->SetLegendWidth(lw);
+    ptrs.push_back(c.get());
+  }
+  return plot::Grid(ptrs, 2, "reading scatter against averaging time, seed #" + std::to_string(type));
 }
 
 // The averaging section: per setting, how long a reading must average to meet
@@ -246,9 +362,9 @@ std::string AveragingSection(const CalibrationPlan& plan, const CalibrationResul
   const SettingAveraging* worst = nullptr;
   for (const SettingAveraging& sa : res.averaging) {
     char buf[320];
-    std::snprintf(buf, sizeof buf, "| #%d | %g | %g | %.2f | %g | %.3g | %.2f | %.3g | %d | %.2f | %d–%d | %d–%d |\n",
+    std::snprintf(buf, sizeof buf, "| #%d | %g | %g | %.2f | %g | %.3g | %.2f | %.3g | %d | %.3g | %d–%d | %d–%d |\n",
                   sa.seed_type, sa.f_hz, sa.amp_mm, sa.gamma, sa.kappa_g_cm2, sa.cycle_scatter_rel * 100.0,
-                  sa.lag1_correlation, sa.fixed_scatter_rel * 100.0, sa.cycles_for_budget, sa.seconds_for_budget,
+                  std::fabs(sa.lag1_correlation) < 0.005 ? 0.0 : sa.lag1_correlation,  // no "-0.00" sa.fixed_scatter_rel * 100.0, sa.cycles_for_budget, sa.seconds_for_budget,
                   sa.min_cycles_for_budget, sa.cycles_for_budget, sa.readings_cycles_min, sa.readings_cycles_max);
     md << buf;
     if (!worst || sa.seconds_for_budget > worst_s) {
@@ -259,16 +375,17 @@ std::string AveragingSection(const CalibrationPlan& plan, const CalibrationResul
   if (worst) {
     char buf[320];
     std::snprintf(buf, sizeof buf,
-                  "\nThe longest averaging is needed at seed #%d, %g Hz, %g mm (Γ %.2f): %d cycles, %.2f s. A reading "
+                  "\nThe longest averaging is needed at seed #%d, %g Hz, %g mm (Γ %.2f): %d cycles, %.3g s. A reading "
                   "averaged for less scatters by more than the budget; `circuit.averaging = \"auto\"` picks these "
                   "cycles per reading.\n\n",
                   worst->seed_type, worst->f_hz, worst->amp_mm, worst->gamma, worst->cycles_for_budget,
                   worst->seconds_for_budget);
     md << buf;
   }
-  md << "Scatter (1 σ, % of the seed signal) against averaging time, one line per setting (colour: f, dash: A); "
-        "dots: where a setting that needs more than one cycle meets the budget; dotted black: the budget. Settings whose one-cycle scatter is below "
-        "0.001 % (no flight, Γ < 1) are in the table only.\n\n";
+  md << "Scatter (1 σ, % of the seed signal) against averaging time, one panel per amplitude on shared axes, one "
+        "line per frequency; dots: where a setting that needs more than one cycle meets the budget (its cycles for "
+        "budget); dotted black: the budget. Settings whose scatter is below 0.001 % (no flight) are listed in their "
+        "panel's legend (*) and drawn nowhere.\n\n";
   for (int type : plan.seed_types) {
     const std::string name = "averaging_seed" + std::to_string(type) + ".svg";
     pipeline::WriteFileAtomically((d / name).string(), AveragingPlot(plan, res, type));
@@ -461,19 +578,19 @@ void WriteCalibrationOutputs(const CalibrationPlan& plan, const CalibrationResul
                "long an instrument must average to keep it small, is in [Averaging time](#averaging-time).\n\n"
              : "")
      << "| figure | value |\n|---|---:|\n"
-     << "| headline: max error, % of reading (held-out repeats, on grid) | " << G(res.max_error_pct) << " |\n"
-     << "| RMS error, % of reading | " << G(res.rms_error_pct) << " |\n"
-     << "| max error, % of full scale (" << G(kmax) << " g/cm²) | " << G(res.max_error_fs_pct) << " |\n"
-     << "| global (f, A) model: max error on grid, % of reading | " << G(res.global_max_error_pct) << " |\n"
+     << "| headline: max error, % of reading (held-out repeats, on grid) | " << Pct(res.max_error_pct) << " |\n"
+     << "| RMS error, % of reading | " << Pct(res.rms_error_pct) << " |\n"
+     << "| max error, % of full scale (" << G(kmax) << " g/cm²) | " << Pct(res.max_error_fs_pct) << " |\n"
+     << "| global (f, A) model: max error on grid, % of reading | " << Pct(res.global_max_error_pct) << " |\n"
      << "| off-grid settings (fixed and adversarial), " << (have_interp ? "curve interpolation" : "global model")
-     << ": max / RMS, % of reading | " << G(res.offgrid_max_error_pct) << " / " << G(res.offgrid_rms_error_pct) << " |\n"
-     << "| global model at the same off-grid settings: max / RMS, % of reading | " << G(res.global_offgrid_max_error_pct)
-     << " / " << G(res.global_offgrid_rms_error_pct) << " |\n"
-     << "| worst adversarial setting, % of reading | " << G(res.adversarial_max_error_pct) << " |\n"
-     << "| gate figure (larger of the headline and the off-grid max), % of reading | " << G(res.gate_error_pct) << " |\n";
+     << ": max / RMS, % of reading | " << Pct(res.offgrid_max_error_pct) << " / " << Pct(res.offgrid_rms_error_pct) << " |\n"
+     << "| global model at the same off-grid settings: max / RMS, % of reading | " << Pct(res.global_offgrid_max_error_pct)
+     << " / " << Pct(res.global_offgrid_rms_error_pct) << " |\n"
+     << "| worst adversarial setting, % of reading | " << Pct(res.adversarial_max_error_pct) << " |\n"
+     << "| gate figure (larger of the headline and the off-grid max), % of reading | " << Pct(res.gate_error_pct) << " |\n";
   if (worst)
     md << "| worst setting | seed #" << worst->seed_type << ", " << G(worst->f_hz) << " Hz, " << G(worst->amp_mm)
-       << " mm: " << G(worst->max_error_pct) << " % |\n";
+       << " mm: " << Pct(worst->max_error_pct) << " % |\n";
   md << "| unsettled readings | " << unsettled << " |\n";
   {
     std::string paths;
@@ -514,10 +631,13 @@ void WriteCalibrationOutputs(const CalibrationPlan& plan, const CalibrationResul
     }
     md << "\n";
   }
-  md << "## Calibration curves\n\nReading (V) against κ (g/cm²) per amplitude: the chosen fit as a line, its "
-     << G(plan.band_level * 100) << " % prediction band shaded, held-out readings as points; underneath, the "
-        "held-out readings' residuals (mV) with the same band around zero. Chosen model per setting in "
-        "`calibration.csv`.\n\n";
+  md << "## Calibration curves\n\nPer seed type and f, one colour per amplitude. Top: reading (V) against κ "
+        "(g/cm²), the chosen fit as a line, its "
+     << G(plan.band_level * 100) << " % prediction band shaded, held-out readings as dots. Middle: the same less "
+        "one straight line (through the amplitudes' mean fit at the smallest and largest κ), in mV, where the "
+        "amplitudes' curves and their curvature come apart. Bottom: the held-out readings' residuals from their own "
+        "fit (mV), each fit's band as outlines around zero, the amplitudes' dots side by side in κ. Chosen model "
+        "per setting in `calibration.csv`.\n\n";
   for (int type : plan.seed_types)
     for (double f : plan.freqs_hz) {
       const std::string name = "curve_seed" + std::to_string(type) + "_f" + G(f) + ".svg";

@@ -122,10 +122,18 @@ std::string HistogramSvg(const std::vector<double>& a, const std::vector<double>
   for (double v : a) hi = std::max(hi, v);
   for (double v : b) hi = std::max(hi, v);
   hi *= 1.05;
-  const int bins = 30;
+  // About 30 bins of a round width (1, 2 or 5 × 10^n %), named on the y axis.
+  double bin = std::pow(10.0, std::floor(std::log10(hi / 30)));
+  for (double m : {1.0, 2.0, 5.0, 10.0})
+    if (m * bin >= hi / 30 * (1 - 1e-9)) {
+      bin *= m;
+      break;
+    }
+  const int bins = std::max(1, int(std::ceil(hi / bin - 1e-9)));
+  hi = bin * bins;
   auto count = [&](const std::vector<double>& v) {
-    std::vector<int> c(bins, 0);
-    for (double x : v) c[std::size_t(std::clamp(int(x / hi * bins), 0, bins - 1))]++;
+    std::vector<int> c(std::size_t(bins), 0);
+    for (double x : v) c[std::size_t(std::clamp(int(x / bin), 0, bins - 1))]++;
     return c;
   };
   const auto ca = count(a), cb = count(b);
@@ -158,15 +166,19 @@ std::string HistogramSvg(const std::vector<double>& a, const std::vector<double>
   };
   const double xs = nice(hi);
   for (double v = 0; v <= hi + 1e-12; v += xs)
-    s << "<text x=\"" << X(v) << "\" y=\"" << T + ph + 16 << "\" text-anchor=\"middle\">" << G(v, "%.3g") << "</text>\n";
+    s << "<line x1=\"" << X(v) << "\" y1=\"" << T + ph << "\" x2=\"" << X(v) << "\" y2=\"" << T + ph + 4
+      << "\" stroke=\"black\"/><text x=\"" << X(v) << "\" y=\"" << T + ph + 18 << "\" text-anchor=\"middle\">"
+      << G(v, "%.3g") << "</text>\n";
   const int ys = std::max(1, int(nice(double(cmax))));
   for (int c = 0; c <= cmax; c += ys)
-    s << "<text x=\"" << L - 6 << "\" y=\"" << Y(c) + 4 << "\" text-anchor=\"end\">" << c << "</text>\n";
+    s << "<line x1=\"" << L - 4 << "\" y1=\"" << Y(c) << "\" x2=\"" << L << "\" y2=\"" << Y(c)
+      << "\" stroke=\"black\"/><text x=\"" << L - 6 << "\" y=\"" << Y(c) + 4 << "\" text-anchor=\"end\">" << c << "</text>\n";
   s << "<line x1=\"" << X(spec) << "\" y1=\"" << T << "\" x2=\"" << X(spec) << "\" y2=\"" << T + ph
     << "\" stroke=\"red\" stroke-dasharray=\"5,4\"/>\n"
-    << "<text x=\"" << X(spec) - 4 << "\" y=\"" << T + ph - 8 << "\" fill=\"red\" text-anchor=\"end\">spec " << G(spec, "%.3g") << " %</text>\n"
-    << "<text x=\"" << L + pw / 2 << "\" y=\"" << H - 12 << "\" text-anchor=\"middle\">worst |kappa_hat - kappa| / kappa over the validation points, %</text>\n"
-    << "<text x=\"16\" y=\"" << T + ph / 2 << "\" text-anchor=\"middle\" transform=\"rotate(-90 16 " << T + ph / 2 << ")\">instruments</text>\n";
+    << "<text x=\"" << X(spec) + 4 << "\" y=\"" << T + 12 << "\" fill=\"red\" text-anchor=\"start\">spec " << G(spec, "%.3g") << " %</text>\n"
+    << "<text x=\"" << L + pw / 2 << "\" y=\"" << H - 12 << "\" text-anchor=\"middle\">instrument's worst |κ̂ − κ| / κ over the validation points (%)</text>\n"
+    << "<text x=\"16\" y=\"" << T + ph / 2 << "\" text-anchor=\"middle\" transform=\"rotate(-90 16 " << T + ph / 2 << ")\">instruments per "
+    << G(bin, "%g") << " % bin</text>\n";
   double lx = L + pw - 190;
   if (!a.empty())
     s << "<rect x=\"" << lx << "\" y=\"" << T + 4 << "\" width=\"12\" height=\"12\" fill=\"#3b6fb6\"/><text x=\"" << lx + 16 << "\" y=\"" << T + 14 << "\">" << Esc(la) << "</text>\n";
@@ -176,15 +188,20 @@ std::string HistogramSvg(const std::vector<double>& a, const std::vector<double>
   return s.str();
 }
 
-std::string TornadoSvg(const std::vector<std::pair<std::string, double>>& rows, const std::string& title) {
+// `floor`: the share below which a contribution cannot be told from zero
+// (4/N), drawn as a dashed line; `method`: what the share is, under the axis.
+std::string TornadoSvg(const std::vector<std::pair<std::string, double>>& rows, const std::string& title, double floor,
+                       const std::string& method) {
   const std::size_t n = std::min<std::size_t>(rows.size(), 12);
-  const double W = 720, L = 250, R = 70, T = 36, row = 22, H = T + row * double(n) + 40;
+  const double W = 720, L = 250, R = 70, T = 36, row = 22, H = T + row * double(n) + 74;
   double mx = 1e-12;
   for (std::size_t i = 0; i < n; ++i) mx = std::max(mx, rows[i].second);
   std::ostringstream s;
   s << "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"" << W << "\" height=\"" << H << "\" font-family=\"sans-serif\" font-size=\"12\">\n"
     << "<rect width=\"100%\" height=\"100%\" fill=\"white\"/>\n"
-    << "<text x=\"" << W / 2 << "\" y=\"18\" text-anchor=\"middle\" font-size=\"14\">" << Esc(title) << "</text>\n";
+    << "<text x=\"" << W / 2 << "\" y=\"18\" text-anchor=\"middle\" font-size=\"14\">" << Esc(title)
+    << (rows.size() > n ? " (" + std::to_string(n) + " largest of " + std::to_string(rows.size()) + " inputs)" : std::string())
+    << "</text>\n";
   const double pw = W - L - R;
   for (std::size_t i = 0; i < n; ++i) {
     const double y = T + row * double(i);
@@ -193,9 +210,21 @@ std::string TornadoSvg(const std::vector<std::pair<std::string, double>>& rows, 
       << "<rect x=\"" << L << "\" y=\"" << y + 3 << "\" width=\"" << w << "\" height=\"" << row - 6 << "\" fill=\"#3b6fb6\"/>\n"
       << "<text x=\"" << L + w + 4 << "\" y=\"" << y + 15 << "\">" << G(rows[i].second * 100, "%.1f") << " %</text>\n";
   }
-  s << "<line x1=\"" << L << "\" y1=\"" << T << "\" x2=\"" << L << "\" y2=\"" << T + row * double(n) << "\" stroke=\"black\"/>\n"
-    << "<text x=\"" << L + pw / 2 << "\" y=\"" << H - 12 << "\" text-anchor=\"middle\">share of the variance of the per-point errors</text>\n"
-    << "</svg>\n";
+  s << "<line x1=\"" << L << "\" y1=\"" << T << "\" x2=\"" << L << "\" y2=\"" << T + row * double(n) << "\" stroke=\"black\"/>\n";
+  if (floor > 0 && floor <= mx) {
+    const double fx = L + floor / mx * pw;
+    s << "<line x1=\"" << fx << "\" y1=\"" << T << "\" x2=\"" << fx << "\" y2=\"" << T + row * double(n)
+      << "\" stroke=\"#555\" stroke-dasharray=\"4,3\"/>\n";
+  }
+  s << "<text x=\"" << W / 2 << "\" y=\"" << H - 44 << "\" text-anchor=\"middle\">share of the variance of the per-point errors ("
+    << Esc(method) << ")</text>\n";
+  if (floor > 0)
+    s << "<text x=\"" << W / 2 << "\" y=\"" << H - 26 << "\" text-anchor=\"middle\" font-size=\"11\" fill=\"#555\">"
+      << (floor <= mx ? "dashed line: " : "") << "shares below " << G(floor * 100, "%.2g")
+      << " % (4/N, N samples) cannot be told from zero.</text>\n";
+  s << "<text x=\"" << W / 2 << "\" y=\"" << H - 10 << "\" text-anchor=\"middle\" font-size=\"11\" fill=\"#555\">"
+    << "Correlated inputs share variance, so the shares need not sum to 100 %.</text>\n";
+  s << "</svg>\n";
   return s.str();
 }
 
@@ -528,7 +557,10 @@ nlohmann::json WriteResults(const MonteCarloPlan& plan, const ResultInfo& info, 
     for (std::size_t i = 0; i < p; ++i) rows.push_back({plan.tolerances[i].target, shares[st.mode][i]});
     std::sort(rows.begin(), rows.end(), [](const auto& a, const auto& b) { return a.second > b.second; });
     pipeline::WriteFileAtomically((fs::path(dir) / ("tornado_" + st.mode + ".svg")).string(),
-                                  TornadoSvg(rows, "Contribution to the measurement error, " + st.mode + " calibration"));
+                                  TornadoSvg(rows, "Contribution to the measurement error, " + st.mode + " calibration",
+                                             ok.size() > 1 ? 4.0 / double(ok.size()) : 0.0,
+                                             methods[st.mode].rfind("squared standardised", 0) == 0 ? "squared standardised regression coefficient"
+                                                                                                    : "squared correlation with the error"));
   }
 
   // report.md
