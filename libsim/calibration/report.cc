@@ -364,7 +364,8 @@ std::string AveragingSection(const CalibrationPlan& plan, const CalibrationResul
     char buf[320];
     std::snprintf(buf, sizeof buf, "| #%d | %g | %g | %.2f | %g | %.3g | %.2f | %.3g | %d | %.3g | %d–%d | %d–%d |\n",
                   sa.seed_type, sa.f_hz, sa.amp_mm, sa.gamma, sa.kappa_g_cm2, sa.cycle_scatter_rel * 100.0,
-                  std::fabs(sa.lag1_correlation) < 0.005 ? 0.0 : sa.lag1_correlation,  // no "-0.00" sa.fixed_scatter_rel * 100.0, sa.cycles_for_budget, sa.seconds_for_budget,
+                  std::fabs(sa.lag1_correlation) < 0.005 ? 0.0 : sa.lag1_correlation,  // no "-0.00"
+                  sa.fixed_scatter_rel * 100.0, sa.cycles_for_budget, sa.seconds_for_budget,
                   sa.min_cycles_for_budget, sa.cycles_for_budget, sa.readings_cycles_min, sa.readings_cycles_max);
     md << buf;
     if (!worst || sa.seconds_for_budget > worst_s) {

@@ -203,6 +203,11 @@ std::string TornadoSvg(const std::vector<std::pair<std::string, double>>& rows, 
     << (rows.size() > n ? " (" + std::to_string(n) + " largest of " + std::to_string(rows.size()) + " inputs)" : std::string())
     << "</text>\n";
   const double pw = W - L - R;
+  if (floor > 0 && floor <= mx) {  // under the bars and their labels
+    const double fx = L + floor / mx * pw;
+    s << "<line x1=\"" << fx << "\" y1=\"" << T << "\" x2=\"" << fx << "\" y2=\"" << T + row * double(n)
+      << "\" stroke=\"#555\" stroke-dasharray=\"4,3\"/>\n";
+  }
   for (std::size_t i = 0; i < n; ++i) {
     const double y = T + row * double(i);
     const double w = rows[i].second / mx * pw;
@@ -211,11 +216,6 @@ std::string TornadoSvg(const std::vector<std::pair<std::string, double>>& rows, 
       << "<text x=\"" << L + w + 4 << "\" y=\"" << y + 15 << "\">" << G(rows[i].second * 100, "%.1f") << " %</text>\n";
   }
   s << "<line x1=\"" << L << "\" y1=\"" << T << "\" x2=\"" << L << "\" y2=\"" << T + row * double(n) << "\" stroke=\"black\"/>\n";
-  if (floor > 0 && floor <= mx) {
-    const double fx = L + floor / mx * pw;
-    s << "<line x1=\"" << fx << "\" y1=\"" << T << "\" x2=\"" << fx << "\" y2=\"" << T + row * double(n)
-      << "\" stroke=\"#555\" stroke-dasharray=\"4,3\"/>\n";
-  }
   s << "<text x=\"" << W / 2 << "\" y=\"" << H - 44 << "\" text-anchor=\"middle\">share of the variance of the per-point errors ("
     << Esc(method) << ")</text>\n";
   if (floor > 0)

@@ -669,7 +669,11 @@ std::string Heatmap::Svg() const {
   }
   s << "<rect x=\"" << Px(bx) << "\" y=\"" << Px(T) << "\" width=\"" << Px(kBarWidth) << "\" height=\"" << Px(B - T)
     << "\" fill=\"none\" stroke=\"#333\"/>\n";
-  const std::vector<double> bt = o_.log_colour ? LogTicks(lo, hi) : NiceTicks(lo, hi, 5);
+  std::vector<double> bt = o_.log_colour ? LogTicks(lo, hi) : NiceTicks(lo, hi, 5);
+  if (o_.log_colour) {  // the ends labelled too: they say what the capped colours stand for
+    if (bt.empty() || bt.front() > lo * (1 + 1e-9)) bt.insert(bt.begin(), lo);
+    if (bt.back() < hi * (1 - 1e-9)) bt.push_back(hi);
+  }
   const double bstep = bt.size() > 1 ? bt[1] - bt[0] : 1.0;
   const double rel = 1e-9 * std::max(std::fabs(lo), std::fabs(hi));
   for (double v : bt) {
