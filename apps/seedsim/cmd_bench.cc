@@ -515,12 +515,12 @@ std::string SvgAxes(const Frame& f) {
     const double y = f.Y(std::pow(10.0, d));
     s += "<line x1=\"" + P(f.L) + "\" y1=\"" + P(y) + "\" x2=\"" + P(f.W - f.R) + "\" y2=\"" + P(y) +
          "\" stroke=\"#ddd\"/>\n";
-    s += "<text x=\"" + P(f.L - 6) + "\" y=\"" + P(y + 4) + "\" text-anchor=\"end\">1e" + Fmt("%.0f", d) + "</text>\n";
+    s += "<text x=\"" + P(f.L - 6) + "\" y=\"" + P(y + 4) + "\" text-anchor=\"end\">" + Fmt("%g", std::pow(10.0, d + 6)) + "</text>\n";  // in µV
   }
   s += "<text x=\"" + P((f.L + f.W - f.R) / 2) + "\" y=\"" + P(f.H - 18) +
        "\" text-anchor=\"middle\">wall time per reading, median (s)</text>\n";
   s += "<text transform=\"translate(22," + P((f.T + f.H - f.B) / 2) +
-       ") rotate(-90)\" text-anchor=\"middle\">max error against the tight reference (V)</text>\n";
+       ") rotate(-90)\" text-anchor=\"middle\">max error against the tight reference (µV)</text>\n";
   s += "<text x=\"" + P(f.L) + "\" y=\"24\" font-size=\"15\" font-weight=\"bold\">seedsim bench: time against error "
        "(Pareto front on median times)</text>\n";
   return s;
