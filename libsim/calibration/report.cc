@@ -84,6 +84,20 @@ std::string CurvePlot(const CalibrationPlan& plan, const CalibrationResult& res,
                    .x_min = x0,
                    .x_max = x1,
                    .zero_line = true});
+  // Residual axis: symmetric about zero, a little past the widest band and
+  // the largest residual, so no outline runs along the frame.
+  double rmax = 0;
+  for (const SettingFit& sf : res.fits) {
+    if (sf.seed_type != type || sf.f_hz != f) continue;
+    const PolyFit& fit = sf.model.chosen();
+    for (int i = 0; i <= 40; ++i)
+      rmax = std::max(rmax, fit.PredictionHalfWidth(kmin + (kmax - kmin) * i / 40.0, plan.band_level) * 1e3);
+    for (const Reading& r : res.readings)
+      if (SameSetting(r, type, f, sf.amp_mm) && r.repeat >= plan.fit_repeats)
+        rmax = std::max(rmax, std::fabs(r.reading_v - fit.Eval(r.TrueKappa())) * 1e3);
+  }
+  double ry0 = -rmax * 1.08, ry1 = rmax * 1.08;
+  plot::NiceRange(&ry0, &ry1, 4);
   plot::Chart resid({.title = "held-out readings less their own fit",
                      .x_label = kappa_label,
                      .y_label = "residual (mV)",
@@ -91,6 +105,8 @@ std::string CurvePlot(const CalibrationPlan& plan, const CalibrationResult& res,
                      .height_px = 260,
                      .x_min = x0,
                      .x_max = x1,
+                     .y_min = ry0,
+                     .y_max = ry1,
                      .zero_line = true});
   int ci = 0;
   const double n_amps = double(plan.amps_mm.size());
