@@ -34,7 +34,8 @@ set_tests_properties(untrusted_input_cli PROPERTIES LABELS security TIMEOUT 600)
 
 # ngspice reads only what seedsim vetted (issue 25): the holes found on 92b31b1,
 # one ctest per case (tests/cli/netlist_security_test.sh).
-foreach(case spiceinit starhash_bench starhash_include incx libx tilde filesource vsens_param recursive_func)
+foreach(case spiceinit starhash_bench starhash_include incx libx tilde filesource vsens_param recursive_func
+             external_value)
   add_test(NAME security_netlist_${case}
            COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/netlist_security_test.sh ${case} $<TARGET_FILE:seedsim>
                    ${SEEDSIM_DATA_DIR})

@@ -11,6 +11,9 @@
 
 #include <dlfcn.h>
 #include <locale.h>
+#include <setjmp.h>
+#include <signal.h>
+#include <sys/mman.h>
 #include <unistd.h>
 
 #include <algorithm>
@@ -47,6 +50,7 @@ const char* ErrorKindName(ErrorKind kind) {
     case ErrorKind::kUnknownModel: return "unknown-model";
     case ErrorKind::kConvergence: return "convergence";
     case ErrorKind::kFatal: return "fatal";
+    case ErrorKind::kCrash: return "crash";
     case ErrorKind::kCommandTooLong: return "command-too-long";
     case ErrorKind::kTimeout: return "timeout";
     case ErrorKind::kUsage: return "usage";
@@ -197,6 +201,152 @@ struct ExternalSource {
 };
 
 // ---------------------------------------------------------------------------
+// Crash containment (engine.h, "Crash containment")
+// ---------------------------------------------------------------------------
+namespace {
+
+constexpr int kContainedSignals[] = {SIGSEGV, SIGBUS, SIGFPE};
+
+struct CrashJump {
+  sigjmp_buf env;
+  volatile sig_atomic_t signal = 0;
+};
+// The guarded call running on this thread, or null. Touched (so allocated)
+// by the thread before any signal can need it.
+thread_local CrashJump* t_crash_jump = nullptr;
+
+std::mutex g_crash_handler_mutex;
+struct sigaction g_previous_action[NSIG];  // what was installed before ours, per signal
+
+void OnCrashSignal(int sig, siginfo_t* info, void* context);
+
+// True if `a` is OnCrashSignal, installed with sigaction or put back by
+// signal() (ngspice saves and restores handlers with signal(), which drops
+// SA_SIGINFO; the handler shares storage with sa_sigaction).
+bool IsOurs(const struct sigaction& a) {
+  return reinterpret_cast<void*>(a.sa_sigaction) == reinterpret_cast<void*>(&OnCrashSignal);
+}
+
+void ChainToPrevious(int sig, siginfo_t* info, void* context) {
+  const struct sigaction& prev = g_previous_action[sig];
+  if (IsOurs(prev)) {  // never chain to ourselves
+    signal(sig, SIG_DFL);
+    if (info == nullptr || info->si_code <= 0) raise(sig);
+    return;
+  }
+  if ((prev.sa_flags & SA_SIGINFO) && prev.sa_sigaction) {
+    prev.sa_sigaction(sig, info, context);
+    return;
+  }
+  if (!(prev.sa_flags & SA_SIGINFO) && prev.sa_handler != SIG_DFL && prev.sa_handler != SIG_IGN) {
+    prev.sa_handler(sig);
+    return;
+  }
+  // Default action: a fault re-executes the faulting instruction and now
+  // kills the process as it would have without us; a sent signal is re-sent.
+  signal(sig, SIG_DFL);
+  if (info == nullptr || info->si_code <= 0) raise(sig);
+}
+
+void OnCrashSignal(int sig, siginfo_t* info, void* context) {
+  if (CrashJump* jump = t_crash_jump) {
+    t_crash_jump = nullptr;
+    jump->signal = sig;
+    siglongjmp(jump->env, 1);
+  }
+  ChainToPrevious(sig, info, context);
+}
+
+// Installs OnCrashSignal for the contained signals where someone (ngspice
+// resets handlers) replaced it since the last call.
+void EnsureCrashHandlers() {
+  std::lock_guard<std::mutex> lock(g_crash_handler_mutex);
+  for (int sig : kContainedSignals) {
+    struct sigaction current;
+    if (sigaction(sig, nullptr, &current) != 0) continue;
+    if (IsOurs(current) && (current.sa_flags & SA_SIGINFO) && (current.sa_flags & SA_ONSTACK)) continue;
+    if (!IsOurs(current)) g_previous_action[sig] = current;
+    struct sigaction ours;
+    std::memset(&ours, 0, sizeof ours);
+    ours.sa_sigaction = &OnCrashSignal;
+    ours.sa_flags = SA_SIGINFO | SA_ONSTACK;
+    sigemptyset(&ours.sa_mask);
+    sigaction(sig, &ours, nullptr);
+  }
+}
+
+// An alternate signal stack for this thread (so a stack overflow inside
+// ngspice can still be caught), unless the thread already has one.
+class AlternateStack {
+ public:
+  AlternateStack() {
+    stack_t current;
+    if (sigaltstack(nullptr, &current) == 0 && !(current.ss_flags & SS_DISABLE)) return;
+    // mmap'd, with an inaccessible guard page below it: a handler that
+    // overflows faults instead of writing over the heap.
+    const std::size_t page = std::size_t(sysconf(_SC_PAGESIZE));
+    size_ = std::max<std::size_t>(std::size_t(SIGSTKSZ), 64 * 1024) + page;
+    void* m = mmap(nullptr, size_, PROT_READ | PROT_WRITE, MAP_PRIVATE | MAP_ANONYMOUS, -1, 0);
+    if (m == MAP_FAILED) return;
+    mprotect(m, page, PROT_NONE);
+    stack_t ss;
+    ss.ss_sp = static_cast<char*>(m) + page;
+    ss.ss_size = size_ - page;
+    ss.ss_flags = 0;
+    if (sigaltstack(&ss, nullptr) != 0) {
+      munmap(m, size_);
+      return;
+    }
+    memory_ = m;
+  }
+  ~AlternateStack() {
+    if (!memory_) return;
+    stack_t ss;
+    std::memset(&ss, 0, sizeof ss);
+    ss.ss_flags = SS_DISABLE;
+    if (sigaltstack(&ss, nullptr) == 0) munmap(memory_, size_);
+  }
+
+ private:
+  void* memory_ = nullptr;
+  std::size_t size_ = 0;
+};
+
+// Runs fn(arg); returns 0, or the contained signal that interrupted it.
+// No object with a destructor lives in this frame across sigsetjmp.
+int CallContained(void (*fn)(void*), void* arg) {
+  static thread_local AlternateStack alternate_stack;
+  (void)alternate_stack;
+  EnsureCrashHandlers();
+  CrashJump jump;
+  CrashJump* const outer = t_crash_jump;
+  if (sigsetjmp(jump.env, 1) != 0) {
+    t_crash_jump = outer;
+    return jump.signal;
+  }
+  t_crash_jump = &jump;
+  fn(arg);
+  t_crash_jump = outer;
+  return 0;
+}
+
+template <typename F>
+int Contained(F& f) {
+  return CallContained([](void* p) { (*static_cast<F*>(p))(); }, &f);
+}
+
+const char* SignalName(int sig) {
+  switch (sig) {
+    case SIGSEGV: return "SIGSEGV, invalid memory access";
+    case SIGBUS: return "SIGBUS, bus error";
+    case SIGFPE: return "SIGFPE, arithmetic exception";
+  }
+  return "signal";
+}
+
+}  // namespace
+
+// ---------------------------------------------------------------------------
 // Engine::Impl
 // ---------------------------------------------------------------------------
 class Engine::Impl {
@@ -329,11 +479,65 @@ class Engine::Impl {
                        "command of " + std::to_string(cmd.size()) + " characters exceeds " +
                            std::to_string(kMaxCommandLength),
                        cmd.substr(0, 120) + "...", {});
+    CheckNotCrashed(cmd);
     std::vector<char> buf(cmd.begin(), cmd.end());
     buf.push_back('\0');
-    CNumericLocale c_locale;
-    command_(buf.data());
+    int sig = 0;
+    {
+      CNumericLocale c_locale;
+      auto call = [this, &buf] { command_(buf.data()); };
+      sig = Contained(call);
+    }
+    if (sig != 0) HandleCrash(sig, cmd);
     return !fatal_;
+  }
+
+  // --- crashes (engine.h, "Crash containment") -------------------------------
+  void CheckNotCrashed(const std::string& context) const {
+    if (dead_)
+      throw SpiceError(ErrorKind::kCrash,
+                       "this engine is unusable: ngspice crashed earlier and the shared library (private_copy "
+                       "off) cannot be replaced",
+                       context, {});
+  }
+
+  // After a contained crash: abandon the copy (never dlclose a library that
+  // crashed: its destructors would run on its damaged state), load a fresh
+  // one and the circuit again, then throw kCrash.
+  [[noreturn]] void HandleCrash(int sig, const std::string& context) {
+    in_analysis_ = false;
+    auto log = errors_;
+    if (log.empty()) log = TailOfLog();
+    const std::string netlist = netlist_name_.empty() ? "" : " on netlist " + netlist_name_;
+    std::string what = std::string("ngspice crashed (") + SignalName(sig) + ") running `" +
+                       context.substr(0, 120) + "`" + netlist + "; ";
+    handle_ = nullptr;  // abandoned, not unloaded
+    circuit_loaded_ = false;
+    ++crash_count_;
+    if (!options_.private_copy) {
+      dead_ = true;
+      throw SpiceError(ErrorKind::kCrash, what + "the engine is unusable (shared library)", context, log);
+    }
+    try {
+      ++reload_count_;
+      Load();
+    } catch (const SpiceError& e) {
+      dead_ = true;
+      throw SpiceError(ErrorKind::kCrash, what + "no fresh copy of libngspice: " + e.what(), context, log);
+    }
+    const std::vector<std::string> lines = netlist_;
+    const std::string name = netlist_name_;
+    netlist_.clear();
+    if (!lines.empty()) {
+      try {
+        pending_name_ = name;
+        LoadCircuitLines(lines);
+      } catch (const SpiceError&) {
+        netlist_.clear();  // the engine stays usable without it
+      }
+    }
+    throw SpiceError(ErrorKind::kCrash, what + "that copy of libngspice was discarded and a fresh one loaded",
+                     context, log);
   }
 
   // After a fatal error: reload, reload the circuit if we had one, then throw.
@@ -429,6 +633,8 @@ class Engine::Impl {
     RemoveCircuit();
     std::vector<std::string> lines = lines_in;
     if (lines.empty()) throw SpiceError(ErrorKind::kUsage, "empty netlist", "", {});
+    netlist_name_ = pending_name_.empty() ? "'" + lines[0].substr(0, 80) + "'" : pending_name_;
+    pending_name_.clear();
     bool has_end = false;
     for (auto it = lines.rbegin(); it != lines.rend(); ++it) {
       std::string l = Lower(*it);
@@ -444,11 +650,8 @@ class Engine::Impl {
         throw SpiceError(ErrorKind::kCommandTooLong,
                          "netlist line of " + std::to_string(l.size()) + " characters",
                          "line " + std::to_string(i + 1) + ": " + l.substr(0, 120), {});
-      if (i > 0 && IsExternalWithDcValue(l))
-        throw SpiceError(ErrorKind::kParse,
-                         "an EXTERNAL voltage source must not have a dc value "
-                         "(libngspice 39.3 crashes on it); write `Vname n+ n- external`",
-                         "line " + std::to_string(i + 1) + ": " + l, {});
+      if (i > 0 && !ExternalSourceProblem(l).empty())
+        throw SpiceError(ErrorKind::kParse, ExternalSourceProblem(l), "line " + std::to_string(i + 1) + ": " + l, {});
     }
     std::vector<char*> ptrs;
     std::vector<std::vector<char>> storage(lines.size());
@@ -458,10 +661,17 @@ class Engine::Impl {
       ptrs.push_back(storage[i].data());
     }
     ptrs.push_back(nullptr);
+    CheckNotCrashed("load netlist");
     BeginCall();
+    int sig = 0;
     {
       CNumericLocale c_locale;
-      circ_(ptrs.data());
+      auto call = [this, &ptrs] { circ_(ptrs.data()); };
+      sig = Contained(call);
+    }
+    if (sig != 0) {
+      netlist_.clear();  // a netlist that crashed ngspice is not loaded again
+      HandleCrash(sig, "loading the netlist (" + std::to_string(lines.size()) + " lines)");
     }
     if (fatal_) {
       netlist_.clear();
@@ -495,17 +705,6 @@ class Engine::Impl {
   }
 
   // True for a voltage-source line like "Vx a b dc 1 external".
-  static bool IsExternalWithDcValue(const std::string& line) {
-    std::istringstream tokens(Lower(line));
-    std::string tok;
-    if (!(tokens >> tok) || tok.empty() || tok[0] != 'v') return false;
-    bool external = false, dc = false;
-    while (tokens >> tok) {
-      if (tok == "external") external = true;
-      if (tok == "dc" || tok.rfind("dc=", 0) == 0) dc = true;
-    }
-    return external && dc;
-  }
 
   // Finds the netlist line an error message refers to: ngspice quotes the
   // line or names a token of it; fall back to "line N" when it gives one.
@@ -778,6 +977,10 @@ class Engine::Impl {
   void* handle_ = nullptr;
   std::string loaded_path_;
   int reload_count_ = 0;
+  int crash_count_ = 0;
+  bool dead_ = false;          // crashed with no fresh copy possible
+  std::string netlist_name_;   // for messages: the netlist's file, or its title line
+  std::string pending_name_;   // the file LoadCircuitFile is about to load
 
   decltype(&ngSpice_Init) init_ = nullptr;
   decltype(&ngSpice_Init_Sync) init_sync_ = nullptr;
@@ -828,6 +1031,7 @@ void Engine::LoadCircuitFile(const std::string& path, const std::vector<std::str
     throw SpiceError(ErrorKind::kParse, e.what(), path, {});
   }
   lines.insert(lines.end(), extra_lines.begin(), extra_lines.end());  // before the .end the engine adds
+  impl_->pending_name_ = path;
   impl_->LoadCircuitLines(lines);
 }
 
@@ -884,7 +1088,10 @@ void CheckAlterValue(double value, const std::string& command) {
 // `alter` of an EXTERNAL source crashes libngspice 39.3 (SIGSEGV): refused.
 // A device matches by its name or its last dotted part ("v.xchain.vsens1").
 void CheckNotExternal(const std::vector<std::string>& netlist, const std::string& device, const std::string& command) {
-  const std::string d = Lower(device), leaf = d.substr(d.rfind('.') + 1);
+  // "@vx[dc]" names vx too (and crashes libngspice 39.3 like "vx").
+  std::string d = Lower(device);
+  if (!d.empty() && d[0] == '@') d = d.substr(1, d.find('[') == std::string::npos ? std::string::npos : d.find('[') - 1);
+  const std::string leaf = d.substr(d.rfind('.') + 1);
   for (const std::string& name : ExternalSourceNames(netlist))
     if (d == name || leaf == name)
       throw SpiceError(ErrorKind::kUsage, "refused: '" + device + "' is an EXTERNAL source fed by seedsim and cannot be altered",
@@ -1003,6 +1210,7 @@ double Engine::DeviceParameter(const std::string& device, const std::string& par
 
 const std::vector<std::string>& Engine::last_log() const { return impl_->log_; }
 int Engine::reload_count() const { return impl_->reload_count_; }
+int Engine::crash_count() const { return impl_->crash_count_; }
 long Engine::accepted_steps() const { return impl_->accepted_steps_; }
 const std::string& Engine::loaded_library() const { return impl_->loaded_path_; }
 

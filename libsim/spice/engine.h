@@ -15,6 +15,21 @@
 // (ngspice's ControlledExit) the engine unloads and reloads the library by
 // itself, so the object stays usable; the circuit must then be loaded again
 // (Engine::LoadCircuit), which the engine does automatically if it can.
+//
+// Crash containment: every call into libngspice runs under a guard. A
+// SIGSEGV, SIGBUS or SIGFPE raised on the calling thread while ngspice runs
+// (stack overflows included: the handler runs on an alternate signal stack)
+// jumps back out of the library and throws SpiceError(kCrash) naming the
+// command and the netlist. The crashed copy is abandoned, never called or
+// unloaded again (its memory is leaked on purpose), and a fresh private copy
+// is loaded, with the circuit, so the engine stays usable. With
+// Options::private_copy = false there is no fresh copy: every later call
+// throws kCrash. Not contained: SIGABRT (glibc's heap-corruption abort may
+// hold allocator locks) and damage ngspice did to memory outside its own
+// copy before it crashed; a crash is a bug to vet away before ngspice (the
+// netlist reader), not a supported outcome. Signals on other threads, or
+// outside a call into ngspice, go to the previous handler (default: the
+// process dies as before).
 #pragma once
 
 #include <complex>
@@ -34,6 +49,7 @@ enum class ErrorKind {
   kUnknownModel,     // a model or subcircuit referenced but not defined
   kConvergence,      // no DC convergence, "timestep too small", iteration limit
   kFatal,            // ngspice called ControlledExit; library was reloaded
+  kCrash,            // ngspice crashed (SIGSEGV/SIGBUS/SIGFPE inside the library); copy discarded
   kCommandTooLong,   // a command exceeds ngspice's 1023-character limit
   kTimeout,          // the analysis exceeded Options::max_wall_s
   kUsage,            // misuse of the API (no circuit, unknown vector, ...)
@@ -223,7 +239,8 @@ class Engine {
 
   // Diagnostics.
   const std::vector<std::string>& last_log() const;
-  int reload_count() const;       // times the library was reloaded after a fatal error
+  int reload_count() const;       // times the library was reloaded after a fatal error or a crash
+  int crash_count() const;        // contained crashes (kCrash) so far
   long accepted_steps() const;    // time points accepted in the last transient
   const std::string& loaded_library() const;
 

@@ -303,12 +303,61 @@ TEST(EngineErrors, FatalExitReloadsLibraryAndKeepsCircuit) {
   ExpectWorking(engine);
 }
 
+// Real libngspice 39.3 crashes, reached through the trusted raw API (the
+// netlist reader and Engine::Alter refuse both for user input): each costs
+// one call, a kCrash error naming the command and the netlist, and a fresh
+// library copy; the process and the engine go on.
+TEST(EngineCrash, RecursiveFunctionCrashIsContained) {
+  Engine engine;
+  SpiceError e = ExpectKind(ErrorKind::kCrash, [&] {
+    engine.LoadCircuit({"recursive func", ".func f(x) {f(x)+1}", "v1 a 0 dc {f(1)}", "r1 a 0 1k"});
+    engine.Op();
+  });
+  EXPECT_NE(std::string(e.what()).find("ngspice crashed (SIG"), std::string::npos) << e.what();
+  EXPECT_NE(std::string(e.what()).find("recursive func"), std::string::npos) << e.what();
+  EXPECT_EQ(engine.crash_count(), 1);
+  EXPECT_EQ(engine.reload_count(), 1);
+  ExpectWorking(engine);
+}
+
+TEST(EngineCrash, AlterOfExternalSourceCrashIsContainedAndCircuitReloaded) {
+  Engine engine;
+  engine.LoadCircuit({"ext alter", "vx a 0 external", "r1 a b 1k", "r2 b 0 3k"});
+  engine.SetExternalSource("vx", Waveform{0.0, 1e-3, {1.0, 1.0}});
+  EXPECT_NEAR(OpValue(engine, "v(b)"), 0.75, 1e-12);
+  SpiceError e = ExpectKind(ErrorKind::kCrash, [&] {
+    engine.Command("alter vx = 2");
+    engine.Op();
+  });
+  EXPECT_NE(std::string(e.what()).find("ext alter"), std::string::npos) << e.what();
+  EXPECT_EQ(engine.crash_count(), 1);
+  // The engine loaded the circuit into the fresh copy: same answer as before.
+  EXPECT_NEAR(OpValue(engine, "v(b)"), 0.75, 1e-12);
+  ExpectWorking(engine);
+}
+
+TEST(EngineCrash, FaultOutsideNgspiceIsNotSwallowed) {
+  Engine engine;
+  engine.LoadCircuit(kDivider);
+  // A fault in the program's own code (not inside a call into ngspice) must
+  // still kill the process: the handler passes it on.
+  EXPECT_DEATH(
+      {
+        volatile int* p = nullptr;
+        *p = 1;
+      },
+      "");
+}
+
 TEST(EngineErrors, ExternalWithDcValueIsRefusedNotCrashed) {
   Engine engine;
   SpiceError e = ExpectKind(ErrorKind::kParse, [&] {
     engine.LoadCircuit({"x", "vx a 0 dc 1 external", "r1 a 0 1k"});
   });
   EXPECT_NE(e.context().find("line 2"), std::string::npos);
+  ExpectKind(ErrorKind::kParse, [&] { engine.LoadCircuit({"x", "vx a 0 1 external", "r1 a 0 1k"}); });
+  ExpectKind(ErrorKind::kParse, [&] { engine.LoadCircuit({"x", "ix a 0 {1} external", "r1 a 0 1k"}); });
+  EXPECT_EQ(engine.crash_count(), 0);
   ExpectWorking(engine);
 }
 

@@ -210,7 +210,13 @@ void VetText(const std::string& file, int n, const std::string& s, const std::st
 }
 
 // "seedsim: " and the printable part of the user's title.
-std::string SafeTitle(const std::string& raw) { return "seedsim: " + Quote(Trim(raw)); }
+// Backticks become '?' like other characters no netlist line may hold
+// (found by tests/fuzz/fuzz_netlist_reader: the title kept them).
+std::string SafeTitle(const std::string& raw) {
+  std::string t = Quote(Trim(raw));
+  std::replace(t.begin(), t.end(), '`', '?');
+  return "seedsim: " + t;
+}
 
 // The logical lines of a file. For the netlist itself (`bench`), line 1 is
 // the title and ".end" ends the netlist.
@@ -368,6 +374,7 @@ void Reader::Element(const fs::path& file, const Card& c) {
   if (k == '\0' || std::strchr(kDeviceLetters, k) == nullptr)
     Fail(file, c, "not a circuit line (an element line starts with a device letter: B C D E F G H I J K L M O Q R "
                   "S T U V W X Y Z)");
+  if (const std::string why = ExternalSourceProblem(c.text()); !why.empty()) Fail(file, c, why);
   Emit(file, c);
 }
 
@@ -551,6 +558,25 @@ ExpandedNetlist ExpandNetlist(const std::string& value, const std::vector<std::s
   }
   if (roots.empty()) throw NetlistProblem("no allowed folder exists for the netlist");
   return Reader(std::move(roots)).Read(value);
+}
+
+std::string ExternalSourceProblem(const std::string& line) {
+  // ngspice's tokens: separated by blanks, '=', ',', '(' and ')'.
+  std::vector<std::string> tokens;
+  std::string tok;
+  for (char ch : line + " ") {
+    if (Blank(ch) || ch == '=' || ch == ',' || ch == '(' || ch == ')') {
+      if (!tok.empty()) tokens.push_back(Lower(tok));
+      tok.clear();
+    } else {
+      tok += ch;
+    }
+  }
+  if (tokens.empty() || (tokens[0][0] != 'v' && tokens[0][0] != 'i')) return "";
+  if (std::find(tokens.begin() + 1, tokens.end(), "external") == tokens.end()) return "";
+  if (tokens.size() >= 4 && tokens[3] == "external") return "";
+  return "an EXTERNAL source is written 'Vname n+ n- external' (a value before 'external', e.g. 'dc 1', '1' or "
+         "'{p}', crashes libngspice 39.3)";
 }
 
 std::vector<std::string> ExternalSourceNames(const std::vector<std::string>& lines) {

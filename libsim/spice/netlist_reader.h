@@ -12,7 +12,7 @@
 //    folder, in `sourcepath` or in a home folder: paths starting with '~'
 //    are refused.
 //  - Lines: the first line of the netlist is its title (replaced by a
-//    sanitised "seedsim: ..." title; a "*ng_script" first line is refused).
+//    sanitised "seedsim: ..." title: printable ASCII, no backtick; a "*ng_script" first line is refused).
 //    Comment lines (first non-blank character '*', which includes ngspice's
 //    "*#" command lines) are dropped; end-of-line comments (';', "//", and
 //    '$' after a blank or ',') are cut as ngspice cuts them; '+' lines
@@ -30,6 +30,7 @@
 //    and .lib FILE SECTION (the lines between ".lib SECTION" and ".endl" of
 //    that library file). Any other card is refused, in particular every other
 //    word ngspice reads as an include (".incx", ".libx") and .control blocks.
+//  - EXTERNAL sources only as "Vname n+ n- external" (ExternalSourceProblem).
 //  - Functions (.func, and .param NAME(ARGS) = ...) may not call themselves,
 //    directly or through other functions: libngspice 39.3 crashes on that.
 //  - Limits: includes nested at most kMaxIncludeDepth deep, no cycles, at
@@ -77,6 +78,12 @@ struct ExpandedNetlist {
 // `value` as written by the user; `roots` the allowed folders (those that do
 // not exist are skipped; none left is a NetlistProblem). Throws NetlistProblem.
 ExpandedNetlist ExpandNetlist(const std::string& value, const std::vector<std::string>& roots);
+
+// Empty, or why an element line (a logical line: continuations joined) that
+// makes a V or I source EXTERNAL is refused: "Vname n+ n- external" is the
+// accepted form, anything between the nodes and "external" (a dc value,
+// with or without "dc", a {parameter}) crashes libngspice 39.3 on load.
+std::string ExternalSourceProblem(const std::string& line);
 
 // Lower-case names of the EXTERNAL sources among `lines` (element lines of
 // V/I devices with the word "external"), for refusing `alter` on them.

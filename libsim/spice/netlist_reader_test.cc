@@ -204,6 +204,34 @@ TEST_F(NetlistReader, RecursiveFunctionsAreRefused) {
   EXPECT_EQ(Problem("c.cir"), "");
 }
 
+// Found by tests/fuzz (fuzz_netlist_reader's engine, the storm): a value
+// between the nodes and "external" crashes libngspice 39.3 on load (exit
+// 139), with or without "dc", as a number or a {parameter}, for V and I.
+TEST_F(NetlistReader, ExternalSourceWithAValueIsRefusedNotACrash) {
+  for (const std::string line : {"vx a 0 1 external", "vx a 0 dc 1 external", "vx a 0 {1} external",
+                                 "ix a 0 1 external", "VX a 0 dc=1 EXTERNAL", "vx a 0 1,external"}) {
+    Write("sub/a.cir", "bench\n" + line + "\nr1 a 0 1k\n");
+    EXPECT_NE(Problem("a.cir").find("a.cir:2: an EXTERNAL source is written 'Vname n+ n- external'"),
+              std::string::npos)
+        << line << ": " << Problem("a.cir");
+    EXPECT_NE(ExternalSourceProblem(line), "") << line;
+  }
+  Write("sub/c.cir", "bench\nvx a 0 1\n+ external\nr1 a 0 1k\n");  // one logical line
+  EXPECT_NE(Problem("c.cir").find("a value before 'external'"), std::string::npos) << Problem("c.cir");
+  for (const std::string line : {"vx a 0 external", "Vsens1 s1 0 EXTERNAL", "vx a 0 external ac 1", "r1 a external 1k",
+                                 "vexternal a 0 1"})
+    EXPECT_EQ(ExternalSourceProblem(line), "") << line;
+  // Engine::Alter's refusal also covers the "@vx[dc]" form.
+  Engine engine;
+  engine.LoadCircuit({"t", "vx a 0 external", "r1 a 0 1k"});
+  try {
+    engine.Alter("@vx[dc]", 1.0);
+    ADD_FAILURE() << "alter @vx[dc] accepted";
+  } catch (const SpiceError& e) {
+    EXPECT_NE(std::string(e.what()).find("EXTERNAL source"), std::string::npos) << e.what();
+  }
+}
+
 // --- the reader's rules ---------------------------------------------------------
 
 TEST_F(NetlistReader, CommentsAndContinuationsAsNgspiceReadsThem) {

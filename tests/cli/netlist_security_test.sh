@@ -97,6 +97,11 @@ case "$CASE" in
     bench sub/b.cir ".func f(x) {1 + f(x)}" "Rload out 0 {f(1)}"
     scene sub/s.toml b.cir
     run 3 "b.cir:2: function 'f' calls itself" -- run sub/s.toml --out out --cache "$T/cache" ;;
+  external_value)  # a value before 'external' crashed libngspice on load (exit 139): exit 3
+    { echo "bench with a valued EXTERNAL source"; echo ".include $SEEDSIM_DATA_DIR/netlists/chain.cir";
+      echo "Vsens1 s1 0 1 external"; sed -n '/^Vsens2/,$p' "$SEEDSIM_DATA_DIR/netlists/chain_bench.cir"; } >sub/b.cir
+    scene sub/s.toml b.cir
+    run 3 "b.cir:3: an EXTERNAL source is written 'Vname n\+ n- external'" -- run sub/s.toml --out out --cache "$T/cache" ;;
   *) echo "unknown case $CASE"; exit 2 ;;
 esac
 echo "ok   [$CASE]"
