@@ -16,3 +16,10 @@ seedsim_fuzzer(fuzz_scene SOURCES fuzz_scene.cc ${L}/scene/scene.cc ${L}/scene/p
 seedsim_fuzzer(fuzz_param_name SOURCES fuzz_param_name.cc ${L}/scene/param_name.cc)
 seedsim_fuzzer(fuzz_calibration_tables SOURCES fuzz_calibration_tables.cc ${L}/calibration/tables.cc
                ${L}/calibration/fit.cc ${L}/calibration/interp.cc LIBS GSL::gsl)
+# The netlist reader with the differential check against libngspice: the
+# spice sources (the engine loads its private copy of libngspice with dlopen).
+seedsim_fuzzer(fuzz_netlist_reader SOURCES fuzz_netlist_reader.cc ${L}/spice/netlist_reader.cc ${L}/spice/engine.cc
+               ${L}/spice/private_folder.cc ${L}/spice/step_limiter.cc LIBS ${CMAKE_DL_LIBS} Threads::Threads)
+target_include_directories(fuzz_netlist_reader PRIVATE ${NGSPICE_INCLUDE_DIR})
+target_compile_definitions(fuzz_netlist_reader PRIVATE SEEDSIM_NGSPICE_SHARED_OBJECT="${NGSPICE_SHARED_OBJECT}"
+                           SEEDSIM_FUZZ_NETLISTS="${PROJECT_SOURCE_DIR}/netlists")
