@@ -61,6 +61,9 @@ if [ "${1:-}" = "--merge" ]; then
   exit 0
 fi
 
+# A small quarantine and no malloc fill: these targets allocate much per
+# input, and the defaults made them several times slower.
+export ASAN_OPTIONS=${ASAN_OPTIONS:-quarantine_size_mb=16:max_malloc_fill_size=0}
 runs=${1:-100000}
 max_seconds=${2:-900}
 status=0

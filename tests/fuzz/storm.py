@@ -170,7 +170,9 @@ def make_case(index, seed, data_dir, scenes, benches):
     scene_base = [l for l in scene_base if not l.startswith("[montecarlo")]
     if kind == "bench":
         base = scene_lines(rng.choice(benches))
-        base = [re.sub(r"^\.include (\S+)$", lambda m: ".include " + m.group(1), l) for l in base]
+        # The shipped bench includes chain.cir, which includes ../models/: name the data dir's copy.
+        base = [re.sub(r"^\.include (\S+)$", lambda m: ".include " + os.path.join(data_dir, "netlists", m.group(1)), l)
+                for l in base]
         files["bench.cir"] = mutate_bench(rng, base, "MARKABS")
         scene = [l for l in scene_base if "bench_netlist" not in l]
         if "[circuit]" in scene:
@@ -210,7 +212,10 @@ def run_case(args, index, scenes, benches, tmp_root):
             src = os.path.join(args.data_dir, "netlists", n)
             if os.path.exists(src):
                 shutil.copy(src, os.path.join(root, n))
-        shutil.copy(os.path.join(args.data_dir, "netlists", "chain_bench.cir"), os.path.join(root, "bench.cir"))
+        with open(os.path.join(args.data_dir, "netlists", "chain_bench.cir")) as f:
+            bench = f.read().replace(".include chain.cir", ".include " + os.path.join(args.data_dir, "netlists", "chain.cir"))
+        with open(os.path.join(root, "bench.cir"), "w") as f:
+            f.write(bench)
         for name, text in files.items():
             with open(os.path.join(root, name), "w", encoding="utf-8", errors="surrogateescape") as f:
                 f.write(text.replace("MARKABS", marker_abs))
