@@ -268,8 +268,9 @@ def main():
     args = ap.parse_args()
     args.seedsim = os.path.realpath(args.seedsim)
     args.data_dir = os.path.realpath(args.data_dir)
+    # Single-reading scenes (a sweep's many points would only make slow cases).
     scenes = sorted(os.path.join(args.data_dir, "scenes", n) for n in os.listdir(os.path.join(args.data_dir, "scenes"))
-                    if n.endswith(".toml"))
+                    if n.endswith(".toml") and n not in ("sma_sweep.toml", "montecarlo.toml"))
     benches = [os.path.join(args.data_dir, "netlists", n) for n in ("chain_bench.cir",)]
     if args.keep:
         os.makedirs(args.keep, exist_ok=True)
@@ -280,22 +281,32 @@ def main():
     bad = 0
     codes = {}
     start = time.monotonic()
+    done = 0
+    pool = concurrent.futures.ThreadPoolExecutor(max_workers=args.jobs)
     try:
-        with concurrent.futures.ThreadPoolExecutor(max_workers=args.jobs) as pool:
-            futures = [pool.submit(run_case, args, i, scenes, benches, tmp_root) for i in range(args.cases)]
+        futures = [pool.submit(run_case, args, i, scenes, benches, tmp_root) for i in range(args.cases)]
+        if True:
             for fut in concurrent.futures.as_completed(futures):
                 index, kind, rc, problems, last, wall = fut.result()
+                done += 1
+                if done % 100 == 0:
+                    print("storm: %d cases done, %d bad, %.0f s" % (done, bad, time.monotonic() - start), flush=True)
                 counts[kind] = counts.get(kind, 0) + 1
                 codes[str(rc)] = codes.get(str(rc), 0) + 1
                 if problems:
                     bad += 1
                     print("storm: case %d (%s): %s; %s" % (index, kind, "; ".join(problems), " ".join(last)[:300]),
                           flush=True)
+    except KeyboardInterrupt:  # the summary of the cases done so far
+        print("storm: interrupted", flush=True)
+        for f in futures:
+            f.cancel()
     finally:
+        pool.shutdown(wait=True, cancel_futures=True)
         shutil.rmtree(tmp_root, ignore_errors=True)
     summary = ", ".join("%s %d" % kv for kv in sorted(counts.items()))
     print("storm: %d cases (%s) in %.0f s, seed %d; exit codes: %s; %d bad (crashes, exit 1, timeouts, files "
-          "outside the out dir)" % (args.cases, summary, time.monotonic() - start, args.seed,
+          "outside the out dir)" % (done, summary, time.monotonic() - start, args.seed,
                                     ", ".join("%s: %d" % kv for kv in sorted(codes.items())), bad))
     return 1 if bad else 0
 
