@@ -20,3 +20,10 @@ find_package(PkgConfig REQUIRED)
 pkg_check_modules(FUZZ_SQLITE3 REQUIRED IMPORTED_TARGET sqlite3)
 seedsim_fuzzer(fuzz_merge_record SOURCES fuzz_merge_record.cc ${L}/montecarlo/store.cc
                LIBS nlohmann_json::nlohmann_json PkgConfig::FUZZ_SQLITE3)
+# The netlist reader with the differential check against libngspice: the
+# spice sources (the engine loads its private copy of libngspice with dlopen).
+seedsim_fuzzer(fuzz_netlist_reader SOURCES fuzz_netlist_reader.cc ${L}/spice/netlist_reader.cc ${L}/spice/engine.cc
+               ${L}/spice/private_folder.cc ${L}/spice/step_limiter.cc LIBS ${CMAKE_DL_LIBS} Threads::Threads)
+target_include_directories(fuzz_netlist_reader PRIVATE ${NGSPICE_INCLUDE_DIR})
+target_compile_definitions(fuzz_netlist_reader PRIVATE SEEDSIM_NGSPICE_SHARED_OBJECT="${NGSPICE_SHARED_OBJECT}"
+                           SEEDSIM_FUZZ_NETLISTS="${PROJECT_SOURCE_DIR}/netlists")
