@@ -41,6 +41,9 @@ find_package(GSL QUIET)
 seedsim_require(GSL_FOUND "GSL" "libgsl-dev")
 pkg_check_modules(FFTW3 QUIET IMPORTED_TARGET fftw3)
 seedsim_require(FFTW3_FOUND "FFTW3" "libfftw3-dev")
+# Keyed BLAKE2b tags of cache entries (libsim/dem/cache_auth.h).
+pkg_check_modules(SODIUM QUIET IMPORTED_TARGET libsodium)
+seedsim_require(SODIUM_FOUND "libsodium" "libsodium-dev")
 find_package(nlohmann_json 3 CONFIG QUIET)
 seedsim_require(nlohmann_json_FOUND "nlohmann-json" "nlohmann-json3-dev")
 find_package(tomlplusplus CONFIG QUIET)
@@ -68,7 +71,8 @@ include(GoogleTest)
 # seedsim_test(NAME SOURCES... LIBS ...): one gtest executable registered with ctest.
 function(seedsim_test name)
   cmake_parse_arguments(T "" "" "SOURCES;LIBS;LABELS" ${ARGN})
-  add_executable(${name} ${T_SOURCES})
+  # tests/support/cache_key_env.cc: the cache key in a private temporary folder.
+  add_executable(${name} ${T_SOURCES} ${PROJECT_SOURCE_DIR}/tests/support/cache_key_env.cc)
   target_link_libraries(${name} PRIVATE ${T_LIBS} GTest::gtest_main)
   gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60
                        PROPERTIES LABELS "${T_LABELS}" ENVIRONMENT "SEEDSIM_DATA_DIR=${SEEDSIM_DATA_DIR}")

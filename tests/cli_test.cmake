@@ -5,6 +5,7 @@ cmake_minimum_required(VERSION 3.25)
 
 function(seedsim expected_rc)
   execute_process(COMMAND ${CMAKE_COMMAND} -E env SEEDSIM_DATA_DIR=${SOURCE_DIR} TMPDIR=${WORK_DIR}/tmp
+                          SEEDSIM_CACHE_KEY=${WORK_DIR}/key/cache.key
                           ${SEEDSIM} ${ARGN}
                   WORKING_DIRECTORY ${WORK_DIR} RESULT_VARIABLE rc OUTPUT_VARIABLE out ERROR_VARIABLE err)
   if(NOT rc STREQUAL "${expected_rc}")

@@ -23,9 +23,19 @@ double Mb(std::uint64_t bytes) { return double(bytes) / 1e6; }
 
 void Info(const CacheCmdArgs& a) {
   const pipeline::CacheUsage u = pipeline::ScanCache(a.cache.dir);
-  const double cap = a.cache.max_mb >= 0 ? a.cache.max_mb : pipeline::kDefaultCacheMaxMb;
-  std::fprintf(stderr, "seedsim cache: %s: %zu entries, %.1f MB (cap %g MB%s)\n", a.cache.dir.c_str(), u.entries,
-               Mb(u.bytes), cap, cap == 0 ? ", none" : "");
+  // The cap in force: the one given here, else the one the last run used
+  // (recorded in the folder), else the default.
+  double cap = pipeline::kDefaultCacheMaxMb;
+  std::string source = "default";
+  if (a.cache.max_mb >= 0) {
+    cap = a.cache.max_mb;
+    source = "--cache-max-mb";
+  } else if (const auto rec = pipeline::ReadCapInForce(a.cache.dir)) {
+    cap = rec->max_mb;
+    source = "last run's " + rec->source;
+  }
+  std::fprintf(stderr, "seedsim cache: %s: %zu entries, %.1f MB (cap %g MB%s, %s)\n", a.cache.dir.c_str(), u.entries,
+               Mb(u.bytes), cap, cap == 0 ? ": none" : "", source.c_str());
   nlohmann::json stages = nlohmann::json::object();
   for (const auto& [name, st] : u.stages) {
     std::fprintf(stderr, "  %-10s %6zu entries %10.1f MB\n", name.c_str(), st.entries, Mb(st.bytes));
@@ -34,7 +44,8 @@ void Info(const CacheCmdArgs& a) {
   if (a.json) {
     nlohmann::json j = {{"cache_dir", a.cache.dir},   {"exists", std::filesystem::exists(a.cache.dir)},
                         {"entries", u.entries},       {"size_mb", Mb(u.bytes)},
-                        {"max_mb", cap},              {"stages", stages},
+                        {"max_mb", cap},              {"max_mb_source", source},
+                        {"stages", stages},
                         {"temporary_files", u.temporary_files}};
     AddVersionKeys(j);
     std::printf("%s\n", j.dump().c_str());

@@ -11,6 +11,7 @@
 #include <vector>
 
 #include "commands.h"
+#include "dem/cache_auth.h"
 #include "dem/force_cache.h"
 #include "dem/force_model.h"
 #include "dem/reduced_model.h"
@@ -113,9 +114,12 @@ void Run(const ForceArgs& a, CLI::App* cmd) {
       std::cerr << "seedsim force: cache " << (hit ? "hit " : "miss, stored ") << cache.PathFor(key) << "\n";
       const double max_mb = a.cache.max_mb >= 0 ? a.cache.max_mb : pipeline::kDefaultCacheMaxMb;
       if (max_mb > 0) pipeline::EnforceCacheLimit(a.cache.dir, pipeline::MbToBytes(max_mb));
+      pipeline::RecordCapInForce(a.cache.dir, {max_mb, a.cache.max_mb >= 0 ? "--cache-max-mb" : "default"});
     }
   } catch (const std::invalid_argument& e) {
     throw UsageError(std::string("seedsim force: ") + e.what());
+  } catch (const dem::CacheKeyError&) {
+    throw;  // the cache key file, not the model: exit 3 (main.cc)
   } catch (const std::runtime_error& e) {
     std::cerr << "seedsim force: model failed: " << e.what() << "\n";
     SetExitCode(kSimulationError);

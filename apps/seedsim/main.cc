@@ -11,6 +11,7 @@
 #include "seedsim/exit_codes.h"
 #include "seedsim/output.h"
 #include "seedsim/version.h"
+#include "dem/cache_auth.h"
 #include "spice/engine.h"
 #include "spice/ngspice_version.h"
 
@@ -62,6 +63,9 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "seedsim: error: %s\n", e.what());
     return kUsage;
   } catch (const InputError& e) {
+    std::fprintf(stderr, "seedsim: input error: %s\n", e.what());
+    return kInputError;
+  } catch (const seedsim::dem::CacheKeyError& e) {  // an unsafe or unreadable cache key file
     std::fprintf(stderr, "seedsim: input error: %s\n", e.what());
     return kInputError;
   } catch (const seedsim::spice::SpiceError& e) {

@@ -28,8 +28,8 @@ void AddCacheOptions(CLI::App* cmd, CacheArgs& a, bool with_no_cache) {
                   "cache folder for force waveforms and circuit results (default $SEEDSIM_CACHE_DIR or .seedsim-cache)")
       ->capture_default_str();
   cmd->add_option("--cache-max-mb", a.max_mb,
-                  "size cap of the cache folder, MB; least recently used entries are evicted (default: the scene's "
-                  "cache.max_mb, else 2048; 0 = no cap)")
+                  "size cap of the cache folder, MB; least recently used entries are evicted (default 4096, and "
+                  "the scene's cache.max_mb for the entries its run wrote; 0 = no cap)")
       ->check(CLI::Range(0.0, 1e7));
   if (with_no_cache) cmd->add_flag("--no-cache", a.no_cache, "neither read nor write any cache (nothing left on disk)");
 }

@@ -24,8 +24,9 @@ progress::Callback CliProgress();
 
 // The cache options every command that caches accepts, with one spelling and
 // one default: --cache-dir DIR (alias --cache; default $SEEDSIM_CACHE_DIR or
-// .seedsim-cache), --cache-max-mb MB (default: the scene's cache.max_mb, else
-// 2048; 0 = no cap) and, where it applies, --no-cache (nothing read or written).
+// .seedsim-cache), --cache-max-mb MB (default: kDefaultCacheMaxMb, and the
+// scene's cache.max_mb for its own entries; 0 = no cap) and, where it
+// applies, --no-cache (nothing read or written).
 struct CacheArgs {
   std::string dir;
   bool no_cache = false;

@@ -1,8 +1,9 @@
 # seedsim_dem: full multi-sphere DEM, reduced-order model, force cache.
 add_library(seedsim_dem STATIC
-  clump.cc contact.cc dem_world.cc force_recorder.cc full_model.cc waveform.cc reduced_model.cc force_cache.cc)
+  clump.cc contact.cc dem_world.cc force_recorder.cc full_model.cc waveform.cc reduced_model.cc force_cache.cc cache_auth.cc)
 seedsim_component(seedsim_dem)
-target_link_libraries(seedsim_dem PUBLIC Threads::Threads seedsim_datadir seedsim_progress PRIVATE nlohmann_json::nlohmann_json)
+target_link_libraries(seedsim_dem PUBLIC Threads::Threads seedsim_datadir seedsim_progress
+                      PRIVATE nlohmann_json::nlohmann_json PkgConfig::SODIUM)
 
 seedsim_test(dem_warmup_test SOURCES warmup_test.cc LIBS seedsim_dem LABELS dem)
 seedsim_test(dem_physics_test SOURCES contact_test.cc clump_test.cc LIBS seedsim_dem LABELS dem)

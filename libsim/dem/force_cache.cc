@@ -1,8 +1,15 @@
 #include "force_cache.h"
 
+#include <fcntl.h>
+#include <sys/stat.h>
 #include <unistd.h>
 
+#include <mutex>
+
+#include "cache_auth.h"
+
 #include <atomic>
+#include <cerrno>
 #include <cstdio>
 #include <cstring>
 #include <filesystem>
@@ -16,7 +23,8 @@ namespace seedsim::dem {
 
 namespace fs = std::filesystem;
 namespace {
-constexpr char kMagic[10] = {'S', 'E', 'E', 'D', 'S', 'I', 'M', 'W', 'F', 1};
+// Format 2: a keyed tag (format 1 had an FNV-1a checksum anyone could recompute).
+constexpr char kMagic[10] = {'S', 'E', 'E', 'D', 'S', 'I', 'M', 'W', 'F', 2};
 
 std::string G17(double v) {
   char b[40];
@@ -34,11 +42,35 @@ uint64_t Fnv1a64(const void* data, size_t n, uint64_t h) {
   return h;
 }
 
-ForceCache::ForceCache(std::string dir) : dir_(std::move(dir)) {
+struct ForceCache::Written {
+  std::mutex mu;
+  std::set<std::string> names;
+};
+
+ForceCache::ForceCache(std::string dir) : dir_(std::move(dir)), written_(std::make_shared<Written>()) {
   if (dir_.empty()) return;  // disabled
+  auth_ = &CacheAuthenticator::Default();
   std::error_code ec;
   fs::create_directories(dir_, ec);
   if (!fs::is_directory(dir_)) throw std::runtime_error("cannot create cache directory " + dir_);
+}
+
+bool ForceCache::FolderIsSafe() const {
+  struct stat st {};
+  if (::lstat(dir_.c_str(), &st) != 0 && errno == ENOENT) {  // removed meanwhile (cache clear): made again
+    std::error_code ec;
+    fs::create_directories(dir_, ec);
+  }
+  if (::lstat(dir_.c_str(), &st) == 0 && S_ISDIR(st.st_mode)) return true;
+  if (warn_) warn_("force cache folder " + dir_ + " is not a directory (a symbolic link?); not used");
+  return false;
+}
+
+std::set<std::string> ForceCache::TakeWritten() const {
+  std::lock_guard<std::mutex> lock(written_->mu);
+  std::set<std::string> out;
+  out.swap(written_->names);
+  return out;
 }
 
 std::string ForceCache::KeyFor(const ForceRequest& r, const std::string& model, const std::string& model_id) {
@@ -64,9 +96,7 @@ std::string ForceCache::KeyFor(const ForceRequest& r, const std::string& model, 
 }
 
 std::string ForceCache::PathFor(const std::string& key) const {
-  char h[32];
-  std::snprintf(h, sizeof h, "%016llx", static_cast<unsigned long long>(Fnv1a64(key.data(), key.size())));
-  return (fs::path(dir_) / (std::string(h) + ".wf")).string();
+  return (fs::path(dir_) / (ContentName(key) + ".wf")).string();
 }
 
 static nlohmann::json Scalars(const ForceWaveform& w) {
@@ -83,8 +113,7 @@ static nlohmann::json Scalars(const ForceWaveform& w) {
           {"warmup_com_m", w.warmup_com_m}, {"warmup_impulse_rel", w.warmup_impulse_rel}};
 }
 
-void ForceCache::Store(const std::string& key, const ForceWaveform& w) const {
-  if (dir_.empty()) return;
+std::string EncodeForceEntry(const std::string& key, const ForceWaveform& w, const CacheAuthenticator& auth) {
   nlohmann::json h = Scalars(w);
   h["key"] = key;
   const std::string header = h.dump();
@@ -92,23 +121,39 @@ void ForceCache::Store(const std::string& key, const ForceWaveform& w) const {
   const uint32_t ch = w.sensor_n.empty() ? 3 : 4;
   std::string buf(kMagic, sizeof kMagic);
   auto put = [&](const void* p, size_t len) { buf.append(static_cast<const char*>(p), len); };
+  auto put_vec = [&](const std::vector<double>& v) {
+    if (v.size() == n) return put(v.data(), n * 8);
+    std::vector<double> c(v);
+    c.resize(n);  // every channel has n samples
+    put(c.data(), n * 8);
+  };
   const uint64_t hl = header.size();
   put(&hl, 8);
   buf += header;
   put(&n, 8);
   put(&ch, 4);
-  put(w.t_s.data(), n * 8);
-  put(w.floor_z_m.data(), n * 8);
-  put(w.force_n.data(), n * 8);
-  if (ch == 4) put(w.sensor_n.data(), n * 8);
-  const uint64_t sum = Fnv1a64(buf.data(), buf.size());
-  put(&sum, 8);
+  put_vec(w.t_s);
+  put_vec(w.floor_z_m);
+  put_vec(w.force_n);
+  if (ch == 4) put_vec(w.sensor_n);
+  buf += auth.Tag(buf);
+  return buf;
+}
+
+void ForceCache::Store(const std::string& key, const ForceWaveform& w) const {
+  if (dir_.empty() || !FolderIsSafe()) return;
+  const std::string buf = EncodeForceEntry(key, w, *auth_);
   static std::atomic<unsigned> counter{0};
   const std::string final_path = PathFor(key);
   const std::string tmp = final_path + ".tmp." + std::to_string(::getpid()) + "." + std::to_string(counter++);
   {
-    std::FILE* fp = std::fopen(tmp.c_str(), "wb");
-    if (!fp) throw std::runtime_error("cannot write cache entry " + tmp);
+    // O_EXCL | O_NOFOLLOW: never write through a file or link someone planted.
+    const int fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_NOFOLLOW | O_CLOEXEC, 0644);
+    std::FILE* fp = fd >= 0 ? ::fdopen(fd, "wb") : nullptr;
+    if (!fp) {
+      if (fd >= 0) ::close(fd);
+      throw std::runtime_error("cannot write cache entry " + tmp);
+    }
     const bool ok = std::fwrite(buf.data(), 1, buf.size(), fp) == buf.size() && std::fflush(fp) == 0 &&
                     ::fsync(::fileno(fp)) == 0;
     if (std::fclose(fp) != 0 || !ok) {
@@ -122,51 +167,46 @@ void ForceCache::Store(const std::string& key, const ForceWaveform& w) const {
     fs::remove(tmp, ec);
     throw std::runtime_error("cannot rename cache entry to " + final_path);
   }
+  std::lock_guard<std::mutex> lock(written_->mu);
+  written_->names.insert(fs::path(final_path).filename().string());
 }
 
-std::optional<ForceWaveform> ForceCache::Load(const std::string& key) const {
-  if (dir_.empty()) return std::nullopt;
-  const std::string path = PathFor(key);
-  std::ifstream in(path, std::ios::binary);
-  if (!in) return std::nullopt;
-  const std::string buf((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
-  const char* why = "is corrupt or partial";
-  auto bad = [&]() -> std::optional<ForceWaveform> {
-    std::error_code ec;
-    fs::remove(path, ec);  // corrupt or partial: never used, recomputed by the caller
-    if (warn_) warn_("force cache entry " + path + " " + why + "; recomputing");
+std::optional<ForceWaveform> DecodeForceEntry(std::string_view file, const std::string& key,
+                                              const CacheAuthenticator& auth, std::string* why) {
+  const std::string buf(file);
+  auto bad = [&](const char* reason) -> std::optional<ForceWaveform> {
+    if (why) *why = reason;
     return std::nullopt;
   };
   size_t pos = 0;
   auto get = [&](void* p, size_t len) {
-    if (pos + len > buf.size()) return false;
+    if (len > buf.size() - pos) return false;
     std::memcpy(p, buf.data() + pos, len);
     pos += len;
     return true;
   };
-  if (buf.size() < sizeof kMagic + 8 + 8 + 4 + 8 || std::memcmp(buf.data(), kMagic, sizeof kMagic) != 0) return bad();
+  if (buf.size() >= sizeof kMagic && std::memcmp(buf.data(), kMagic, sizeof kMagic - 1) == 0 &&
+      buf[sizeof kMagic - 1] == 1)
+    return bad("has the old format (not authenticated)");
+  if (buf.size() < sizeof kMagic + 8 + 8 + 4 + kCacheTagBytes || std::memcmp(buf.data(), kMagic, sizeof kMagic) != 0)
+    return bad("is corrupt or partial");
   pos = sizeof kMagic;
   uint64_t hl = 0, n = 0;
   uint32_t ch = 0;
-  if (!get(&hl, 8) || hl > buf.size()) return bad();
-  if (pos + hl > buf.size()) return bad();
+  if (!get(&hl, 8) || hl > buf.size() - pos) return bad("is corrupt or partial");
   const std::string header = buf.substr(pos, hl);
   pos += hl;
-  if (!get(&n, 8) || !get(&ch, 4) || (ch != 3 && ch != 4)) return bad();
-  if (n > buf.size() / 8 || pos + ch * n * 8 + 8 != buf.size()) return bad();  // length check
-  uint64_t sum = 0;
-  std::memcpy(&sum, buf.data() + buf.size() - 8, 8);
-  if (sum != Fnv1a64(buf.data(), buf.size() - 8)) {
-    why = "is corrupt (checksum mismatch)";
-    return bad();
-  }
+  if (!get(&n, 8) || !get(&ch, 4) || (ch != 3 && ch != 4)) return bad("is corrupt or partial");
+  if (n > buf.size() / 8 || pos + ch * n * 8 + kCacheTagBytes != buf.size())
+    return bad("is corrupt or partial (length)");
+  const std::string_view body(buf.data(), buf.size() - kCacheTagBytes);
+  if (!auth.Verify(std::string_view(buf).substr(body.size()), body))
+    return bad("fails authentication (corrupt, or not written by seedsim with this cache key)");
   ForceWaveform w;
   try {
     const nlohmann::json h = nlohmann::json::parse(header);
-    if (h.at("key").get<std::string>() != key) {  // swapped, copied or a hash collision: not ours
-      why = "belongs to another input (its stored key differs)";
-      return bad();
-    }
+    if (h.at("key").get<std::string>() != key)  // swapped, copied or a name collision: not ours
+      return bad("belongs to another input (its stored key differs)");
     w.model = h.at("model");
     w.sample_hz = h.at("sample_hz");
     w.seed_count = h.at("seed_count");
@@ -189,23 +229,52 @@ std::optional<ForceWaveform> ForceCache::Load(const std::string& key) const {
     w.in_validated_range = h.at("in_validated_range");
     w.range_note = h.at("range_note");
     w.balance_factor = h.at("balance_factor");
-    // Entries written before the warm-up was reported: fixed warm-up, figures unknown.
-    w.warmup_cycles = h.value("warmup_cycles", 0);
-    w.warmup_stationary = h.value("warmup_stationary", true);
-    w.warmup_com_m = h.value("warmup_com_m", std::vector<double>{});
-    w.warmup_impulse_rel = h.value("warmup_impulse_rel", std::vector<double>{});
+    w.warmup_cycles = h.at("warmup_cycles");
+    w.warmup_stationary = h.at("warmup_stationary");
+    w.warmup_com_m = h.at("warmup_com_m").get<std::vector<double>>();
+    w.warmup_impulse_rel = h.at("warmup_impulse_rel").get<std::vector<double>>();
   } catch (const std::exception&) {
-    return bad();
+    return bad("is corrupt (header)");
   }
   auto vec = [&](std::vector<double>& v) {
     v.resize(n);
-    get(v.data(), n * 8);
+    if (n) get(v.data(), n * 8);
   };
   vec(w.t_s);
   vec(w.floor_z_m);
   vec(w.force_n);
   if (ch == 4) vec(w.sensor_n);
+  return w;
+}
+
+std::optional<ForceWaveform> ForceCache::Load(const std::string& key) const {
+  if (dir_.empty() || !FolderIsSafe()) return std::nullopt;
+  const std::string path = PathFor(key);
+  const int fd = ::open(path.c_str(), O_RDONLY | O_NOFOLLOW | O_CLOEXEC | O_NONBLOCK);
+  if (fd < 0) {
+    if (errno == ELOOP && warn_) warn_("force cache entry " + path + " is a symbolic link; not followed, recomputing");
+    return std::nullopt;
+  }
+  struct stat st {};
+  std::string buf;
+  const bool regular = ::fstat(fd, &st) == 0 && S_ISREG(st.st_mode);
+  if (regular) {
+    char chunk[65536];
+    for (ssize_t got; (got = ::read(fd, chunk, sizeof chunk)) > 0;) buf.append(chunk, std::size_t(got));
+  }
+  ::close(fd);
+  if (!regular) {
+    if (warn_) warn_("force cache entry " + path + " is not a regular file; not used, recomputing");
+    return std::nullopt;
+  }
+  std::string why;
+  std::optional<ForceWaveform> w = DecodeForceEntry(buf, key, *auth_, &why);
   std::error_code ec;
+  if (!w) {
+    fs::remove(path, ec);  // never used, recomputed by the caller
+    if (warn_) warn_("force cache entry " + path + " " + why + "; recomputing");
+    return std::nullopt;
+  }
   fs::last_write_time(path, fs::file_time_type::clock::now(), ec);  // last use, for LRU eviction
   return w;
 }

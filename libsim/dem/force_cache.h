@@ -20,8 +20,11 @@
 #pragma once
 
 #include <functional>
+#include <memory>
 #include <optional>
+#include <set>
 #include <string>
+#include <string_view>
 
 #include "force_model.h"
 
@@ -34,13 +37,25 @@ constexpr int kFullModelVersion = 2;  // 2: bodies numbered bottom to top at ins
 // between Γ = 1 and the lowest node).
 constexpr int kReducedCodeRevision = 2;
 
-uint64_t Fnv1a64(const void* data, size_t n, uint64_t h = 1469598103934665603ull);
+// 64-bit FNV-1a (offset basis 14695981039346656037). Not a checksum against
+// tampering: entries are authenticated with dem/cache_auth.h.
+uint64_t Fnv1a64(const void* data, size_t n, uint64_t h = 14695981039346656037ull);
+
+class CacheAuthenticator;
+// Decodes the bytes of a force cache entry for `key`; nullopt (and the reason
+// in *why) unless the magic, lengths, tag and stored key all check out.
+// Never throws on bad bytes.
+std::optional<ForceWaveform> DecodeForceEntry(std::string_view file, const std::string& key,
+                                              const CacheAuthenticator& auth, std::string* why);
+// The bytes of the entry for `key` (what Store writes).
+std::string EncodeForceEntry(const std::string& key, const ForceWaveform& w, const CacheAuthenticator& auth);
 
 class ForceCache {
  public:
   // An empty dir disables the cache: Load misses, Store does nothing. A hit
   // sets the entry's modification time to now (its last use, for
-  // least-recently-used eviction, pipeline/cache_limit.h).
+  // least-recently-used eviction, pipeline/cache_limit.h). An enabled cache
+  // reads the key (CacheAuthenticator::Default(); throws CacheKeyError).
   explicit ForceCache(std::string dir);
   static std::string KeyFor(const ForceRequest& req, const std::string& model, const std::string& model_id);
   std::string PathFor(const std::string& key) const;
@@ -52,10 +67,17 @@ class ForceCache {
   const std::string& dir() const { return dir_; }
   // Receives one message per rejected entry (default: none).
   void SetWarningCallback(std::function<void(const std::string&)> warn) { warn_ = std::move(warn); }
+  // File names of the entries this object stored since the last call (for
+  // eviction limited to what a run wrote, pipeline/cache_limit.h).
+  std::set<std::string> TakeWritten() const;
 
  private:
+  bool FolderIsSafe() const;
   std::string dir_;
+  const CacheAuthenticator* auth_ = nullptr;
   std::function<void(const std::string&)> warn_;
+  struct Written;
+  std::shared_ptr<Written> written_;
 };
 
 // Identity string of a reduced-parameter file: version + FNV-1a of its bytes.

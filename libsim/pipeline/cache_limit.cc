@@ -1,11 +1,19 @@
 #include "pipeline/cache_limit.h"
 
+#include <dirent.h>
+#include <fcntl.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
 #include <algorithm>
 #include <cctype>
 #include <chrono>
+#include <cstdio>
 #include <cstdlib>
+#include <cstring>
 #include <filesystem>
 #include <system_error>
+#include <tuple>
 #include <vector>
 
 namespace seedsim::pipeline {
@@ -14,50 +22,122 @@ namespace fs = std::filesystem;
 
 namespace {
 
-// The caches' own file names: a 16-digit hex key, ".wf" or ".bin", and for a
-// temporary file a ".tmp..." suffix. Anything else is not ours and is left alone.
-bool OwnName(const std::string& name, bool* temporary) {
-  if (name.size() < 19) return false;
-  for (int i = 0; i < 16; ++i)
-    if (!std::isxdigit(static_cast<unsigned char>(name[std::size_t(i)]))) return false;
-  std::string rest = name.substr(16);
+constexpr const char* kCapFile = "cap-in-force";
+
+// The caches' own file names: a 16- or 32-digit hex key, ".wf" or ".bin", and
+// for a temporary file a ".tmp..." suffix. Anything else is not ours.
+bool OwnName(const std::string& name, bool* temporary, bool* force) {
+  std::size_t digits = 0;
+  while (digits < name.size() && std::isxdigit(static_cast<unsigned char>(name[digits]))) ++digits;
+  if (digits != 16 && digits != 32) return false;
+  std::string rest = name.substr(digits);
   *temporary = false;
   if (const std::size_t t = rest.find(".tmp"); t != std::string::npos) {
     *temporary = true;
     rest = rest.substr(0, t);
   }
+  *force = rest == ".wf";
   return rest == ".wf" || rest == ".bin";
 }
 
+// Whether the regular file `name` in the folder `dfd` starts with the magic
+// bytes of the caches (any format). An empty temporary file (a write
+// interrupted before its first byte) counts as ours too.
+bool OwnContent(int dfd, const std::string& name, bool force, bool temporary, const struct stat& st) {
+  const int fd = ::openat(dfd, name.c_str(), O_RDONLY | O_NOFOLLOW | O_CLOEXEC | O_NONBLOCK);
+  if (fd < 0) return false;
+  char head[8] = {};
+  struct stat fst {};
+  const bool same = ::fstat(fd, &fst) == 0 && S_ISREG(fst.st_mode) && fst.st_ino == st.st_ino && fst.st_dev == st.st_dev;
+  const ssize_t n = same ? ::pread(fd, head, sizeof head, 0) : -1;
+  ::close(fd);
+  if (!same) return false;
+  if (n == 0) return temporary;
+  if (n != 8) return false;
+  return std::memcmp(head, force ? "SEEDSIMW" : "SEEDCAC", force ? 8 : 7) == 0;
+}
+
 struct File {
-  fs::path path;
-  std::string stage;
+  std::string stage, name;
   std::uint64_t bytes;
   fs::file_time_type used;
   bool temporary;
 };
 
+fs::file_time_type ToFileTime(const struct timespec& ts) {
+  // file_time_type's clock and the file system's times: convert through the
+  // current offset (exact enough to order last uses).
+  const auto now_sys = std::chrono::system_clock::now();
+  const auto now_file = fs::file_time_type::clock::now();
+  const auto t = std::chrono::system_clock::time_point(std::chrono::duration_cast<std::chrono::system_clock::duration>(
+      std::chrono::seconds(ts.tv_sec) + std::chrono::nanoseconds(ts.tv_nsec)));
+  return now_file + std::chrono::duration_cast<fs::file_time_type::duration>(t - now_sys);
+}
+
+// The stage folder `stage` of the cache folder `root` as a descriptor, or -1
+// if it is not a real directory (a symbolic link is not followed).
+int OpenStage(int root, const std::string& stage) {
+  return ::openat(root, stage.c_str(), O_RDONLY | O_DIRECTORY | O_NOFOLLOW | O_CLOEXEC);
+}
+
+int OpenRoot(const std::string& dir) { return ::open(dir.c_str(), O_RDONLY | O_DIRECTORY | O_CLOEXEC); }
+
+std::vector<std::string> Names(int dfd) {
+  std::vector<std::string> names;
+  const int dup = ::dup(dfd);
+  if (dup < 0) return names;
+  DIR* d = ::fdopendir(dup);
+  if (!d) {
+    ::close(dup);
+    return names;
+  }
+  while (const dirent* e = ::readdir(d)) {
+    const std::string n = e->d_name;
+    if (n != "." && n != "..") names.push_back(n);
+  }
+  ::closedir(d);
+  return names;
+}
+
 // Entries are exactly two levels down: <dir>/<stage>/<key>.<ext>.
 std::vector<File> List(const std::string& dir) {
   std::vector<File> files;
-  std::error_code ec;
-  if (dir.empty() || !fs::is_directory(dir, ec)) return files;
-  for (fs::directory_iterator st(dir, ec), end; !ec && st != end; st.increment(ec)) {
-    std::error_code e1;
-    if (!st->is_directory(e1)) continue;
-    for (fs::directory_iterator it(st->path(), e1); !e1 && it != end; it.increment(e1)) {
-      std::error_code e2;
-      if (!it->is_regular_file(e2)) continue;
-      File f{it->path(), st->path().filename().string(), 0, {}, false};
-      if (!OwnName(f.path.filename().string(), &f.temporary)) continue;
-      f.bytes = it->file_size(e2);
-      if (e2) continue;  // removed meanwhile
-      f.used = it->last_write_time(e2);
-      if (e2) continue;
+  if (dir.empty()) return files;
+  const int root = OpenRoot(dir);
+  if (root < 0) return files;
+  for (const std::string& stage : Names(root)) {
+    const int sfd = OpenStage(root, stage);
+    if (sfd < 0) continue;  // not a directory, or a symbolic link
+    for (const std::string& name : Names(sfd)) {
+      File f{stage, name, 0, {}, false};
+      bool force = false;
+      if (!OwnName(name, &f.temporary, &force)) continue;
+      struct stat st {};
+      if (::fstatat(sfd, name.c_str(), &st, AT_SYMLINK_NOFOLLOW) != 0 || !S_ISREG(st.st_mode)) continue;
+      if (!OwnContent(sfd, name, force, f.temporary, st)) continue;
+      f.bytes = std::uint64_t(st.st_size);
+      f.used = ToFileTime(st.st_mtim);
       files.push_back(std::move(f));
     }
+    ::close(sfd);
   }
+  ::close(root);
   return files;
+}
+
+// Removes <dir>/<stage>/<name> if it is still a regular file in a real stage
+// folder; true if this call removed it.
+bool Remove(const std::string& dir, const File& f) {
+  const int root = OpenRoot(dir);
+  if (root < 0) return false;
+  const int sfd = OpenStage(root, f.stage);
+  ::close(root);
+  if (sfd < 0) return false;
+  struct stat st {};
+  const bool ok = ::fstatat(sfd, f.name.c_str(), &st, AT_SYMLINK_NOFOLLOW) == 0 && S_ISREG(st.st_mode) &&
+                  ::unlinkat(sfd, f.name.c_str(), 0) == 0;
+  ::close(sfd);
+  return ok;
 }
 
 }  // namespace
@@ -82,7 +162,7 @@ CacheUsage ScanCache(const std::string& dir) {
   return u;
 }
 
-Eviction EnforceCacheLimit(const std::string& dir, std::uint64_t max_bytes) {
+Eviction EnforceCacheLimit(const std::string& dir, std::uint64_t max_bytes, const std::set<std::string>* only) {
   Eviction ev;
   std::vector<File> files = List(dir);
   const auto stale = fs::file_time_type::clock::now() - std::chrono::hours(1);
@@ -90,21 +170,19 @@ Eviction EnforceCacheLimit(const std::string& dir, std::uint64_t max_bytes) {
   std::vector<File> entries;
   for (File& f : files) {
     if (f.temporary) {
-      std::error_code ec;
-      if (f.used < stale) fs::remove(f.path, ec);
+      if (!only && f.used < stale) Remove(dir, f);
       continue;
     }
     total += f.bytes;
-    entries.push_back(std::move(f));
+    if (!only || only->count(f.stage + "/" + f.name)) entries.push_back(std::move(f));
   }
   if (max_bytes == 0 || total <= max_bytes) return ev;
   std::sort(entries.begin(), entries.end(), [](const File& a, const File& b) {
-    return a.used != b.used ? a.used < b.used : a.path < b.path;
+    return a.used != b.used ? a.used < b.used : std::tie(a.stage, a.name) < std::tie(b.stage, b.name);
   });
   for (const File& f : entries) {
     if (total <= max_bytes) break;
-    std::error_code ec;
-    if (fs::remove(f.path, ec) && !ec) {
+    if (Remove(dir, f)) {
       ++ev.entries;
       ev.bytes += f.bytes;
     }
@@ -116,22 +194,58 @@ Eviction EnforceCacheLimit(const std::string& dir, std::uint64_t max_bytes) {
 Eviction ClearCache(const std::string& dir) {
   Eviction ev;
   for (const File& f : List(dir)) {
-    std::error_code ec;
-    if (fs::remove(f.path, ec) && !ec && !f.temporary) {
+    if (Remove(dir, f) && !f.temporary) {
       ++ev.entries;
       ev.bytes += f.bytes;
     }
   }
-  // Remove the stage folders and the folder itself if that left them empty
-  // (fs::remove refuses a folder that is not empty).
-  std::error_code ec;
-  if (!fs::is_directory(dir, ec)) return ev;
-  std::vector<fs::path> stages;
-  for (fs::directory_iterator it(dir, ec), end; !ec && it != end; it.increment(ec))
-    if (it->is_directory(ec)) stages.push_back(it->path());
-  for (const fs::path& d : stages) fs::remove(d, ec);
-  fs::remove(dir, ec);
+  // Remove the cap record, the stage folders and the folder itself if that
+  // left them empty (rmdir refuses a folder that is not empty, and a link).
+  const int root = OpenRoot(dir);
+  if (root < 0) return ev;
+  struct stat st {};
+  if (::fstatat(root, kCapFile, &st, AT_SYMLINK_NOFOLLOW) == 0 && S_ISREG(st.st_mode)) ::unlinkat(root, kCapFile, 0);
+  for (const std::string& name : Names(root))
+    if (::fstatat(root, name.c_str(), &st, AT_SYMLINK_NOFOLLOW) == 0 && S_ISDIR(st.st_mode))
+      ::unlinkat(root, name.c_str(), AT_REMOVEDIR);
+  ::close(root);
+  ::rmdir(dir.c_str());
   return ev;
+}
+
+void RecordCapInForce(const std::string& dir, const CapInForce& cap) {
+  const int root = OpenRoot(dir);
+  if (root < 0) return;
+  char tmp[64];
+  std::snprintf(tmp, sizeof tmp, "%s.tmp.%ld", kCapFile, long(::getpid()));
+  const int fd = ::openat(root, tmp, O_WRONLY | O_CREAT | O_EXCL | O_NOFOLLOW | O_CLOEXEC, 0644);
+  if (fd >= 0) {
+    char text[128];
+    const int n = std::snprintf(text, sizeof text, "%.17g %s\n", cap.max_mb, cap.source.c_str());
+    const bool ok = n > 0 && ::write(fd, text, std::size_t(n)) == n;
+    ::close(fd);
+    if (!ok || ::renameat(root, tmp, root, kCapFile) != 0) ::unlinkat(root, tmp, 0);
+  }
+  ::close(root);
+}
+
+std::optional<CapInForce> ReadCapInForce(const std::string& dir) {
+  const int root = OpenRoot(dir);
+  if (root < 0) return std::nullopt;
+  const int fd = ::openat(root, kCapFile, O_RDONLY | O_NOFOLLOW | O_CLOEXEC | O_NONBLOCK);
+  ::close(root);
+  if (fd < 0) return std::nullopt;
+  char text[128] = {};
+  struct stat st {};
+  const ssize_t n = ::fstat(fd, &st) == 0 && S_ISREG(st.st_mode) ? ::read(fd, text, sizeof text - 1) : -1;
+  ::close(fd);
+  if (n <= 0) return std::nullopt;
+  char source[64] = {};
+  CapInForce c;
+  if (std::sscanf(text, "%lf %63s", &c.max_mb, source) != 2 || !(c.max_mb >= 0) || c.max_mb > 1e7) return std::nullopt;
+  c.source = source;
+  if (c.source != "--cache-max-mb" && c.source != "default") return std::nullopt;
+  return c;
 }
 
 }  // namespace seedsim::pipeline

@@ -4,6 +4,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cstdlib>
 #include <filesystem>
@@ -25,10 +26,18 @@ fs::path Fresh(const std::string& name) {
   return d;
 }
 
-// A file of `bytes` bytes last used `age_s` seconds ago.
+// A file of `bytes` bytes last used `age_s` seconds ago, starting like a
+// cache entry of its kind (the caches' magic bytes; eviction and clear remove
+// nothing else).
 void Make(const fs::path& p, std::size_t bytes, int age_s) {
   fs::create_directories(p.parent_path());
-  std::ofstream(p, std::ios::binary) << std::string(bytes, 'x');
+  const std::string name = p.filename().string();
+  std::string content(bytes, 'x');
+  const std::string magic = name.find(".wf") != std::string::npos    ? "SEEDSIMWF\x02"
+                            : name.find(".bin") != std::string::npos ? "SEEDCAC3"
+                                                                     : "";
+  content.replace(0, std::min(magic.size(), bytes), magic.substr(0, bytes));
+  std::ofstream(p, std::ios::binary) << content;
   fs::last_write_time(p, fs::file_time_type::clock::now() - std::chrono::seconds(age_s));
 }
 

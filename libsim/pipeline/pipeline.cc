@@ -75,7 +75,8 @@ double BedSma(double weight_n, double area_cm2) {
   return area_cm2 > 0 ? weight_n / dem::kGravity * 1e3 / area_cm2 : 0.0;
 }
 
-// Hash of every file under netlists/ and models/ (names and bytes): a change
+// Digests of every file under netlists/ and models/ (names and BLAKE2b-256 of
+// the bytes, as key text): a change
 // to any stage or model invalidates cached circuit results.
 std::string CircuitFilesHash(const std::string& bench_netlist, const std::vector<std::string>& included) {
   KeyBuilder k;
@@ -93,9 +94,9 @@ std::string CircuitFilesHash(const std::string& bench_netlist, const std::vector
   for (const auto& f : files) {
     std::ifstream in(f, std::ios::binary);
     std::string bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
-    k.Add(f.filename().string(), bytes);
+    k.AddDigest(f.filename().string(), bytes);
   }
-  return k.Hex();
+  return k.Text();
 }
 
 std::string CsvHeaderAndRows(const std::vector<std::string>& header, const std::vector<const std::vector<double>*>& cols) {
@@ -218,6 +219,8 @@ class Pipeline::Impl {
     const auto start = Clock::now();
     Validate(s);
     RunResult result;
+    circuit_cache_.TakeWritten();  // what this run writes, for the scene's cap
+    force_cache_.TakeWritten();
     const std::size_t n = s.sma_g_cm2.size();
     progress::Reporter reporter(options_.on_progress, "run " + s.name, double(n), "points");
     reporter_ = &reporter;
@@ -233,13 +236,19 @@ class Pipeline::Impl {
       reporter.Advance();
     }
     reporter.Finish();
-    // Keep the cache folder under its cap: the option, else the scene's
-    // cache.max_mb, else the default (0 = no cap).
+    // Keep the cache folder under its cap. The user's cap (the option, else
+    // the default; 0 = no cap) governs the whole folder. The scene's
+    // cache.max_mb, unless the option is given, only evicts entries this run
+    // wrote: a scene cannot empty a cache it did not fill.
     if (!options_.cache_dir.empty()) {
-      const double max_mb = options_.cache_max_mb ? *options_.cache_max_mb
-                            : s.cache_max_mb >= 0 ? s.cache_max_mb
-                                                  : kDefaultCacheMaxMb;
-      if (max_mb > 0) result.evicted_entries = EnforceCacheLimit(options_.cache_dir, MbToBytes(max_mb)).entries;
+      std::set<std::string> written = circuit_cache_.TakeWritten();
+      for (const std::string& f : force_cache_.TakeWritten()) written.insert("force/" + f);
+      if (!options_.cache_max_mb && s.cache_max_mb > 0)
+        result.evicted_entries += EnforceCacheLimit(options_.cache_dir, MbToBytes(s.cache_max_mb), &written).entries;
+      const CapInForce cap = options_.cache_max_mb ? CapInForce{*options_.cache_max_mb, "--cache-max-mb"}
+                                                   : CapInForce{kDefaultCacheMaxMb, "default"};
+      if (cap.max_mb > 0) result.evicted_entries += EnforceCacheLimit(options_.cache_dir, MbToBytes(cap.max_mb)).entries;
+      RecordCapInForce(options_.cache_dir, cap);
     }
     result.wall_s = Seconds(start);
     result.engine_started = chain_ != nullptr;
@@ -615,11 +624,12 @@ class Pipeline::Impl {
     for (const auto& [name, v] : s.params) ck.Add("param:" + name, v);
     for (const auto& v : s.node_waveforms) ck.Add("node", v);
     ck.Add("spectra", s.want_spectra ? 1.0 : 0.0);
-    const std::string circuit_key = ck.Hex();
+    const std::string circuit_key = ck.Hex();        // the entry's name, in the stage records
+    const std::string& circuit_key_text = ck.Text();  // every input: what the cache stores and checks
 
     // --- circuit result from the cache? --------------------------------------
     std::optional<Blob> circuit_blob;
-    if (need_circuit && options_.cache_circuit) circuit_blob = circuit_cache_.Get("circuit", circuit_key);
+    if (need_circuit && options_.cache_circuit) circuit_blob = circuit_cache_.Get("circuit", circuit_key_text);
     if (circuit_blob && auto_avg && !circuit_blob->scalars.count("averaged_cycles")) circuit_blob.reset();
     const bool need_sensors = (need_circuit && !circuit_blob) || s.want_sensor_csv;
     const bool need_force = need_sensors || s.want_force_csv;
@@ -742,7 +752,7 @@ class Pipeline::Impl {
         circuit_blob->scalars["sensor2_max_v"] = sig.clip2.max_v;
         circuit_blob->scalars["sensor_clipped_samples"] = double(sig.clip1.clipped_samples + sig.clip2.clipped_samples);
         circuit_blob->strings["force_range_note"] = p.range_note;
-        if (options_.cache_circuit) circuit_cache_.Put("circuit", circuit_key, *circuit_blob);
+        if (options_.cache_circuit) circuit_cache_.Put("circuit", circuit_key_text, *circuit_blob);
         p.stages.push_back({"circuit", "computed", Seconds(t0), circuit_key});
       }
       const Blob& b = *circuit_blob;

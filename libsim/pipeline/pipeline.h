@@ -118,8 +118,10 @@ class Pipeline {
     // Empty: no cache at all (nothing read, nothing written anywhere).
     std::string cache_dir = ".seedsim-cache";
     // Size cap of the cache folder, MB, enforced after each Run by evicting
-    // the least recently used entries; 0 = no cap. Unset: the scene's
-    // cache.max_mb, else kDefaultCacheMaxMb (2048).
+    // the least recently used entries; 0 = no cap. Unset: kDefaultCacheMaxMb,
+    // and the scene's cache.max_mb (if > 0) evicts, least recently used
+    // first, only entries that Run wrote (a scene cannot evict what it did
+    // not write). The cap used is recorded for `seedsim cache info`.
     std::optional<double> cache_max_mb;
     // Progress: one unit per κ point of the scene (task "run <scene name>"),
     // with the running stage as the note; a full-DEM force run reports its

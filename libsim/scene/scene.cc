@@ -94,7 +94,7 @@ const std::map<std::string, std::string> kKeys = {
     {"outputs.sensor_csv", "boolean; default false"},
     {"outputs.spectra", "boolean; default false"},
     {"outputs.node_waveforms", "array of strings (ngspice vectors, e.g. \"v(out)\"); default []"},
-    {"cache.max_mb", "number, MB; 0..1e7, 0 = no cap; default 2048 (the command's --cache-max-mb wins)"},
+    {"cache.max_mb", "number, MB; 0..1e7, 0 = none; evicts only this run's entries (the command's --cache-max-mb wins)"},
     {"calibration.seed_types", "array of integers 1 or 2; default [1, 2]"},
     {"calibration.freqs_hz", "array of numbers, Hz; 5..20; default [9, 10, 11, 12, 13]"},
     {"calibration.amps_mm", "array of numbers, mm; 0.5..10; default [3, 4, 5]"},

@@ -12,6 +12,7 @@ export SEEDSIM_DATA_DIR=$(realpath "$3")
 T=$(mktemp -d "${TMPDIR:-/tmp}/seedsim-netlist-security.XXXXXX")
 trap 'rm -rf "$T"' EXIT
 cd "$T"
+export SEEDSIM_CACHE_KEY="$T/key/cache.key"  # never the user's key (~/.config/seedsim)
 export TMPDIR="$T/tmp"
 mkdir -p "$TMPDIR" sub
 # ngspice lower-cases command lines, so planted commands use this lower-case,

@@ -9,6 +9,7 @@ export SEEDSIM_DATA_DIR=$(realpath "$2")
 T=$(mktemp -d /tmp/seedsim-resume.XXXXXX)
 trap 'rm -rf "$T"' EXIT
 cd "$T"
+export SEEDSIM_CACHE_KEY="$T/key/cache.key"  # never the user's key (~/.config/seedsim)
 cat >tiny.toml <<'EOT'
 [bed]
 sma_g_cm2 = [0.2, 0.4, 0.6, 0.8, 1.0, 1.2, 1.4, 1.6]

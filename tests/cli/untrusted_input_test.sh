@@ -10,6 +10,7 @@ export SEEDSIM_DATA_DIR=$(realpath "$2")
 T=$(mktemp -d /tmp/seedsim-untrusted.XXXXXX)
 trap 'rm -rf "$T"' EXIT
 cd "$T"
+export SEEDSIM_CACHE_KEY="$T/key/cache.key"  # never the user's key (~/.config/seedsim)
 CACHE="$T/cache"
 failures=0
 cases=0
