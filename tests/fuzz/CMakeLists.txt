@@ -16,3 +16,5 @@ seedsim_fuzzer(fuzz_scene SOURCES fuzz_scene.cc ${L}/scene/scene.cc ${L}/scene/p
 seedsim_fuzzer(fuzz_param_name SOURCES fuzz_param_name.cc ${L}/scene/param_name.cc)
 seedsim_fuzzer(fuzz_calibration_tables SOURCES fuzz_calibration_tables.cc ${L}/calibration/tables.cc
                ${L}/calibration/fit.cc ${L}/calibration/interp.cc LIBS GSL::gsl)
+seedsim_fuzzer(fuzz_cache_entry SOURCES fuzz_cache_entry.cc ${L}/pipeline/content_cache.cc ${L}/dem/cache_auth.cc
+               ${L}/dem/force_cache.cc LIBS PkgConfig::SODIUM nlohmann_json::nlohmann_json)

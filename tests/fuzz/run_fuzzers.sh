@@ -11,7 +11,7 @@ seconds=${1:-20}
 command -v clang++ >/dev/null || { echo "run_fuzzers: clang++ not found (bash .ci/setup installs it)" >&2; exit 1; }
 cmake -S . -B build-fuzz -DCMAKE_BUILD_TYPE=RelWithDebInfo -DCMAKE_C_COMPILER=clang -DCMAKE_CXX_COMPILER=clang++ \
       -DSEEDSIM_FUZZ=ON >/dev/null
-targets=(scene param_name calibration_tables)
+targets=(scene param_name calibration_tables cache_entry)
 cmake --build build-fuzz -j"$(nproc)" --target "${targets[@]/#/fuzz_}" >&2
 mkdir -p build-fuzz/artifacts
 status=0
