@@ -201,7 +201,7 @@ std::optional<ForceWaveform> DecodeForceEntry(std::string_view file, const std::
     return bad("is corrupt or partial (length)");
   const std::string_view body(buf.data(), buf.size() - kCacheTagBytes);
   if (!auth.Verify(std::string_view(buf).substr(body.size()), body))
-    return bad("fails authentication (corrupt, or not written by seedsim with this cache key)");
+    return bad("is corrupt or forged (its tag does not verify with this cache key)");
   ForceWaveform w;
   try {
     const nlohmann::json h = nlohmann::json::parse(header);

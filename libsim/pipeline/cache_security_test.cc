@@ -79,7 +79,7 @@ TEST(CacheSecurity, ForgedCircuitEntryIsAMiss) {
   Write(path, EncodeEntry("circuit", k.Text(), Reading(1.234), OtherKey()));
   EXPECT_FALSE(c.Get("circuit", k.Text()));
   ASSERT_EQ(warnings.size(), 1u);
-  EXPECT_NE(warnings[0].find("fails authentication"), std::string::npos) << warnings[0];
+  EXPECT_NE(warnings[0].find("corrupt or forged"), std::string::npos) << warnings[0];
   EXPECT_FALSE(fs::exists(path));  // removed, recomputed by the caller
   // Flipping one payload byte of a genuine entry: also a miss.
   c.Put("circuit", k.Text(), Reading(3.380));

@@ -127,7 +127,7 @@ std::optional<Blob> DecodeEntry(std::string_view data, const std::string& stage,
   if (length != data.size() - kHeader) return reject("is corrupt or partial (length)");
   const std::string_view payload = data.substr(kHeader);
   if (!auth.Verify(data.substr(16, dem::kCacheTagBytes), data.substr(0, 16), payload))
-    return reject("fails authentication (corrupt, or not written by seedsim with this cache key)");
+    return reject("is corrupt or forged (its tag does not verify with this cache key)");
   ReadCursor c{payload};
   const std::string_view stored_stage = c.Str();
   const std::string_view stored_key = c.Str();
