@@ -6,6 +6,7 @@ cmake_minimum_required(VERSION 3.25)
 
 function(seedsim expected_rc)
   execute_process(COMMAND ${CMAKE_COMMAND} -E env SEEDSIM_DATA_DIR=${SOURCE_DIR} TMPDIR=${WORK_DIR}/tmp
+                          SEEDSIM_CACHE_KEY=${WORK_DIR}/key/cache.key
                           ${SEEDSIM} ${ARGN}
                   WORKING_DIRECTORY ${WORK_DIR} RESULT_VARIABLE rc OUTPUT_VARIABLE out ERROR_VARIABLE err)
   if(NOT rc STREQUAL "${expected_rc}")
@@ -94,6 +95,11 @@ elseif(CASE STREQUAL "cache_commands")
   seedsim(0 cache info --cache-dir ${WORK_DIR}/c --json)
   expect("\"entries\":1" "${out}" "cache info")
   expect("\"force\":{\"entries\":1" "${out}" "cache info")
+  expect("\"max_mb\":4096.0,\"max_mb_source\":\"last run's default\"" "${out}" "cache info: the default cap")
+  # The cap in force is the one the last run used, not the default.
+  seedsim(0 run ${SOURCE_DIR}/scenes/force_only.toml --out ${WORK_DIR}/out --cache-dir ${WORK_DIR}/c --cache-max-mb 500)
+  seedsim(0 cache info --cache-dir ${WORK_DIR}/c --json)
+  expect("\"max_mb\":500.0,\"max_mb_source\":\"last run's --cache-max-mb\"" "${out}" "cache info: the cap in force")
   seedsim(0 force --seed-type 1 --freq-hz 11 --amp-mm 4 --sma-g-cm2 1 --model reduced --duration-s 0.2 --seed 3
           --out ${WORK_DIR}/f.csv --cache ${WORK_DIR}/c)
   seedsim(0 cache info --cache ${WORK_DIR}/c --json)
@@ -103,6 +109,10 @@ elseif(CASE STREQUAL "cache_commands")
   if(EXISTS ${WORK_DIR}/c)
     message(FATAL_ERROR "cache clear left ${WORK_DIR}/c")
   endif()
+  # A cache key file others can read is refused with exit 3, naming the file.
+  file(CHMOD ${WORK_DIR}/key/cache.key PERMISSIONS OWNER_READ OWNER_WRITE WORLD_READ)
+  seedsim(3 run ${SOURCE_DIR}/scenes/force_only.toml --out ${WORK_DIR}/out --cache-dir ${WORK_DIR}/c)
+  expect("cache key file ${WORK_DIR}/key/cache.key: is accessible by group or others" "${err}" "unsafe key file")
   seedsim(0 --version)
   expect("seedsim ${VERSION} (git " "${out}" "--version")
 elseif(CASE STREQUAL "did_you_mean")

@@ -257,12 +257,13 @@ void RunMc(const McArgs& a) {
   }
 #endif
   {
-    // The cache size cap, as for every other command, once every rank is done: --cache-max-mb, else the
-    // scene's cache.max_mb, else 2048 MB; 0 = none.
+    // The cache size cap, as for every other command, once every rank is done: --cache-max-mb, else
+    // the default; 0 = none. The scene's cache.max_mb only evicts what each reading's run wrote
+    // (Pipeline::Run), never the whole folder.
     const std::string used = o.cache_dir.empty() ? (fs::path(o.out_dir) / "cache").string() : o.cache_dir;
-    const double max_mb = a.cache.MaxMb().value_or(plan.base.cache_max_mb >= 0 ? plan.base.cache_max_mb
-                                                                                : pipeline::kDefaultCacheMaxMb);
+    const double max_mb = a.cache.MaxMb().value_or(pipeline::kDefaultCacheMaxMb);
     if (max_mb > 0 && fs::exists(used)) pipeline::EnforceCacheLimit(used, pipeline::MbToBytes(max_mb));
+    if (fs::exists(used)) pipeline::RecordCapInForce(used, {max_mb, a.cache.MaxMb() ? "--cache-max-mb" : "default"});
   }
   const nlohmann::json j = Export(plan, result_dir, o.seed, o.samples, s.wall_s);
   std::fprintf(stderr, "seedsim %s: report %s\n", label.c_str(), (fs::path(result_dir) / "report.md").c_str());

@@ -14,6 +14,7 @@
 #include "seedsim/output.h"
 #include "circuit/data_dir.h"
 #include "seedsim/version.h"
+#include "dem/cache_auth.h"
 #include "pipeline/manifest.h"
 #include "spice/engine.h"
 #include "spice/ngspice_version.h"
@@ -90,7 +91,10 @@ int main(int argc, char** argv) {
     PrintError(CommandPath(app), e.what(), false);
     return kInputError;
   } catch (const seedsim::circuit::DataDirNotFound& e) {
-    std::fprintf(stderr, "seedsim: input error: %s\n", e.what());
+    PrintError(CommandPath(app), e.what(), false);
+    return kInputError;
+  } catch (const seedsim::dem::CacheKeyError& e) {  // an unsafe or unreadable cache key file
+    PrintError(CommandPath(app), e.what(), false);
     return kInputError;
   } catch (const seedsim::spice::SpiceError& e) {
     PrintError(CommandPath(app), std::string("simulation failed: ") + e.what(), false);

@@ -27,3 +27,5 @@ seedsim_fuzzer(fuzz_netlist_reader SOURCES fuzz_netlist_reader.cc ${L}/spice/net
 target_include_directories(fuzz_netlist_reader PRIVATE ${NGSPICE_INCLUDE_DIR})
 target_compile_definitions(fuzz_netlist_reader PRIVATE SEEDSIM_NGSPICE_SHARED_OBJECT="${NGSPICE_SHARED_OBJECT}"
                            SEEDSIM_FUZZ_NETLISTS="${PROJECT_SOURCE_DIR}/netlists")
+seedsim_fuzzer(fuzz_cache_entry SOURCES fuzz_cache_entry.cc ${L}/pipeline/content_cache.cc ${L}/dem/cache_auth.cc
+               ${L}/dem/force_cache.cc LIBS PkgConfig::SODIUM nlohmann_json::nlohmann_json)

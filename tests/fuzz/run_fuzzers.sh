@@ -20,14 +20,14 @@ cd "$(dirname "$0")/../.."
 command -v clang++ >/dev/null || { echo "run_fuzzers: clang++ not found (bash .ci/setup installs it)" >&2; exit 1; }
 cmake -S . -B build-fuzz -DCMAKE_BUILD_TYPE=RelWithDebInfo -DCMAKE_C_COMPILER=clang -DCMAKE_CXX_COMPILER=clang++ \
       -DSEEDSIM_FUZZ=ON >/dev/null
-targets=(scene param_name calibration_tables merge_record netlist_reader)
+targets=(scene param_name calibration_tables merge_record netlist_reader cache_entry)
 cmake --build build-fuzz -j"$(nproc)" --target "${targets[@]/#/fuzz_}" >&2
 mkdir -p build-fuzz/artifacts
 
 if [ "${1:-}" = "--merge" ]; then
   seeds=$(mktemp -d "${TMPDIR:-/tmp}/seedsim-fuzz-seeds.XXXXXX")
   trap 'rm -rf "$seeds"' EXIT
-  mkdir -p "$seeds"/{scene,param_name,calibration_tables,merge_record,netlist_reader}
+  mkdir -p "$seeds"/{scene,param_name,calibration_tables,merge_record,netlist_reader,cache_entry}
   for f in scenes/*.toml calibration/*.toml; do cp "$f" "$seeds/scene/$(echo "$f" | tr / _)"; done
   # Instance names: every `alter` target the scenes and docs name, and the
   # element names of the shipped netlists with their subcircuit paths.
