@@ -1,4 +1,4 @@
-// Exit codes of the `seedsim` program (documented in README.md).
+// Exit codes of the `seedsim` program (documented in apps/seedsim/README.md).
 #pragma once
 
 #include <stdexcept>
