@@ -42,10 +42,19 @@ struct ChainArgs {
 };
 
 void RunChain(const ChainArgs& a) {
-  if (!(a.freq_hz > 0) || !(a.duration_s > 0) || a.weights_n.empty())
-    throw UsageError("--freq-hz and --duration-s must be > 0 and --weights-n non-empty");
+  // The same ranges as the scene keys (vibration.freq_hz, vibration.amp_mm,
+  // force.duration_s); every number finite, so nothing reaches the impulse
+  // train or ngspice that they would refuse as an internal error.
+  auto in = [](double v, double lo, double hi) { return std::isfinite(v) && v >= lo && v <= hi; };
+  if (!in(a.freq_hz, 5.0, 20.0)) throw UsageError("--freq-hz must be in 5..20 Hz");
+  if (!in(a.amp_mm, 0.0, 10.0)) throw UsageError("--amp-mm must be in 0..10 mm");
+  if (!in(a.duration_s, 0.05, 60.0)) throw UsageError("--duration-s must be in 0.05..60 s");
+  if (!in(a.average_s, 0.0, 60.0)) throw UsageError("--average-s must be in 0..60 s (0: half the run)");
+  if (!in(a.sensitivity_v_per_n, 1e-6, 10.0)) throw UsageError("--sensitivity-v-per-n must be in 1e-6..10 V/N");
+  if (!in(a.sensor_bias_v, -5.0, 5.0)) throw UsageError("--sensor-bias-v must be in -5..5 V");
+  if (a.weights_n.empty()) throw UsageError("--weights-n must not be empty");
   for (double w : a.weights_n)
-    if (w < 0) throw UsageError("--weights-n: weights must be >= 0 N");
+    if (!in(w, 0.0, 100.0)) throw UsageError("--weights-n: weights must be in 0..100 N");
   const double period = 1.0 / a.freq_hz;
   double average_s = a.average_s;
   if (average_s <= 0) average_s = period * std::floor(0.5 * a.duration_s / period);

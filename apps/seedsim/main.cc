@@ -82,10 +82,10 @@ int main(int argc, char** argv) {
     PrintError(CommandPath(app), e.what(), true);
     return kUsage;
   } catch (const OutputError& e) {
-    std::fprintf(stderr, "seedsim: output error: %s\n", e.what());
+    PrintError(CommandPath(app), std::string("output refused: ") + e.what(), false);
     return kInputError;
   } catch (const seedsim::pipeline::OutputRefused& e) {
-    std::fprintf(stderr, "seedsim: output error: %s\n", e.what());
+    PrintError(CommandPath(app), std::string("output refused: ") + e.what(), false);
     return kInputError;
   } catch (const InputError& e) {
     PrintError(CommandPath(app), e.what(), false);
@@ -104,10 +104,10 @@ int main(int argc, char** argv) {
     // environment's answer, not a bug (exit 3, as for a refused output folder).
     if (e.code().category() == std::generic_category() || e.code().category() == std::system_category())
       if (IsEnvironmentErrno(e.code().value())) {
-        std::fprintf(stderr, "seedsim: output error: %s\n", e.what());
+        PrintError(CommandPath(app), std::string("output refused: ") + e.what(), false);
         return kInputError;
       }
-    std::fprintf(stderr, "seedsim: internal error: %s\n", e.what());
+    PrintError(CommandPath(app), std::string("internal error: ") + e.what(), false);
     return kFailure;
   } catch (const std::exception& e) {
     PrintError(CommandPath(app), std::string("internal error: ") + e.what(), false);

@@ -104,7 +104,7 @@ case "$CASE" in
     run 0 "" -- montecarlo "$MC_SCENE" --samples 1 --seed 1 --out run1  # its own folder: resumed
     mkdir merged
     echo "my summary" >merged/summary.json
-    run 3 "--out: 'merged' holds 'summary.json', which seedsim did not write" -- merge run1 --out merged
+    run 3 "--out: 'merged' holds 'summary.json', which seedsim did not write" -- merge run1 --scene "$MC_SCENE" --out merged
     intact merged/summary.json "my summary"
     echo "mine" >run1/notes.txt
     run 3 "'run1' holds 'notes.txt'" -- montecarlo "$MC_SCENE" --samples 1 --seed 1 --out run1

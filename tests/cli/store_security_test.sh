@@ -53,7 +53,7 @@ case "$CASE" in
     mc m 1 6
     cmp -s m/samples.csv b/samples.csv || fail "the seed-6 run in the refused merge's folder is not the seed-6 run"
     # A store with samples but no run record (as older merges left them) is refused, not resumed.
-    mkdir x && cp a/results.sqlite x/ && q x "DELETE FROM meta"
+    mkdir x && cp a/results.sqlite a/.seedsim-manifest.json x/ && q x "DELETE FROM meta"
     run 3 "x/results.sqlite: holds samples but no run record" -- montecarlo $S --samples 1 --seed 5 --out x
     run 3 "x/results.sqlite: no run record" -- merge --scene $S x --out m2 ;;
   samples_negative)  # --samples -1 does not wrap to 2^64-1 (and materialise the queue)

@@ -203,6 +203,11 @@ for n in 2 3; do
   check "spectra-average-cycles-$n" 0 "" -- run spectra$n.toml --out out --cache "$CACHE" --json
   expect "spectra-average-cycles-$n-psi" grep -q '"psi_deg"' "$T/last.stdout"
 done
+# chain's numbers stay in the scene keys' ranges: no internal error (exit 1) from inf or 1e22.
+for v in inf 1e400 1e22 nan -3; do
+  check "chain-freq-$v" 2 "--freq-hz must be in 5..20 Hz" -- chain --freq-hz "$v" --duration-s 0.2
+done
+check chain-weight-inf 2 "--weights-n: weights must be in 0..100 N" -- chain --weights-n 0,inf --duration-s 0.2
 touch afile
 check out-is-a-file 3 "--out" -- run param_ok.toml --out afile --cache "$CACHE"
 check out-unwritable 3 "--out" -- run param_ok.toml --out /proc/seedsim-out --cache "$CACHE"
