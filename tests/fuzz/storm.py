@@ -16,8 +16,9 @@ a random lower-case name: ngspice lower-cases commands, so a planted absolute
 marker path would still be one this tool can see).
 
 Reported, per case: a signal (crash), exit code 1 (internal error), a
-timeout, any file created outside the run's --out and --cache folders (a
-planted marker, a stray temporary file), and exit codes outside 0..5.
+timeout, any file created outside the run's --out and --cache folders and
+the cache key file (a planted marker, a stray temporary file), and exit codes
+outside 0..5.
 Exits 1 if any was found; prints the counts either way. --keep DIR copies
 the folder of every bad case there, with its command line, for reproducing.
 """
@@ -220,8 +221,11 @@ def run_case(args, index, scenes, benches, tmp_root):
             with open(os.path.join(root, name), "w", encoding="utf-8", errors="surrogateescape") as f:
                 f.write(text.replace("MARKABS", marker_abs))
         before = snapshot(root)
+        # The cache key (seedsim's one documented write outside --out and the
+        # cache: $XDG_CONFIG_HOME/seedsim/cache.key) goes to this case's home.
         env = dict(os.environ, HOME=os.path.join(root, "home"), TMPDIR=os.path.join(root, "tmp"),
-                   SEEDSIM_DATA_DIR=args.data_dir)
+                   XDG_CONFIG_HOME=os.path.join(root, "home", ".config"), SEEDSIM_DATA_DIR=args.data_dir)
+        env.pop("SEEDSIM_CACHE_KEY", None)
         cmd = [args.seedsim] + argv + (["--out", "out"] if kind == "chain" else [])
         start = time.monotonic()
         try:
@@ -232,8 +236,10 @@ def run_case(args, index, scenes, benches, tmp_root):
             rc, err = "timeout", ((e.stderr or b"") + (e.stdout or b"")).decode("utf-8", "replace")
         wall = time.monotonic() - start
         after = snapshot(root)
+        key_paths = {"home/.config", "home/.config/seedsim", "home/.config/seedsim/cache.key"}
         stray = sorted(n for n in after - before
-                       if not (n == "out" or n.startswith("out/") or n == "cache" or n.startswith("cache/")))
+                       if not (n == "out" or n.startswith("out/") or n == "cache" or n.startswith("cache/")
+                               or n in key_paths))
         problems = []
         if rc == "timeout":
             problems.append("timeout")
