@@ -63,14 +63,14 @@ TEST(DecorrelatedLhs, StaysLatinAndCutsTheCorrelations) {
   const double controlled = MaxRankCorrelation(ic);
   RecordProperty("max_rank_r_plain", std::to_string(plain));
   RecordProperty("max_rank_r_ic", std::to_string(controlled));
-  std::printf("N = 40, p = 39: max |rank r| plain LHS %.3f, Iman-Conover %.3f\n", plain, controlled);
   EXPECT_GT(plain, 0.35);  // random pairing: the issue saw 0.47
   EXPECT_LT(controlled, 0.5 * plain);
   // At N = 200 with 10 parameters the control is nearly exact.
   const auto ids10 = Ids(10);
   const double plain200 = MaxRankCorrelation(Plain(3, 200, ids10));
   const double ic200 = MaxRankCorrelation(DecorrelatedStrata(3, 200, ids10));
-  std::printf("N = 200, p = 10: plain %.3f, Iman-Conover %.4f\n", plain200, ic200);
+  RecordProperty("max_rank_r_n200_p10_lhs", std::to_string(plain200));
+  RecordProperty("max_rank_r_n200_p10_lhs_ic", std::to_string(ic200));
   EXPECT_LT(ic200, 0.02);
   EXPECT_GT(plain200, 0.1);
 }
@@ -111,7 +111,8 @@ TEST(DecorrelatedLhs, SceneSamplingLhsIcDrawsAreOrderIndependentAndDecorrelated)
   for (const auto& r : xi)
     for (double v : r) EXPECT_LE(std::fabs(v / 1000 - 1), 0.01);
   const double r_lhs = MaxInputCorrelation(xl), r_ic = MaxInputCorrelation(xi);
-  std::printf("drawn inputs, N = 40, p = 39: max |r| lhs %.3f, lhs_ic %.3f\n", r_lhs, r_ic);
+  RecordProperty("max_r_drawn_n40_p39_lhs", std::to_string(r_lhs));
+  RecordProperty("max_r_drawn_n40_p39_lhs_ic", std::to_string(r_ic));
   EXPECT_LT(r_ic, 0.5 * r_lhs);
   std::filesystem::remove_all(dir);
 }

@@ -273,25 +273,109 @@ std::vector<std::string> RunFolderEntries() {
           ".results.sqlite.partial-journal"};
 }
 
+// samples.csv (every sample, SI values) and points.csv (the validation and
+// factory reference points) in dir.
+void WriteSampleTables(const MonteCarloPlan& plan, const std::vector<SampleRecord>& mc, const std::string& dir) {
+  std::string csv = SamplesCsvHeader(plan) + "\n";
+  for (const auto& r : mc) csv += SamplesCsvRow(plan, r) + "\n";
+  pipeline::WriteFileAtomically((fs::path(dir) / "samples.csv").string(), csv);
+  std::string pts = "point,role,seed_type,f_hz,amp_mm,kappa_g_cm2,setting\n";
+  for (std::size_t i = 0; i < plan.points.size(); ++i) {
+    const auto& q = plan.points[i];
+    pts += std::to_string(i) + "," + (q.factory_reference ? "factory_reference" : "validation") + "," +
+           std::to_string(q.seed_type) + "," + G(q.f_hz, "%.6g") + "," + G(q.amp_mm, "%.6g") + "," +
+           G(q.kappa, "%.6g") + "," + std::to_string(q.setting) + "\n";
+  }
+  pipeline::WriteFileAtomically((fs::path(dir) / "points.csv").string(), pts);
+}
+
+// Surrogate yield (surrogate.h): per mode, one response surface per
+// validation point fitted to these direct samples, then 10^5 plain Monte
+// Carlo draws on the surrogates (their own seed); the direct yield stays the
+// reference.
+// Sets st.j["surrogate"] and returns its report sentence ("" when there is none).
+std::string SurrogateYieldSection(const MonteCarloPlan& plan, const ResultInfo& info,
+                                  const std::vector<const SampleRecord*>& ok, std::size_t validation_points, ModeStats& st) {
+  const std::size_t p = plan.tolerances.size();
+  const std::uint64_t draws = 100000;
+  if (ok.size() < 2 * p + 2) {
+    st.j["surrogate"] = {{"available", false}, {"why", "fewer direct samples than 2 x inputs + 2"}};
+    return "";
+  }
+  std::vector<Surrogate> sur;
+  double q2_min = INFINITY, loo_max = 0;
+  try {
+    for (std::size_t v = 0; v < validation_points; ++v) {
+      std::vector<std::vector<double>> x;
+      std::vector<double> y;
+      for (const SampleRecord* r : ok) {
+        x.push_back(r->values);
+        y.push_back(st.mode == "nominal" ? r->err_nominal_pct[v] : r->err_factory_pct[v]);
+      }
+      sur.push_back(FitSurrogate(x, y));
+      q2_min = std::min(q2_min, sur.back().q2);
+      loo_max = std::max(loo_max, sur.back().rms_loo);
+    }
+  } catch (const std::invalid_argument& e) {
+    st.j["surrogate"] = {{"available", false}, {"why", e.what()}};
+    return "";
+  }
+  MonteCarloPlan plain = plan;
+  plain.sampling = Sampling::kPlain;
+  const std::uint64_t sseed = SplitMix64(info.seed ^ NameId("surrogate draws"));
+  const SurrogateYield sy = SurrogateYieldOf(sur, [&](std::uint64_t i) { return DrawSample(plain, sseed, i, draws); }, draws, plan.spec_pct);
+  st.j["surrogate"] = {{"available", true},          {"design_samples", ok.size()},
+                       {"draws", draws},             {"yield_pct", 100 * sy.yield},
+                       {"yield_band_pct", {100 * sy.yield_sure, 100 * sy.yield_maybe}},
+                       {"max_rms_loo_pct", loo_max}, {"min_q2", q2_min}};
+  char line[400];
+  std::snprintf(line, sizeof line,
+                "Surrogate (quadratic response surface per validation point on the %zu direct samples, leave-one-out error "
+                "up to %.3g %%, q2 >= %.3f): yield %.2f %% on %llu draws, %.2f-%.2f %% with the spec moved by -/+ 2 x that error.",
+                ok.size(), loo_max, q2_min, 100 * sy.yield, static_cast<unsigned long long>(draws), 100 * sy.yield_sure,
+                100 * sy.yield_maybe);
+  return line;
+}
+
+// summary.json: the run, its modes (the first one also at the top level), the
+// GUM budget and the versions; written to dir and returned.
+nlohmann::json WriteSummary(const MonteCarloPlan& plan, const ResultInfo& info, std::size_t samples, std::uint64_t failed,
+                  std::size_t validation_points, const std::vector<ModeStats>& modes, const nlohmann::json& gum_j,
+                  const std::string& dir) {
+  nlohmann::json summary;
+  summary["seed"] = info.seed;
+  summary["samples"] = samples;
+  summary["samples_requested"] = info.samples;
+  summary["failed"] = failed;
+  summary["sampling"] = info.sampling;
+  summary["spec_pct"] = plan.spec_pct;
+  summary["error_definition"] = "worst |kappa_hat - kappa| / kappa x 100 over the validation points (% of reading)";
+  summary["validation_points"] = validation_points;
+  summary["readings_per_sample"] = plan.points.size();
+  if (info.wall_s > 0) {
+    summary["wall_s"] = info.wall_s;
+  }
+  nlohmann::json by_mode = nlohmann::json::object();
+  for (const auto& st : modes) by_mode[st.mode] = st.j;
+  if (!modes.empty()) {
+    for (const char* k : {"yield_pct", "yield_ci95_pct", "error_p50_pct", "error_p95_pct", "error_p99_pct", "mode"})
+      summary[k] = modes[0].j.contains(k) ? modes[0].j.at(k) : nlohmann::json();
+  }
+  summary["modes"] = by_mode;
+  if (!gum_j.empty()) summary["gum"] = gum_j;
+  summary["seedsim_version"] = kVersion;
+  summary["git_commit"] = GitCommit();
+  summary["ngspice_version"] = spice::NgspiceVersion();
+  pipeline::WriteFileAtomically((fs::path(dir) / "summary.json").string(), summary.dump(2) + "\n");
+  return summary;
+}
+
 nlohmann::json WriteResults(const MonteCarloPlan& plan, const ResultInfo& info, const std::vector<SampleRecord>& mc,
                             const std::vector<SampleRecord>& gum, const std::string& dir) {
   fs::create_directories(dir);
   const auto vidx = ValidationPointIndices(plan);
   const std::size_t p = plan.tolerances.size();
-  // samples.csv, points.csv
-  {
-    std::string csv = SamplesCsvHeader(plan) + "\n";
-    for (const auto& r : mc) csv += SamplesCsvRow(plan, r) + "\n";
-    pipeline::WriteFileAtomically((fs::path(dir) / "samples.csv").string(), csv);
-    std::string pts = "point,role,seed_type,f_hz,amp_mm,kappa_g_cm2,setting\n";
-    for (std::size_t i = 0; i < plan.points.size(); ++i) {
-      const auto& q = plan.points[i];
-      pts += std::to_string(i) + "," + (q.factory_reference ? "factory_reference" : "validation") + "," +
-             std::to_string(q.seed_type) + "," + G(q.f_hz, "%.6g") + "," + G(q.amp_mm, "%.6g") + "," +
-             G(q.kappa, "%.6g") + "," + std::to_string(q.setting) + "\n";
-    }
-    pipeline::WriteFileAtomically((fs::path(dir) / "points.csv").string(), pts);
-  }
+  WriteSampleTables(plan, mc, dir);
   std::uint64_t failed = 0;
   std::vector<const SampleRecord*> ok;
   for (const auto& r : mc) {
@@ -337,51 +421,9 @@ nlohmann::json WriteResults(const MonteCarloPlan& plan, const ResultInfo& info, 
     }
     modes.push_back(std::move(st));
   }
-  // Surrogate yield (surrogate.h): per mode, one response surface per
-  // validation point fitted to these direct samples, then 10^5 plain Monte
-  // Carlo draws on the surrogates (their own seed); the direct yield stays the
-  // reference.
-  std::map<std::string, std::string> surrogate_md;
-  for (auto& st : modes) {
-    const std::uint64_t draws = 100000;
-    if (ok.size() < 2 * p + 2) {
-      st.j["surrogate"] = {{"available", false}, {"why", "fewer direct samples than 2 x inputs + 2"}};
-      continue;
-    }
-    std::vector<Surrogate> sur;
-    double q2_min = INFINITY, loo_max = 0;
-    try {
-      for (std::size_t v = 0; v < vidx.size(); ++v) {
-        std::vector<std::vector<double>> x;
-        std::vector<double> y;
-        for (const SampleRecord* r : ok) {
-          x.push_back(r->values);
-          y.push_back(st.mode == "nominal" ? r->err_nominal_pct[v] : r->err_factory_pct[v]);
-        }
-        sur.push_back(FitSurrogate(x, y));
-        q2_min = std::min(q2_min, sur.back().q2);
-        loo_max = std::max(loo_max, sur.back().rms_loo);
-      }
-    } catch (const std::invalid_argument& e) {
-      st.j["surrogate"] = {{"available", false}, {"why", e.what()}};
-      continue;
-    }
-    MonteCarloPlan plain = plan;
-    plain.sampling = Sampling::kPlain;
-    const std::uint64_t sseed = SplitMix64(info.seed ^ NameId("surrogate draws"));
-    const SurrogateYield sy = SurrogateYieldOf(sur, [&](std::uint64_t i) { return DrawSample(plain, sseed, i, draws); }, draws, plan.spec_pct);
-    st.j["surrogate"] = {{"available", true},          {"design_samples", ok.size()},
-                         {"draws", draws},             {"yield_pct", 100 * sy.yield},
-                         {"yield_band_pct", {100 * sy.yield_sure, 100 * sy.yield_maybe}},
-                         {"max_rms_loo_pct", loo_max}, {"min_q2", q2_min}};
-    char line[400];
-    std::snprintf(line, sizeof line,
-                  "Surrogate (quadratic response surface per validation point on the %zu direct samples, leave-one-out error "
-                  "up to %.3g %%, q2 >= %.3f): yield %.2f %% on %llu draws, %.2f-%.2f %% with the spec moved by -/+ 2 x that error.",
-                  ok.size(), loo_max, q2_min, 100 * sy.yield, static_cast<unsigned long long>(draws), 100 * sy.yield_sure,
-                  100 * sy.yield_maybe);
-    surrogate_md[st.mode] = line;
-  }
+  std::map<std::string, std::string> surrogate_md;  // per mode: the report sentence
+  for (auto& st : modes)
+    if (std::string line = SurrogateYieldSection(plan, info, ok, vidx.size(), st); !line.empty()) surrogate_md[st.mode] = line;
 
   // Contributions (per mode, worst error).
   std::vector<std::vector<double>> X;
@@ -635,32 +677,7 @@ nlohmann::json WriteResults(const MonteCarloPlan& plan, const ResultInfo& info, 
     gum_md << "The GUM sensitivity runs are not complete in this result (they run with shard 0).\n\n";
   }
 
-  // summary.json
-  nlohmann::json summary;
-  summary["seed"] = info.seed;
-  summary["samples"] = mc.size();
-  summary["samples_requested"] = info.samples;
-  summary["failed"] = failed;
-  summary["sampling"] = info.sampling;
-  summary["spec_pct"] = plan.spec_pct;
-  summary["error_definition"] = "worst |kappa_hat - kappa| / kappa x 100 over the validation points (% of reading)";
-  summary["validation_points"] = vidx.size();
-  summary["readings_per_sample"] = plan.points.size();
-  if (info.wall_s > 0) {
-    summary["wall_s"] = info.wall_s;
-  }
-  nlohmann::json by_mode = nlohmann::json::object();
-  for (auto& st : modes) by_mode[st.mode] = st.j;
-  if (!modes.empty()) {
-    for (const char* k : {"yield_pct", "yield_ci95_pct", "error_p50_pct", "error_p95_pct", "error_p99_pct", "mode"})
-      summary[k] = modes[0].j[k];
-  }
-  summary["modes"] = by_mode;
-  if (!gum_j.empty()) summary["gum"] = gum_j;
-  summary["seedsim_version"] = kVersion;
-  summary["git_commit"] = GitCommit();
-  summary["ngspice_version"] = spice::NgspiceVersion();
-  pipeline::WriteFileAtomically((fs::path(dir) / "summary.json").string(), summary.dump(2) + "\n");
+  const nlohmann::json summary = WriteSummary(plan, info, mc.size(), failed, vidx.size(), modes, gum_j, dir);
 
   // Plots.
   std::vector<double> wa, wb;
