@@ -42,6 +42,8 @@ const std::set<std::string> kCommandWords = {"shell", "source", "quit", "exit", 
                                              "codemodel", "osdi", "pre_osdi", "use", "bg", "reset", "remcirc",
                                              "destroy", "let", "save", "option", "alter", "altermod"};
 const char kDeviceLetters[] = "bcdefghijklmoqrstuvwxyz";
+// What an element name may hold (lower-cased by Card::word).
+const char kNameCharacters[] = "abcdefghijklmnopqrstuvwxyz0123456789_.#:-[]<>";
 const std::set<std::string> kPlainCards = {".subckt", ".ends", ".param", ".func", ".global",
                                            ".ic", ".nodeset", ".temp"};
 // .model device types: plain SPICE devices only (no XSPICE, CIDER or OSDI models).
@@ -374,6 +376,11 @@ void Reader::Element(const fs::path& file, const Card& c) {
   if (k == '\0' || std::strchr(kDeviceLetters, k) == nullptr)
     Fail(file, c, "not a circuit line (an element line starts with a device letter: B C D E F G H I J K L M O Q R "
                   "S T U V W X Y Z)");
+  // ngspice drops quotes and reads '*', ',' and the like in a name its own
+  // way, so the element it lists would not be the one vetted here (found by
+  // tests/fuzz/fuzz_netlist_reader: 't*"' listed as 't*').
+  if (w.find_first_not_of(kNameCharacters) != std::string::npos)
+    Fail(file, c, "element name '" + Quote(w) + "' may hold only letters, digits and _ . # : - [ ] < >");
   if (const std::string why = ExternalSourceProblem(c.text()); !why.empty()) Fail(file, c, why);
   Emit(file, c);
 }

@@ -264,7 +264,10 @@ TEST_F(NetlistReader, OnlyWhitelistedCards) {
       {"n1 a b m", "'N' devices"},             {"@x", "not a circuit line"},
       {"+ r=1", "continuation line"},          {".lib typ", "section definition"},
       {"r1 a b 1k \\\\", "'\\\\'"},            {".model q1 numos", "model type 'numos'"},
-      {"r1 a b \xc2\xb5", "non-ASCII"}};
+      {"r1 a b \xc2\xb5", "non-ASCII"},
+      // Names ngspice reads differently from us (fuzz finding: 't*"' listed as 't*').
+      {"t*\" h(s d+../models/s", "element name"}, {"r'1 a b 1k", "element name"},
+      {"r1,r2 a b 1k", "element name"}};
   for (const auto& [line, message] : refused) {
     Write("sub/x.cir", "bench\n" + line + "\n");
     EXPECT_NE(Problem("x.cir").find("x.cir:2: "), std::string::npos) << line << ": " << Problem("x.cir");
