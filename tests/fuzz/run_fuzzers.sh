@@ -10,6 +10,10 @@
 # build-fuzz/artifacts/ and should become a test and a corpus entry).
 # New inputs go to build-fuzz/corpus-TARGET/, which persists between runs
 # (keep build-fuzz/corpus-* in the CI cache to keep the corpus).
+# SEEDSIM_FUZZ_SEED (default 1) is libFuzzer's -seed: a gate that passes or
+# fails the same way on every run of one commit from a fresh clone. 0 lets
+# libFuzzer pick a new seed each run (exploratory fuzzing: run it that way
+# between landings, and turn each finding into a test and a corpus entry).
 #
 # --merge: seeds each target from the project's real files (netlists/,
 # scenes/, calibration/, the instance names the scenes alter) plus what
@@ -65,6 +69,8 @@ fi
 # input, and the defaults made them several times slower.
 export ASAN_OPTIONS=${ASAN_OPTIONS:-quarantine_size_mb=16:max_malloc_fill_size=0}
 runs=${1:-100000}
+fuzz_seed=${SEEDSIM_FUZZ_SEED:-1}
+case "$fuzz_seed" in ''|*[!0-9]*) echo "run_fuzzers: SEEDSIM_FUZZ_SEED must be a number >= 0" >&2; exit 2 ;; esac
 max_seconds=${2:-900}
 status=0
 for t in "${targets[@]}"; do
@@ -72,7 +78,7 @@ for t in "${targets[@]}"; do
   mkdir -p "$work"
   start=$(date +%s)
   # New inputs go to the work folder; the committed corpus is only read.
-  if ! ./build-fuzz/tests/fuzz/fuzz_$t -runs="$runs" -max_total_time="$max_seconds" -print_final_stats=1 -timeout=10 \
+  if ! ./build-fuzz/tests/fuzz/fuzz_$t -seed="$fuzz_seed" -runs="$runs" -max_total_time="$max_seconds" -print_final_stats=1 -timeout=10 \
        -rss_limit_mb=2048 -artifact_prefix=build-fuzz/artifacts/$t- "$work" "tests/fuzz/corpus/$t" \
        >"build-fuzz/$t.log" 2>&1; then
     echo "run_fuzzers: fuzz_$t FAILED; see build-fuzz/$t.log and build-fuzz/artifacts/" >&2
@@ -83,7 +89,7 @@ for t in "${targets[@]}"; do
   execs=$(grep -o 'stat::number_of_executed_units: *[0-9]*' "build-fuzz/$t.log" | grep -o '[0-9]*$' || echo "?")
   cov=$(grep -E '^#[0-9]+' "build-fuzz/$t.log" | grep -o 'cov: [0-9]* ft: [0-9]*' | tail -1 || true)
   corpus=$(grep -E '^#[0-9]+' "build-fuzz/$t.log" | grep -o 'corp: [0-9]*/[0-9]*[a-zA-Z]*' | tail -1 || true)
-  echo "fuzz_$t: ${execs} executions in ${seconds} s, ${cov:-cov: ?} (edges, features), ${corpus:-corp: ?}"
+  echo "fuzz_$t: seed ${fuzz_seed}, ${execs} executions in ${seconds} s, ${cov:-cov: ?} (edges, features), ${corpus:-corp: ?}"
   if [ "$execs" != "?" ] && [ "$execs" -lt "$runs" ]; then
     echo "run_fuzzers: WARNING: fuzz_$t stopped at ${max_seconds} s with ${execs} of ${runs} executions" >&2
   fi
