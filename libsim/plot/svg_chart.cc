@@ -185,6 +185,14 @@ void Chart::VLine(double x, const std::string& c, const std::string& d) {
   items_.push_back({Item::kVLine, s, {}, {}, x});
 }
 void Chart::LegendNote(std::string text) { notes_.push_back(std::move(text)); }
+void Chart::Annotate(TextLabel label) { labels_.push_back(std::move(label)); }
+
+double Chart::LeftMargin() const {
+  double w = 0;
+  for (const std::string& c : o_.y_categories) w = std::max(w, TextWidth(c, 11));
+  return o_.y_categories.empty() ? kLeft : std::max(kLeft, w + 16);
+}
+double Chart::BottomMargin() const { return kBottom + kNoteLine * double(o_.notes_below.size()); }
 
 std::vector<std::pair<std::string, std::string>> Chart::LegendEntries() const {
   std::vector<std::pair<std::string, std::string>> e;
@@ -262,10 +270,16 @@ void Chart::ComputeRanges() const {
     }
   }
   if (o_.zero_line) ay(0.0);
+  if (!o_.y_categories.empty()) yl = -0.5, yh = double(o_.y_categories.size()) - 0.5;
   if (!(xh >= xl)) xl = o_.log_x ? 1 : 0, xh = o_.log_x ? 10 : 1;
   if (!(yh >= yl)) yl = o_.log_y ? 1 : 0, yh = o_.log_y ? 10 : 1;
   auto finish = [](bool log, double lo, double hi, const std::optional<double>& omin, const std::optional<double>& omax,
                    int target, double* r0, double* r1) {
+    if (omin && omax) {  // both given: no widening (a category axis ends half a row out)
+      *r0 = *omin, *r1 = *omax;
+      if (!(*r1 > *r0)) *r1 = *r0 + (log ? *r0 * 9 : 1.0);
+      return;
+    }
     if (log) {
       lo = std::pow(10.0, std::floor(std::log10(lo) + 1e-9));
       hi = std::pow(10.0, std::ceil(std::log10(hi) - 1e-9));
@@ -278,7 +292,11 @@ void Chart::ComputeRanges() const {
     if (!(*r1 > *r0)) *r1 = *r0 + (log ? *r0 * 9 : 1.0);
   };
   finish(o_.log_x, xl, xh, o_.x_min, o_.x_max, o_.x_ticks, &x0_, &x1_);
-  finish(o_.log_y, yl, yh, o_.y_min, o_.y_max, o_.y_ticks, &y0_, &y1_);
+  if (!o_.y_categories.empty())
+    finish(false, yl, yh, o_.y_min ? o_.y_min : std::optional<double>(yl), o_.y_max ? o_.y_max : std::optional<double>(yh),
+           o_.y_ticks, &y0_, &y1_);
+  else
+    finish(o_.log_y, yl, yh, o_.y_min, o_.y_max, o_.y_ticks, &y0_, &y1_);
 }
 
 void Chart::Ranges(double* x0, double* x1, double* y0, double* y1) const {
@@ -288,22 +306,24 @@ void Chart::Ranges(double* x0, double* x1, double* y0, double* y1) const {
 
 double Chart::PixelX(double x) const {
   const double a = Tx(x0_), b = Tx(x1_);
-  return kLeft + (Tx(x) - a) / (b - a) * (PlotRight() - kLeft);
+  return LeftMargin() + (Tx(x) - a) / (b - a) * (PlotRight() - LeftMargin());
 }
 double Chart::PixelY(double y) const {
   const double a = Ty(y0_), b = Ty(y1_);
-  return o_.height_px - kBottom - (Ty(y) - a) / (b - a) * (o_.height_px - kBottom - kTop);
+  return o_.height_px - BottomMargin() - (Ty(y) - a) / (b - a) * (o_.height_px - BottomMargin() - kTop);
 }
 
 std::string Chart::Group(double dx, double dy) const {
   ComputeRanges();
   std::ostringstream s;
-  const double L = kLeft, R = PlotRight(), T = kTop, B = o_.height_px - kBottom;
+  const double L = LeftMargin(), R = PlotRight(), T = kTop, B = o_.height_px - BottomMargin();
   s << "<g transform=\"translate(" << Px(dx) << "," << Px(dy) << ")\">\n";
   s << Text((L + R) / 2, 20, o_.title, 13, "middle", "font-weight=\"bold\"");
   // Grid and ticks.
   const std::vector<double> xt = o_.log_x ? LogTicks(x0_, x1_) : NiceTicks(x0_, x1_, o_.x_ticks);
-  const std::vector<double> yt = o_.log_y ? LogTicks(y0_, y1_) : NiceTicks(y0_, y1_, o_.y_ticks);
+  const std::vector<double> yt = !o_.y_categories.empty() ? std::vector<double>()
+                                 : o_.log_y                ? LogTicks(y0_, y1_)
+                                                           : NiceTicks(y0_, y1_, o_.y_ticks);
   const double xstep = xt.size() > 1 ? xt[1] - xt[0] : 1.0, ystep = yt.size() > 1 ? yt[1] - yt[0] : 1.0;
   for (double v : xt) {
     const double px = PixelX(v);
@@ -321,7 +341,15 @@ std::string Chart::Group(double dx, double dy) const {
       << "\" stroke=\"#333\"/>\n";
     s << Text(L - 7, py + 4, o_.log_y ? FormatTick(v, v) : FormatTick(v, ystep), 11, "end");
   }
-  s << Text((L + R) / 2, o_.height_px - 10, o_.x_label, 12);
+  for (std::size_t k = 0; k < o_.y_categories.size(); ++k) {
+    const double py = PixelY(double(k));
+    s << "<line x1=\"" << Px(L - 4) << "\" y1=\"" << Px(py) << "\" x2=\"" << Px(L) << "\" y2=\"" << Px(py)
+      << "\" stroke=\"#333\"/>\n";
+    s << Text(L - 7, py + 4, o_.y_categories[k], 11, "end");
+  }
+  s << Text((L + R) / 2, B + 38, o_.x_label, 12);
+  for (std::size_t k = 0; k < o_.notes_below.size(); ++k)
+    s << Text((L + R) / 2, B + 38 + kNoteLine * double(k + 1), o_.notes_below[k], 10, "middle", "fill=\"#555\"");
   const double ym = (T + B) / 2;
   s << Text(16, ym, o_.y_label, 12, "middle", "transform=\"rotate(-90 16 " + Px(ym) + ")\"");
   // Data, clipped to the plot area.
@@ -409,6 +437,9 @@ std::string Chart::Group(double dx, double dy) const {
   // Frame.
   s << "<rect x=\"" << Px(L) << "\" y=\"" << Px(T) << "\" width=\"" << Px(R - L) << "\" height=\"" << Px(B - T)
     << "\" fill=\"none\" stroke=\"#333\"/>\n";
+  for (const TextLabel& t : labels_)
+    if (Finite(t.x) && Finite(t.y))
+      s << Text(PixelX(t.x) + t.dx_px, PixelY(t.y) + t.dy_px, t.text, t.size_px, t.anchor, "fill=\"" + t.colour + "\"");
   // Legend, right of the plot area.
   if (o_.legend) {
     double ly = T + 8;

@@ -5,6 +5,10 @@
 //
 // Axes get "nice" ticks: steps of 1, 2 or 5 × 10^n (NiceTicks), decades on log
 // axes (LogTicks), labels formatted to the step's precision (FormatTick).
+// Category axes (Options::y_categories) put text labels on the y axis instead
+// of numbers (tornado charts: one row per input). Text annotations
+// (Chart::Annotate) sit at data coordinates, unclipped. Notes under the x label
+// (Options::notes_below) explain a chart in full sentences.
 // Series with a label appear in a legend to the right of the plot area, so
 // labels never sit on the data; series sharing a label share one legend entry
 // whose symbol shows each of them (a band's swatch with its line across it).
@@ -86,6 +90,22 @@ class Chart {
     // Legend column width (px); unset: from the longest label. Set it alike on
     // panels of a Stack or Grid so their plot areas line up.
     std::optional<double> legend_width_px;
+    // Category axis: label k at y = k (k = 0 at the bottom), no numeric y ticks;
+    // the y range defaults to [-0.5, n - 0.5] and the left margin widens to the
+    // longest label.
+    std::vector<std::string> y_categories;
+    // Lines of small grey text under the x label (the bottom margin grows).
+    std::vector<std::string> notes_below;
+  };
+  // A text annotation at data coordinates (x, y), shifted by (dx_px, dy_px);
+  // drawn above the data and not clipped to the plot area.
+  struct TextLabel {
+    double x = 0, y = 0;
+    std::string text;
+    std::string anchor = "start";  // SVG text-anchor: start, middle, end
+    double dx_px = 0, dy_px = 0;
+    std::string colour = "#333";
+    int size_px = 10;
   };
   explicit Chart(Options options);
 
@@ -99,6 +119,7 @@ class Chart {
   void VLine(double x, const std::string& colour = "#888", const std::string& dash = "4,3");
   // A text line in the legend, after the entries, without a symbol.
   void LegendNote(std::string text);
+  void Annotate(TextLabel label);
 
   // The axis ranges after the data and the options are applied.
   void Ranges(double* x0, double* x1, double* y0, double* y1) const;
@@ -122,6 +143,10 @@ class Chart {
   void SetLegendWidth(double px) { o_.legend_width_px = px; }
 
   static constexpr double kLeft = 72, kTop = 34, kBottom = 48, kRightNoLegend = 24;
+  static constexpr double kNoteLine = 14;  // px per line of Options::notes_below
+  // The margins in use (kLeft / kBottom, or wider for categories and notes).
+  double LeftMargin() const;
+  double BottomMargin() const;
 
  private:
   struct Item {
@@ -137,6 +162,7 @@ class Chart {
   Options o_;
   std::vector<Item> items_;
   std::vector<std::string> notes_;
+  std::vector<TextLabel> labels_;
   // Cached ranges (recomputed on each Svg()).
   mutable double x0_ = 0, x1_ = 1, y0_ = 0, y1_ = 1;
   void ComputeRanges() const;

@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdio>
 #include <random>
 #include <regex>
 #include <string>
@@ -330,4 +331,70 @@ TEST(Heatmap, NumericAxesMarksAndALogColourScale) {
   EXPECT_NE(svg.find(">≤ 0.01</text>"), std::string::npos);      // data below the scale's end
   EXPECT_NE(svg.find(">1</text>"), std::string::npos);           // decade ticks on the bar
   EXPECT_EQ(svg.find("stroke=\"#fff\" stroke-width=\"1.50\""), std::string::npos);  // no cell gaps in a field
+}
+
+TEST(Chart, CategoryAxisLabelsRowsAndWidensTheLeftMargin) {
+  // A signed tornado: one row per input, bars left or right of zero.
+  const std::string longest = "a rather long input name (r.xchain.xdiff.r2)";
+  Chart c({.title = "t", .x_label = "signed share (%)", .legend = false, .y_categories = {"short", longest, "mid name"}});
+  c.Bars({.label = "grows", .at = {1}, .value = {20}, .colour = "#d62728", .horizontal = true});
+  c.Bars({.label = "falls", .at = {0, 2}, .value = {-5, -30}, .colour = "#1f77b4", .horizontal = true});
+  double x0, x1, y0, y1;
+  c.Ranges(&x0, &x1, &y0, &y1);
+  EXPECT_DOUBLE_EQ(y0, -0.5);  // half a row beyond the first and last category
+  EXPECT_DOUBLE_EQ(y1, 2.5);
+  EXPECT_LE(x0, -30);
+  EXPECT_GE(x1, 20);
+  EXPECT_GT(c.LeftMargin(), Chart::kLeft);
+  // The longest label fits left of the plot (its estimated width at 11 px).
+  EXPECT_GE(c.LeftMargin(), double(longest.size()) * 11 * 0.58);
+  EXPECT_DOUBLE_EQ(c.PixelX(x0), c.LeftMargin());
+  const std::string svg = c.Svg();
+  for (const char* label : {"short", "mid name"}) EXPECT_NE(svg.find(std::string(">") + label + "</text>"), std::string::npos);
+  // Row k at y = k: row 0 is the lowest on the page.
+  EXPECT_GT(c.PixelY(0), c.PixelY(2));
+  // No numeric y tick labels: the only right-anchored texts are the 3 categories.
+  EXPECT_EQ(Count(svg, "text-anchor=\"end\""), 3);
+  // Bars on both sides of zero: the positive one starts at x = 0, the negative ones end there.
+  const std::regex bar("<rect x=\"([-0-9.]+)\" y=\"[-0-9.]+\" width=\"([0-9.]+)\" height=\"[0-9.]+\" fill=\"(#[0-9a-f]+)\"");
+  int right = 0, left = 0;
+  for (auto it = std::sregex_iterator(svg.begin(), svg.end(), bar); it != std::sregex_iterator(); ++it) {
+    const double x = std::stod((*it)[1]), w = std::stod((*it)[2]);
+    if ((*it)[3] == "#d62728") {
+      ++right;
+      EXPECT_NEAR(x, c.PixelX(0), 0.01);
+    }
+    if ((*it)[3] == "#1f77b4") {
+      ++left;
+      EXPECT_NEAR(x + w, c.PixelX(0), 0.02);
+    }
+  }
+  EXPECT_EQ(right, 1);
+  EXPECT_EQ(left, 2);
+}
+
+TEST(Chart, NotesBelowAndAnnotationsAreDrawnUnclipped) {
+  Chart plain({.title = "t", .x_label = "x"});
+  Chart c({.title = "t", .x_label = "x", .notes_below = {"first note", "second & last"}});
+  for (Chart* k : {&plain, &c}) k->Line({"", {0, 1}, {0, 1}});
+  // Two note lines raise the plot's bottom by two line heights.
+  EXPECT_DOUBLE_EQ(c.BottomMargin(), Chart::kBottom + 2 * Chart::kNoteLine);
+  EXPECT_DOUBLE_EQ(plain.BottomMargin(), Chart::kBottom);
+  double x0, x1, y0, y1;
+  c.Ranges(&x0, &x1, &y0, &y1);
+  plain.Ranges(&x0, &x1, &y0, &y1);
+  EXPECT_DOUBLE_EQ(c.PixelY(y0), c.height_px() - Chart::kBottom - 2 * Chart::kNoteLine);
+  c.Annotate({.x = 1, .y = 1, .text = "+24.8 %", .anchor = "start", .dx_px = 4});
+  const std::string svg = c.Svg();
+  EXPECT_NE(svg.find("first note"), std::string::npos);
+  EXPECT_NE(svg.find("second &amp; last"), std::string::npos);
+  // The annotation comes after the clipped data group is closed.
+  const std::size_t at = svg.find("+24.8 %"), clip_end = svg.find("</g>");
+  ASSERT_NE(at, std::string::npos);
+  EXPECT_GT(at, clip_end);
+  char x[32];
+  std::snprintf(x, sizeof x, "x=\"%.2f\"", c.PixelX(1) + 4);
+  EXPECT_NE(svg.find(x), std::string::npos) << x;
+  // Without notes the x label sits where it always did (the calibration plots are unchanged).
+  EXPECT_NE(plain.Svg().find("y=\"" + std::to_string(int(plain.height_px() - 10)) + ".00\""), std::string::npos);
 }
