@@ -5,6 +5,8 @@
 
 #include <cstdio>
 #include <filesystem>
+#include <memory>
+#include <optional>
 #include <thread>
 
 #include <nlohmann/json.hpp>
@@ -21,9 +23,9 @@
 #include "montecarlo/store.h"
 #include "montecarlo/tolerance.h"
 #include "pipeline/cache_limit.h"
+#include "progress/progress.h"
 #include "seedsim/commands.h"
 #include "seedsim/exit_codes.h"
-#include "seedsim/mc_progress.h"
 
 namespace seedsim::app {
 namespace {
@@ -212,16 +214,25 @@ void RunMc(const McArgs& a) {
     o.out_dir = a.out_dir;
   }
   const std::string label = a.mpi ? "montecarlo rank " + std::to_string(rank) : "montecarlo";
-  McProgress bar("seedsim " + label, ::isatty(2) && !a.mpi);
-  if (!Quiet()) o.progress = [&](std::uint64_t d, std::uint64_t t, std::uint64_t f) { bar.Update(d, t, f); };
-  o.log = [&](const std::string& s) {
-    bar.Break();
-    std::fprintf(stderr, "seedsim %s: %s\n", label.c_str(), s.c_str());
-  };
   std::fprintf(stderr, "seedsim %s: %s, %s (shard %d/%d), seed %llu, %s, %s per sample\n", label.c_str(),
                a.scene_path.c_str(), Plural(a.samples, "sample").c_str(), o.shard_index, o.shard_count,
                static_cast<unsigned long long>(a.seed), Plural(std::size_t(o.jobs), "worker").c_str(),
                Plural(plan.points.size(), "reading").c_str());
+  // Progress through libsim/progress (a bar on a terminal, plain lines in logs and under MPI), from the
+  // runner's first report: the tasks found in the store (a resumed run) and the total, before any reading.
+  progress::TextRenderer::Options ro;
+  if (a.mpi) ro.terminal = 0;
+  const auto renderer = std::make_shared<progress::TextRenderer>(ro);
+  std::optional<progress::Reporter> rep;
+  if (!Quiet())
+    o.progress = [&](std::uint64_t d, std::uint64_t t, std::uint64_t f) {
+      const std::string note = f ? std::to_string(f) + " failed" : "";
+      if (rep) return rep->Set(double(d), note);
+      progress::Reporter::Options po;
+      po.done_before = double(d);
+      rep.emplace(progress::TextRenderer::AsCallback(renderer), label, double(t), "instruments", po);
+    };
+  o.log = [&](const std::string& s) { renderer->Message("seedsim " + label + ": " + s); };
   mc::RunSummary s;
   try {
     s = mc::RunMonteCarlo(plan, o);
@@ -230,6 +241,7 @@ void RunMc(const McArgs& a) {
   } catch (const mc::StoreError& e) {
     throw InputError(e.what());
   }
+  if (rep) rep->Finish();
   std::fprintf(stderr, "seedsim %s: %llu computed (%llu failed), %llu already stored, %.1f s, %.3f samples/s\n", label.c_str(),
                static_cast<unsigned long long>(s.computed), static_cast<unsigned long long>(s.failed),
                static_cast<unsigned long long>(s.already_done), s.wall_s, s.wall_s > 0 ? double(s.computed) / s.wall_s : 0.0);
@@ -265,7 +277,8 @@ void RunMc(const McArgs& a) {
     if (max_mb > 0 && fs::exists(used)) pipeline::EnforceCacheLimit(used, pipeline::MbToBytes(max_mb));
     if (fs::exists(used)) pipeline::RecordCapInForce(used, {max_mb, a.cache.MaxMb() ? "--cache-max-mb" : "default"});
   }
-  const nlohmann::json j = Export(plan, result_dir, o.seed, o.samples, s.wall_s);
+  // The wall time is this run's: a run that computed nothing (a re-export) reports none.
+  const nlohmann::json j = Export(plan, result_dir, o.seed, o.samples, s.computed ? s.wall_s : 0.0);
   std::fprintf(stderr, "seedsim %s: report %s\n", label.c_str(), (fs::path(result_dir) / "report.md").c_str());
   if (a.json) {
     nlohmann::json out = j;

@@ -48,8 +48,8 @@ Reporter::Reporter(Callback cb, std::string task, double total, std::string unit
     : Reporter(std::move(cb), std::move(task), total, std::move(unit), Options{}) {}
 
 Reporter::Reporter(Callback cb, std::string task, double total, std::string unit, Options options)
-    : callback_(std::move(cb)), task_(std::move(task)), unit_(std::move(unit)), total_(total), options_(options),
-      start_(Clock::now()), last_(start_) {
+    : callback_(std::move(cb)), task_(std::move(task)), unit_(std::move(unit)), total_(total), done_(options.done_before),
+      options_(options), start_(Clock::now()), last_(start_) {
   std::lock_guard<std::mutex> lock(mutex_);
   Emit(true, false, "");
 }
@@ -93,6 +93,7 @@ void Reporter::Emit(bool force, bool finished, const std::string& note) {
   u.elapsed_s = Since(start_);
   u.finished = finished;
   u.note = note;
+  u.done_before = options_.done_before;
   callback_(u);
 }
 
@@ -144,6 +145,7 @@ void TextRenderer::Render(const Update& u) {
     if (s.size() < 100) s += std::string(100 - s.size(), ' ');
     std::fprintf(options_.stream, "\r%s", s.c_str());
     if (u.finished) std::fputc('\n', options_.stream);
+    bar_open_ = !u.finished;
     std::fflush(options_.stream);
     return;
   }
@@ -158,6 +160,15 @@ void TextRenderer::Render(const Update& u) {
     last_line_elapsed_[u.task] = u.elapsed_s;
   }
   if (u.finished) last_line_elapsed_.erase(u.task);
+}
+
+void TextRenderer::Message(const std::string& line) {
+  if (!options_.stream) return;
+  std::lock_guard<std::mutex> lock(mutex_);
+  if (bar_open_) std::fputc('\n', options_.stream);
+  bar_open_ = false;
+  std::fprintf(options_.stream, "%s\n", line.c_str());
+  std::fflush(options_.stream);
 }
 
 }  // namespace seedsim::progress

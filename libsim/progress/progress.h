@@ -46,9 +46,12 @@ struct Update {
   double elapsed_s = 0.0;
   bool finished = false;
   std::string note;  // optional detail of the current item
+  double done_before = 0.0;  // done before this run began (resumed work): not part of the rate
   double fraction() const { return total > 0 ? done / total : 0.0; }
-  // Items per second so far; 0 before anything is done.
-  double rate_per_s() const { return elapsed_s > 0 && done > 0 ? done / elapsed_s : 0.0; }
+  // Items per second so far (this run's); 0 before anything is done.
+  double rate_per_s() const {
+    return elapsed_s > 0 && done > done_before ? (done - done_before) / elapsed_s : 0.0;
+  }
   // Estimated seconds left at the current rate; negative when unknown.
   double eta_s() const { return rate_per_s() > 0 && total > 0 ? (total - done) / rate_per_s() : -1.0; }
 };
@@ -64,6 +67,9 @@ class Reporter {
  public:
   struct Options {
     double min_interval_s = 0.25;  // throttle between two updates, wall-clock seconds
+    // Work found done when the task starts (a resumed run): the first update
+    // reports done = done_before, and the rate counts only what follows.
+    double done_before = 0.0;
   };
   Reporter(Callback callback, std::string task, double total, std::string unit);
   Reporter(Callback callback, std::string task, double total, std::string unit, Options options);
@@ -97,6 +103,7 @@ std::string FormatDuration(double seconds);
 //  - otherwise (CI logs, files): a plain line at the first update, then at most
 //    every Options::line_interval_s of elapsed time, and at the end:
 //      "seedsim: calibrate: 45.0% (123/270 readings), 2.1 readings/s, elapsed 58s, ETA 1m10s"
+// Other messages go through Message(), which ends a bar's line first.
 // Thread-safe.
 class TextRenderer {
  public:
@@ -109,6 +116,9 @@ class TextRenderer {
   TextRenderer();
   explicit TextRenderer(Options options);
   void Render(const Update& u);
+  // Writes one line of text (a newline is added); on a terminal, the bar being
+  // drawn is ended first and redrawn by the next update.
+  void Message(const std::string& line);
   // A Callback bound to this renderer; keeps it alive.
   static Callback AsCallback(std::shared_ptr<TextRenderer> renderer);
   // The text of one update in each mode (what Render writes, without "\r" or "\n").
@@ -118,6 +128,7 @@ class TextRenderer {
  private:
   Options options_;
   bool terminal_ = false;
+  bool bar_open_ = false;  // terminal: a bar is drawn on the current line
   std::mutex mutex_;
   std::map<std::string, double> last_line_elapsed_;  // per task
 };

@@ -134,3 +134,64 @@ TEST(TextRenderer, SlowItemsShowSecondsPerItem) {
   const std::string s = TextRenderer::LineText(At(2, 60));
   EXPECT_NE(s.find("30 s each"), std::string::npos) << s;
 }
+
+TEST(Reporter, ResumedWorkIsShownAtOnceButNotPartOfTheRate) {
+  std::vector<Update> seen;
+  Reporter::Options o;
+  o.min_interval_s = 1e9;  // only the first and the final update pass
+  o.done_before = 150;
+  {
+    Reporter r([&](const Update& u) { seen.push_back(u); }, "montecarlo", 200, "instruments", o);
+    ASSERT_EQ(seen.size(), 1u);  // shown at once, with the work found done
+    EXPECT_EQ(seen[0].done, 150);
+    EXPECT_EQ(seen[0].done_before, 150);
+    EXPECT_DOUBLE_EQ(seen[0].rate_per_s(), 0.0);  // nothing done by this run yet
+    EXPECT_LT(seen[0].eta_s(), 0);
+    r.Advance(10);
+    EXPECT_EQ(r.done(), 160);
+  }
+  ASSERT_EQ(seen.size(), 2u);
+  Update u = seen[1];
+  EXPECT_EQ(u.done, 160);
+  u.elapsed_s = 20;
+  EXPECT_DOUBLE_EQ(u.rate_per_s(), 0.5);  // 10 in 20 s, not 160 in 20 s
+  EXPECT_DOUBLE_EQ(u.eta_s(), 80);
+}
+
+namespace {
+std::string WithMessage(int terminal) {
+  std::FILE* f = std::tmpfile();
+  TextRenderer::Options o;
+  o.stream = f;
+  o.terminal = terminal;
+  o.bar_width = 10;
+  TextRenderer r(o);
+  r.Render(At(10, 1));
+  r.Message("seedsim montecarlo: sample 7: worker lost; retrying");
+  r.Render(At(20, 2));
+  r.Message("second message");
+  std::fflush(f);
+  std::rewind(f);
+  std::string s;
+  char buf[512];
+  std::size_t n;
+  while ((n = std::fread(buf, 1, sizeof buf, f)) > 0) s.append(buf, n);
+  std::fclose(f);
+  return s;
+}
+}  // namespace
+
+TEST(TextRenderer, MessagesEndTheBarLineFirst) {
+  const std::string bar = WithMessage(1);
+  // The bar's line is ended before the message, and the next update redraws the bar on a fresh line.
+  EXPECT_EQ(bar.rfind("\rcalibrate [#", 0), 0u) << bar;
+  const std::size_t msg = bar.find("\nseedsim montecarlo: sample 7: worker lost; retrying\n\rcalibrate [##");
+  EXPECT_NE(msg, std::string::npos) << bar;
+  EXPECT_NE(bar.find(" \nsecond message\n"), std::string::npos) << bar;
+  EXPECT_EQ(Lines(bar), 4) << bar;
+  // Plain lines: each update and message on its own line, no blank lines.
+  const std::string lines = WithMessage(0);
+  EXPECT_EQ(Lines(lines), 3) << lines;  // the first update, the two messages (the second update is throttled)
+  EXPECT_EQ(lines.find("\n\n"), std::string::npos) << lines;
+  EXPECT_NE(lines.find("\nseedsim montecarlo: sample 7"), std::string::npos) << lines;
+}
