@@ -4,6 +4,7 @@
 #include "montecarlo/results.h"
 
 #include "montecarlo/gum_repeatability.h"
+#include "montecarlo/testdata/golden_records.h"
 
 #include <gtest/gtest.h>
 
@@ -256,6 +257,45 @@ TEST(Results, GumTypeARepeatabilityMakesGumAndMonteCarloCompareTheSameQuantity) 
   const std::string md = Slurp(dir / "out" / "report.md");
   EXPECT_NE(md.find("sensor-noise repeatability"), std::string::npos);
   EXPECT_NE(md.find("below the numerical floor"), std::string::npos);
+  std::filesystem::remove_all(dir);
+}
+
+}  // namespace seedsim::montecarlo
+
+namespace seedsim::montecarlo {
+
+// The split writers write what WriteResults wrote before statistics and
+// writers were split: the goldens in testdata/results_golden/ came from the
+// old code on the same records (testdata/golden_records.h). Deliberate
+// changes: report.md links yield_vs_spec.svg; the SVGs are new (not compared).
+TEST(Results, SplitWritersReproduceThePreSplitFiles) {
+  const std::string src = SEEDSIM_SOURCE_DIR;
+  const auto dir = PrivateDir();
+  const MonteCarloPlan plan = golden::Plan(src, (dir / "scene.toml").string());
+  for (const golden::Run& run : golden::Runs()) {
+    SCOPED_TRACE(run.name);
+    std::vector<SampleRecord> mc, gum;
+    golden::Records(plan, run, &mc, &gum);
+    const auto out = dir / run.name;
+    WriteResults(plan, {5, std::uint64_t(run.samples), "lhs", 0.0}, mc, gum, out.string());
+    const std::filesystem::path want = std::filesystem::path(src) / "libsim/montecarlo/testdata/results_golden" / run.name;
+    for (const char* f : {"samples.csv", "points.csv"}) EXPECT_TRUE(Slurp(out / f) == Slurp(want / f)) << f;
+    std::string md = Slurp(out / "report.md");
+    const std::string added = "![yield against spec](yield_vs_spec.svg)\n\n";
+    ASSERT_NE(md.find(added), std::string::npos);
+    md.erase(md.find(added), added.size());
+    EXPECT_EQ(md, Slurp(want / "report.md"));
+    nlohmann::json now = nlohmann::json::parse(Slurp(out / "summary.json"));
+    nlohmann::json then = nlohmann::json::parse(Slurp(want / "summary.json"));
+    for (const char* k : {"git_commit", "seedsim_version", "ngspice_version"}) now.erase(k), then.erase(k);  // the build, not the result
+    EXPECT_EQ(now.dump(1), then.dump(1));
+    for (const char* f : {"histogram.svg", "yield_vs_spec.svg", "tornado_nominal.svg", "tornado_factory.svg"})
+      EXPECT_TRUE(std::filesystem::exists(out / f)) << f;
+  }
+  // The branches the runs are meant to cover.
+  EXPECT_NE(Slurp(dir / "few" / "report.md").find("GUM budget's instead"), std::string::npos);
+  EXPECT_NE(Slurp(dir / "no_gum" / "report.md").find("not complete"), std::string::npos);
+  EXPECT_NE(Slurp(dir / "ranked" / "report.md").find("| set | lot reel"), std::string::npos);
   std::filesystem::remove_all(dir);
 }
 
