@@ -62,7 +62,8 @@ plot::Chart HistogramPanel(const YieldStats& st, double spec) {
   std::vector<double> at, count(std::size_t(bins), 0.0);
   for (int i = 0; i < bins; ++i) at.push_back((i + 0.5) * bin);
   for (double x : st.worst) count[std::size_t(std::clamp(int(x / bin), 0, bins - 1))] += 1;
-  double y0 = 0, y1 = 1.05 * std::max(1.0, *std::max_element(count.begin(), count.end()));
+  // Whole counts on the axis: at least 0..5.
+  double y0 = 0, y1 = std::max(5.0, 1.05 * *std::max_element(count.begin(), count.end()));
   plot::NiceRange(&y0, &y1, 5);
   plot::Chart c({.title = "Worst error per instrument, " + st.mode + " calibration",
                  .x_label = "instrument's worst |κ̂ − κ| / κ over the validation points (%)",
@@ -74,7 +75,9 @@ plot::Chart HistogramPanel(const YieldStats& st, double spec) {
                  .y_min = 0.0,
                  .y_max = y1,
                  .legend_width_px = kLegendWidth});
-  c.Bars({.label = std::to_string(st.worst.size()) + " instruments", .at = at, .value = count, .thickness = bin,
+  const std::uint64_t failed = st.evaluated - std::min<std::uint64_t>(st.evaluated, st.worst.size());
+  c.Bars({.label = std::to_string(st.worst.size()) + " instruments" + (failed ? " (" + std::to_string(failed) + " failed)" : ""),
+          .at = at, .value = count, .thickness = bin,
           .colour = kBlue});
   MarkSpec(c, a, spec, y1);
   c.LegendNote("yield at spec " + F("%.1f", st.yield_pct) + " %");
