@@ -1,5 +1,5 @@
 // `seedsim montecarlo SCENE.toml --samples N --seed S [--jobs J] [--shard I/K]
-//  [--replay K] --out DIR [--json] [--mpi]`:
+//  [--replay K] [--ci-width W [--ci-block B]] --out DIR [--json] [--mpi]`:
 // Monte Carlo tolerance analysis (libsim/montecarlo).
 #include <unistd.h>
 
@@ -20,6 +20,7 @@
 #include "montecarlo/sample.h"
 #include "montecarlo/store.h"
 #include "montecarlo/tolerance.h"
+#include "montecarlo/worst_case.h"
 #include "pipeline/cache_limit.h"
 #include "seedsim/commands.h"
 #include "seedsim/exit_codes.h"
@@ -44,6 +45,8 @@ struct McArgs {
   CacheArgs cache;  // dir "" = OUT/cache
   bool json = false;
   bool mpi = false;
+  double ci_width = 0;   // --ci-width, percentage points (0: off)
+  long long ci_block = 25;
 };
 
 mc::MonteCarloPlan LoadPlan(const std::string& path) {
@@ -61,6 +64,12 @@ void CheckBounds(const McArgs& a) {
   if (a.jobs < 1 || a.jobs > mc::kMaxJobs)
     throw UsageError("--jobs must be in 1.." + std::to_string(mc::kMaxJobs) + ", got " + std::to_string(a.jobs));
   if (a.seed < 0) throw UsageError("--seed must be >= 0, got " + std::to_string(a.seed));
+  if (a.ci_width != 0 && !(a.ci_width > 0 && a.ci_width <= 100))
+    throw UsageError("--ci-width must be in (0, 100] percentage points, got " + std::to_string(a.ci_width));
+  if (a.ci_block < 1 || std::uint64_t(a.ci_block) > mc::kMaxSamples)
+    throw UsageError("--ci-block must be in 1.." + std::to_string(mc::kMaxSamples) + ", got " + std::to_string(a.ci_block));
+  if (a.ci_width > 0 && (a.mpi || a.shard != "0/1"))
+    throw UsageError("--ci-width does not combine with --shard or --mpi (the stop needs every sample)");
   if (a.replay_given && (a.replay < 0 || a.replay >= a.samples))
     throw UsageError("--replay K needs 0 <= K < --samples (" + std::to_string(a.samples) + "), got " + std::to_string(a.replay));
 }
@@ -98,13 +107,15 @@ mc::ResultInfo Info(const mc::MonteCarloPlan& plan, std::uint64_t seed, std::uin
 
 nlohmann::json ExportMonteCarloResults(const mc::MonteCarloPlan& plan, const std::string& dir, std::uint64_t seed,
                                        std::uint64_t samples, double wall_s);
+nlohmann::json ExportMonteCarloResults(const mc::MonteCarloPlan& plan, const std::string& dir, std::uint64_t seed,
+                                       std::uint64_t samples, double wall_s, int jobs, const std::string& cache_dir);
 mc::MonteCarloPlan LoadMonteCarloScene(const std::string& path) { return LoadPlan(path); }
 
 namespace {
 
 nlohmann::json Export(const mc::MonteCarloPlan& plan, const std::string& dir, std::uint64_t seed, std::uint64_t samples,
-                      double wall_s) {
-  return ExportMonteCarloResults(plan, dir, seed, samples, wall_s);
+                      double wall_s, int jobs, const std::string& cache_dir) {
+  return ExportMonteCarloResults(plan, dir, seed, samples, wall_s, jobs, cache_dir);
 }
 
 // --out is written in place: only a new, empty or seedsim-written folder
@@ -188,6 +199,8 @@ void RunMc(const McArgs& a) {
   o.samples = std::uint64_t(a.samples);
   o.jobs = int(a.jobs);
   o.cache_dir = a.cache.dir;
+  o.ci_width_pct = a.ci_width;
+  o.ci_block = std::uint64_t(a.ci_block);
   ParseShard(a.shard, &o.shard_index, &o.shard_count);
   int rank = 0, size = 1;
   if (a.mpi) {
@@ -233,6 +246,11 @@ void RunMc(const McArgs& a) {
   std::fprintf(stderr, "seedsim %s: %llu computed (%llu failed), %llu already stored, %.1f s, %.3f samples/s\n", label.c_str(),
                static_cast<unsigned long long>(s.computed), static_cast<unsigned long long>(s.failed),
                static_cast<unsigned long long>(s.already_done), s.wall_s, s.wall_s > 0 ? double(s.computed) / s.wall_s : 0.0);
+  if (a.ci_width > 0)
+    std::fprintf(stderr, "seedsim %s: %llu samples stored; --ci-width %g %s\n", label.c_str(),
+                 static_cast<unsigned long long>(s.samples_stored), a.ci_width,
+                 s.ci_width_reached ? "reached (every mode's 95 % interval is that narrow)"
+                                    : "not reached within --samples (the maximum)");
   std::string result_dir = o.out_dir;
 #ifdef SEEDSIM_WITH_MPI
   if (a.mpi) {
@@ -265,7 +283,8 @@ void RunMc(const McArgs& a) {
     if (max_mb > 0 && fs::exists(used)) pipeline::EnforceCacheLimit(used, pipeline::MbToBytes(max_mb));
     if (fs::exists(used)) pipeline::RecordCapInForce(used, {max_mb, a.cache.MaxMb() ? "--cache-max-mb" : "default"});
   }
-  const nlohmann::json j = Export(plan, result_dir, o.seed, o.samples, s.wall_s);
+  const std::string corner_cache = o.cache_dir.empty() ? (fs::path(result_dir) / "cache").string() : o.cache_dir;
+  const nlohmann::json j = Export(plan, result_dir, o.seed, o.samples, s.wall_s, int(o.jobs), corner_cache);
   std::fprintf(stderr, "seedsim %s: report %s\n", label.c_str(), (fs::path(result_dir) / "report.md").c_str());
   if (a.json) {
     nlohmann::json out = j;
@@ -275,6 +294,7 @@ void RunMc(const McArgs& a) {
     out["samples_per_s"] = s.wall_s > 0 ? double(s.computed) / s.wall_s : 0.0;
     out["jobs"] = o.jobs;
     out["ranks"] = size;
+    if (a.ci_width > 0) out["ci_width_reached"] = s.ci_width_reached;
     std::printf("%s\n", out.dump().c_str());
   }
 }
@@ -282,10 +302,18 @@ void RunMc(const McArgs& a) {
 }  // namespace
 
 nlohmann::json ExportMonteCarloResults(const mc::MonteCarloPlan& plan, const std::string& dir, std::uint64_t seed,
-                                       std::uint64_t samples, double wall_s) {
+                                       std::uint64_t samples, double wall_s, int jobs, const std::string& cache_dir) {
   mc::Store store((fs::path(dir) / "results.sqlite").string(), mc::Store::Mode::kReadOnly);
-  return mc::WriteResults(plan, Info(plan, seed, samples, wall_s), store.Load("mc", samples),
-                          store.Load("gum", std::uint64_t(mc::GumTaskCount(plan))), dir);
+  mc::ResultInfo info = Info(plan, seed, samples, wall_s);
+  // The worst-case corners are simulated with real readings in child processes (worst_case.h).
+  info.simulate = mc::SimulateInForkedWorkers(plan, seed, cache_dir, jobs);
+  return mc::WriteResults(plan, info, store.Load("mc", samples), store.Load("gum", std::uint64_t(mc::GumTaskCount(plan))), dir);
+}
+
+nlohmann::json ExportMonteCarloResults(const mc::MonteCarloPlan& plan, const std::string& dir, std::uint64_t seed,
+                                       std::uint64_t samples, double wall_s) {
+  const int jobs = int(std::min<unsigned>(mc::kMaxJobs, std::max(1u, std::thread::hardware_concurrency())));
+  return ExportMonteCarloResults(plan, dir, seed, samples, wall_s, jobs, (fs::path(dir) / "cache").string());
 }
 
 void AddMonteCarloCommand(CLI::App& app) {
@@ -301,6 +329,10 @@ void AddMonteCarloCommand(CLI::App& app) {
   c->add_option("--out", a->out_dir, "output directory (results.sqlite, samples.csv, summary.json, report.md)")->required();
   AddCacheOptions(c, a->cache, false, "OUT/cache");
   c->add_flag("--json", a->json, "print summary.json on standard output");
+  c->add_option("--ci-width", a->ci_width,
+                 "stop when the yield's 95 % interval is at most W percentage points wide in every mode "
+                 "(judged after each block of --ci-block samples; --samples is then the maximum)");
+  c->add_option("--ci-block", a->ci_block, "samples per block for --ci-width (default 25)");
   c->add_flag("--mpi", a->mpi, "run under mpirun: each rank is a worker (shard rank/size), rank 0 merges");
   c->callback([a, replay] {
     a->replay_given = replay->count() > 0;

@@ -15,6 +15,7 @@
 #include "montecarlo/sensitivity.h"
 #include "montecarlo/store.h"
 #include "montecarlo/surrogate.h"
+#include "montecarlo/worst_case.h"
 #include "pipeline/pipeline.h"
 #include "seedsim/version.h"
 #include "spice/ngspice_version.h"
@@ -267,7 +268,7 @@ std::string SamplesCsvRow(const MonteCarloPlan& plan, const SampleRecord& r) {
 std::vector<std::string> RunFolderEntries() {
   return {"results.sqlite", "results.sqlite-wal", "results.sqlite-shm", "results.sqlite-journal", "cache",
           "samples.csv",    "points.csv",         "summary.json",       "report.md",              "histogram.svg",
-          "tornado_nominal.svg", "tornado_factory.svg",
+          "tornado_nominal.svg", "tornado_factory.svg", "worst_case.csv", "yield_vs_spec.csv",  // worst_case.h
           // the per-folder lock (runner.cc) and merge's output built aside before its rename
           ".seedsim.lock", ".results.sqlite.partial", ".results.sqlite.partial-wal", ".results.sqlite.partial-shm",
           ".results.sqlite.partial-journal"};
@@ -781,6 +782,7 @@ nlohmann::json WriteResults(const MonteCarloPlan& plan, const ResultInfo& info, 
       md << " |\n";
     }
   }
+  md << "\n" << WorstCaseAndYieldSections(plan, info, mc, dir);  // worst_case.h
   md << "\nFiles: `samples.csv` (one row per sample: inputs, readings, per-point errors, status), `points.csv`, "
         "`summary.json`, `results.sqlite` (the durable store).\n";
   pipeline::WriteFileAtomically((fs::path(dir) / "report.md").string(), md.str());

@@ -19,6 +19,7 @@
 #pragma once
 
 #include <cstdint>
+#include <functional>
 #include <string>
 #include <vector>
 
@@ -41,6 +42,9 @@ struct ResultInfo {
   std::uint64_t samples = 0;   // requested
   std::string sampling;
   double wall_s = 0.0;         // of the run, if known (0: not reported)
+  // Reads instruments (one record per value vector) for the simulated
+  // worst-case corners (worst_case.h); unset: the corners are not simulated.
+  std::function<std::vector<SampleRecord>(const std::vector<std::vector<double>>&)> simulate;
 };
 
 // The entries a `montecarlo`/`merge` --out folder holds (the store and its

@@ -23,6 +23,7 @@
 
 #include "montecarlo/sample.h"
 #include "montecarlo/store.h"
+#include "montecarlo/worst_case.h"
 
 namespace seedsim::montecarlo {
 
@@ -198,6 +199,12 @@ std::map<std::string, std::string> RunMeta(const MonteCarloPlan& plan, const Run
   m["sampling"] = SamplingName(plan.sampling);
   m["shard"] = std::to_string(o.shard_index) + "/" + std::to_string(o.shard_count);
   m["format"] = "1";
+  if (o.ci_width_pct > 0) {  // additive: a run without --ci-width has neither key
+    char w[40];
+    std::snprintf(w, sizeof w, "%.17g", o.ci_width_pct);
+    m["ci_width_pct"] = w;
+    m["ci_block"] = std::to_string(o.ci_block);
+  }
   return m;
 }
 
@@ -209,6 +216,10 @@ RunSummary RunMonteCarlo(const MonteCarloPlan& plan, const RunOptions& opt) {
     throw std::invalid_argument("--samples must be in 1.." + std::to_string(kMaxSamples));
   if (o.shard_count < 1 || o.shard_index < 0 || o.shard_index >= o.shard_count)
     throw std::invalid_argument("--shard I/K needs 0 <= I < K");
+  const bool ci = o.ci_width_pct > 0;
+  if (ci && !(o.ci_width_pct <= 100)) throw std::invalid_argument("--ci-width must be in (0, 100] percentage points");
+  if (ci && (o.ci_block < 1 || o.ci_block > kMaxSamples)) throw std::invalid_argument("--ci-block must be in 1.." + std::to_string(kMaxSamples));
+  if (ci && o.shard_count > 1) throw std::invalid_argument("--ci-width does not combine with --shard or --mpi (the stop needs every sample)");
   fs::create_directories(o.out_dir);
   if (o.cache_dir.empty()) o.cache_dir = (fs::path(o.out_dir) / "cache").string();
   auto log = [&](const std::string& s) { if (o.log) o.log(s); };
@@ -225,7 +236,7 @@ RunSummary RunMonteCarlo(const MonteCarloPlan& plan, const RunOptions& opt) {
                        ", this run: " + v + "); use another --out or the same command");
 
   // Pending tasks.
-  std::deque<Task> queue;
+  std::deque<Task> queue, gum_queue;  // samples first, then GUM runs
   RunSummary sum;
   const auto done_mc = store.Indices("mc");
   const auto done_gum = store.Indices("gum");
@@ -233,14 +244,60 @@ RunSummary RunMonteCarlo(const MonteCarloPlan& plan, const RunOptions& opt) {
   for (std::uint64_t i = std::uint64_t(o.shard_index); i < o.samples; i += std::uint64_t(o.shard_count)) {
     ++total;
     if (done_mc.count(std::int64_t(i))) ++sum.already_done;
-    else queue.push_back({false, std::int64_t(i), 0, ""});
+    else if (!ci) queue.push_back({false, std::int64_t(i), 0, ""});
   }
   if (o.include_gum && o.shard_index == 0)
     for (int k = 0; k < GumTaskCount(plan); ++k) {
       ++total;
       if (done_gum.count(k)) ++sum.already_done;
-      else queue.push_back({true, k, 0, ""});
+      else gum_queue.push_back({true, k, 0, ""});
     }
+  // --ci-width: one block of samples at a time; at each complete block
+  // boundary the yield intervals of every mode decide whether to go on.
+  // Only complete blocks are judged, so the stop does not depend on --jobs.
+  std::vector<std::vector<char>> pass;  // [mode][sample index]
+  std::vector<std::uint64_t> passed(plan.modes.size(), 0);
+  std::uint64_t block_end = 0, block_pending = 0, counted = 0;
+  bool ci_done = !ci;
+  auto note_pass = [&](const SampleRecord& r) {
+    if (!ci || r.index < 0 || std::uint64_t(r.index) >= o.samples) return;
+    const std::vector<bool> f = PassesByMode(plan, r);
+    for (std::size_t m = 0; m < f.size(); ++m) pass[m][std::size_t(r.index)] = f[m] ? 1 : 0;
+  };
+  auto next_block = [&]() {
+    while (!ci_done && block_pending == 0) {
+      if (block_end > 0) {
+        for (; counted < block_end; ++counted)
+          for (std::size_t m = 0; m < pass.size(); ++m) passed[m] += std::uint64_t(pass[m][counted]);
+        if (CiWidthReached(passed, block_end, o.ci_width_pct)) {
+          ci_done = true;
+          sum.ci_width_reached = true;
+          char msg[120];
+          std::snprintf(msg, sizeof msg, "--ci-width %g: reached after %llu samples", o.ci_width_pct,
+                        static_cast<unsigned long long>(block_end));
+          log(msg);
+          break;
+        }
+      }
+      if (block_end >= o.samples) {
+        ci_done = true;
+        break;
+      }
+      const std::uint64_t start = block_end;
+      block_end = std::min(o.samples, start + o.ci_block);
+      for (std::uint64_t i = start; i < block_end; ++i)
+        if (!done_mc.count(std::int64_t(i))) {
+          queue.push_back({false, std::int64_t(i), 0, ""});
+          ++block_pending;
+        }
+    }
+  };
+  if (ci) {
+    pass.assign(plan.modes.size(), std::vector<char>(std::size_t(o.samples), 0));
+    if (!done_mc.empty())
+      for (const SampleRecord& r : store.Load("mc", o.samples)) note_pass(r);
+    next_block();
+  }
   if (sum.already_done) log("resuming: " + std::to_string(sum.already_done) + " of " + std::to_string(total) + " tasks already stored");
   std::uint64_t done = sum.already_done;
   if (o.progress) o.progress(done, total, 0);
@@ -283,6 +340,11 @@ RunSummary RunMonteCarlo(const MonteCarloPlan& plan, const RunOptions& opt) {
     if (r.status != "ok") ++sum.failed;
     ++done;
     if (o.progress) o.progress(done, total, sum.failed);
+    if (ci && !gum) {
+      note_pass(r);
+      --block_pending;
+      next_block();
+    }
   };
   auto lost = [&](Worker& w, const std::string& why) {
     Task t = w.task;
@@ -291,7 +353,7 @@ RunSummary RunMonteCarlo(const MonteCarloPlan& plan, const RunOptions& opt) {
     log(std::string(t.gum ? "gum run " : "sample ") + std::to_string(t.index) + ": " + why +
         (t.attempts < 2 ? "; retrying on a fresh worker" : "; recorded as failed"));
     if (t.attempts < 2) {
-      queue.push_front(t);
+      (t.gum ? gum_queue : queue).push_front(t);
     } else {
       SampleRecord r;
       r.index = t.index;
@@ -307,11 +369,12 @@ RunSummary RunMonteCarlo(const MonteCarloPlan& plan, const RunOptions& opt) {
   while (true) {
     // Hand out work.
     for (Worker& w : workers) {
-      if (w.busy || queue.empty()) continue;
+      if (w.busy || (queue.empty() && gum_queue.empty())) continue;
       if (w.pid >= 0 && w.tasks_done >= plan.recycle_every) retire(w, false);
       if (w.pid < 0) spawn(w);
-      w.task = queue.front();
-      queue.pop_front();
+      std::deque<Task>& from = queue.empty() ? gum_queue : queue;
+      w.task = from.front();
+      from.pop_front();
       const std::int64_t req[2] = {w.task.gum ? 1 : 0, w.task.index};
       w.busy = true;
       w.started = Clock::now();
@@ -373,6 +436,7 @@ RunSummary RunMonteCarlo(const MonteCarloPlan& plan, const RunOptions& opt) {
     }
   }
   for (Worker& w : workers) retire(w, false);
+  sum.samples_stored = store.Indices("mc").size();
   sum.wall_s = std::chrono::duration<double>(Clock::now() - start).count();
   return sum;
 }

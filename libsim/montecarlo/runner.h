@@ -13,7 +13,9 @@
 // command after a kill loses and duplicates nothing.
 //
 // Which samples: index i in [0, samples) with i mod shard_count ==
-// shard_index; the GUM sensitivity runs belong to shard 0.
+// shard_index; the GUM sensitivity runs belong to shard 0. With
+// ci_width_pct > 0, the indices [0, n) of the first complete block boundary n
+// where the yield intervals are narrow enough (RunOptions::ci_width_pct).
 //
 // Test-only hooks (environment, read by workers; never set them in production):
 //   SEEDSIM_TEST_CRASH_SAMPLES=3,5      the worker aborts when it starts sample 3 or 5
@@ -43,6 +45,14 @@ struct RunOptions {
   std::string out_dir;             // results.sqlite lives here
   std::string cache_dir;           // force cache shared by the workers (default out_dir/cache)
   bool include_gum = true;         // this run also does the GUM runs (shard 0 only; merge refuses a shard 0 without them)
+  // --ci-width: > 0 stops the run at the first block boundary where the
+  // yield's Wilson 95 % interval is at most this wide (percentage points) in
+  // every mode of the plan; `samples` is then the maximum. Samples run in
+  // blocks of ci_block indices; a block is handed out only when the one before
+  // it is complete and was judged, so the stop (and the store) is the same for
+  // any `jobs`. Not with shard_count > 1. 0: off (default).
+  double ci_width_pct = 0.0;
+  std::uint64_t ci_block = 25;
   // Called after each committed task: done / total in this run, failed so far.
   std::function<void(std::uint64_t done, std::uint64_t total, std::uint64_t failed)> progress;
   std::function<void(const std::string&)> log;  // one line, no newline
@@ -53,6 +63,8 @@ struct RunSummary {
   std::uint64_t computed = 0;      // committed by this call
   std::uint64_t failed = 0;        // of those
   double wall_s = 0.0;
+  std::uint64_t samples_stored = 0;  // samples in the store at the end (< samples when --ci-width stopped the run)
+  bool ci_width_reached = false;     // --ci-width: the interval width was reached
 };
 
 // Throws std::invalid_argument for bad options; StoreError (naming the file)
