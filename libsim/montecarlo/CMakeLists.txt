@@ -20,3 +20,5 @@ target_compile_definitions(results_test PRIVATE SEEDSIM_SOURCE_DIR="${CMAKE_SOUR
 seedsim_test(surrogate_test SOURCES surrogate_test.cc LIBS seedsim_montecarlo LABELS montecarlo)
 target_compile_definitions(surrogate_test PRIVATE SEEDSIM_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
 seedsim_test(order_stats_test SOURCES order_stats_test.cc LIBS seedsim_montecarlo LABELS montecarlo)
+seedsim_test(worst_case_test SOURCES worst_case_test.cc LIBS seedsim_montecarlo LABELS montecarlo)
+target_compile_definitions(worst_case_test PRIVATE SEEDSIM_SOURCE_DIR="${CMAKE_SOURCE_DIR}")

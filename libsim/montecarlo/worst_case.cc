@@ -126,12 +126,13 @@ Corner MaximiseOverBox(const MonteCarloPlan& plan, const std::function<double(co
     b[k] = -0.5;
     grad[k] = F(a) - F(b);
   }
+  // (A variable without a gradient starts at +1: it may act through
+  // quadratic or interaction terms only; refinement moves it.)
   std::vector<double> s(m, 0.0);
-  for (std::size_t k = 0; k < m; ++k) s[k] = grad[k] > 0 ? 1.0 : grad[k] < 0 ? -1.0 : 0.0;
+  for (std::size_t k = 0; k < m; ++k) s[k] = grad[k] < 0 ? -1.0 : 1.0;
   // Sign patterns of the variables that matter most.
-  std::vector<std::size_t> order;
-  for (std::size_t k = 0; k < m; ++k)
-    if (s[k] != 0) order.push_back(k);
+  std::vector<std::size_t> order(m);
+  for (std::size_t k = 0; k < m; ++k) order[k] = k;
   std::stable_sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) { return std::fabs(grad[a]) > std::fabs(grad[b]); });
   const std::size_t top = std::min<std::size_t>({order.size(), options.enumerate_top, 20});
   std::vector<double> best = s;
@@ -171,6 +172,17 @@ Corner MaximiseOverBox(const MonteCarloPlan& plan, const std::function<double(co
         }
     }
     if (!improved) break;
+  }
+  // Variables the objective does not need away from nominal go back to it.
+  for (std::size_t k = 0; k < m; ++k) {
+    if (best[k] == 0.0) continue;
+    std::vector<double> c = best;
+    c[k] = 0.0;
+    const double fc = F(c);
+    if (fc >= best_f - 1e-12 * (1 + std::fabs(best_f))) {  // (rounding aside)
+      best_f = fc;
+      best = std::move(c);
+    }
   }
   Corner out;
   out.t = best;

@@ -20,7 +20,8 @@
 // largest gradient are then enumerated (2^k vertices) to catch interactions;
 // coordinate sweeps refine the best vertex for quadratic terms (per
 // variable, the best of both ends and of the stationary point of the
-// parabola through t = −1, 0, 1). Deterministic; f is only evaluated.
+// parabola through t = −1, 0, 1); variables the optimum does not need away
+// from nominal end at 0. Deterministic; f is only evaluated.
 //
 // Per mode and validation point the corners of +error and −error are
 // searched on the point's quadratic surrogate (surrogate.h) fitted to the
