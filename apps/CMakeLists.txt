@@ -20,6 +20,10 @@ seedsim_test(cmd_montecarlo_test SOURCES seedsim/cmd_montecarlo_test.cc LIBS see
 add_dependencies(cmd_montecarlo_test seedsim)
 target_compile_definitions(cmd_montecarlo_test PRIVATE SEEDSIM_BIN="$<TARGET_FILE:seedsim>"
                            SEEDSIM_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
+seedsim_test(cmd_montecarlo_worst_test SOURCES seedsim/cmd_montecarlo_worst_test.cc LIBS seedsim_montecarlo LABELS montecarlo)
+add_dependencies(cmd_montecarlo_worst_test seedsim)
+target_compile_definitions(cmd_montecarlo_worst_test PRIVATE SEEDSIM_BIN="$<TARGET_FILE:seedsim>"
+                           SEEDSIM_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
 if(SEEDSIM_MPI AND MPIEXEC_EXECUTABLE)
   target_compile_definitions(cmd_montecarlo_test PRIVATE SEEDSIM_MPIRUN="${MPIEXEC_EXECUTABLE}")
 endif()
