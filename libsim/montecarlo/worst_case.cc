@@ -439,8 +439,8 @@ std::vector<YieldAtSpec> YieldVsSpecTable(const MonteCarloPlan& plan, const std:
 
 namespace {
 
-// "+0.30 %" for relative inputs and lots, "+4.5e-03 V" style SI offsets for absolute ones.
-std::string Deviation(const MonteCarloPlan& plan, const CornerVariable& v, const Corner& c, std::size_t k) {
+// "+0.3 %" for relative inputs and lots, "+0.0045 abs." (SI offset) for absolute ones.
+std::string DeviationText(const MonteCarloPlan& plan, const CornerVariable& v, const Corner& c, std::size_t k) {
   if (v.kind == CornerVariable::Kind::kLot) return G(100 * c.t[k] * plan.lots.at(v.key).Limit(), "%+.3g %%");
   if (v.kind == CornerVariable::Kind::kGroup) return G(kGroupZCap * c.t[k], "z %+.2f");
   const Tolerance& t = plan.tolerances[v.input];
@@ -449,7 +449,7 @@ std::string Deviation(const MonteCarloPlan& plan, const CornerVariable& v, const
     // The whole deviation (a lot's share included); its own part as a fraction of its limit.
     return G(100 * (x / t.nominal - 1), "%+.3g %%") + " (own " + G(c.t[k], "%+.2f") + " of limit)";
   }
-  return G(x - t.nominal, "%+.3g") + " SI";
+  return G(x - t.nominal, "%+.3g") + " abs.";
 }
 
 std::string WorstCaseSection(const MonteCarloPlan& plan, const ResultInfo& info, const std::vector<SampleRecord>& samples,
@@ -495,7 +495,7 @@ std::string WorstCaseSection(const MonteCarloPlan& plan, const ResultInfo& info,
            << (c.within_spec ? "within" : "**out of spec**") << " | ";
       for (std::size_t k = 0; k < std::min<std::size_t>(4, c.causes.size()); ++k) {
         const std::size_t var = c.causes[k].first;
-        md << (k ? "; " : "") << vars[var].name << " " << Deviation(plan, vars[var], c.corner, var) << " ("
+        md << (k ? "; " : "") << vars[var].name << " " << DeviationText(plan, vars[var], c.corner, var) << " ("
            << G(c.predicted_pct != 0 ? 100 * c.causes[k].second / c.predicted_pct : NAN, "%.0f") << " %)";
       }
       md << " |\n";
