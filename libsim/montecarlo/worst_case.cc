@@ -507,10 +507,11 @@ std::string WorstCaseSection(const MonteCarloPlan& plan, const ResultInfo& info,
         sim_max = a.candidates[i].simulated_worst_pct;
     if (std::isfinite(sim_max) && std::isfinite(sampled_max))
       md << "\nThe worst simulated corner (" << G(sim_max, "%.3g") << " %) is "
-         << (sim_max >= sampled_max ? "at least as bad as every sampled instrument"
-                                    : "better than the worst sampled instrument: there the error is set more by the "
-                                      "sensor noise (each sample its own, the corners one seed) than by the tolerances")
-         << ".\n";
+         << (sim_max >= sampled_max ? "at least as bad as every sampled instrument."
+                                    : "better than the worst sampled instrument: what made that sample worse is either "
+                                      "not captured by the surrogates (compare predicted and simulated above) or its own "
+                                      "sensor noise (the corners share one noise seed); more samples sharpen the surrogates.")
+         << "\n";
     md << "\nPredicted worst |error| per validation point:";
     for (const auto& c : a.candidates)
       if (c.mode == mode) md << " p" << c.point << " " << G(std::fabs(c.predicted_pct), "%.3g") << " %;";
@@ -569,12 +570,9 @@ std::string YieldSection(const MonteCarloPlan& plan, const std::vector<SampleRec
     }
     md << "\nSample size for a narrower interval at the observed yield at spec (" << G(100 * at_spec, "%.1f")
        << " %): ";
-    bool first = true;
-    for (double w : {10.0, 5.0, 2.0, 1.0}) {
-      md << (first ? "" : ", ") << G(w, "%g") << " points wide: " << SamplesForWidth(at_spec, w) << " samples";
-      first = false;
-    }
-    md << " (now " << G(samples.empty() ? NAN : WilsonWidthPct(std::uint64_t(std::llround(at_spec * double(samples.size()))), samples.size()), "%.1f")
+    md << "an interval 10 / 5 / 2 / 1 percentage points wide needs " << SamplesForWidth(at_spec, 10) << " / "
+       << SamplesForWidth(at_spec, 5) << " / " << SamplesForWidth(at_spec, 2) << " / " << SamplesForWidth(at_spec, 1)
+       << " samples (now " << G(samples.empty() ? NAN : WilsonWidthPct(std::uint64_t(std::llround(at_spec * double(samples.size()))), samples.size()), "%.1f")
        << " points with " << samples.size() << "; `--ci-width W` stops a run there).\n\n";
   }
   return md.str();
