@@ -129,7 +129,8 @@ void SimulateWorstCases(const MonteCarloPlan& plan, WorstCaseAnalysis& analysis,
 // processes (each its own Evaluator and libngspice copy; the caller stays
 // free of ngspice), all points, noise index kWorstCaseNoiseIndex, master
 // seed `seed`, force cache `cache_dir`. A child that dies fails its
-// instruments with the reason.
+// instruments with the reason. Holds `plan` by reference: it must outlive
+// the simulator. Throws std::runtime_error when a pipe or fork fails.
 InstrumentSimulator SimulateInForkedWorkers(const MonteCarloPlan& plan, std::uint64_t seed, std::string cache_dir, int jobs);
 
 // ---- yield against spec, sample size, --ci-width ----
