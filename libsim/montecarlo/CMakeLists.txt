@@ -6,7 +6,7 @@ seedsim_require(SQLITE3_FOUND "SQLite 3" "libsqlite3-dev")
 
 add_library(seedsim_montecarlo counter_rng.cc tolerance.cc sample.cc store.cc runner.cc results.cc sensitivity.cc
             decorrelated_lhs.cc gum_repeatability.cc surrogate.cc order_stats.cc result_stats.cc result_plots.cc
-            input_names.cc)
+            input_names.cc worst_case.cc)
 seedsim_component(seedsim_montecarlo)
 target_link_libraries(seedsim_montecarlo PUBLIC seedsim_scene seedsim_circuit seedsim_pipeline seedsim_calibration
                       nlohmann_json::nlohmann_json PRIVATE seedsim_plot PkgConfig::SQLITE3 GSL::gsl Eigen3::Eigen tomlplusplus::tomlplusplus)
@@ -21,3 +21,5 @@ target_compile_definitions(results_test PRIVATE SEEDSIM_SOURCE_DIR="${CMAKE_SOUR
 seedsim_test(surrogate_test SOURCES surrogate_test.cc LIBS seedsim_montecarlo LABELS montecarlo)
 target_compile_definitions(surrogate_test PRIVATE SEEDSIM_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
 seedsim_test(order_stats_test SOURCES order_stats_test.cc LIBS seedsim_montecarlo LABELS montecarlo)
+seedsim_test(worst_case_test SOURCES worst_case_test.cc LIBS seedsim_montecarlo LABELS montecarlo)
+target_compile_definitions(worst_case_test PRIVATE SEEDSIM_SOURCE_DIR="${CMAKE_SOURCE_DIR}")

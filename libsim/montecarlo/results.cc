@@ -17,6 +17,7 @@
 #include "montecarlo/sensitivity.h"
 #include "montecarlo/store.h"
 #include "montecarlo/surrogate.h"
+#include "montecarlo/worst_case.h"
 #include "pipeline/pipeline.h"
 #include "seedsim/version.h"
 #include "spice/ngspice_version.h"
@@ -116,7 +117,7 @@ std::string SamplesCsvRow(const MonteCarloPlan& plan, const SampleRecord& r) {
 std::vector<std::string> RunFolderEntries() {
   return {"results.sqlite", "results.sqlite-wal", "results.sqlite-shm", "results.sqlite-journal", "cache",
           "samples.csv",    "points.csv",         "summary.json",       "report.md",              "histogram.svg",
-          "tornado_nominal.svg", "tornado_factory.svg", "yield_vs_spec.svg",
+          "tornado_nominal.svg", "tornado_factory.svg", "yield_vs_spec.svg", "worst_case.csv", "yield_vs_spec.csv",  // worst_case.h
           // the per-folder lock (runner.cc) and merge's output built aside before its rename
           ".seedsim.lock", ".results.sqlite.partial", ".results.sqlite.partial-wal", ".results.sqlite.partial-shm",
           ".results.sqlite.partial-journal"};
@@ -454,12 +455,9 @@ std::string MdGum(const Report& r) {
 std::string MdCorners(const Report& r) {
   const MonteCarloPlan& plan = r.plan;
   std::ostringstream md;
-  md << "## Worst-case corners (capped)\n\n";
-  for (const auto& st : r.modes)
-    if (st.gum)
-      md << "- Mode " << st.mode << ", linear worst-case corner at p" << plan.gum_point
-         << " (every input at its limit in the direction that grows the error; normal inputs capped at 3 sigma): error in ["
-         << G(st.gum->y0 - st.gum->corner, "%.4g") << ", " << G(st.gum->y0 + st.gum->corner, "%.4g") << "] %.\n";
+  // The sampled extremes; the worst case over the tolerance box (lots as one
+  // variable each, simulated) is the next section (worst_case.h).
+  md << "## Worst sampled instruments\n";
   for (const auto& st : r.modes) {
     const std::vector<WorstInstrument> worst = WorstInstruments(r.rs, st.mode);
     md << "\nWorst " << worst.size() << " instruments, mode " << st.mode << " (capped at montecarlo.corners = " << plan.corners
@@ -553,6 +551,7 @@ nlohmann::json WriteResults(const MonteCarloPlan& plan, const ResultInfo& info, 
       MdRanking(r),
       MdGum(r),
       MdCorners(r),
+      "\n" + WorstCaseAndYieldSections(plan, info, mc, dir),  // worst_case.h
       MdFiles(r),
   };
   std::string md;
