@@ -1,5 +1,6 @@
 // `seedsim montecarlo SCENE.toml --samples N --seed S [--jobs J] [--shard I/K]
-//  [--replay K] --out DIR [--json] [--mpi]`:
+//  [--replay K] --out DIR [--json] [--mpi] [--method direct|surrogate
+//  [--surrogate-draws M] [--surrogate-checks K]]`:
 // Monte Carlo tolerance analysis (libsim/montecarlo).
 #include <unistd.h>
 
@@ -19,6 +20,7 @@
 #include "montecarlo/runner.h"
 #include "montecarlo/sample.h"
 #include "montecarlo/store.h"
+#include "montecarlo/surrogate_method.h"
 #include "montecarlo/tolerance.h"
 #include "pipeline/cache_limit.h"
 #include "seedsim/commands.h"
@@ -44,6 +46,9 @@ struct McArgs {
   CacheArgs cache;  // dir "" = OUT/cache
   bool json = false;
   bool mpi = false;
+  std::string method = "direct";  // or "surrogate" (montecarlo/surrogate_method.h)
+  long long surrogate_draws = 1'000'000;
+  long long surrogate_checks = 10;
 };
 
 mc::MonteCarloPlan LoadPlan(const std::string& path) {
@@ -63,6 +68,16 @@ void CheckBounds(const McArgs& a) {
   if (a.seed < 0) throw UsageError("--seed must be >= 0, got " + std::to_string(a.seed));
   if (a.replay_given && (a.replay < 0 || a.replay >= a.samples))
     throw UsageError("--replay K needs 0 <= K < --samples (" + std::to_string(a.samples) + "), got " + std::to_string(a.replay));
+  if (a.method != "direct" && a.method != "surrogate")
+    throw UsageError("--method must be direct or surrogate, got '" + a.method + "'");
+  if (a.surrogate_draws < (long long)(mc::kMinSurrogateDraws) || a.surrogate_draws > (long long)(mc::kMaxSurrogateDraws))
+    throw UsageError("--surrogate-draws must be in " + std::to_string(mc::kMinSurrogateDraws) + ".." +
+                     std::to_string(mc::kMaxSurrogateDraws) + ", got " + std::to_string(a.surrogate_draws));
+  if (a.surrogate_checks < 0 || a.surrogate_checks > mc::kMaxSurrogateChecks)
+    throw UsageError("--surrogate-checks must be in 0.." + std::to_string(mc::kMaxSurrogateChecks) + ", got " +
+                     std::to_string(a.surrogate_checks));
+  if (a.method == "surrogate" && (a.mpi || a.shard != "0/1"))
+    throw UsageError("--method surrogate runs in one process: it does not combine with --shard or --mpi");
 }
 
 // Circuit tolerance targets must name instances of the bench (exit 3, file and line).
@@ -177,6 +192,49 @@ void Replay(const mc::MonteCarloPlan& plan, const McArgs& a) {
   if (have && !identical) SetExitCode(kFailure);  // non-reproducible samples are our bug
 }
 
+// --method surrogate, after the design (the direct samples) is stored: fit and
+// draw on the surrogates, read the check draws as real instruments (resumable
+// like the samples: store kind "check"), then write the results with the
+// surrogate section. Adds the checks' run to *s.
+nlohmann::json SurrogateMethod(const mc::MonteCarloPlan& plan, const McArgs& a, mc::RunOptions o, mc::RunSummary* s) {
+  const fs::path db = fs::path(o.out_dir) / "results.sqlite";
+  std::vector<mc::SampleRecord> design;
+  {
+    mc::Store store(db.string(), mc::Store::Mode::kReadOnly);
+    design = store.Load("mc", o.samples);
+  }
+  mc::SurrogateMethodOptions so;
+  so.draws = std::uint64_t(a.surrogate_draws);
+  so.checks = int(a.surrogate_checks);
+  so.threads = o.jobs;
+  const mc::SurrogateStudy study = mc::BuildSurrogateStudy(plan, o.seed, design, so);
+  if (!study.available) std::fprintf(stderr, "seedsim montecarlo: no surrogate: %s\n", study.why.c_str());
+  else
+    std::fprintf(stderr, "seedsim montecarlo: surrogate: %llu draws in %.2f s; reading %zu check draws\n",
+                 static_cast<unsigned long long>(study.options.draws), study.draw_wall_s, study.check_draws.size());
+  if (!study.check_draws.empty()) {
+    o.check_draws = study.check_draws;
+    mc::RunSummary c;
+    try {
+      c = mc::RunMonteCarlo(plan, o);
+    } catch (const std::invalid_argument& e) {
+      throw UsageError(e.what());
+    } catch (const mc::StoreError& e) {
+      throw InputError(e.what());
+    }
+    s->computed += c.computed;
+    s->failed += c.failed;
+    s->wall_s += c.wall_s;
+  }
+  mc::Store store(db.string(), mc::Store::Mode::kReadOnly);
+  const std::vector<mc::SampleRecord> checks = store.Load("check");
+  mc::ResultInfo info = Info(plan, o.seed, o.samples, s->wall_s);
+  info.surrogate = &study;
+  info.surrogate_checks = &checks;
+  return mc::WriteResults(plan, info, store.Load("mc", o.samples), store.Load("gum", std::uint64_t(mc::GumTaskCount(plan))),
+                          o.out_dir);
+}
+
 void RunMc(const McArgs& a) {
   CheckBounds(a);
   const mc::MonteCarloPlan plan = LoadPlan(a.scene_path);
@@ -265,7 +323,7 @@ void RunMc(const McArgs& a) {
     if (max_mb > 0 && fs::exists(used)) pipeline::EnforceCacheLimit(used, pipeline::MbToBytes(max_mb));
     if (fs::exists(used)) pipeline::RecordCapInForce(used, {max_mb, a.cache.MaxMb() ? "--cache-max-mb" : "default"});
   }
-  const nlohmann::json j = Export(plan, result_dir, o.seed, o.samples, s.wall_s);
+  const nlohmann::json j = a.method == "surrogate" ? SurrogateMethod(plan, a, o, &s) : Export(plan, result_dir, o.seed, o.samples, s.wall_s);
   std::fprintf(stderr, "seedsim %s: report %s\n", label.c_str(), (fs::path(result_dir) / "report.md").c_str());
   if (a.json) {
     nlohmann::json out = j;
@@ -302,6 +360,15 @@ void AddMonteCarloCommand(CLI::App& app) {
   AddCacheOptions(c, a->cache, false, "OUT/cache");
   c->add_flag("--json", a->json, "print summary.json on standard output");
   c->add_flag("--mpi", a->mpi, "run under mpirun: each rank is a worker (shard rank/size), rank 0 merges");
+  c->add_option("--method", a->method,
+                "direct (default: every instrument simulated) or surrogate (the --samples direct samples are the design of "
+                "response surfaces, verified on held-out samples and on simulated check draws, then drawn on)");
+  c->add_option("--surrogate-draws", a->surrogate_draws,
+                "--method surrogate: instruments drawn on the surrogates, " + std::to_string(mc::kMinSurrogateDraws) + ".." +
+                    std::to_string(mc::kMaxSurrogateDraws) + " (default 1000000)");
+  c->add_option("--surrogate-checks", a->surrogate_checks,
+                "--method surrogate: draws predicted to fail or marginal that are simulated, 0.." +
+                    std::to_string(mc::kMaxSurrogateChecks) + " (default 10)");
   c->callback([a, replay] {
     a->replay_given = replay->count() > 0;
     RunMc(*a);

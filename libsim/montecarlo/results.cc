@@ -15,6 +15,7 @@
 #include "montecarlo/sensitivity.h"
 #include "montecarlo/store.h"
 #include "montecarlo/surrogate.h"
+#include "montecarlo/surrogate_method.h"
 #include "pipeline/pipeline.h"
 #include "seedsim/version.h"
 #include "spice/ngspice_version.h"
@@ -677,6 +678,9 @@ nlohmann::json WriteResults(const MonteCarloPlan& plan, const ResultInfo& info, 
     gum_md << "The GUM sensitivity runs are not complete in this result (they run with shard 0).\n\n";
   }
 
+  nlohmann::json surrogate_j;  // --method surrogate (surrogate_report.cc)
+  const std::string surrogate_method_md = info.surrogate ? SurrogateMethodSection(plan, *info.surrogate, info.surrogate_checks ? *info.surrogate_checks : std::vector<SampleRecord>{}, gum_j, &surrogate_j) : "";
+  for (auto& st : modes) if (surrogate_j.contains(st.mode)) st.j["surrogate_method"] = surrogate_j[st.mode];
   const nlohmann::json summary = WriteSummary(plan, info, mc.size(), failed, vidx.size(), modes, gum_j, dir);
 
   // Plots.
@@ -721,7 +725,7 @@ nlohmann::json WriteResults(const MonteCarloPlan& plan, const ResultInfo& info, 
        << G(Num(j["error_p99_pct"]), "%.3g") << " % | " << G(Num(j["error_max_pct"]), "%.3g") << " % |\n";
   }
   for (const auto& [mode, line] : surrogate_md) md << "\nMode " << mode << ": " << line << "\n";
-  md << "\n![histogram of the worst-case error](histogram.svg)\n\n## Contribution ranking\n\n";
+  md << "\n![histogram of the worst-case error](histogram.svg)\n\n" << surrogate_method_md << "## Contribution ranking\n\n";
   for (const auto& st : modes) {
     md << "### " << st.mode << " calibration\n\nMethod: " << methods[st.mode];
     if (supported[st.mode]) {

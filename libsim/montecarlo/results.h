@@ -28,6 +28,8 @@
 
 namespace seedsim::montecarlo {
 
+struct SurrogateStudy;  // surrogate_method.h
+
 struct WilsonInterval {
   double lo, hi;  // fractions
 };
@@ -41,6 +43,10 @@ struct ResultInfo {
   std::uint64_t samples = 0;   // requested
   std::string sampling;
   double wall_s = 0.0;         // of the run, if known (0: not reported)
+  // --method surrogate (surrogate_method.h): the study and its check records
+  // (kind "check"); not owned, null in direct mode.
+  const SurrogateStudy* surrogate = nullptr;
+  const std::vector<SampleRecord>* surrogate_checks = nullptr;
 };
 
 // The entries a `montecarlo`/`merge` --out folder holds (the store and its

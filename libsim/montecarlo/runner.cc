@@ -23,6 +23,7 @@
 
 #include "montecarlo/sample.h"
 #include "montecarlo/store.h"
+#include "montecarlo/surrogate_method.h"
 
 namespace seedsim::montecarlo {
 
@@ -37,6 +38,7 @@ struct Task {
   std::int64_t index = 0;
   int attempts = 0;
   std::string last_reason;
+  bool check = false;  // a surrogate check draw (surrogate_method.h)
 };
 
 bool WriteAll(int fd, const void* data, std::size_t n) {
@@ -96,12 +98,13 @@ void TestHooks(std::int64_t index) {
   while (true) {
     std::int64_t req[2];
     if (!ReadAll(in_fd, req, sizeof req)) ::_exit(0);
-    const bool gum = req[0] != 0;
+    const bool gum = req[0] == 1, check = req[0] == 2;
     const std::int64_t index = req[1];
-    if (!gum) TestHooks(index);
+    if (!gum && !check) TestHooks(index);
     SampleRecord rec;
-    const std::vector<double> values =
-        gum ? GumTaskValues(plan, int(index)) : DrawSample(plan, o.seed, std::uint64_t(index), o.samples);
+    const std::vector<double> values = gum     ? GumTaskValues(plan, int(index))
+                                       : check ? SurrogateDrawValues(plan, o.seed, std::uint64_t(index))
+                                               : DrawSample(plan, o.seed, std::uint64_t(index), o.samples);
     try {
       if (const std::string why = NonPhysicalDraw(plan, values); !why.empty()) {
         rec.status = "failed";
@@ -111,6 +114,8 @@ void TestHooks(std::int64_t index) {
         if (!ev) ev = std::make_unique<Evaluator>(plan, Evaluator::Options{o.cache_dir});
         if (gum)
           rec = ev->Evaluate(values, o.seed, GumTaskNoiseIndex(plan, int(index)), GumPoints(plan));
+        else if (check)
+          rec = ev->Evaluate(values, o.seed, kCheckNoiseBase + std::uint64_t(index));
         else
           rec = ev->Evaluate(values, o.seed, std::uint64_t(index));
       }
@@ -241,6 +246,12 @@ RunSummary RunMonteCarlo(const MonteCarloPlan& plan, const RunOptions& opt) {
       if (done_gum.count(k)) ++sum.already_done;
       else queue.push_back({true, k, 0, ""});
     }
+  const auto done_check = o.check_draws.empty() ? std::set<std::int64_t>{} : store.Indices("check");
+  for (const std::uint64_t d : o.check_draws) {
+    ++total;
+    if (done_check.count(std::int64_t(d))) ++sum.already_done;
+    else queue.push_back({false, std::int64_t(d), 0, "", true});
+  }
   if (sum.already_done) log("resuming: " + std::to_string(sum.already_done) + " of " + std::to_string(total) + " tasks already stored");
   std::uint64_t done = sum.already_done;
   if (o.progress) o.progress(done, total, 0);
@@ -277,8 +288,8 @@ RunSummary RunMonteCarlo(const MonteCarloPlan& plan, const RunOptions& opt) {
     ::waitpid(w.pid, &status, 0);
     w = Worker{};
   };
-  auto commit = [&](const SampleRecord& r, bool gum) {
-    store.Insert(gum ? "gum" : "mc", r);
+  auto commit = [&](const SampleRecord& r, const Task& t) {
+    store.Insert(t.gum ? "gum" : t.check ? "check" : "mc", r);
     ++sum.computed;
     if (r.status != "ok") ++sum.failed;
     ++done;
@@ -288,7 +299,7 @@ RunSummary RunMonteCarlo(const MonteCarloPlan& plan, const RunOptions& opt) {
     Task t = w.task;
     t.attempts++;
     t.last_reason = why;
-    log(std::string(t.gum ? "gum run " : "sample ") + std::to_string(t.index) + ": " + why +
+    log(std::string(t.gum ? "gum run " : t.check ? "surrogate check draw " : "sample ") + std::to_string(t.index) + ": " + why +
         (t.attempts < 2 ? "; retrying on a fresh worker" : "; recorded as failed"));
     if (t.attempts < 2) {
       queue.push_front(t);
@@ -298,8 +309,10 @@ RunSummary RunMonteCarlo(const MonteCarloPlan& plan, const RunOptions& opt) {
       r.status = "failed";
       r.attempts = t.attempts;
       r.reason = why;
-      r.values = t.gum ? GumTaskValues(plan, int(t.index)) : DrawSample(plan, o.seed, std::uint64_t(t.index), o.samples);
-      commit(r, t.gum);
+      r.values = t.gum     ? GumTaskValues(plan, int(t.index))
+                 : t.check ? SurrogateDrawValues(plan, o.seed, std::uint64_t(t.index))
+                           : DrawSample(plan, o.seed, std::uint64_t(t.index), o.samples);
+      commit(r, t);
     }
   };
   ::signal(SIGPIPE, SIG_IGN);
@@ -312,7 +325,7 @@ RunSummary RunMonteCarlo(const MonteCarloPlan& plan, const RunOptions& opt) {
       if (w.pid < 0) spawn(w);
       w.task = queue.front();
       queue.pop_front();
-      const std::int64_t req[2] = {w.task.gum ? 1 : 0, w.task.index};
+      const std::int64_t req[2] = {w.task.gum ? 1 : w.task.check ? 2 : 0, w.task.index};
       w.busy = true;
       w.started = Clock::now();
       if (!WriteAll(w.to_child, req, sizeof req)) {
@@ -348,7 +361,7 @@ RunSummary RunMonteCarlo(const MonteCarloPlan& plan, const RunOptions& opt) {
           r.attempts = w.task.attempts + 1;
           w.busy = false;
           w.tasks_done++;
-          commit(r, w.task.gum);
+          commit(r, w.task);
         } else {
           // The worker died: find out how.
           const pid_t pid = w.pid;

@@ -43,6 +43,10 @@ struct RunOptions {
   std::string out_dir;             // results.sqlite lives here
   std::string cache_dir;           // force cache shared by the workers (default out_dir/cache)
   bool include_gum = true;         // this run also does the GUM runs (shard 0 only; merge refuses a shard 0 without them)
+  // --method surrogate: surrogate draws to read as real instruments (store
+  // kind "check", index = the draw index, inputs SurrogateDrawValues, noise
+  // index kCheckNoiseBase + draw; surrogate_method.h). Empty in direct mode.
+  std::vector<std::uint64_t> check_draws;
   // Called after each committed task: done / total in this run, failed so far.
   std::function<void(std::uint64_t done, std::uint64_t total, std::uint64_t failed)> progress;
   std::function<void(const std::string&)> log;  // one line, no newline
