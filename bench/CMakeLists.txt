@@ -10,3 +10,6 @@ target_link_libraries(micro_bench PRIVATE seedsim_spice seedsim_circuit seedsim_
 # operating range (the table in netlists/README.md).
 add_executable(margins margins.cc)
 target_link_libraries(margins PRIVATE seedsim_pipeline seedsim_calibration CLI11::CLI11)
+# Time of the Monte Carlo surrogate draws (--method surrogate) at a scene's size.
+add_executable(surrogate_bench surrogate_bench.cc)
+target_link_libraries(surrogate_bench PRIVATE seedsim_montecarlo CLI11::CLI11)

@@ -20,6 +20,8 @@
 #include <stdexcept>
 #include <thread>
 
+#include <nlohmann/json.hpp>
+
 #include "montecarlo/store.h"
 
 namespace {
@@ -239,5 +241,65 @@ TEST(MonteCarloCli, BadArgumentsAndScenes) {
   EXPECT_EQ(Sh(Mc(kScene, 4, d / "x", "--replay 9")), 2);
   std::ofstream(d / "bad.toml") << Read(kScene) << "\n[[tolerance]]\ntarget = \"c.xchain.xrc.c1\"\ntol = 0.1\n";
   EXPECT_EQ(Sh(Mc((d / "bad.toml").string(), 4, d / "x")), 3);
+  fs::remove_all(d);
+}
+
+// --method surrogate on the small scene (spec tightened to 1 % so that some
+// instruments fail): the design is the direct run itself (its samples.csv and
+// direct figures unchanged), the surrogate yield lies inside the direct
+// samples' interval, its check draws are simulated and predicted within 3×
+// its stated error, the JCGM 101 procedure on it concludes against the GUM
+// budget, and nothing depends on the number of workers.
+TEST(MonteCarloCli, SurrogateMethodAgreesWithDirectSamples) {
+  const fs::path d = TempDir("surrogate");
+  std::string scene = Read(kScene);
+  scene = std::regex_replace(scene, std::regex("spec_pct = 3.5"), "spec_pct = 1.0");
+  scene = std::regex_replace(scene, std::regex("gum = false"), "gum = true");
+  std::ofstream(d / "s.toml") << scene;
+  const std::string s = (d / "s.toml").string();
+  ASSERT_EQ(Sh(Mc(s, 20, d / "a", "--jobs 2")), 0);
+  const std::string csv = Read(d / "a" / "samples.csv");
+  const nlohmann::json direct = nlohmann::json::parse(Read(d / "a" / "summary.json"));
+  const std::string sur = "--method surrogate --surrogate-draws 20000 --surrogate-checks 6";
+  ASSERT_EQ(Sh(Mc(s, 20, d / "a", "--jobs 2 " + sur)), 0);
+  EXPECT_EQ(csv, Read(d / "a" / "samples.csv"));
+  const nlohmann::json j = nlohmann::json::parse(Read(d / "a" / "summary.json"));
+  EXPECT_NE(Read(d / "a" / "report.md").find("## Surrogate method"), std::string::npos);
+  for (const std::string m : {"nominal", "factory"}) {
+    SCOPED_TRACE(m);
+    EXPECT_EQ(j["modes"][m]["yield_pct"], direct["modes"][m]["yield_pct"]);
+    const nlohmann::json& sm = j["modes"][m]["surrogate_method"];
+    ASSERT_TRUE(sm["available"].get<bool>()) << sm;
+    EXPECT_EQ(sm["training_samples"], 18);
+    EXPECT_EQ(sm["holdout_samples"], 2);
+    EXPECT_EQ(sm["draws"], 20000);
+    const double e = sm["surrogate_error_pct"].get<double>();
+    EXPECT_GT(e, 0.0);
+    // The direct samples' 95 % interval holds the surrogate's yield.
+    EXPECT_GE(sm["yield_pct"].get<double>(), direct["modes"][m]["yield_ci95_pct"][0].get<double>());
+    EXPECT_LE(sm["yield_pct"].get<double>(), direct["modes"][m]["yield_ci95_pct"][1].get<double>() + 1e-9);
+    EXPECT_LE(sm["yield_spec_shifted_pct"][0].get<double>(), sm["yield_pct"].get<double>());
+    EXPECT_GE(sm["yield_spec_shifted_pct"][1].get<double>(), sm["yield_pct"].get<double>());
+    const nlohmann::json& c = sm["checks"];
+    EXPECT_GT(c["selected"].get<int>(), 0);
+    EXPECT_EQ(c["simulated"], c["selected"]);
+    EXPECT_EQ(c["evaluated"], c["selected"]);
+    EXPECT_LE(c["worst_rms_diff_pct"].get<double>(), 3 * e) << c;
+    const nlohmann::json& k = sm["jcgm101"];
+    EXPECT_TRUE(k["converged"].get<bool>()) << k;
+    EXPECT_TRUE(k["verdict"] == "validated" || k["verdict"] == "not validated") << k;
+  }
+  // The same result for one worker (everything is stored: only the surrogates are recomputed).
+  ASSERT_EQ(Sh(Mc(s, 20, d / "a", "--jobs 1 " + sur)), 0);
+  nlohmann::json again = nlohmann::json::parse(Read(d / "a" / "summary.json"));
+  nlohmann::json first = j;
+  for (auto* x : {&again, &first})
+    for (const std::string m : {"nominal", "factory"}) (*x)["modes"][m]["surrogate_method"].erase("draw_wall_s");
+  EXPECT_EQ(first["modes"], again["modes"]);
+  // Bad arguments are usage errors.
+  EXPECT_EQ(Sh(Mc(s, 20, d / "x", "--method fast")), 2);
+  EXPECT_EQ(Sh(Mc(s, 20, d / "x", "--method surrogate --shard 0/2")), 2);
+  EXPECT_EQ(Sh(Mc(s, 20, d / "x", "--method surrogate --surrogate-draws 10")), 2);
+  EXPECT_EQ(Sh(Mc(s, 20, d / "x", "--method surrogate --surrogate-checks -1")), 2);
   fs::remove_all(d);
 }

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <chrono>
+#include <map>
 #include <cmath>
 #include <set>
 #include <stdexcept>
@@ -51,6 +52,73 @@ std::vector<double> SurrogateDrawValues(const MonteCarloPlan& plan, std::uint64_
   MonteCarloPlan plain = plan;
   plain.sampling = Sampling::kPlain;
   return DrawSample(plain, SurrogateDrawSeed(seed), i, 1);
+}
+
+namespace {
+double FromU(const SurrogateDrawer::Dev& v, double u);
+}  // namespace
+
+SurrogateDrawer::SurrogateDrawer(const MonteCarloPlan& plan, std::uint64_t draw_seed) : seed_(draw_seed) {
+  auto dev = [](const Deviation& d) {
+    Dev v;
+    v.d = d;
+    if (d.dist == Dist::kTruncNormal) v.a = NormalCdf(-d.tol / d.sigma), v.b = NormalCdf(d.tol / d.sigma);
+    return v;
+  };
+  std::map<std::string, int> lot_at, group_at;
+  for (const auto& [name, d] : plan.lots) {
+    lot_at[name] = int(lots_.size());
+    lots_.push_back({NameId("lot:" + name), dev(d)});
+  }
+  for (const auto& [name, rho] : plan.groups) {
+    group_at[name] = int(groups_.size());
+    groups_.push_back(NameId("group:" + name));
+  }
+  for (const Tolerance& t : plan.tolerances) {
+    Input in;
+    in.id = NameId("instance:" + t.target);
+    in.dev = dev(t.instance);
+    if (!t.lot.empty()) in.lot = lot_at.at(t.lot);
+    if (!t.group.empty()) in.group = group_at.at(t.group), in.rho = plan.groups.at(t.group);
+    in.nominal = t.nominal;
+    in.relative = t.relative;
+    inputs_.push_back(in);
+  }
+}
+
+namespace {
+// Deviation::FromUniform with the truncated normal's bounds precomputed (the same arithmetic).
+double FromU(const SurrogateDrawer::Dev& v, double u) {
+  switch (v.d.dist) {
+    case Dist::kUniform: return v.d.tol * (2.0 * u - 1.0);
+    case Dist::kNormal: return v.d.sigma * NormalQuantile(u);
+    case Dist::kTruncNormal: return std::clamp(v.d.sigma * NormalQuantile(v.a + u * (v.b - v.a)), -v.d.tol, v.d.tol);
+  }
+  return 0.0;
+}
+}  // namespace
+
+void SurrogateDrawer::Draw(std::uint64_t i, std::vector<double>* x) const {
+  double lot[16], gz[16];
+  std::vector<double> lot_big, gz_big;
+  double* lp = lot;
+  double* gp = gz;
+  if (lots_.size() > 16) lot_big.resize(lots_.size()), lp = lot_big.data();
+  if (groups_.size() > 16) gz_big.resize(groups_.size()), gp = gz_big.data();
+  for (std::size_t k = 0; k < lots_.size(); ++k) lp[k] = FromU(lots_[k].second, CounterUniform(seed_, i, lots_[k].first));
+  for (std::size_t k = 0; k < groups_.size(); ++k) gp[k] = NormalQuantile(CounterUniform(seed_, i, groups_[k]));
+  x->resize(inputs_.size());
+  for (std::size_t j = 0; j < inputs_.size(); ++j) {
+    const Input& in = inputs_[j];
+    double u = CounterUniform(seed_, i, in.id);
+    if (in.group >= 0) {
+      u = NormalCdf(std::sqrt(in.rho) * gp[in.group] + std::sqrt(1 - in.rho) * NormalQuantile(u));
+      u = std::clamp(u, 1e-16, 1 - 1e-16);
+    }
+    double d = FromU(in.dev, u);
+    if (in.lot >= 0) d += lp[in.lot];
+    (*x)[j] = in.relative ? in.nominal * (1.0 + d) : in.nominal + d;
+  }
 }
 
 SurrogateSet::SurrogateSet(std::vector<Surrogate> points) : points_(std::move(points)) {
@@ -163,13 +231,12 @@ SurrogateStudy BuildSurrogateStudy(const MonteCarloPlan& plan, std::uint64_t see
   // The draws: worst |error| per mode and draw.
   const auto t0 = std::chrono::steady_clock::now();
   const std::uint64_t n = options.draws;
-  MonteCarloPlan plain = plan;
-  plain.sampling = Sampling::kPlain;
+  const SurrogateDrawer drawer(plan, st.draw_seed);
   std::vector<std::vector<double>> worst(st.modes.size(), std::vector<double>(n));
   Parallel(n, options.threads, [&](std::uint64_t a, std::uint64_t b) {
-    std::vector<double> z, y;
+    std::vector<double> x, z, y;
     for (std::uint64_t i = a; i < b; ++i) {
-      const std::vector<double> x = DrawSample(plain, st.draw_seed, i, 1);
+      drawer.Draw(i, &x);
       for (std::size_t k = 0; k < sets.size(); ++k) worst[k][i] = sets[k].Worst(x, &z, &y);
     }
   });

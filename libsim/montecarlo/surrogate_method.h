@@ -58,6 +58,33 @@ std::uint64_t SurrogateDrawSeed(std::uint64_t seed);
 // Inputs of surrogate draw i (plain Monte Carlo, own seed; lots and groups as in DrawSample).
 std::vector<double> SurrogateDrawValues(const MonteCarloPlan& plan, std::uint64_t seed, std::uint64_t i);
 
+// The inputs of surrogate draws, fast: DrawSample's plain Monte Carlo with the
+// parameter ids and truncation bounds computed once (bit-identical to
+// SurrogateDrawValues, tested). Thread-safe (const).
+class SurrogateDrawer {
+ public:
+  SurrogateDrawer(const MonteCarloPlan& plan, std::uint64_t draw_seed);
+  void Draw(std::uint64_t i, std::vector<double>* x) const;
+
+  // Implementation detail, public for the file's helpers.
+  struct Dev {
+    Deviation d;
+    double a = 0, b = 0;  // truncated normal: the CDF at ∓ tol/σ
+  };
+  struct Input {
+    std::uint64_t id;
+    Dev dev;
+    int lot = -1, group = -1;
+    double rho = 0, nominal = 0;
+    bool relative = true;
+  };
+ private:
+  std::uint64_t seed_;
+  std::vector<std::pair<std::uint64_t, Dev>> lots_;
+  std::vector<std::uint64_t> groups_;
+  std::vector<Input> inputs_;
+};
+
 // Worst |signed error| over the validation points of several surrogates that
 // share one input standardization (fitted on the same rows), fast: the
 // inputs are standardized once per draw. Thread-safe (const).

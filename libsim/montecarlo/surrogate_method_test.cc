@@ -95,6 +95,19 @@ TEST(SurrogateMethod, ExactSurrogateReproducesTheFunctionOnItsDraws) {
   }
 }
 
+TEST(SurrogateMethod, FastDrawerIsBitIdenticalToDrawSample) {
+  // The default scene has lots and a correlation group; the small one truncated normals and a lot.
+  for (const std::string& path : {std::string(SEEDSIM_SOURCE_DIR) + "/scenes/montecarlo.toml", kScene}) {
+    const MonteCarloPlan plan = LoadMonteCarloPlan(path);
+    const SurrogateDrawer drawer(plan, SurrogateDrawSeed(7));
+    std::vector<double> x;
+    for (std::uint64_t i = 0; i < 2000; ++i) {
+      drawer.Draw(i, &x);
+      ASSERT_EQ(x, SurrogateDrawValues(plan, 7, i)) << path << " draw " << i;
+    }
+  }
+}
+
 TEST(SurrogateMethod, SameResultsForAnyThreadCount) {
   const MonteCarloPlan plan = Plan();
   SurrogateMethodOptions one, three;

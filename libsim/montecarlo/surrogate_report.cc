@@ -44,13 +44,14 @@ nlohmann::json Jcgm101OnSurrogate(const MonteCarloPlan& plan, const SurrogateStu
     if (vidx[v] == plan.gum_point) gv = v;
   const double u_a = gum_mode.is_object() && gum_mode.contains("type_a") ? Get(gum_mode.at("type_a"), "u_pct") : 0.0;
   const Surrogate& s = ms.points.at(gv);
-  MonteCarloPlan plain = plan;
-  plain.sampling = Sampling::kPlain;
   const std::uint64_t noise_id = NameId("surrogate jcgm101 noise");
   const std::uint64_t jseed = SplitMix64(study.draw_seed ^ NameId("jcgm101"));
+  const SurrogateDrawer drawer(plan, jseed);
   auto model = [&](std::uint64_t i) {
     const double noise = std::isfinite(u_a) && u_a > 0 ? u_a * NormalQuantile(CounterUniform(jseed, i, noise_id)) : 0.0;
-    return s.Predict(DrawSample(plain, jseed, i, 1)) + noise;
+    thread_local std::vector<double> x;
+    drawer.Draw(i, &x);
+    return s.Predict(x) + noise;
   };
   AdaptiveOptions o;
   o.threads = study.options.threads;
