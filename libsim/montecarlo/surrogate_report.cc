@@ -184,7 +184,8 @@ std::string SurrogateMethodSection(const MonteCarloPlan& plan, const SurrogateSt
                    {"predicted_fail_real_fail", t.predicted_fail_real_fail},
                    {"worst_rms_diff_pct", t.n ? Num(std::sqrt(t.ss / t.n)) : Num(NAN)}, {"rows", t.rows}};
     after << "Mode " << ms.mode << ", real-sample check: " << study.check_draws.size()
-          << " draws chosen (the first the surrogates call failing, and the first they put within 2e under the spec), "
+          << " draws chosen over all modes (per mode the first the surrogates call failing and the first they put within 2e "
+             "under the spec), "
           << stored << " simulated" << (failed ? " (" + std::to_string(failed) + " simulations failed)" : std::string()) << ": "
           << "pass/fail as predicted for " << t.agree << " of " << t.n << "; " << t.predicted_fail_real_fail << " of "
           << t.predicted_fail << " predicted failures really fail; RMS of real - predicted worst error "
