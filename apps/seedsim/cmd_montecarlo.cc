@@ -5,7 +5,9 @@
 #include <unistd.h>
 
 #include <cstdio>
+#include <algorithm>
 #include <filesystem>
+#include <set>
 #include <thread>
 
 #include <nlohmann/json.hpp>
@@ -199,14 +201,16 @@ void Replay(const mc::MonteCarloPlan& plan, const McArgs& a) {
 nlohmann::json SurrogateMethod(const mc::MonteCarloPlan& plan, const McArgs& a, mc::RunOptions o, mc::RunSummary* s) {
   const fs::path db = fs::path(o.out_dir) / "results.sqlite";
   std::vector<mc::SampleRecord> design;
-  {
+  try {
     mc::Store store(db.string(), mc::Store::Mode::kReadOnly);
     design = store.Load("mc", o.samples);
+  } catch (const mc::StoreError& e) {
+    throw InputError(e.what());
   }
   mc::SurrogateMethodOptions so;
   so.draws = std::uint64_t(a.surrogate_draws);
   so.checks = int(a.surrogate_checks);
-  so.threads = o.jobs;
+  so.threads = int(std::min<unsigned>(unsigned(o.jobs), std::max(1u, std::thread::hardware_concurrency())));
   const mc::SurrogateStudy study = mc::BuildSurrogateStudy(plan, o.seed, design, so);
   if (!study.available) std::fprintf(stderr, "seedsim montecarlo: no surrogate: %s\n", study.why.c_str());
   else
@@ -227,7 +231,25 @@ nlohmann::json SurrogateMethod(const mc::MonteCarloPlan& plan, const McArgs& a, 
     s->wall_s += c.wall_s;
   }
   mc::Store store(db.string(), mc::Store::Mode::kReadOnly);
-  const std::vector<mc::SampleRecord> checks = store.Load("check");
+  std::vector<mc::SampleRecord> checks;
+  try {
+    // Only this study's check draws; each must be the record of its draw (the store is input too).
+    mc::RecordShape shape;
+    shape.values = plan.tolerances.size();
+    shape.points = plan.points.size();
+    shape.validation = mc::ValidationPointIndices(plan).size();
+    shape.max_index = std::int64_t(study.options.draws);
+    const std::set<std::uint64_t> wanted(study.check_draws.begin(), study.check_draws.end());
+    for (mc::SampleRecord& r : store.Load("check", std::uint64_t(mc::kMaxSurrogateChecks) * 1000)) {
+      if (r.index < 0 || !wanted.count(std::uint64_t(r.index))) continue;
+      const std::vector<double> expected = mc::SurrogateDrawValues(plan, o.seed, std::uint64_t(r.index));
+      if (const std::string why = mc::RecordProblem(shape, r, &expected); !why.empty())
+        throw mc::StoreError(db.string() + ": check " + std::to_string(r.index) + ": " + why);
+      checks.push_back(std::move(r));
+    }
+  } catch (const mc::StoreError& e) {
+    throw InputError(e.what());
+  }
   mc::ResultInfo info = Info(plan, o.seed, o.samples, s->wall_s);
   info.surrogate = &study;
   info.surrogate_checks = &checks;

@@ -258,6 +258,7 @@ TEST(MonteCarloCli, SurrogateMethodAgreesWithDirectSamples) {
   std::ofstream(d / "s.toml") << scene;
   const std::string s = (d / "s.toml").string();
   ASSERT_EQ(Sh(Mc(s, 20, d / "a", "--jobs 2")), 0);
+  fs::copy(d / "a", d / "b", fs::copy_options::recursive);  // the design alone, for the tampered store below
   const std::string csv = Read(d / "a" / "samples.csv");
   const nlohmann::json direct = nlohmann::json::parse(Read(d / "a" / "summary.json"));
   const std::string sur = "--method surrogate --surrogate-draws 20000 --surrogate-checks 6";
@@ -296,6 +297,18 @@ TEST(MonteCarloCli, SurrogateMethodAgreesWithDirectSamples) {
   for (auto* x : {&again, &first})
     for (const std::string m : {"nominal", "factory"}) (*x)["modes"][m]["surrogate_method"].erase("draw_wall_s");
   EXPECT_EQ(first["modes"], again["modes"]);
+  // A check record that is not its draw's instrument is refused (exit 3), not reported.
+  {
+    seedsim::montecarlo::Store st((d / "b" / "results.sqlite").string());
+    seedsim::montecarlo::SampleRecord bogus;
+    bogus.index = j["modes"]["nominal"]["surrogate_method"]["checks"]["rows"][0]["draw"].get<std::int64_t>();
+    bogus.values.assign(6, 1.0);
+    bogus.readings_v.assign(3, 1.0);
+    bogus.err_nominal_pct = bogus.err_factory_pct = {0.0};
+    bogus.worst_nominal_pct = bogus.worst_factory_pct = 0.0;
+    st.Insert("check", bogus);
+  }
+  EXPECT_EQ(Sh(Mc(s, 20, d / "b", "--jobs 2 " + sur)), 3);
   // Bad arguments are usage errors.
   EXPECT_EQ(Sh(Mc(s, 20, d / "x", "--method fast")), 2);
   EXPECT_EQ(Sh(Mc(s, 20, d / "x", "--method surrogate --shard 0/2")), 2);
