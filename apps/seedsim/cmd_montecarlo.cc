@@ -385,14 +385,16 @@ void AddMonteCarloCommand(CLI::App& app) {
   c->add_option("--method", a->method,
                 "direct (default: every instrument simulated) or surrogate (the --samples direct samples are the design of "
                 "response surfaces, verified on held-out samples and on simulated check draws, then drawn on)");
-  c->add_option("--surrogate-draws", a->surrogate_draws,
+  CLI::Option* draws = c->add_option("--surrogate-draws", a->surrogate_draws,
                 "--method surrogate: instruments drawn on the surrogates, " + std::to_string(mc::kMinSurrogateDraws) + ".." +
                     std::to_string(mc::kMaxSurrogateDraws) + " (default 1000000)");
-  c->add_option("--surrogate-checks", a->surrogate_checks,
+  CLI::Option* checks = c->add_option("--surrogate-checks", a->surrogate_checks,
                 "--method surrogate: draws predicted to fail or marginal that are simulated, 0.." +
                     std::to_string(mc::kMaxSurrogateChecks) + " (default 10)");
-  c->callback([a, replay] {
+  c->callback([a, replay, draws, checks] {
     a->replay_given = replay->count() > 0;
+    if (a->method != "surrogate" && (draws->count() > 0 || checks->count() > 0))
+      throw UsageError("--surrogate-draws and --surrogate-checks need --method surrogate");
     RunMc(*a);
   });
 }

@@ -314,5 +314,6 @@ TEST(MonteCarloCli, SurrogateMethodAgreesWithDirectSamples) {
   EXPECT_EQ(Sh(Mc(s, 20, d / "x", "--method surrogate --shard 0/2")), 2);
   EXPECT_EQ(Sh(Mc(s, 20, d / "x", "--method surrogate --surrogate-draws 10")), 2);
   EXPECT_EQ(Sh(Mc(s, 20, d / "x", "--method surrogate --surrogate-checks -1")), 2);
+  EXPECT_EQ(Sh(Mc(s, 20, d / "x", "--surrogate-draws 100000")), 2);  // without --method surrogate
   fs::remove_all(d);
 }
