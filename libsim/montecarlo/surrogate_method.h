@@ -45,7 +45,7 @@ namespace seedsim::montecarlo {
 constexpr std::uint64_t kCheckNoiseBase = 0x4000000000000000ull;
 
 // Bounds of --surrogate-draws and --surrogate-checks.
-constexpr std::uint64_t kMinSurrogateDraws = 1000, kMaxSurrogateDraws = 100'000'000;
+constexpr std::uint64_t kMinSurrogateDraws = 1000, kMaxSurrogateDraws = 10'000'000;
 constexpr int kMaxSurrogateChecks = 1000;
 
 struct SurrogateMethodOptions {
