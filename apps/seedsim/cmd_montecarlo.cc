@@ -1,12 +1,15 @@
 // `seedsim montecarlo SCENE.toml --samples N --seed S [--jobs J] [--shard I/K]
-//  [--replay K] [--ci-width W [--ci-block B]] --out DIR [--json] [--mpi]`:
+//  [--replay K] [--ci-width W [--ci-block B]] --out DIR [--json] [--mpi]
+//  [--method direct|surrogate [--surrogate-draws M] [--surrogate-checks K]]`:
 // Monte Carlo tolerance analysis (libsim/montecarlo).
 #include <unistd.h>
 
 #include <cstdio>
+#include <algorithm>
 #include <filesystem>
 #include <memory>
 #include <optional>
+#include <set>
 #include <thread>
 
 #include <nlohmann/json.hpp>
@@ -21,6 +24,7 @@
 #include "montecarlo/runner.h"
 #include "montecarlo/sample.h"
 #include "montecarlo/store.h"
+#include "montecarlo/surrogate_method.h"
 #include "montecarlo/tolerance.h"
 #include "montecarlo/worst_case.h"
 #include "pipeline/cache_limit.h"
@@ -49,6 +53,9 @@ struct McArgs {
   bool mpi = false;
   double ci_width = 0;   // --ci-width, percentage points (0: off)
   long long ci_block = 25;
+  std::string method = "direct";  // or "surrogate" (montecarlo/surrogate_method.h)
+  long long surrogate_draws = 1'000'000;
+  long long surrogate_checks = 10;
 };
 
 mc::MonteCarloPlan LoadPlan(const std::string& path) {
@@ -74,6 +81,16 @@ void CheckBounds(const McArgs& a) {
     throw UsageError("--ci-width does not combine with --shard or --mpi (the stop needs every sample)");
   if (a.replay_given && (a.replay < 0 || a.replay >= a.samples))
     throw UsageError("--replay K needs 0 <= K < --samples (" + std::to_string(a.samples) + "), got " + std::to_string(a.replay));
+  if (a.method != "direct" && a.method != "surrogate")
+    throw UsageError("--method must be direct or surrogate, got '" + a.method + "'");
+  if (a.surrogate_draws < (long long)(mc::kMinSurrogateDraws) || a.surrogate_draws > (long long)(mc::kMaxSurrogateDraws))
+    throw UsageError("--surrogate-draws must be in " + std::to_string(mc::kMinSurrogateDraws) + ".." +
+                     std::to_string(mc::kMaxSurrogateDraws) + ", got " + std::to_string(a.surrogate_draws));
+  if (a.surrogate_checks < 0 || a.surrogate_checks > mc::kMaxSurrogateChecks)
+    throw UsageError("--surrogate-checks must be in 0.." + std::to_string(mc::kMaxSurrogateChecks) + ", got " +
+                     std::to_string(a.surrogate_checks));
+  if (a.method == "surrogate" && (a.mpi || a.shard != "0/1"))
+    throw UsageError("--method surrogate runs in one process: it does not combine with --shard or --mpi");
 }
 
 // Circuit tolerance targets must name instances of the bench (exit 3, file and line).
@@ -190,6 +207,71 @@ void Replay(const mc::MonteCarloPlan& plan, const McArgs& a) {
   if (have && !identical) SetExitCode(kFailure);  // non-reproducible samples are our bug
 }
 
+// --method surrogate, after the design (the direct samples) is stored: fit and
+// draw on the surrogates, read the check draws as real instruments (resumable
+// like the samples: store kind "check"), then write the results with the
+// surrogate section. Adds the checks' run to *s.
+nlohmann::json SurrogateMethod(const mc::MonteCarloPlan& plan, const McArgs& a, mc::RunOptions o, mc::RunSummary* s) {
+  const fs::path db = fs::path(o.out_dir) / "results.sqlite";
+  std::vector<mc::SampleRecord> design;
+  try {
+    mc::Store store(db.string(), mc::Store::Mode::kReadOnly);
+    design = store.Load("mc", o.samples);
+  } catch (const mc::StoreError& e) {
+    throw InputError(e.what());
+  }
+  mc::SurrogateMethodOptions so;
+  so.draws = std::uint64_t(a.surrogate_draws);
+  so.checks = int(a.surrogate_checks);
+  so.threads = int(std::min<unsigned>(unsigned(o.jobs), std::max(1u, std::thread::hardware_concurrency())));
+  const mc::SurrogateStudy study = mc::BuildSurrogateStudy(plan, o.seed, design, so);
+  if (!study.available) std::fprintf(stderr, "seedsim montecarlo: no surrogate: %s\n", study.why.c_str());
+  else
+    std::fprintf(stderr, "seedsim montecarlo: surrogate: %llu draws in %.2f s; reading %zu check draws\n",
+                 static_cast<unsigned long long>(study.options.draws), study.draw_wall_s, study.check_draws.size());
+  if (!study.check_draws.empty()) {
+    o.check_draws = study.check_draws;
+    mc::RunSummary c;
+    try {
+      c = mc::RunMonteCarlo(plan, o);
+    } catch (const std::invalid_argument& e) {
+      throw UsageError(e.what());
+    } catch (const mc::StoreError& e) {
+      throw InputError(e.what());
+    }
+    s->computed += c.computed;
+    s->failed += c.failed;
+    s->wall_s += c.wall_s;
+  }
+  mc::Store store(db.string(), mc::Store::Mode::kReadOnly);
+  std::vector<mc::SampleRecord> checks;
+  try {
+    // Only this study's check draws; each must be the record of its draw (the store is input too).
+    mc::RecordShape shape;
+    shape.values = plan.tolerances.size();
+    shape.points = plan.points.size();
+    shape.validation = mc::ValidationPointIndices(plan).size();
+    shape.max_index = std::int64_t(study.options.draws);
+    const std::set<std::uint64_t> wanted(study.check_draws.begin(), study.check_draws.end());
+    for (mc::SampleRecord& r : store.Load("check", std::uint64_t(mc::kMaxSurrogateChecks) * 1000)) {
+      if (r.index < 0 || !wanted.count(std::uint64_t(r.index))) continue;
+      const std::vector<double> expected = mc::SurrogateDrawValues(plan, o.seed, std::uint64_t(r.index));
+      if (const std::string why = mc::RecordProblem(shape, r, &expected); !why.empty())
+        throw mc::StoreError(db.string() + ": check " + std::to_string(r.index) + ": " + why);
+      checks.push_back(std::move(r));
+    }
+  } catch (const mc::StoreError& e) {
+    throw InputError(e.what());
+  }
+  mc::ResultInfo info = Info(plan, o.seed, o.samples, s->computed ? s->wall_s : 0.0);
+  const std::string corner_cache = o.cache_dir.empty() ? (fs::path(o.out_dir) / "cache").string() : o.cache_dir;
+  info.simulate = mc::SimulateInForkedWorkers(plan, o.seed, corner_cache, int(o.jobs));  // worst_case.h
+  info.surrogate = &study;
+  info.surrogate_checks = &checks;
+  return mc::WriteResults(plan, info, store.Load("mc", o.samples), store.Load("gum", std::uint64_t(mc::GumTaskCount(plan))),
+                          o.out_dir);
+}
+
 void RunMc(const McArgs& a) {
   CheckBounds(a);
   const mc::MonteCarloPlan plan = LoadPlan(a.scene_path);
@@ -297,7 +379,10 @@ void RunMc(const McArgs& a) {
   }
   // The wall time is this run's: a run that computed nothing (a re-export) reports none.
   const std::string corner_cache = o.cache_dir.empty() ? (fs::path(result_dir) / "cache").string() : o.cache_dir;
-  const nlohmann::json j = Export(plan, result_dir, o.seed, o.samples, s.computed ? s.wall_s : 0.0, int(o.jobs), corner_cache);
+  const nlohmann::json j = a.method == "surrogate"
+                               ? SurrogateMethod(plan, a, o, &s)
+                               : Export(plan, result_dir, o.seed, o.samples, s.computed ? s.wall_s : 0.0, int(o.jobs),
+                                        corner_cache);
   std::fprintf(stderr, "seedsim %s: report %s\n", label.c_str(), (fs::path(result_dir) / "report.md").c_str());
   if (a.json) {
     nlohmann::json out = j;
@@ -347,8 +432,19 @@ void AddMonteCarloCommand(CLI::App& app) {
                  "(judged after each block of --ci-block samples; --samples is then the maximum)");
   c->add_option("--ci-block", a->ci_block, "samples per block for --ci-width (default 25)");
   c->add_flag("--mpi", a->mpi, "run under mpirun: each rank is a worker (shard rank/size), rank 0 merges");
-  c->callback([a, replay] {
+  c->add_option("--method", a->method,
+                "direct (default: every instrument simulated) or surrogate (the --samples direct samples are the design of "
+                "response surfaces, verified on held-out samples and on simulated check draws, then drawn on)");
+  CLI::Option* draws = c->add_option("--surrogate-draws", a->surrogate_draws,
+                "--method surrogate: instruments drawn on the surrogates, " + std::to_string(mc::kMinSurrogateDraws) + ".." +
+                    std::to_string(mc::kMaxSurrogateDraws) + " (default 1000000)");
+  CLI::Option* checks = c->add_option("--surrogate-checks", a->surrogate_checks,
+                "--method surrogate: draws predicted to fail or marginal that are simulated, 0.." +
+                    std::to_string(mc::kMaxSurrogateChecks) + " (default 10)");
+  c->callback([a, replay, draws, checks] {
     a->replay_given = replay->count() > 0;
+    if (a->method != "surrogate" && (draws->count() > 0 || checks->count() > 0))
+      throw UsageError("--surrogate-draws and --surrogate-checks need --method surrogate");
     RunMc(*a);
   });
 }

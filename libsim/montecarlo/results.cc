@@ -17,6 +17,7 @@
 #include "montecarlo/sensitivity.h"
 #include "montecarlo/store.h"
 #include "montecarlo/surrogate.h"
+#include "montecarlo/surrogate_method.h"
 #include "montecarlo/worst_case.h"
 #include "pipeline/pipeline.h"
 #include "seedsim/version.h"
@@ -542,12 +543,21 @@ nlohmann::json WriteResults(const MonteCarloPlan& plan, const ResultInfo& info, 
     AddRankingJson(plan, st.ranking, st.j);
     if (st.gum) gum_j[st.mode] = GumJson(plan, *st.gum);
   }
+  nlohmann::json surrogate_j;  // --method surrogate (surrogate_report.cc)
+  const std::string surrogate_method_md =
+      info.surrogate ? SurrogateMethodSection(plan, *info.surrogate,
+                                              info.surrogate_checks ? *info.surrogate_checks : std::vector<SampleRecord>{},
+                                              gum_j, &surrogate_j)
+                     : "";
+  for (auto& st : modes)
+    if (surrogate_j.contains(st.mode)) st.j["surrogate_method"] = surrogate_j[st.mode];
   const nlohmann::json summary = WriteSummary(plan, info, mc.size(), rs.failed, rs.vidx.size(), modes, gum_j, dir);
   WritePlots(plan, modes, dir);
   // report.md: its sections in order; a new section is one more line here.
   const Report r{plan, info, rs, modes, surrogate_md};
   const std::vector<std::string> sections = {
       MdHead(r),
+      surrogate_method_md,  // surrogate_report.cc, empty in direct mode
       MdRanking(r),
       MdGum(r),
       MdCorners(r),

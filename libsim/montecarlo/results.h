@@ -29,6 +29,8 @@
 
 namespace seedsim::montecarlo {
 
+struct SurrogateStudy;  // surrogate_method.h
+
 struct WilsonInterval {
   double lo, hi;  // fractions
 };
@@ -45,6 +47,10 @@ struct ResultInfo {
   // Reads instruments (one record per value vector) for the simulated
   // worst-case corners (worst_case.h); unset: the corners are not simulated.
   std::function<std::vector<SampleRecord>(const std::vector<std::vector<double>>&)> simulate;
+  // --method surrogate (surrogate_method.h): the study and its check records
+  // (kind "check"); not owned, null in direct mode.
+  const SurrogateStudy* surrogate = nullptr;
+  const std::vector<SampleRecord>* surrogate_checks = nullptr;
 };
 
 // The entries a `montecarlo`/`merge` --out folder holds (the store and its

@@ -53,6 +53,10 @@ struct RunOptions {
   // any `jobs`. Not with shard_count > 1. 0: off (default).
   double ci_width_pct = 0.0;
   std::uint64_t ci_block = 25;
+  // --method surrogate: surrogate draws to read as real instruments (store
+  // kind "check", index = the draw index, inputs SurrogateDrawValues, noise
+  // index kCheckNoiseBase + draw; surrogate_method.h). Empty in direct mode.
+  std::vector<std::uint64_t> check_draws;
   // Called after each committed task: done / total in this run, failed so far.
   std::function<void(std::uint64_t done, std::uint64_t total, std::uint64_t failed)> progress;
   std::function<void(const std::string&)> log;  // one line, no newline
