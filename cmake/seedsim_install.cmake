@@ -19,6 +19,7 @@ set(SEEDSIM_BUILD_INCLUDE_DIR "${CMAKE_BINARY_DIR}/generated")
 
 # The installed API, one or a few headers per concept (README, "Installing").
 set(SEEDSIM_PUBLIC_HEADERS
+  base/log.h
   spice/engine.h spice/ngspice_version.h
   circuit/chain.h circuit/reading.h circuit/data_dir.h
   sensors/sensor_pair.h

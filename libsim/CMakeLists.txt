@@ -1,5 +1,6 @@
 # libsim: one library target per concept. Data flow:
 #   scene -> dem/ (forces) -> sensors/ -> circuit/ (ngspice via spice/) -> measurement -> calibration/
+add_subdirectory(base)
 add_subdirectory(progress)
 add_subdirectory(spice)
 add_subdirectory(circuit)
