@@ -83,3 +83,13 @@ endif()
 # The split reading against tight shooting readings (label numerics).
 seedsim_test(split_reading_test SOURCES split_reading_test.cc
              LIBS seedsim_pipeline seedsim_circuit seedsim_scene LABELS numerics)
+
+# The library never prints, reads the environment (but for documented
+# settings), handles signals or sets the locale (tests/library_quiet_test.cmake);
+# the second test proves every rule catches a planted offence.
+add_test(NAME library_quiet
+         COMMAND ${CMAKE_COMMAND} -DSOURCE_DIR=${CMAKE_SOURCE_DIR} -P ${CMAKE_CURRENT_SOURCE_DIR}/library_quiet_test.cmake)
+add_test(NAME library_quiet_rules
+         COMMAND ${CMAKE_COMMAND} -DSOURCE_DIR=${CMAKE_SOURCE_DIR} -DPLANT=1
+                 -P ${CMAKE_CURRENT_SOURCE_DIR}/library_quiet_test.cmake)
+set_tests_properties(library_quiet library_quiet_rules PROPERTIES LABELS lint TIMEOUT 60)

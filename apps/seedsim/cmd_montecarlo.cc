@@ -23,6 +23,7 @@
 #include "pipeline/cache_limit.h"
 #include "seedsim/commands.h"
 #include "seedsim/exit_codes.h"
+#include "seedsim/fault_injection.h"
 #include "seedsim/mc_progress.h"
 
 namespace seedsim::app {
@@ -188,6 +189,7 @@ void RunMc(const McArgs& a) {
   o.samples = std::uint64_t(a.samples);
   o.jobs = int(a.jobs);
   o.cache_dir = a.cache.dir;
+  o.before_sample = FaultInjectionFromEnvironment();  // test-only (README)
   ParseShard(a.shard, &o.shard_index, &o.shard_count);
   int rank = 0, size = 1;
   if (a.mpi) {

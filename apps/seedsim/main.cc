@@ -4,6 +4,7 @@
 
 #include <cerrno>
 #include <cstdio>
+#include <cstdlib>
 #include <exception>
 #include <system_error>
 
@@ -12,6 +13,7 @@
 #include "seedsim/commands.h"
 #include "seedsim/exit_codes.h"
 #include "seedsim/output.h"
+#include "base/log.h"
 #include "circuit/data_dir.h"
 #include "seedsim/version.h"
 #include "dem/cache_auth.h"
@@ -34,6 +36,19 @@ bool IsEnvironmentErrno(int e) {
   }
 }
 int ExitCodeSet() { return g_exit_code; }
+
+// The library never prints: its warnings (and, with SEEDSIM_DEBUG_READING set,
+// its debug traces: each reading's blocks, every ngspice line of an engine
+// with echo) come here and go to standard error.
+static void InstallLogSink() {
+  const char* debug = std::getenv("SEEDSIM_DEBUG_READING");
+  seedsim::log::SetSink(
+      [](seedsim::log::Level level, const std::string& m) {
+        if (level == seedsim::log::Level::kWarning) std::fprintf(stderr, "seedsim: warning: %s\n", m.c_str());
+        else std::fprintf(stderr, "%s\n", m.c_str());
+      },
+      debug ? seedsim::log::Level::kDebug : seedsim::log::Level::kWarning);
+}
 }  // namespace seedsim::app
 
 int main(int argc, char** argv) {
@@ -50,6 +65,7 @@ int main(int argc, char** argv) {
   // process's resident size grows by at most the latter per arena.
   mallopt(M_MMAP_THRESHOLD, 32 * 1024 * 1024);
   mallopt(M_TRIM_THRESHOLD, 64 * 1024 * 1024);
+  InstallLogSink();
   CLI::App app{"seedsim: design and verification of a seed-mass monitor's analog chain", "seedsim"};
   app.require_subcommand(1);
   app.set_version_flag("--version", [] {

@@ -5,6 +5,8 @@
 #include <mutex>
 #include <system_error>
 
+#include "base/user_env.h"
+
 // Compiled in by libsim/circuit/CMakeLists.txt.
 #ifndef SEEDSIM_SOURCE_DATA_DIR
 #define SEEDSIM_SOURCE_DATA_DIR ""
@@ -85,8 +87,7 @@ std::vector<std::string> DataDirCandidates() {
 }
 
 std::string DataDir() {
-  const char* env = std::getenv("SEEDSIM_DATA_DIR");
-  if (env && *env) return env;
+  if (std::string env = base::UserEnv("SEEDSIM_DATA_DIR"); !env.empty()) return env;
   const std::vector<std::string> tried = DataDirCandidates();
   for (const std::string& d : tried)
     if (HoldsData(d)) return d;

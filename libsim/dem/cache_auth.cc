@@ -13,6 +13,8 @@
 #include <memory>
 #include <mutex>
 
+#include "base/user_env.h"
+
 namespace seedsim::dem {
 
 namespace fs = std::filesystem;
@@ -91,10 +93,9 @@ void CreateKey(const std::string& path) {
 }  // namespace
 
 std::string DefaultCacheKeyPath() {
-  if (const char* k = std::getenv("SEEDSIM_CACHE_KEY"); k && *k) return k;
-  if (const char* x = std::getenv("XDG_CONFIG_HOME"); x && *x) return (fs::path(x) / "seedsim" / "cache.key").string();
-  if (const char* h = std::getenv("HOME"); h && *h)
-    return (fs::path(h) / ".config" / "seedsim" / "cache.key").string();
+  if (std::string k = base::UserEnv("SEEDSIM_CACHE_KEY"); !k.empty()) return k;
+  if (std::string x = base::UserEnv("XDG_CONFIG_HOME"); !x.empty()) return (fs::path(x) / "seedsim" / "cache.key").string();
+  if (std::string h = base::UserEnv("HOME"); !h.empty()) return (fs::path(h) / ".config" / "seedsim" / "cache.key").string();
   throw CacheKeyError("cache key: none of SEEDSIM_CACHE_KEY, XDG_CONFIG_HOME, HOME is set (set SEEDSIM_CACHE_KEY to "
                       "the path of a key file, created if absent)");
 }

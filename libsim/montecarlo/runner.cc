@@ -6,6 +6,7 @@
 #include <poll.h>
 #include <signal.h>
 #include <sys/prctl.h>
+#include <sys/socket.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -63,30 +64,18 @@ bool ReadAll(int fd, void* data, std::size_t n) {
   return true;
 }
 
-std::set<std::int64_t> EnvList(const char* name) {
-  std::set<std::int64_t> s;
-  const char* v = std::getenv(name);
-  if (!v) return s;
-  std::stringstream in(v);
-  std::string item;
-  while (std::getline(in, item, ','))
-    if (!item.empty()) s.insert(std::stoll(item));
-  return s;
-}
-
-// Test-only fault injection (see runner.h).
-void TestHooks(std::int64_t index) {
-  if (EnvList("SEEDSIM_TEST_HANG_SAMPLES").count(index))
-    while (true) ::pause();
-  if (EnvList("SEEDSIM_TEST_CRASH_SAMPLES").count(index)) {
-    if (const char* dir = std::getenv("SEEDSIM_TEST_CRASH_ONCE_DIR")) {
-      const fs::path marker = fs::path(dir) / ("crashed-" + std::to_string(index));
-      if (fs::exists(marker)) return;
-      std::FILE* f = std::fopen(marker.c_str(), "w");
-      if (f) std::fclose(f);
-    }
-    std::abort();
+// To a worker's request socket: a worker that died gives EPIPE, never a
+// SIGPIPE (so this library leaves the process's signal dispositions alone).
+bool SendAll(int fd, const void* data, std::size_t n) {
+  const char* p = static_cast<const char*>(data);
+  while (n > 0) {
+    const ssize_t w = ::send(fd, p, n, MSG_NOSIGNAL);
+    if (w < 0 && errno == EINTR) continue;
+    if (w <= 0) return false;
+    p += w;
+    n -= std::size_t(w);
   }
+  return true;
 }
 
 // The worker process: reads {kind, index} requests, answers with records.
@@ -98,7 +87,7 @@ void TestHooks(std::int64_t index) {
     if (!ReadAll(in_fd, req, sizeof req)) ::_exit(0);
     const bool gum = req[0] != 0;
     const std::int64_t index = req[1];
-    if (!gum) TestHooks(index);
+    if (!gum && o.before_sample) o.before_sample(index);  // test-only fault injection
     SampleRecord rec;
     const std::vector<double> values =
         gum ? GumTaskValues(plan, int(index)) : DrawSample(plan, o.seed, std::uint64_t(index), o.samples);
@@ -204,11 +193,15 @@ std::map<std::string, std::string> RunMeta(const MonteCarloPlan& plan, const Run
 RunSummary RunMonteCarlo(const MonteCarloPlan& plan, const RunOptions& opt) {
   const auto start = Clock::now();
   RunOptions o = opt;
-  if (o.jobs < 1 || o.jobs > kMaxJobs) throw std::invalid_argument("--jobs must be in 1.." + std::to_string(kMaxJobs));
+  if (o.jobs < 1 || o.jobs > kMaxJobs)
+    throw std::invalid_argument("RunOptions::jobs must be in 1.." + std::to_string(kMaxJobs) + ", got " +
+                                std::to_string(o.jobs));
   if (o.samples < 1 || o.samples > kMaxSamples)
-    throw std::invalid_argument("--samples must be in 1.." + std::to_string(kMaxSamples));
+    throw std::invalid_argument("RunOptions::samples must be in 1.." + std::to_string(kMaxSamples) + ", got " +
+                                std::to_string(o.samples));
   if (o.shard_count < 1 || o.shard_index < 0 || o.shard_index >= o.shard_count)
-    throw std::invalid_argument("--shard I/K needs 0 <= I < K");
+    throw std::invalid_argument("RunOptions: shard_index " + std::to_string(o.shard_index) + " of shard_count " +
+                                std::to_string(o.shard_count) + " needs 0 <= index < count");
   fs::create_directories(o.out_dir);
   if (o.cache_dir.empty()) o.cache_dir = (fs::path(o.out_dir) / "cache").string();
   auto log = [&](const std::string& s) { if (o.log) o.log(s); };
@@ -247,8 +240,9 @@ RunSummary RunMonteCarlo(const MonteCarloPlan& plan, const RunOptions& opt) {
 
   std::vector<Worker> workers(std::size_t(o.jobs));
   auto spawn = [&](Worker& w) {
-    int a[2], b[2];
-    if (::pipe2(a, O_CLOEXEC) != 0 || ::pipe2(b, O_CLOEXEC) != 0) throw std::runtime_error("pipe failed");
+    int a[2], b[2];  // a: requests (a socket pair, for MSG_NOSIGNAL), b: records
+    if (::socketpair(AF_UNIX, SOCK_STREAM | SOCK_CLOEXEC, 0, a) != 0 || ::pipe2(b, O_CLOEXEC) != 0)
+      throw std::runtime_error("pipe failed");
     std::fflush(nullptr);
     const pid_t pid = ::fork();
     if (pid < 0) throw std::runtime_error("fork failed");
@@ -302,8 +296,6 @@ RunSummary RunMonteCarlo(const MonteCarloPlan& plan, const RunOptions& opt) {
       commit(r, t.gum);
     }
   };
-  ::signal(SIGPIPE, SIG_IGN);
-
   while (true) {
     // Hand out work.
     for (Worker& w : workers) {
@@ -315,7 +307,7 @@ RunSummary RunMonteCarlo(const MonteCarloPlan& plan, const RunOptions& opt) {
       const std::int64_t req[2] = {w.task.gum ? 1 : 0, w.task.index};
       w.busy = true;
       w.started = Clock::now();
-      if (!WriteAll(w.to_child, req, sizeof req)) {
+      if (!SendAll(w.to_child, req, sizeof req)) {
         Worker dead = w;
         retire(w, true);
         lost(dead, "worker died before taking the task");

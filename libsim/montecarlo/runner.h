@@ -15,10 +15,10 @@
 // Which samples: index i in [0, samples) with i mod shard_count ==
 // shard_index; the GUM sensitivity runs belong to shard 0.
 //
-// Test-only hooks (environment, read by workers; never set them in production):
-//   SEEDSIM_TEST_CRASH_SAMPLES=3,5      the worker aborts when it starts sample 3 or 5
-//   SEEDSIM_TEST_CRASH_ONCE_DIR=DIR     ...only the first time (marker files in DIR)
-//   SEEDSIM_TEST_HANG_SAMPLES=4         the worker hangs (for the timeout path)
+// Process state: none touched. Workers are forked and killed, requests go
+// over sockets written with MSG_NOSIGNAL (a dead worker is EPIPE, never a
+// SIGPIPE); signal dispositions and the environment are left alone. Test
+// fault injection is RunOptions::before_sample.
 //
 // Thread-safety: call from one thread; forks.
 #pragma once
@@ -46,6 +46,12 @@ struct RunOptions {
   // Called after each committed task: done / total in this run, failed so far.
   std::function<void(std::uint64_t done, std::uint64_t total, std::uint64_t failed)> progress;
   std::function<void(const std::string&)> log;  // one line, no newline
+  // Test-only fault injection: called in the worker process just before it
+  // computes Monte Carlo sample `index` (not the GUM runs); a test's hook
+  // aborts or hangs the worker to exercise the crash and timeout paths.
+  // Empty in production (seedsim sets it only from its SEEDSIM_TEST_*
+  // variables, apps/seedsim/README.md).
+  std::function<void(std::int64_t index)> before_sample;
 };
 
 struct RunSummary {

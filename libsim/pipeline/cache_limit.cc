@@ -16,6 +16,8 @@
 #include <tuple>
 #include <vector>
 
+#include "base/user_env.h"
+
 namespace seedsim::pipeline {
 
 namespace fs = std::filesystem;
@@ -143,7 +145,7 @@ bool Remove(const std::string& dir, const File& f) {
 }  // namespace
 
 std::string DefaultCacheDir() {
-  if (const char* d = std::getenv("SEEDSIM_CACHE_DIR"); d && *d) return d;
+  if (std::string d = base::UserEnv("SEEDSIM_CACHE_DIR"); !d.empty()) return d;
   return ".seedsim-cache";
 }
 

@@ -22,6 +22,7 @@
 #include <sstream>
 
 #include "analysis/spectrum.h"
+#include "base/log.h"
 #include "circuit/chain.h"
 #include "circuit/data_dir.h"
 #include "circuit/netlist_check.h"
@@ -944,7 +945,7 @@ class Pipeline::Impl {
     if (options_.on_warning)
       options_.on_warning(m);
     else
-      std::fprintf(stderr, "seedsim: warning: %s\n", m.c_str());
+      log::Warning(m);
   }
 
   const dem::ReducedParams& Reduced() {

@@ -131,7 +131,7 @@ class Pipeline {
     progress::Callback on_progress;
     // Warnings about a point's result (front-end clipping, a reading that
     // did not settle), one line each, also kept in PointResult::warnings.
-    // Called from the thread running Run. Empty: written to standard error.
+    // Called from the thread running Run. Empty: sent to the log sink (base/log.h).
     std::function<void(const std::string&)> on_warning;
     // Monte Carlo (every reading unique): false = the circuit stage neither
     // reads nor writes its cache, and computed force waveforms are not stored.

@@ -4,7 +4,7 @@ seedsim_component(seedsim_spice)
 # sharedspice.h stays private to engine.cc.
 target_include_directories(seedsim_spice PRIVATE ${NGSPICE_INCLUDE_DIR})
 target_compile_definitions(seedsim_spice PRIVATE SEEDSIM_NGSPICE_SHARED_OBJECT="${NGSPICE_SHARED_OBJECT}")
-target_link_libraries(seedsim_spice PUBLIC ${CMAKE_DL_LIBS} Threads::Threads)
+target_link_libraries(seedsim_spice PUBLIC seedsim_base ${CMAKE_DL_LIBS} Threads::Threads)
 
 seedsim_test(engine_test SOURCES engine_test.cc LIBS seedsim_spice LABELS circuit)
 seedsim_test(step_limiter_test SOURCES step_limiter_test.cc LIBS seedsim_spice LABELS "circuit;numerics")

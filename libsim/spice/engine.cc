@@ -5,6 +5,9 @@
 // (ControlledExit) it is wedged until unloaded. Loading a renamed copy of the
 // .so gives each engine its own globals and lets us throw a wedged copy away.
 #include "spice/engine.h"
+#include "base/log.h"
+#include "base/number_format.h"
+#include "base/user_env.h"
 #include "spice/netlist_reader.h"
 #include "spice/private_folder.h"
 #include "spice/step_limiter.h"
@@ -88,14 +91,8 @@ bool Contains(const std::string& haystack_lower, const char* needle) {
 }
 
 // Formats a double with full precision independent of the global locale.
-std::string Num(double v) {
-  char buf[64];
-  std::snprintf(buf, sizeof buf, "%.17g", v);
-  // snprintf obeys LC_NUMERIC; repair a comma decimal separator just in case.
-  for (char* p = buf; *p; ++p)
-    if (*p == ',') *p = '.';
-  return buf;
-}
+// Round-trip precision, always with a decimal point (whatever LC_NUMERIC says).
+std::string Num(double v) { return base::FormatSignificant(v, 17); }
 
 // Normalises a vector name for lookup: lower case, "v(x)" -> "x",
 // "i(vx)" -> "vx#branch".
@@ -353,8 +350,8 @@ class Engine::Impl {
  public:
   explicit Impl(Options options) : options_(std::move(options)) {
     if (options_.library_path.empty()) {
-      const char* env = std::getenv("SEEDSIM_NGSPICE_LIB");
-      options_.library_path = env && *env ? env : SEEDSIM_NGSPICE_SHARED_OBJECT;
+      const std::string env = base::UserEnv("SEEDSIM_NGSPICE_LIB");
+      options_.library_path = !env.empty() ? env : SEEDSIM_NGSPICE_SHARED_OBJECT;
     }
     if (!options_.private_copy) {
       std::lock_guard<std::mutex> lock(g_shared_library_mutex);
@@ -854,7 +851,7 @@ class Engine::Impl {
   static int OnSendChar(char* text, int, void* user) {
     auto* self = static_cast<Impl*>(user);
     std::string line = text ? text : "";
-    if (self->options_.echo) std::fprintf(stderr, "[ngspice] %s\n", line.c_str());
+    if (self->options_.echo) log::Debug("[ngspice] " + line);
     if (line.rfind("stderr ", 0) == 0) {
       std::string msg = line.substr(7);
       self->log_.push_back(msg);

@@ -176,7 +176,8 @@ class Engine {
     double external_filter_tau_s = 0.0;
     // Wall-clock limit of one analysis, seconds; exceeded -> kTimeout.
     double max_wall_s = 300.0;
-    // Echo every ngspice output line to standard error (debugging).
+    // Send every ngspice output line to the log sink (base/log.h) as a debug
+    // message (debugging; seedsim shows them with SEEDSIM_DEBUG_READING set).
     bool echo = false;
   };
 

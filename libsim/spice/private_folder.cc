@@ -14,6 +14,8 @@
 #include <thread>
 #include <vector>
 
+#include "base/user_env.h"
+
 namespace seedsim::spice {
 
 namespace {
@@ -21,8 +23,8 @@ namespace {
 [[noreturn]] void Fail(const std::string& what) { throw std::system_error(errno, std::generic_category(), what); }
 
 std::string TempBase() {
-  const char* env = std::getenv("TMPDIR");
-  std::string base = env && *env == '/' ? env : "/tmp";
+  const std::string env = base::UserEnv("TMPDIR");
+  std::string base = !env.empty() && env[0] == '/' ? env : "/tmp";
   while (base.size() > 1 && base.back() == '/') base.pop_back();
   return base;
 }
