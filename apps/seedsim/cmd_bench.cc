@@ -38,6 +38,7 @@
 #include <nlohmann/json.hpp>
 
 #include "analysis/pareto.h"
+#include "base/number_format.h"
 #include "progress/progress.h"
 #include "seedsim/output.h"
 #include "calibration/calibrate.h"
@@ -52,6 +53,7 @@ namespace seedsim::app {
 namespace {
 
 namespace fs = std::filesystem;
+using base::Format;
 
 struct BenchArgs {
   bool quick = false;
@@ -82,9 +84,7 @@ void ApplyKnob(const Knob& k, scene::Scene& s) {
 using Scene = scene::Scene;
 
 Knob Num(const std::string& method, const std::string& name, double v, double Scene::*field, bool quick = false) {
-  char buf[32];
-  std::snprintf(buf, sizeof buf, "%g", v);
-  return {method, name, buf, [=](Scene& s) { s.*field = v; }, false, false, quick};
+  return {method, name, base::FormatSignificant(v, 6), [=](Scene& s) { s.*field = v; }, false, false, quick};
 }
 
 void AddSplitKnobs(std::vector<Knob>& k) {
@@ -240,12 +240,6 @@ double Median(std::vector<double> v) {
   std::sort(v.begin(), v.end());
   const std::size_t n = v.size();
   return n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
-}
-
-std::string Fmt(const char* f, double v) {
-  char buf[160];
-  std::snprintf(buf, sizeof buf, f, v);
-  return buf;
 }
 
 // The readings of one bench run: pipelines by numerics, references by inputs,
@@ -456,7 +450,7 @@ MethodStyle StyleOf(const std::string& method) {
   return {"#7a4fa0", "triangle"};
 }
 
-std::string P(double v) { return Fmt("%.1f", v); }
+std::string P(double v) { return Format("%.1f", v); }
 
 // A marker of radius r at (x, y): filled, or hollow (rows that change the
 // inputs), with a black ring when on the Pareto front.
@@ -508,14 +502,14 @@ std::string SvgAxes(const Frame& f) {
       if (t > std::pow(10.0, f.lt1) * 1.0001) break;
       s += "<line x1=\"" + P(f.X(t)) + "\" y1=\"" + P(f.T) + "\" x2=\"" + P(f.X(t)) + "\" y2=\"" + P(f.H - f.B) +
            "\" stroke=\"#ddd\"/>\n";
-      s += "<text x=\"" + P(f.X(t)) + "\" y=\"" + P(f.H - f.B + 18) + "\" text-anchor=\"middle\">" + Fmt("%g", t) +
+      s += "<text x=\"" + P(f.X(t)) + "\" y=\"" + P(f.H - f.B + 18) + "\" text-anchor=\"middle\">" + Format("%g", t) +
            "</text>\n";
     }
   for (double d = f.le0; d <= f.le1 + 1e-9; ++d) {
     const double y = f.Y(std::pow(10.0, d));
     s += "<line x1=\"" + P(f.L) + "\" y1=\"" + P(y) + "\" x2=\"" + P(f.W - f.R) + "\" y2=\"" + P(y) +
          "\" stroke=\"#ddd\"/>\n";
-    s += "<text x=\"" + P(f.L - 6) + "\" y=\"" + P(y + 4) + "\" text-anchor=\"end\">" + Fmt("%g", std::pow(10.0, d + 6)) + "</text>\n";  // in µV
+    s += "<text x=\"" + P(f.L - 6) + "\" y=\"" + P(y + 4) + "\" text-anchor=\"end\">" + Format("%g", std::pow(10.0, d + 6)) + "</text>\n";  // in µV
   }
   s += "<text x=\"" + P((f.L + f.W - f.R) / 2) + "\" y=\"" + P(f.H - 18) +
        "\" text-anchor=\"middle\">wall time per reading, median (s)</text>\n";
@@ -627,8 +621,8 @@ std::string SvgLegend(const Frame& f, const std::vector<Row>& rows) {
 // A log–log scatter of median time against error with the Pareto front.
 std::string ParetoSvg(const std::vector<Row>& rows) {
   const Frame f = FrameFor(rows);
-  std::string s = "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"" + Fmt("%g", f.W) + "\" height=\"" +
-                  Fmt("%g", f.H) + "\" font-family=\"sans-serif\" font-size=\"13\">\n";
+  std::string s = "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"" + Format("%g", f.W) + "\" height=\"" +
+                  Format("%g", f.H) + "\" font-family=\"sans-serif\" font-size=\"13\">\n";
   s += "<rect width=\"100%\" height=\"100%\" fill=\"white\"/>\n";
   s += SvgAxes(f) + SvgFront(f, rows) + SvgPoints(f, rows) + SvgLegend(f, rows);
   s += "</svg>\n";
@@ -645,11 +639,11 @@ std::string Csv(const std::vector<Row>& rows, const std::vector<bool>& front_poi
       "method,circuit_s,first_repeat_wall_s,ac_points,error_median_v,fallbacks,pareto_by_time_points\n";
   for (std::size_t i = 0; i < rows.size(); ++i) {
     const Row& r = rows[i];
-    csv += r.knob.knob + ",\"" + r.knob.value + "\"," + Fmt("%.6g", r.wall_s) + "," + Fmt("%.0f", r.time_points) +
-           "," + Fmt("%.6g", r.error_v) + "," + Fmt("%.6g", r.shift_v) + "," + (r.settled ? "true" : "false") + "," +
-           (std::isnan(r.headline_pct) ? "" : Fmt("%.4g", r.headline_pct)) + "," + (r.pareto ? "true" : "false") +
-           "," + r.knob.method + "," + Fmt("%.6g", r.circuit_s) + "," + Fmt("%.6g", r.first_wall_s) + "," +
-           Fmt("%.0f", r.ac_points) + "," + Fmt("%.6g", r.error_median_v) + "," + std::to_string(r.fallbacks) + "," +
+    csv += r.knob.knob + ",\"" + r.knob.value + "\"," + Format("%.6g", r.wall_s) + "," + Format("%.0f", r.time_points) +
+           "," + Format("%.6g", r.error_v) + "," + Format("%.6g", r.shift_v) + "," + (r.settled ? "true" : "false") + "," +
+           (std::isnan(r.headline_pct) ? "" : Format("%.4g", r.headline_pct)) + "," + (r.pareto ? "true" : "false") +
+           "," + r.knob.method + "," + Format("%.6g", r.circuit_s) + "," + Format("%.6g", r.first_wall_s) + "," +
+           Format("%.0f", r.ac_points) + "," + Format("%.6g", r.error_median_v) + "," + std::to_string(r.fallbacks) + "," +
            (front_points[i] ? "true" : "false") + "\n";
   }
   return csv;
@@ -661,8 +655,8 @@ std::string MdSettings(const BenchArgs& a, const BenchRun& run) {
                    " rows × " + std::to_string(run.repeats()) + " interleaved repeats; base scene `" + a.scene_path +
                    "`. Settings (seed type, f, A, Γ, κ):";
   for (const auto& st : run.settings())
-    md += Fmt(" #%.0f", double(st.seed_type)) + Fmt(" %g Hz", st.f_hz) + Fmt(" %g mm", st.amp_mm) +
-          Fmt(" Γ %.2f", Gamma(st)) + Fmt(" %g g/cm²;", st.kappa);
+    md += Format(" #%.0f", double(st.seed_type)) + Format(" %g Hz", st.f_hz) + Format(" %g mm", st.amp_mm) +
+          Format(" Γ %.2f", Gamma(st)) + Format(" %g g/cm²;", st.kappa);
   return md + "\n\n";
 }
 
@@ -690,24 +684,24 @@ std::string MdTable(const std::vector<Row>& rows) {
   for (std::size_t i = 0; i < rows.size(); ++i) {
     const Row& r = rows[i];
     md += "| " + std::to_string(i + 1) + " | " + r.knob.method + " | " + r.knob.knob + (r.knob.changes_inputs ? " †" : "") +
-          " | " + r.knob.value + " | " + Fmt("%.4f", r.wall_s) + " | " + Fmt("%.4f", r.circuit_s) + " | " +
-          Fmt("%.4f", r.first_wall_s) + " | " + Fmt("%.0f", r.time_points) + " | " + Fmt("%.0f", r.ac_points) + " | " +
-          Fmt("%.2g", r.error_v) + (r.settled ? "" : " (unsettled)") + " | " + Fmt("%.2g", r.error_median_v) + " | " +
-          (r.knob.changes_inputs ? Fmt("%.2g", r.shift_v) : "") + " | " + std::to_string(r.fallbacks) + " | " +
-          (std::isnan(r.headline_pct) ? "" : Fmt("%.3f", r.headline_pct)) + " | " + (r.pareto ? "yes" : "") + " |\n";
+          " | " + r.knob.value + " | " + Format("%.4f", r.wall_s) + " | " + Format("%.4f", r.circuit_s) + " | " +
+          Format("%.4f", r.first_wall_s) + " | " + Format("%.0f", r.time_points) + " | " + Format("%.0f", r.ac_points) + " | " +
+          Format("%.2g", r.error_v) + (r.settled ? "" : " (unsettled)") + " | " + Format("%.2g", r.error_median_v) + " | " +
+          (r.knob.changes_inputs ? Format("%.2g", r.shift_v) : "") + " | " + std::to_string(r.fallbacks) + " | " +
+          (std::isnan(r.headline_pct) ? "" : Format("%.3f", r.headline_pct)) + " | " + (r.pareto ? "yes" : "") + " |\n";
   }
   return md;
 }
 
 std::string MdSpeedup(const Speedup& s) {
-  return Fmt("**Split against shooting** (rows 1 and 2, both at their defaults, same run): median time per reading "
-             "%.4f s", s.split_wall_s) + Fmt(" against %.4f s", s.shooting_wall_s) +
-         Fmt(", median(shooting time)/median(split time) = **%.1f×**", s.ratio) +
-         Fmt(" (per setting %.1f–", s.ratio_min) + Fmt("%.1f×)", s.ratio_max) +
-         Fmt("; circuit stage alone %.4f s", s.split_circuit_s) + Fmt(" against %.4f s", s.shooting_circuit_s) +
-         Fmt(" (%.1f×)", s.circuit_ratio) + Fmt(". Time points (median): split %.0f", s.split_points) +
-         Fmt(", shooting %.0f", s.shooting_points) +
-         Fmt(". The split default's first repeat, which computes each setting's front end (`.ac`), takes %.4f s "
+  return Format("**Split against shooting** (rows 1 and 2, both at their defaults, same run): median time per reading "
+             "%.4f s", s.split_wall_s) + Format(" against %.4f s", s.shooting_wall_s) +
+         Format(", median(shooting time)/median(split time) = **%.1f×**", s.ratio) +
+         Format(" (per setting %.1f–", s.ratio_min) + Format("%.1f×)", s.ratio_max) +
+         Format("; circuit stage alone %.4f s", s.split_circuit_s) + Format(" against %.4f s", s.shooting_circuit_s) +
+         Format(" (%.1f×)", s.circuit_ratio) + Format(". Time points (median): split %.0f", s.split_points) +
+         Format(", shooting %.0f", s.shooting_points) +
+         Format(". The split default's first repeat, which computes each setting's front end (`.ac`), takes %.4f s "
              "(median).\n\n", s.split_first_wall_s);
 }
 
@@ -720,8 +714,8 @@ std::string MdFrontVerdict(const std::vector<Row>& rows, std::size_t i, double R
   std::string md = name + " is **not** on the Pareto front by " + by + "; rows that dominate it:";
   for (std::size_t j = 0; j < rows.size(); ++j)
     if (j != i && !rows[j].knob.changes_inputs && rows[j].*cost <= d.*cost && rows[j].error_v <= d.error_v)
-      md += " " + std::to_string(j + 1) + " (" + RowName(rows[j]) + Fmt(", %.3g", rows[j].*cost) +
-            Fmt(" against %.3g", d.*cost) + Fmt("; error %.2g V", rows[j].error_v) + Fmt(" against %.2g V)", d.error_v);
+      md += " " + std::to_string(j + 1) + " (" + RowName(rows[j]) + Format(", %.3g", rows[j].*cost) +
+            Format(" against %.3g", d.*cost) + Format("; error %.2g V", rows[j].error_v) + Format(" against %.2g V)", d.error_v);
   return md + ".\n";
 }
 
@@ -733,8 +727,8 @@ std::string Markdown(const BenchArgs& a, const BenchRun& run, const std::vector<
   for (std::size_t i = 0; i < rows.size(); ++i)
     if (rows[i].knob.knob == "before")
       md += "Split default against the previous release's settings (row " + std::to_string(i + 1) + "): " +
-            Fmt("%.1f× the speed", rows[i].wall_s / def.wall_s) + Fmt(", error %.2g V", def.error_v) +
-            Fmt(" against %.2g V.\n\n", rows[i].error_v);
+            Format("%.1f× the speed", rows[i].wall_s / def.wall_s) + Format(", error %.2g V", def.error_v) +
+            Format(" against %.2g V.\n\n", rows[i].error_v);
   std::vector<bool> on_time(rows.size());
   for (std::size_t i = 0; i < rows.size(); ++i) on_time[i] = rows[i].pareto;
   for (std::size_t i : {kSplitRow, kShootingRow}) {

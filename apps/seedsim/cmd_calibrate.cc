@@ -15,6 +15,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "base/number_format.h"
 #include "calibration/calibrate.h"
 #include "circuit/data_dir.h"
 #include "dem/reduced_model.h"
@@ -146,6 +147,7 @@ void RunCalibrate(const CalibrateArgs& a) {
   o.cache_max_mb = a.cache.MaxMb();
   o.reduced_params_path = ReducedParamsArg(a.reduced_params);
   o.on_progress = CliProgress();
+  o.on_warning = [](const std::string& m) { std::fprintf(stderr, "seedsim calibrate: %s\n", m.c_str()); };
   std::fprintf(stderr, "seedsim calibrate: %s, %s\n", a.scene_path.c_str(), Plural(std::size_t(o.jobs), "worker").c_str());
   calibration::CalibrationResult r;
   try {
@@ -212,11 +214,7 @@ struct MeasureArgs {
 // defined beyond it.
 constexpr double kSceneMaxSma = 3.0;
 
-std::string Num(double v) {
-  char b[32];
-  std::snprintf(b, sizeof b, "%g", v);
-  return b;
-}
+std::string Num(double v) { return base::FormatSignificant(v, 6); }
 
 void RunMeasure(const MeasureArgs& a) {
   if (a.seed_type != 1 && a.seed_type != 2) throw UsageError("--seed-type must be 1 or 2");

@@ -8,6 +8,7 @@
 #include <stdexcept>
 
 #include "analysis/periodic_response.h"
+#include "base/number_format.h"
 #include "circuit/data_dir.h"
 
 namespace seedsim::circuit {
@@ -19,11 +20,7 @@ using Clock = std::chrono::steady_clock;
 
 std::string V(const std::string& node) { return "v(" + node + ")"; }
 
-std::string Num(double v) {
-  char buf[40];
-  std::snprintf(buf, sizeof buf, "%.17g", v);
-  return buf;
-}
+std::string Num(double v) { return base::FormatSignificant(v, 17); }
 
 // The smallest 2^a 3^b 5^c 7^d >= n: a size FFTW transforms fast.
 int NiceSize(int n) {

@@ -6,6 +6,8 @@
 #include <cmath>
 #include <cstdint>
 
+#include "base/splitmix64.h"
+
 namespace seedsim::dem {
 
 class Rng {
@@ -13,11 +15,8 @@ class Rng {
   explicit Rng(uint64_t seed) {
     uint64_t x = seed;
     for (auto& v : s_) {
-      x += 0x9E3779B97F4A7C15ull;
-      uint64_t z = x;
-      z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
-      z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
-      v = z ^ (z >> 31);
+      x += base::kSplitMix64Increment;
+      v = base::SplitMix64Mix(x);
     }
   }
   uint64_t Next() {

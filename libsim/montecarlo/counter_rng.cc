@@ -5,14 +5,11 @@
 #include <numbers>
 #include <stdexcept>
 
+#include "base/splitmix64.h"
+
 namespace seedsim::montecarlo {
 
-std::uint64_t SplitMix64(std::uint64_t x) {
-  x += 0x9E3779B97F4A7C15ull;
-  x = (x ^ (x >> 30)) * 0xBF58476D1CE4E5B9ull;
-  x = (x ^ (x >> 27)) * 0x94D049BB133111EBull;
-  return x ^ (x >> 31);
-}
+std::uint64_t SplitMix64(std::uint64_t x) { return base::SplitMix64(x); }
 
 std::uint64_t CounterHash(std::uint64_t seed, std::uint64_t index, std::uint64_t id) {
   std::uint64_t h = SplitMix64(seed ^ 0x6A09E667F3BCC908ull);

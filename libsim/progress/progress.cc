@@ -5,6 +5,8 @@
 #include <algorithm>
 #include <cmath>
 
+#include "base/number_format.h"
+
 namespace seedsim::progress {
 
 namespace {
@@ -12,12 +14,9 @@ using Clock = std::chrono::steady_clock;
 double Since(Clock::time_point t) { return std::chrono::duration<double>(Clock::now() - t).count(); }
 
 std::string Num(double v) {
-  char b[32];
   // Whole numbers and anything >= 100 without decimals ("1660", not "1.66e+03").
-  if ((std::fabs(v - std::round(v)) < 1e-9 || std::fabs(v) >= 100) && std::fabs(v) < 1e15)
-    std::snprintf(b, sizeof b, "%.0f", v);
-  else std::snprintf(b, sizeof b, "%.3g", v);
-  return b;
+  if ((std::fabs(v - std::round(v)) < 1e-9 || std::fabs(v) >= 100) && std::fabs(v) < 1e15) return base::FormatFixed(v, 0);
+  return base::FormatSignificant(v, 3);
 }
 std::string Pct(double f) {
   char b[16];

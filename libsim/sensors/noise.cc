@@ -5,6 +5,8 @@
 #include <cmath>
 #include <numbers>
 
+#include "base/splitmix64.h"
+
 #if defined(__x86_64__) && defined(__GNUC__)
 // GCC 12 warns (wrongly) of the deliberately undefined vectors inside the
 // AVX-512 intrinsics' own header.
@@ -18,14 +20,10 @@ namespace seedsim::sensors {
 
 namespace {
 
-constexpr std::uint64_t kGolden = 0x9E3779B97F4A7C15ull;  // SplitMix64's Weyl increment
+constexpr std::uint64_t kGolden = base::kSplitMix64Increment;  // SplitMix64's Weyl increment
 
 // SplitMix64's output function (a bijection of the 64-bit words).
-inline std::uint64_t Mix64(std::uint64_t z) {
-  z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
-  z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
-  return z ^ (z >> 31);
-}
+constexpr std::uint64_t Mix64(std::uint64_t z) { return base::SplitMix64Mix(z); }
 
 // Uniform in [0, 1) from the top 53 bits.
 inline double Unit(std::uint64_t bits) { return double(bits >> 11) * 0x1.0p-53; }
