@@ -9,6 +9,7 @@
 #pragma once
 
 #include <cstdint>
+#include <functional>
 #include <optional>
 #include <stdexcept>
 #include <string>
@@ -159,6 +160,10 @@ struct CalibrateOptions {
   // Progress of the sweep ("calibrate", one unit per reading), called from the
   // worker threads (never concurrently). Empty: no progress.
   progress::Callback on_progress;
+  // Warnings, one line each, from the calling thread: an outlier (a held-out
+  // reading inverted more than 10 % off its κ). Empty: sent to the log sink
+  // (base/log.h). The pipelines' own warnings always go to the log sink.
+  std::function<void(const std::string&)> on_warning;
 };
 
 CalibrationResult Calibrate(const CalibrationPlan& plan, const CalibrateOptions& options);

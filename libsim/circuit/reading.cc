@@ -3,9 +3,11 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
-#include <cstdio>
-#include <cstdlib>
+#include <initializer_list>
 #include <map>
+
+#include "base/log.h"
+#include "base/number_format.h"
 
 namespace seedsim::circuit {
 
@@ -62,186 +64,247 @@ std::map<std::string, double> FinalState(const spice::AnalysisResult& tran) {
 
 std::string V(const std::string& node) { return "v(" + node + ")"; }
 
-ReadingResult MeasureShooting(Chain& chain, const spice::Waveform& s1, const spice::Waveform& s2,
-                              const ReadingOptions& o) {
-  const auto start = std::chrono::steady_clock::now();
-  const double period = 1.0 / o.freq_hz;
-  const double block_s = o.block_cycles * period;
-  const std::string out = chain.options().output_vector;
-  const bool debug = std::getenv("SEEDSIM_DEBUG_READING") != nullptr;
-  const std::vector<std::string> save = {"all"};
-  ReadingResult r;
-  auto account = [&](const Chain::Result& run, int cycles) {
-    ++r.runs;
-    r.cycles_simulated += cycles;
-    r.time_points += run.time_points;
-  };
-  spice::Engine& engine = chain.engine();
-  const bool coupling = !o.coupling_node.empty();
-  double tau_c = 0.0, gain_c = 0.0;
-  if (coupling) {
-    const double rin = engine.DeviceParameter(o.coupling_resistor, "resistance");
-    tau_c = rin * engine.DeviceParameter(o.coupling_capacitor, "capacitance");
-    gain_c = engine.DeviceParameter(o.bias_feedback_resistor, "resistance") / rin;
+// The per-cycle means of `vectors` of a run, one "  name: m1 m2 ..." line each
+// (debug traces).
+std::string CycleMeansTrace(const spice::AnalysisResult& tran, std::initializer_list<const char*> vectors,
+                            double freq_hz, int decimals) {
+  std::string s;
+  for (const char* vec : vectors) {
+    s += std::string("\n  ") + vec + ":";
+    for (double m : CycleMeans(tran.at("time").real, tran.at(vec).real, freq_hz)) s += " " + base::FormatFixed(m, decimals);
   }
-  const double tau_r =
-      engine.DeviceParameter(o.rc_resistor, "resistance") * engine.DeviceParameter(o.rc_capacitor, "capacitance");
+  return s;
+}
 
-  // What drives the coupling capacitor: v(input) - v(virtual ground).
-  auto coupling_drive = [&](const spice::AnalysisResult& tran) {
-    const auto& vin = tran.at(V(o.coupling_input)).real;
-    const auto& vnm = tran.at(V(o.coupling_ref)).real;
-    std::vector<double> u(vin.size());
-    for (std::size_t i = 0; i < u.size(); ++i) u[i] = vin[i] - vnm[i];
-    return u;
-  };
-
-  // Sets the slow modes of `state` (a run's final state) to their periodic
-  // values computed from that run's waveforms.
-  auto set_slow_modes = [&](std::map<std::string, double>& state, const spice::AnalysisResult& tran) {
-    const auto& t = tran.at("time").real;
-    if (coupling) {
-      const double cap_v = FirstOrderPeriodicStart(t, coupling_drive(tran), tau_c);  // v(input) - v(node)
-      state[o.coupling_node] = state[o.coupling_input] - cap_v;
+// Whatever happens, the chain leaves with the accuracy it came with.
+struct RestoreAccuracy {
+  Chain& chain;
+  Chain::Accuracy accuracy;
+  ~RestoreAccuracy() {
+    try {
+      chain.SetAccuracy(accuracy);
+    } catch (...) {
     }
-    state[o.slow_node] = FirstOrderPeriodicStart(t, tran.at(o.envelope_vector).real, tau_r);
+  }
+};
+
+// Method::kShooting (reading.h): one reading, as a sequence of runs of the
+// chain. Used once, by MeasureShooting.
+class Shooting {
+ public:
+  Shooting(Chain& chain, const spice::Waveform& s1, const spice::Waveform& s2, const ReadingOptions& o)
+      : chain_(chain), s1_(s1), s2_(s2), o_(o), period_(1.0 / o.freq_hz), block_s_(o.block_cycles * period_),
+        coupling_(!o.coupling_node.empty()), fine_(chain.accuracy()) {
+    spice::Engine& engine = chain.engine();
+    if (coupling_) {
+      const double rin = engine.DeviceParameter(o.coupling_resistor, "resistance");
+      tau_c_ = rin * engine.DeviceParameter(o.coupling_capacitor, "capacitance");
+      gain_c_ = engine.DeviceParameter(o.bias_feedback_resistor, "resistance") / rin;
+    }
+    tau_r_ = engine.DeviceParameter(o.rc_resistor, "resistance") * engine.DeviceParameter(o.rc_capacitor, "capacitance");
+  }
+
+  ReadingResult Run() {
+    const auto start = std::chrono::steady_clock::now();
+    RestoreAccuracy restore{chain_, fine_};
+    EnterCoarseAccuracy();
+    chain_.SetInitialConditions({});
+    if (o_.warm_start) WarmUp();
+    const int warm_and_coarse =
+        (o_.warm_start ? std::min(o_.warm_cycles, o_.block_cycles) : 0) + coarse_left_ * o_.block_cycles;
+    int fine_cycles = 0;
+    while (true) {
+      Chain::Result block = chain_.Run(s1_, s2_, block_s_, o_.average_cycles * period_, kSave);
+      Account(block, o_.block_cycles);
+      const double from = block_s_ - o_.average_cycles * period_;
+      r_.block_out_mean_v = block.reading_v;
+      r_.block_env_mean_v = spice::TimeAverage(Time(block), block.tran.at(o_.envelope_vector).real, from, block_s_);
+      const StartErrors e = BlockStartErrors(block.tran, from);
+      std::map<std::string, double> next = FinalState(block.tran);
+      if (coarse_) {
+        EndCoarseBlock(block, e, next);
+        continue;
+      }
+      fine_cycles += o_.block_cycles;
+      EndFineBlock(block, e);
+      if (r_.error_estimate_v <= o_.settle_tol_v) {
+        r_.settled = true;
+        break;
+      }
+      // The cap counts fine blocks only: the warm-up and coarse blocks are
+      // a fixed overhead, whatever the block length.
+      if (fine_cycles + o_.block_cycles > std::max(o_.max_cycles - warm_and_coarse, 2 * o_.block_cycles)) break;
+      SetSlowModes(next, r_.last_tran);
+      chain_.SetInitialConditions(next);
+    }
+    r_.wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    return std::move(r_);
+  }
+
+ private:
+  // The remaining errors of a block's start state, V: the coupling
+  // capacitor's effect on the envelope's mean (corrected for) and the other
+  // residuals (hold capacitor, bias reference; only estimated).
+  struct StartErrors {
+    double correction = 0.0;
+    double residual = 0.0;
   };
 
-  const Chain::Accuracy fine = chain.accuracy();
+  inline static const std::vector<std::string> kSave = {"all"};
+
+  static const std::vector<double>& Time(const Chain::Result& run) { return run.tran.at("time").real; }
+
+  void Account(const Chain::Result& run, int cycles) {
+    ++r_.runs;
+    r_.cycles_simulated += cycles;
+    r_.time_points += run.time_points;
+  }
+
   // Coarse accuracy only with coarse blocks to hand back from: the first
   // fine block is what restores the chain's own accuracy. Without coarse
   // blocks the chain runs at its own accuracy from the start, warm-up included
   // (a coarse warm-up with nothing after it to restore fine accuracy once left
   // every block coarse).
-  const bool coarse_runs = o.coarse_factor > 1.0 && o.coarse_blocks > 0;
-  if (coarse_runs)
-    chain.SetAccuracy({std::min(1e-2, fine.reltol * o.coarse_factor), fine.external_step_rel_tol * o.coarse_factor,
-                       std::max(fine.max_step_s, o.coarse_max_step_s)});
-  int coarse_left = coarse_runs ? o.coarse_blocks : 0;
-  bool coarse = coarse_left > 0;
-  // Whatever happens, the chain leaves with its own accuracy.
-  struct RestoreAccuracy {
-    Chain& chain;
-    Chain::Accuracy accuracy;
-    ~RestoreAccuracy() {
-      try {
-        chain.SetAccuracy(accuracy);
-      } catch (...) {
-      }
-    }
-  } restore{chain, fine};
-  chain.SetInitialConditions({});
-  std::map<std::string, double> state;
-  if (o.warm_start) {
-    // The block's predecessor in the periodic state is its own tail.
-    const int w = std::min(o.warm_cycles, o.block_cycles);
-    spice::Waveform t1 = s1, t2 = s2;
-    t1.t0_s -= (o.block_cycles - w) * period;
-    t2.t0_s -= (o.block_cycles - w) * period;
-    Chain::Result warm = chain.Run(t1, t2, w * period, period, save);
-    account(warm, w);
-    state = FinalState(warm.tran);
-    set_slow_modes(state, warm.tran);  // the tail taken as periodic: a first estimate
-    chain.SetInitialConditions(state);
+  void EnterCoarseAccuracy() {
+    const bool coarse_runs = o_.coarse_factor > 1.0 && o_.coarse_blocks > 0;
+    if (coarse_runs)
+      chain_.SetAccuracy({std::min(1e-2, fine_.reltol * o_.coarse_factor), fine_.external_step_rel_tol * o_.coarse_factor,
+                          std::max(fine_.max_step_s, o_.coarse_max_step_s)});
+    coarse_left_ = coarse_runs ? o_.coarse_blocks : 0;
+    coarse_ = coarse_left_ > 0;
   }
-  int fine_cycles = 0;
-  const int warm_and_coarse = (o.warm_start ? std::min(o.warm_cycles, o.block_cycles) : 0) + coarse_left * o.block_cycles;
-  while (true) {
-    Chain::Result block = chain.Run(s1, s2, block_s, o.average_cycles * period, save);
-    account(block, o.block_cycles);
-    const auto& t = block.tran.at("time").real;
-    const double from = block_s - o.average_cycles * period;
-    r.block_out_mean_v = block.reading_v;
-    r.block_env_mean_v = spice::TimeAverage(t, block.tran.at(o.envelope_vector).real, from, block_s);
-    // Remaining errors of the block's start state.
-    double correction = 0.0, residual = 0.0;
-    std::map<std::string, double> next = FinalState(block.tran);
-    if (coupling) {
-      const auto& vin = block.tran.at(V(o.coupling_input)).real;
-      const auto& vnode = block.tran.at(V(o.coupling_node)).real;
-      const double cap_star = FirstOrderPeriodicStart(t, coupling_drive(block.tran), tau_c);
+
+  // What drives the coupling capacitor: v(input) - v(virtual ground).
+  std::vector<double> CouplingDrive(const spice::AnalysisResult& tran) const {
+    const auto& vin = tran.at(V(o_.coupling_input)).real;
+    const auto& vnm = tran.at(V(o_.coupling_ref)).real;
+    std::vector<double> u(vin.size());
+    for (std::size_t i = 0; i < u.size(); ++i) u[i] = vin[i] - vnm[i];
+    return u;
+  }
+
+  // Sets the slow modes of `state` (a run's final state) to their periodic
+  // values computed from that run's waveforms.
+  void SetSlowModes(std::map<std::string, double>& state, const spice::AnalysisResult& tran) const {
+    const auto& t = tran.at("time").real;
+    if (coupling_) {
+      const double cap_v = FirstOrderPeriodicStart(t, CouplingDrive(tran), tau_c_);  // v(input) - v(node)
+      state[o_.coupling_node] = state[o_.coupling_input] - cap_v;
+    }
+    state[o_.slow_node] = FirstOrderPeriodicStart(t, tran.at(o_.envelope_vector).real, tau_r_);
+  }
+
+  // The block's predecessor in the periodic state is its own tail.
+  void WarmUp() {
+    const int w = std::min(o_.warm_cycles, o_.block_cycles);
+    spice::Waveform t1 = s1_, t2 = s2_;
+    t1.t0_s -= (o_.block_cycles - w) * period_;
+    t2.t0_s -= (o_.block_cycles - w) * period_;
+    Chain::Result warm = chain_.Run(t1, t2, w * period_, period_, kSave);
+    Account(warm, w);
+    std::map<std::string, double> state = FinalState(warm.tran);
+    SetSlowModes(state, warm.tran);  // the tail taken as periodic: a first estimate
+    chain_.SetInitialConditions(state);
+  }
+
+  StartErrors BlockStartErrors(const spice::AnalysisResult& tran, double from) const {
+    StartErrors e;
+    if (coupling_) {
+      const auto& vin = tran.at(V(o_.coupling_input)).real;
+      const auto& vnode = tran.at(V(o_.coupling_node)).real;
+      const double cap_star = FirstOrderPeriodicStart(tran.at("time").real, CouplingDrive(tran), tau_c_);
       const double e0 = (vin.front() - vnode.front()) - cap_star;  // start error of the capacitor voltage
       // A capacitor voltage too high by e0 lowers the bias stage's input by
       // e0 e^{-t/tau}; the inverting stage lifts its output, and so the
       // envelope, by gain·e0·e^{-t/tau}: the envelope's mean over the
       // averaging window is too high by this much.
-      const double window = o.average_cycles * period;
-      correction = gain_c * e0 * tau_c / window * (std::exp(-from / tau_c) - std::exp(-block_s / tau_c));
+      const double window = o_.average_cycles * period_;
+      e.correction = gain_c_ * e0 * tau_c_ / window * (std::exp(-from / tau_c_) - std::exp(-block_s_ / tau_c_));
     }
-    if (!o.envelope_hold_node.empty()) {
+    if (!o_.envelope_hold_node.empty()) {
       // A hold capacitor that starts off its periodic value is refreshed at
       // the next peak: at most one cycle of the window is affected.
-      const auto& h = block.tran.at(V(o.envelope_hold_node)).real;
-      residual += std::fabs(h.back() - h.front()) / o.average_cycles;
+      const auto& h = tran.at(V(o_.envelope_hold_node)).real;
+      e.residual += std::fabs(h.back() - h.front()) / o_.average_cycles;
     }
-    if (!o.bias_ref_node.empty() && block.tran.has(V(o.bias_ref_node))) {
-      const auto& vr = block.tran.at(V(o.bias_ref_node)).real;
-      residual += std::fabs(vr.back() - vr.front());
+    if (!o_.bias_ref_node.empty() && tran.has(V(o_.bias_ref_node))) {
+      const auto& vr = tran.at(V(o_.bias_ref_node)).real;
+      e.residual += std::fabs(vr.back() - vr.front());
     }
-    if (coarse) {
-      // A coarse block only places the slow modes for the first fine one.
-      coarse = --coarse_left > 0;
-      if (!coarse) chain.SetAccuracy(fine);
-      if (!coarse && o.fine_tail_cycles > 0) {
-        // Hand the first fine block fast states at fine accuracy: replay
-        // the block's last cycles at fine accuracy from the coarse state at
-        // their start (the block's predecessor in the periodic state is its
-        // own tail). The slow modes are then set from the coarse block.
-        const int w = std::min(o.fine_tail_cycles, o.block_cycles - 1);
-        std::size_t k = 0;
-        while (k + 1 < t.size() && t[k] < block_s - w * period) ++k;
-        const double tail_s = block_s - t[k];
-        chain.SetInitialConditions(StateAt(block.tran, k));
-        spice::Waveform t1 = s1, t2 = s2;
-        t1.t0_s -= t[k];
-        t2.t0_s -= t[k];
-        Chain::Result tail = chain.Run(t1, t2, tail_s, std::min(period, tail_s), save);
-        account(tail, w);
-        next = FinalState(tail.tran);
-        if (debug)
-          std::fprintf(stderr, "shooting fine tail: %d cycles from t = %.6f s (%ld points, %.4f s)\n", w, t[k],
-                       tail.time_points, tail.wall_s);
-      }
-      set_slow_modes(next, block.tran);
-      chain.SetInitialConditions(next);
-      if (debug)
-        std::fprintf(stderr, "shooting coarse block: env %.7f corr %.3g resid %.3g (%ld points, %.4f s)\n",
-                     r.block_env_mean_v, correction, residual, block.time_points, block.wall_s);
-      continue;
-    }
-    r.coupling_correction_v = correction;
-    fine_cycles += o.block_cycles;
+    return e;
+  }
+
+  // Hands the first fine block fast states at fine accuracy: replays the
+  // coarse block's last cycles at fine accuracy from the coarse state at their
+  // start (the block's predecessor in the periodic state is its own tail).
+  // Returns the replay's final state.
+  std::map<std::string, double> FineTail(const Chain::Result& block) {
+    const auto& t = Time(block);
+    const int w = std::min(o_.fine_tail_cycles, o_.block_cycles - 1);
+    std::size_t k = 0;
+    while (k + 1 < t.size() && t[k] < block_s_ - w * period_) ++k;
+    const double tail_s = block_s_ - t[k];
+    chain_.SetInitialConditions(StateAt(block.tran, k));
+    spice::Waveform t1 = s1_, t2 = s2_;
+    t1.t0_s -= t[k];
+    t2.t0_s -= t[k];
+    Chain::Result tail = chain_.Run(t1, t2, tail_s, std::min(period_, tail_s), kSave);
+    Account(tail, w);
+    if (log::Enabled(log::Level::kDebug))
+      log::Debug(base::Format("shooting fine tail: %d cycles from t = %.6f s (%ld points, %.4f s)", w, t[k],
+                              tail.time_points, tail.wall_s));
+    return FinalState(tail.tran);
+  }
+
+  // A coarse block only places the slow modes for the first fine one.
+  void EndCoarseBlock(const Chain::Result& block, const StartErrors& e, std::map<std::string, double>& next) {
+    coarse_ = --coarse_left_ > 0;
+    if (!coarse_) chain_.SetAccuracy(fine_);
+    if (!coarse_ && o_.fine_tail_cycles > 0) next = FineTail(block);
+    SetSlowModes(next, block.tran);
+    chain_.SetInitialConditions(next);
+    if (log::Enabled(log::Level::kDebug))
+      log::Debug(base::Format("shooting coarse block: env %.7f corr %.3g resid %.3g (%ld points, %.4f s)",
+                              r_.block_env_mean_v, e.correction, e.residual, block.time_points, block.wall_s));
+  }
+
+  // A fine block gives the reading and its error estimate; keeps its waveforms.
+  void EndFineBlock(Chain::Result& block, const StartErrors& e) {
+    r_.coupling_correction_v = e.correction;
     // The correction is first order in e0 and assumes the envelope follows
     // a slow shift of its input at once; measured against converged blocks
     // it is right to within about half of itself, which is taken as its
     // uncertainty.
-    r.error_estimate_v = 0.5 * std::fabs(correction) + residual;
-    r.reading_v = r.block_env_mean_v - correction;
-    r.cycle_means_v = CycleMeans(t, block.tran.at(out).real, o.freq_hz);
-    if (debug)
-      std::fprintf(stderr, "shooting block %d: env %.7f out %.7f corr %.3g est %.3g -> %.7f V (%ld points, %.4f s)\n",
-                   r.runs, r.block_env_mean_v, r.block_out_mean_v, correction, r.error_estimate_v, r.reading_v,
-                   block.time_points, block.wall_s);
-    if (debug) {
-      for (const char* vec : {"v(out_env)", "v(xchain.xenv.h)", "v(xchain.xbias.n1)", "v(out_lpf)", "v(xchain.vref)"}) {
-        std::fprintf(stderr, "  %s:", vec);
-        for (double m : CycleMeans(t, block.tran.at(vec).real, o.freq_hz)) std::fprintf(stderr, " %.7f", m);
-        std::fprintf(stderr, "\n");
-      }
-    }
-    r.last_tran = std::move(block.tran);
-    if (r.error_estimate_v <= o.settle_tol_v) {
-      r.settled = true;
-      break;
-    }
-    // The cap counts fine blocks only: the warm-up and coarse blocks are
-    // a fixed overhead, whatever the block length.
-    if (fine_cycles + o.block_cycles > std::max(o.max_cycles - warm_and_coarse, 2 * o.block_cycles)) break;
-    set_slow_modes(next, r.last_tran);
-    chain.SetInitialConditions(next);
+    r_.error_estimate_v = 0.5 * std::fabs(e.correction) + e.residual;
+    r_.reading_v = r_.block_env_mean_v - e.correction;
+    r_.cycle_means_v = CycleMeans(Time(block), block.tran.at(chain_.options().output_vector).real, o_.freq_hz);
+    if (log::Enabled(log::Level::kDebug))
+      log::Debug(base::Format("shooting block %d: env %.7f out %.7f corr %.3g est %.3g -> %.7f V (%ld points, %.4f s)",
+                              r_.runs, r_.block_env_mean_v, r_.block_out_mean_v, e.correction, r_.error_estimate_v,
+                              r_.reading_v, block.time_points, block.wall_s) +
+                 CycleMeansTrace(block.tran,
+                                 {"v(out_env)", "v(xchain.xenv.h)", "v(xchain.xbias.n1)", "v(out_lpf)", "v(xchain.vref)"},
+                                 o_.freq_hz, 7));
+    r_.last_tran = std::move(block.tran);
   }
-  r.wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-  return r;
+
+  Chain& chain_;
+  const spice::Waveform& s1_;
+  const spice::Waveform& s2_;
+  const ReadingOptions& o_;
+  const double period_;
+  const double block_s_;
+  const bool coupling_;
+  const Chain::Accuracy fine_;  // the chain's own accuracy
+  double tau_c_ = 0.0, gain_c_ = 0.0, tau_r_ = 0.0;  // s, V/V, s
+  int coarse_left_ = 0;                              // coarse blocks still to run
+  bool coarse_ = false;                              // the next block is coarse
+  ReadingResult r_;
+};
+
+ReadingResult MeasureShooting(Chain& chain, const spice::Waveform& s1, const spice::Waveform& s2,
+                              const ReadingOptions& o) {
+  return Shooting(chain, s1, s2, o).Run();
 }
 
 ReadingResult MeasureFixedPoint(Chain& chain, const spice::Waveform& s1, const spice::Waveform& s2,
@@ -249,7 +312,6 @@ ReadingResult MeasureFixedPoint(Chain& chain, const spice::Waveform& s1, const s
   const auto start = std::chrono::steady_clock::now();
   const double period = 1.0 / o.freq_hz;
   const std::string out = chain.options().output_vector;
-  const bool debug = std::getenv("SEEDSIM_DEBUG_READING") != nullptr;
   auto v = [](const std::string& node) { return "v(" + node + ")"; };
 
   const bool coupling = !o.coupling_node.empty();
@@ -315,14 +377,12 @@ ReadingResult MeasureFixedPoint(Chain& chain, const spice::Waveform& s1, const s
     Chain::Result block = chain.Run(s1, s2, o.block_cycles * period, o.average_cycles * period, save);
     account(block, o.block_cycles);
     readings.push_back(block.reading_v);
-    if (debug) {
-      std::fprintf(stderr, "reading block %zu: %.7f V (%ld points, %.4f s)\n  out:", readings.size(), block.reading_v, block.time_points, block.wall_s);
-      for (const char* vec : {"v(out)", "v(out_env)", "v(out_bias)", "v(xchain.xenv.h)", "v(xchain.xbias.n1)", "v(out_lpf)"}) {
-        std::fprintf(stderr, "\n  %s:", vec);
-        for (double m : CycleMeans(block.tran.at("time").real, block.tran.at(vec).real, o.freq_hz)) std::fprintf(stderr, " %.5f", m);
-      }
-      std::fprintf(stderr, "\n");
-    }
+    if (log::Enabled(log::Level::kDebug))
+      log::Debug(base::Format("reading block %zu: %.7f V (%ld points, %.4f s)", readings.size(), block.reading_v,
+                              block.time_points, block.wall_s) +
+                 CycleMeansTrace(block.tran,
+                                 {"v(out)", "v(out_env)", "v(out_bias)", "v(xchain.xenv.h)", "v(xchain.xbias.n1)", "v(out_lpf)"},
+                                 o.freq_hz, 5));
     r.cycle_means_v = CycleMeans(block.tran.at("time").real, block.tran.at(out).real, o.freq_hz);
     r.reading_v = block.reading_v;
     r.last_tran = std::move(block.tran);
