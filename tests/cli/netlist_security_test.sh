@@ -7,28 +7,14 @@
 # no marker file was created by a planted command.
 set -u
 CASE=$1
-SEEDSIM=$(realpath "$2")
-export SEEDSIM_DATA_DIR=$(realpath "$3")
-T=$(mktemp -d "${TMPDIR:-/tmp}/seedsim-netlist-security.XXXXXX")
-trap 'rm -rf "$T"' EXIT
-cd "$T"
-export SEEDSIM_CACHE_KEY="$T/key/cache.key"  # never the user's key (~/.config/seedsim)
-export TMPDIR="$T/tmp"
-mkdir -p "$TMPDIR" sub
+source "$(dirname "$0")/lib.sh"  # cli_setup, fail, run
+cli_setup netlist-security "$2" "$3"
+CLI_TIMEOUT=120
+mkdir -p sub
 # ngspice lower-cases command lines, so planted commands use this lower-case,
 # relative marker name (the working folder is $T).
 MARK=marker
 
-fail() { echo "FAIL [$CASE]: $*"; sed 's/^/    /' "$T/out.txt" | head -8; exit 1; }
-# run WANT_RC REGEX -- seedsim args...: output (stdout + stderr) in $T/out.txt.
-run() {
-  local want=$1 regex=$2
-  shift 3
-  timeout 120 "$SEEDSIM" "$@" >"$T/out.txt" 2>&1 </dev/null
-  local rc=$?
-  [ "$rc" = "$want" ] || fail "exit code $rc, expected $want"
-  [ -z "$regex" ] || grep -Eq -- "$regex" "$T/out.txt" || fail "message does not match /$regex/"
-}
 no_marker() { [ ! -e "$T/$MARK" ] || fail "the planted command ran ($MARK exists)"; }
 # bench FILE [EXTRA LINE...]: the shipped chain bench with extra lines first.
 bench() {

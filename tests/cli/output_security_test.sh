@@ -9,25 +9,10 @@
 # the user's files are untouched.
 set -u
 CASE=$1
-SEEDSIM=$(realpath "$2")
-export SEEDSIM_DATA_DIR=$(realpath "$3")
-T=$(mktemp -d "${TMPDIR:-/tmp}/seedsim-output-security.XXXXXX")
-trap 'chmod -R u+w "$T" 2>/dev/null; rm -rf "$T"' EXIT
-cd "$T"
-export TMPDIR="$T/tmp"
-mkdir -p "$TMPDIR"
+source "$(dirname "$0")/lib.sh"  # cli_setup, fail, run
+cli_setup output-security "$2" "$3"
 CACHE="$T/cache"
 
-fail() { echo "FAIL [$CASE]: $*"; sed 's/^/    /' "$T/out.txt" | head -8; exit 1; }
-# run WANT_RC REGEX -- seedsim args...: output (stdout + stderr) in $T/out.txt.
-run() {
-  local want=$1 regex=$2
-  shift 3
-  timeout 300 "$SEEDSIM" "$@" >"$T/out.txt" 2>&1 </dev/null
-  local rc=$?
-  [ "$rc" = "$want" ] || fail "seedsim $*: exit code $rc, expected $want"
-  [ -z "$regex" ] || grep -Eq -- "$regex" "$T/out.txt" || fail "seedsim $*: message does not match /$regex/"
-}
 # intact FILE TEXT: the user's file still holds TEXT.
 intact() { [ "$(cat "$1" 2>/dev/null)" = "$2" ] || fail "$1 was changed or removed"; }
 # listed DIR NAME...: DIR's manifest lists every NAME.

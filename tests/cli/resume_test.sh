@@ -4,12 +4,8 @@
 # exactly the readings finished before the kills, and says how many.
 # Usage: resume_test.sh SEEDSIM_BINARY DATA_DIR   (ctest label `security`)
 set -u
-SEEDSIM=$(realpath "$1")
-export SEEDSIM_DATA_DIR=$(realpath "$2")
-T=$(mktemp -d /tmp/seedsim-resume.XXXXXX)
-trap 'rm -rf "$T"' EXIT
-cd "$T"
-export SEEDSIM_CACHE_KEY="$T/key/cache.key"  # never the user's key (~/.config/seedsim)
+source "$(dirname "$0")/lib.sh"  # cli_setup, fail
+cli_setup resume "$1" "$2"
 cat >tiny.toml <<'EOT'
 [bed]
 sma_g_cm2 = [0.2, 0.4, 0.6, 0.8, 1.0, 1.2, 1.4, 1.6]
@@ -22,7 +18,6 @@ fit_repeats = 2
 offgrid_freqs_hz = [11.5]
 offgrid_amps_mm = [4.5]
 EOT
-fail() { echo "FAIL: $*"; exit 1; }
 TABLES="calibration.csv global.csv errors.csv readings.csv"
 
 "$SEEDSIM" calibrate tiny.toml --out ref --cache refcache --jobs 2 2>ref.log || fail "reference run: $(tail -3 ref.log)"

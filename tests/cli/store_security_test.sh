@@ -8,34 +8,15 @@
 # program where it needs a hostile one, and checks exit codes and messages.
 set -u
 CASE=$1
-SEEDSIM=$(realpath "$2")
-export SEEDSIM_DATA_DIR=$(realpath "$3")
 SRC=$(cd "$(dirname "$0")/../.." && pwd)
-T=$(mktemp -d "${TMPDIR:-/tmp}/seedsim-store-security.XXXXXX")
+source "$SRC/tests/cli/lib.sh"  # cli_setup, fail, run
 BG=""
-cleanup() {
-  [ -z "$BG" ] || { kill "$BG" 2>/dev/null; wait "$BG" 2>/dev/null; }
-  chmod -R u+w "$T" 2>/dev/null
-  rm -rf "$T"
-}
-trap cleanup EXIT
-cd "$T"
-export TMPDIR="$T/tmp"
-mkdir -p "$TMPDIR"
+cli_setup store-security "$2" "$3"
+CLI_ON_EXIT='[ -z "$BG" ] || { kill "$BG" 2>/dev/null; wait "$BG" 2>/dev/null; }'
 cp "$SRC/libsim/montecarlo/testdata/small.toml" s.toml
 S=s.toml
 command -v sqlite3 >/dev/null || { echo "FAIL [$CASE]: the sqlite3 program is needed (bash .ci/setup)"; exit 1; }
 
-fail() { echo "FAIL [$CASE]: $*"; sed 's/^/    /' "$T/out.txt" 2>/dev/null | tail -12; exit 1; }
-# run WANT_RC REGEX -- seedsim args...: output (stdout + stderr) in $T/out.txt.
-run() {
-  local want=$1 regex=$2
-  shift 3
-  timeout 300 "$SEEDSIM" "$@" >"$T/out.txt" 2>&1 </dev/null
-  local rc=$?
-  [ "$rc" = "$want" ] || fail "exit code $rc, expected $want (seedsim $*)"
-  [ -z "$regex" ] || grep -Eq -- "$regex" "$T/out.txt" || fail "message does not match /$regex/"
-}
 # mc OUT SAMPLES SEED [args...]: a Monte Carlo run of the small scene that must succeed.
 mc() {
   local out=$1 n=$2 seed=$3

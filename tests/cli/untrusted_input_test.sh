@@ -5,12 +5,8 @@
 #   untrusted_input_test.sh SEEDSIM_BINARY DATA_DIR
 # Every case listed in issue 11 ("Why") has one check here.
 set -u
-SEEDSIM=$(realpath "$1")
-export SEEDSIM_DATA_DIR=$(realpath "$2")
-T=$(mktemp -d /tmp/seedsim-untrusted.XXXXXX)
-trap 'rm -rf "$T"' EXIT
-cd "$T"
-export SEEDSIM_CACHE_KEY="$T/key/cache.key"  # never the user's key (~/.config/seedsim)
+source "$(dirname "$0")/lib.sh"  # cli_setup
+cli_setup untrusted "$1" "$2"
 CACHE="$T/cache"
 failures=0
 cases=0
