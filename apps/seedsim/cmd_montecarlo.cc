@@ -31,6 +31,7 @@
 #include "progress/progress.h"
 #include "seedsim/commands.h"
 #include "seedsim/exit_codes.h"
+#include "seedsim/fault_injection.h"
 
 namespace seedsim::app {
 namespace {
@@ -285,6 +286,7 @@ void RunMc(const McArgs& a) {
   o.cache_dir = a.cache.dir;
   o.ci_width_pct = a.ci_width;
   o.ci_block = std::uint64_t(a.ci_block);
+  o.before_sample = FaultInjectionFromEnvironment();  // test-only (README)
   ParseShard(a.shard, &o.shard_index, &o.shard_count);
   int rank = 0, size = 1;
   if (a.mpi) {
