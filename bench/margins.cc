@@ -80,10 +80,11 @@ int main(int argc, char** argv) {
             if (lo < e.lo) e.lo = lo, e.lo_at = at;
             if (hi > e.hi) e.hi = hi, e.hi_at = at;
           };
-          note("sensors", p.sensor_min_v, p.sensor_max_v);
-          clipped[k] += p.sensor_clipped_samples;
-          csv << type << "," << f << "," << a << "," << k << "," << p.reading_v << "," << p.sensor_min_v << ","
-              << p.sensor_max_v << "," << p.sensor_clipped_samples;
+          const pipeline::SensorMargins m = p.sensor_margins.value();  // a reading always has them
+          note("sensors", m.min_v, m.max_v);
+          clipped[k] += m.clipped_samples;
+          csv << type << "," << f << "," << a << "," << k << "," << p.reading_v << "," << m.min_v << "," << m.max_v
+              << "," << m.clipped_samples;
           for (const auto& n : stages) {
             const auto& mm = p.stage_swing_v.at(n);
             note(n, mm.first, mm.second);

@@ -32,19 +32,22 @@ nlohmann::json Summary(const scene::Scene& s, const pipeline::RunResult& r) {
     nlohmann::json stages = nlohmann::json::object();
     for (const auto& st : p.stages) {
       const std::string name = many ? st.stage + "[sma=" + nlohmann::json(p.sma_g_cm2).dump() + "]" : st.stage;
-      (st.status == "computed" ? run : st.status == "reused" ? reused : skipped).push_back(name);
-      stages[st.stage] = {{"status", st.status}, {"wall_s", st.wall_s}};
+      (st.status == pipeline::StageStatus::kComputed ? run
+       : st.status == pipeline::StageStatus::kReused ? reused
+                                                     : skipped)
+          .push_back(name);
+      stages[st.stage] = {{"status", pipeline::StageStatusName(st.status)}, {"wall_s", st.wall_s}};
     }
     nlohmann::json pj = {{"sma_g_cm2", p.sma_g_cm2}, {"weight_n", p.weight_n}, {"sma_bed_g_cm2", p.sma_bed_g_cm2}, {"mean_force_n", p.mean_force_n},
                          {"seed_count", p.seed_count}, {"stages", stages}, {"files", p.files},
                          {"in_validated_range", p.in_validated_range}};
     if (!p.range_note.empty()) pj["range_note"] = p.range_note;
-    if (p.has_sensor_margins) {
-      pj["sensor_min_v"] = p.sensor_min_v;
-      pj["sensor_max_v"] = p.sensor_max_v;
-      pj["sensor_margin_low_v"] = p.sensor_margin_low_v;
-      pj["sensor_margin_high_v"] = p.sensor_margin_high_v;
-      pj["sensor_clipped_samples"] = p.sensor_clipped_samples;
+    if (const auto& m = p.sensor_margins) {
+      pj["sensor_min_v"] = m->min_v;
+      pj["sensor_max_v"] = m->max_v;
+      pj["sensor_margin_low_v"] = m->margin_low_v;
+      pj["sensor_margin_high_v"] = m->margin_high_v;
+      pj["sensor_clipped_samples"] = m->clipped_samples;
     }
     if (!p.warnings.empty()) pj["warnings"] = p.warnings;
     if (p.scatter_cycles > 0) {
@@ -83,11 +86,11 @@ nlohmann::json Summary(const scene::Scene& s, const pipeline::RunResult& r) {
       pj["cycles_simulated"] = p.cycles_simulated;
       readings.push_back(p.reading_v);
     }
-    if (p.has_spectra) {
-      pj["psi_deg"] = p.psi_deg;
-      pj["residual_inertia_v"] = p.residual_inertia_v;
-      pj["seed_signal_v"] = p.seed_signal_v;
-      pj["residual_inertia_rel"] = p.residual_inertia_rel;
+    if (const auto& sp = p.spectra) {
+      pj["psi_deg"] = sp->psi_deg;
+      pj["residual_inertia_v"] = sp->residual_inertia_v;
+      pj["seed_signal_v"] = sp->seed_signal_v;
+      pj["residual_inertia_rel"] = sp->residual_inertia_rel;
     }
     points.push_back(pj);
   }

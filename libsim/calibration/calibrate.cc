@@ -176,7 +176,7 @@ CalibrationResult Calibrate(const CalibrationPlan& plan, const CalibrateOptions&
             r.pilot_lag1_correlation = sc.lag1_correlation;
           }
           for (const auto& st : p.stages)
-            if (st.stage == "circuit" && st.status == "reused") ++reused;
+            if (st.stage == "circuit" && st.status == pipeline::StageStatus::kReused) ++reused;
         } catch (...) {
           std::lock_guard<std::mutex> lock(failure_mutex);
           if (!failure) failure = std::current_exception();

@@ -152,7 +152,7 @@ TEST(CacheLimit, NoCacheLeavesNothingInTheTemporaryFolder) {
   else ::unsetenv("TMPDIR");
   EXPECT_EQ(r.points.size(), 3u);
   EXPECT_TRUE(fs::is_empty(tmp)) << fs::directory_iterator(tmp)->path();
-  for (const auto& p : r.points) EXPECT_EQ(p.stages.at(0).status, "computed");
+  for (const auto& p : r.points) EXPECT_EQ(p.stages.at(0).status, StageStatus::kComputed);
 }
 
 }  // namespace

@@ -27,6 +27,7 @@
 #include "circuit/netlist_check.h"
 #include "circuit/reading.h"
 #include "circuit/split_reading.h"
+#include "dem/cache_auth.h"
 #include "dem/force_cache.h"
 #include "dem/force_model.h"
 #include "dem/materials.h"
@@ -34,6 +35,8 @@
 #include "pipeline/cache_limit.h"
 #include "pipeline/content_cache.h"
 #include "pipeline/manifest.h"
+#include "pipeline/stage_inputs.h"
+#include "pipeline/stage_results.h"
 #include "sensors/sensor_pair.h"
 
 namespace seedsim::pipeline {
@@ -42,19 +45,6 @@ namespace fs = std::filesystem;
 
 namespace {
 
-// Version of the circuit-stage cache layout and of the reading procedure:
-// bump when MeasureReading or the stored fields change.
-// 2: force figures stored with the result; 3: shooting reading; 4: the block
-// starts in the flight phase, and the stored scatter comes from the
-// chain-filtered trough series (analysis/scatter.h); 5: the block is cut from
-// the sensors' outputs over the whole record.
-// 6: the split reading (circuit.reading_method = "split", the default) and
-// the path a reading took.
-constexpr int kCircuitStageVersion = 6;
-// Version of the auto-averaging choice (pilot record, cycle rule), keyed in auto mode only.
-// 2: the pilot and the reading carry the fitted fluctuation; 3: the cycles
-// follow the trough series' scatter.
-constexpr int kAutoAveragingVersion = 3;
 // The bench netlist adds the sensors' 2.5 V front-end bias itself; the
 // EXTERNAL sources carry the rest of each sensor's output.
 constexpr double kBenchSensorBiasV = 2.5;
@@ -117,6 +107,15 @@ std::string CsvHeaderAndRows(const std::vector<std::string>& header, const std::
 }
 
 }  // namespace
+
+const char* StageStatusName(StageStatus status) {
+  switch (status) {
+    case StageStatus::kComputed: return "computed";
+    case StageStatus::kReused: return "reused";
+    case StageStatus::kSkipped: return "skipped";
+  }
+  return "skipped";
+}
 
 void WriteFileAtomically(const std::string& path, const std::string& text) {
   const fs::path p(path);
@@ -276,31 +275,28 @@ class Pipeline::Impl {
   }
   // The force record of a reading whose scene ForReading already gave.
   dem::ForceWaveform ForceOfReading(const scene::Scene& s, double sma) {
-    const dem::ForceRequest req = ForceRequestFor(s, sma);
-    const std::string model = s.force_model == "cached" ? "reduced" : s.force_model;
-    const std::string key = dem::ForceCache::KeyFor(req, model, ForceModelId(model));
-    return sma == 0.0 ? EmptyTray(req) : force_cache_.GetOrCompute(key, [&] {
-      return model == "full" ? dem::RunFullDem(req) : dem::RunReducedModel(req, Reduced());
+    const ForceInputs in = ForceInputsOf(s, sma, RecordDuration(s), false);
+    const dem::ForceRequest req = in.Request();
+    return sma == 0.0 ? EmptyTray(req) : force_cache_.GetOrCompute(in.Key(), [&] {
+      return in.model == "full" ? dem::RunFullDem(req) : dem::RunReducedModel(req, Reduced());
     });
   }
   Pipeline::ChainInputs ChainInputsFor(const scene::Scene& scene_in, double sma) {
     const scene::Scene s = ForReading(scene_in, sma);
     const dem::ForceWaveform force = ForceOfReading(s, sma);
-    const double area_scale = AreaScale(s);
-    const sensors::SensorSignals sig = BlockSignals(s, force, ReadingBlock(force, s.freq_hz, CircuitCycles(s)));
-    Pipeline::ChainInputs in{sig.sensor1_v, sig.sensor2_v, force.weight_n * area_scale, s.average_cycles};
+    const SensorInputs sensors = SensorInputsOf(s);
+    const sensors::SensorSignals sig = BlockSignals(sensors, force, ReadingBlock(force, s.freq_hz, CircuitCycles(s)));
+    Pipeline::ChainInputs in{sig.sensor1_v, sig.sensor2_v, force.weight_n * sensors.AreaScale(), s.average_cycles};
     for (double& v : in.sensor1_v.values) v -= kBenchSensorBiasV;
     for (double& v : in.sensor2_v.values) v -= kBenchSensorBiasV;
     return in;
   }
   analysis::CycleScatter PilotScatter(const scene::Scene& s, double sma) {
-    const std::string model = s.force_model == "cached" ? "reduced" : s.force_model;
-    const dem::ForceRequest req = PilotRequest(s, sma);
+    const ForceInputs in = PilotInputsOf(s, sma);
     bool hit = false;
-    const dem::ForceWaveform pilot = GetForce(s, req, ForceKeyFor(s, req, model), model, &hit, model == "full");
-    return analysis::EstimateCycleScatter(ScaledForce(pilot, AreaScale(s)), s.freq_hz);
+    const dem::ForceWaveform pilot = GetForce(s, in.Request(), ForceKeyFor(s, in), in.model, &hit, in.model == "full");
+    return analysis::EstimateCycleScatter(ScaledForce(pilot, SensorInputsOf(s).AreaScale()), s.freq_hz);
   }
-
  public:
   std::string write_dir_;  // see Pipeline::WriteInto
 
@@ -391,90 +387,60 @@ class Pipeline::Impl {
     return s.want_reading || s.want_spectra || !s.node_waveforms.empty();
   }
 
-  dem::ForceRequest ForceRequestFor(const scene::Scene& s, double sma) const {
-    dem::ForceRequest r;
-    r.seed_type = s.seed_type;
-    r.freq_hz = s.freq_hz;
-    r.amp_m = s.amp_mm * 1e-3;
-    r.sma_g_cm2 = sma;
-    r.duration_s = s.duration_s > 0 ? s.duration_s : RecordCycles(s) / s.freq_hz;
-    r.seed = s.force_seed;
-    r.patch_m = s.patch_mm * 1e-3;
-    r.sample_hz = s.sample_hz;
-    r.spheres_per_seed = s.spheres_per_seed;
-    r.threads = s.dem_threads;
-    r.warmup_cycles = s.warmup_cycles;
-    for (int k = 0; k < 3; ++k) r.direction[k] = s.direction[std::size_t(k)];
-    // The reduced model's expected force: no width scatter, no landing
-    // jitter. A fixed-mode reading is the expected reading; what the bed's
-    // fluctuation adds is the pilot's business (PilotRequest, FluctuatingRequest).
-    // Except the momentum transfer between landings (thick beds at high Γ
-    // only, models/reduced/README.md): the envelope detector holds the hard
-    // landings that follow a skipped one, so the bed's mean reading there
-    // is not the reading of its mean force; the record carries it.
-    r.width_scatter = false;
-    r.stored_momentum = false;
-    r.momentum_transfer = true;
-    return r;
-  }
-  // The reduced model with the bed's fluctuation as fitted to the full DEM:
-  // the impact's width scatter and the stored momentum (landing jitter).
-  dem::ForceRequest FluctuatingRequest(const scene::Scene& s, double sma) const {
-    dem::ForceRequest r = ForceRequestFor(s, sma);
-    r.width_scatter = true;
-    r.stored_momentum = true;
-    // Written from the flight phase, so that the model's balance holds for
-    // every whole cycle of the block (ReadingBlock then reads it from its
-    // start): with the landings jittered, a window from phase 0 would cut a
-    // varying share of its end landings, and the balance over that window
-    // would scale every impulse of the block (8-cycle readings at 13 Hz /
-    // 5 mm, κ 1.0, scattered 3.5 % from that alone). The expected force is
-    // periodic, so its record stays at phase 0.
-    r.window_in_flight = true;
-    return r;
+
+  // The force stage's inputs for a record of `duration_s` of the scene at κ = sma.
+  ForceInputs ForceInputsOf(const scene::Scene& s, double sma, double duration_s, bool fluctuating) const {
+    ForceInputs in;
+    in.settings = ForceSettingsOf(s, sma, duration_s);
+    in.model = s.force_model == "cached" ? "reduced" : s.force_model;
+    in.model_id = ForceModelId(in.model);
+    in.fluctuating = fluctuating;
+    return in;
   }
 
-  // Cycles of force the circuit stage replays (see reading.h), as one block.
-  static int CircuitCycles(const scene::Scene& s) {
-    return std::max(s.warm_cycles, s.average_cycles);
+  // Cycles of force the circuit stage replays (see reading.h), as one block,
+  // for a reading averaging `average_cycles` (default: the scene's).
+  static int CircuitCycles(const scene::Scene& s, int average_cycles = 0) {
+    return std::max(s.warm_cycles, average_cycles > 0 ? average_cycles : s.average_cycles);
   }
   // Whole cycles of a reading's force record: one more than the block, so
   // the block can start in the flight phase (reading_block.h).
-  static int RecordCycles(const scene::Scene& s) { return CircuitCycles(s) + 1; }
+  static int RecordCycles(const scene::Scene& s, int average_cycles = 0) {
+    return CircuitCycles(s, average_cycles) + 1;
+  }
+  // A fixed-mode reading's record length: the scene's force.duration_s, or
+  // (0, auto) its record cycles.
+  static double RecordDuration(const scene::Scene& s) {
+    return s.duration_s > 0 ? s.duration_s : RecordCycles(s) / s.freq_hz;
+  }
 
   // Whole cycles of the auto-averaging pilot record (at least a reading's record at the scene's average_cycles).
   static int PilotCycles(const scene::Scene& s) { return std::max(s.scatter_pilot_cycles, RecordCycles(s)); }
 
-
-  // The auto-averaging pilot's force request: the scene's, PilotCycles long.
+  // The auto-averaging pilot's force inputs: the scene's, PilotCycles long.
   // The pilot stands for what the bed delivers from window to window: with
   // the reduced model, the fluctuation fitted to the full DEM is on (the
   // impact's width scatter and the stored momentum), so the scatter estimate
   // and the averaging time follow the DEM's statistics. (The full DEM carries
   // its own.) A fixed-mode reading's own record is the expected force: the
   // calibration curves are those of the expected reading.
-  dem::ForceRequest PilotRequest(const scene::Scene& s, double sma) const {
-    dem::ForceRequest req = FluctuatingRequest(s, sma);
-    req.duration_s = PilotCycles(s) / s.freq_hz;
-    return req;
+  ForceInputs PilotInputsOf(const scene::Scene& s, double sma) const {
+    return ForceInputsOf(s, sma, PilotCycles(s) / s.freq_hz, true);
   }
 
-  // Patch force -> force on the tray area carried by sensor 1.
-  static double AreaScale(const scene::Scene& s) {
-    return (s.sensor_area_cm2 * 1e-4) / (s.patch_mm * s.patch_mm * 1e-6);
-  }
-
-  // The force cache key of `req` under the scene's force model; "cached":
-  // whichever model already computed this request (the full DEM first).
-  std::string ForceKeyFor(const scene::Scene& s, const dem::ForceRequest& req, const std::string& model) const {
-    std::string key = dem::ForceCache::KeyFor(req, model, ForceModelId(model));
+  // The force cache key of `in`; "cached": whichever model already computed
+  // this request (the full DEM first).
+  std::string ForceKeyFor(const scene::Scene& s, const ForceInputs& in) const {
+    std::string key = in.Key();
     if (s.force_model == "cached") {
-      const std::string full_key = dem::ForceCache::KeyFor(req, "full", ForceModelId("full"));
+      ForceInputs full = in;
+      full.model = "full";
+      full.model_id = ForceModelId("full");
+      const std::string full_key = full.Key();
       if (force_cache_.Load(full_key)) key = full_key;
     }
     return key;
   }
-
   // The force record of `req` (key from ForceKeyFor): from the cache, the
   // empty tray for κ = 0, or the scene's model.
   // store = false: a computed record is not written to the cache (pilot
@@ -523,15 +489,16 @@ class Pipeline::Impl {
     return compute();
   }
 
+
   // The sensor signals over a reading's block: the sensors simulated over
   // the whole record (so their filters are running where the block starts),
   // each waveform then cut to the block's samples, its time re-based like the
   // block's force (the chain replays them from its own t = 0). The clip
   // statistics stay those of the whole record.
-  static sensors::SensorSignals BlockSignals(const scene::Scene& s, const dem::ForceWaveform& record,
+  static sensors::SensorSignals BlockSignals(const SensorInputs& in, const dem::ForceWaveform& record,
                                             const ReadingBlockResult& block) {
-    const sensors::Vibration vib{s.freq_hz, s.amp_mm * 1e-3 * s.direction[2]};
-    sensors::SensorSignals sig = sensors::SimulateSensors(ScaledForce(record, AreaScale(s)), vib, SensorOptions(s));
+    const sensors::Vibration vib{in.freq_hz, in.amp_mm * 1e-3 * in.direction_z};
+    sensors::SensorSignals sig = sensors::SimulateSensors(ScaledForce(record, in.AreaScale()), vib, in.PairOptions());
     const std::size_t first = block.first_sample, n = block.force.force_n.size();
     for (spice::Waveform* w : {&sig.sensor1_v, &sig.sensor2_v, &sig.residual_inertia_v, &sig.inertia_n}) {
       if (w->values.size() < first + n) continue;
@@ -541,7 +508,6 @@ class Pipeline::Impl {
     }
     return sig;
   }
-
   // The patch force scaled to the tray area carried by sensor 1, as a waveform.
   static spice::Waveform ScaledForce(const dem::ForceWaveform& force, double area_scale) {
     spice::Waveform w;
@@ -593,335 +559,367 @@ class Pipeline::Impl {
     return r;
   }
 
-  PointResult RunPoint(const scene::Scene& scene_in, double sma, const std::string& suffix) {
-    const scene::Scene s = ForReading(scene_in, sma);
-    PointResult p;
-    p.sma_g_cm2 = sma;
-    const fs::path final_dir = fs::path(options_.out_dir) / s.name;
-    const fs::path out_dir = write_dir_.empty() ? final_dir : fs::path(write_dir_);
-    auto named = [&](const std::string& path) { return (final_dir / fs::path(path).filename()).string(); };
-    const bool need_circuit = NeedsCircuit(s);
-    p.averaging = s.averaging == "auto" && need_circuit ? "auto" : "fixed";
-    p.scatter_budget_rel = s.scatter_budget_rel;
 
-    // --- keys (cheap: no stage has to run to know them) ---------------------
-    const std::string model = s.force_model == "cached" ? "reduced" : s.force_model;
-    // Auto averaging: the circuit result is a function of the pilot force
-    // record (its key) and the averaging keys; the record the reading uses is
-    // known only once the pilot's scatter has chosen the cycles.
-    const bool auto_avg = s.averaging == "auto" && need_circuit;
-    const dem::ForceRequest pilot_req = PilotRequest(s, sma);
-    const std::string pilot_key = auto_avg ? ForceKeyFor(s, pilot_req, model) : std::string();
-    dem::ForceRequest req = ForceRequestFor(s, sma);
-    std::string force_key = auto_avg ? std::string() : ForceKeyFor(s, req, model);
-    KeyBuilder ck;
-    ck.Add("version", kCircuitStageVersion)
-        .Add("force", auto_avg ? pilot_key : force_key)
-        .Add("files", NeedsCircuit(s) ? CircuitFilesHash(Bench(s).path, Bench(s).files) : std::string())
-        .Add("bench", s.bench_netlist)
-        .Add("sensor_area_cm2", s.sensor_area_cm2)
-        .Add("reltol", s.reltol)
-        .Add("step_rel_tol", s.step_rel_tol)
-        .Add("tmax_s", s.tmax_s)
-        .Add("limiter_tau_s", s.limiter_tau_s)
-        .Add("method", s.method)
-        .Add("reading_method", s.reading_method)
-        .Add("split_fine_step_s", s.reading_method == "split" ? s.split_fine_step_s : 0.0)
-        .Add("split_coarse_step_s", s.reading_method == "split" ? s.split_coarse_step_s : 0.0)
-        .Add("split_ac_points_per_decade", s.reading_method == "split" ? s.split_ac_points_per_decade : 0)
-        .Add("split_rail_margin_v", s.reading_method == "split" ? s.split_rail_margin_v : 0.0)
-        .Add("coarse_factor", s.coarse_factor)
-        .Add("warm_cycles", s.warm_cycles)
-        .Add("fine_tail_cycles", s.fine_tail_cycles)
-        .Add("coarse_blocks", s.coarse_blocks)
-        .Add("warm_start", s.warm_start ? 1.0 : 0.0)
-        .Add("settle_max_cycles", s.settle_max_cycles)
-        .Add("average_cycles", s.average_cycles)
-        .Add("settle_tol_v", s.settle_tol_v);
-    // coarse_blocks = 0 with coarse_factor > 1 once read every block at
-    // coarse accuracy (circuit/reading.cc): such entries get new keys, every
-    // other entry keeps its own.
-    if (s.coarse_blocks == 0 && s.coarse_factor > 1.0) ck.Add("no_coarse_runs", 1.0);
-    if (auto_avg)  // only in auto mode, so fixed-mode entries keep their keys
-      ck.Add("averaging", s.averaging)
-          .Add("version_auto", kAutoAveragingVersion)
-          .Add("scatter_budget_rel", s.scatter_budget_rel)
-          .Add("max_average_cycles", s.max_average_cycles)
-          .Add("scatter_pilot_cycles", s.scatter_pilot_cycles);
-    AddSensorKey(ck, s);
-    for (const auto& [name, v] : s.params) ck.Add("param:" + name, v);
-    for (const auto& v : s.node_waveforms) ck.Add("node", v);
-    ck.Add("spectra", s.want_spectra ? 1.0 : 0.0);
-    const std::string circuit_key = ck.Hex();        // the entry's name, in the stage records
-    const std::string& circuit_key_text = ck.Text();  // every input: what the cache stores and checks
-
-    // --- circuit result from the cache? --------------------------------------
-    std::optional<Blob> circuit_blob;
-    if (need_circuit && options_.cache_circuit) circuit_blob = circuit_cache_.Get("circuit", circuit_key_text);
-    if (circuit_blob && auto_avg && !circuit_blob->scalars.count("averaged_cycles")) circuit_blob.reset();
-    const bool need_sensors = (need_circuit && !circuit_blob) || s.want_sensor_csv;
-    const bool need_force = need_sensors || s.want_force_csv;
-    const double area_scale = AreaScale(s);
-
-    // --- averaging: the cycles the reading averages ------------------------------
-    // Fixed: the scene's. Auto: the fewest meeting the scatter budget on the
-    // pilot record's estimate (or the cached result's choice).
-    int averaged_cycles = s.average_cycles;
+  // What a point runs and its keys, known before any stage runs.
+  struct PointPlan {
+    scene::Scene s;            // the point's scene (ForReading)
+    double sma = 0.0;
+    bool need_circuit = false;
+    // circuit.averaging = "auto" with a circuit stage: the circuit result is
+    // a function of the pilot force record (its key) and the averaging keys;
+    // the record the reading uses is known only once the pilot's scatter has
+    // chosen the cycles (ChooseAveraging).
+    bool auto_avg = false;
+    ForceInputs pilot, record;
+    std::string pilot_key, force_key;
+    SensorInputs sensors;
+    CircuitInputs circuit;
+    std::string circuit_key_text;  // every input: what the cache stores and checks
+    std::string circuit_key;       // the entry's name, in the stage records
+  };
+  // The cycles the reading averages. Fixed: the scene's. Auto: the fewest
+  // meeting the scatter budget on the pilot record's estimate (or the cached
+  // result's choice).
+  struct Averaging {
+    int cycles = 0;
     analysis::CycleScatter pilot_scatter;
     std::optional<dem::ForceWaveform> pilot;
-    double pilot_wall_s = 0.0;
     bool pilot_hit = false;
-    if (auto_avg) {
-      if (circuit_blob) {
-        averaged_cycles = int(circuit_blob->scalars.at("averaged_cycles"));
-      } else {
-        const auto t0 = Clock::now();
-        Progress("  force: pilot record for the scatter estimate");
-        pilot = GetForce(s, pilot_req, pilot_key, model, &pilot_hit, model == "full");
-        pilot_scatter = analysis::EstimateCycleScatter(ScaledForce(*pilot, area_scale), s.freq_hz);
-        averaged_cycles = Pipeline::AutoAverageCycles(pilot_scatter, s);
-        pilot_wall_s = Seconds(t0);
-      }
-    }
-    // The circuit stage's scene: the scene with the cycles actually averaged.
-    scene::Scene rs = s;
-    rs.average_cycles = averaged_cycles;
-    p.average_cycles = averaged_cycles;
-    p.average_s = averaged_cycles / s.freq_hz;
-    if (auto_avg) {
-      req = FluctuatingRequest(rs, sma);  // an auto-mode reading averages what the bed delivers, as its pilot
-      // The reading's record: the pilot's first cycles when they cover what
-      // the circuit replays, else a record of its own of that length.
-      force_key = RecordCycles(rs) <= PilotCycles(s) ? pilot_key : ForceKeyFor(s, req, model);
-    }
-
-    // --- force ----------------------------------------------------------------
-    dem::ForceWaveform force;
-    if (need_force) {
-      const auto t0 = Clock::now();
-      bool hit = false;
-      if (auto_avg && force_key == pilot_key) {
-        if (!pilot) pilot = GetForce(s, pilot_req, pilot_key, model, &pilot_hit, model == "full");
-        force = FirstCycles(*pilot, s.freq_hz, RecordCycles(rs));
-        hit = pilot_hit;
-      } else {
-        force = GetForce(s, req, force_key, model, &hit);
-      }
-      p.stages.push_back({"force", hit ? "reused" : "computed", Seconds(t0) + pilot_wall_s, force_key});
-      p.seed_count = force.seed_count;
-      p.in_validated_range = force.in_validated_range;
-      p.range_note = force.range_note;
-    } else {
-      p.stages.push_back({"force", "skipped", 0.0, force_key});
-    }
-
-    // The sensor model puts the floor at z = A sin(2πft) with t from the
-    // start of the written window: check the force generator agrees.
-    if (need_force && !force.floor_z_m.empty()) {
-      const double w = 2 * std::numbers::pi * s.freq_hz;
-      for (std::size_t i : {std::size_t(0), force.floor_z_m.size() / 3}) {
-        const double expected = req.amp_m * req.direction[2] * std::sin(w * force.t_s[i]);
-        if (std::fabs(force.floor_z_m[i] - expected) > 1e-6 * req.amp_m)
-          throw std::runtime_error("force waveform's floor phase does not start at z = 0 rising (t = " +
-                                   Fmt("%.9g", force.t_s[i]) + " s)");
-      }
-    }
-    // Scale the patch force to the tray area carried by sensor 1 (area_scale).
-    // The circuit sees the reading's block (reading_block.h), cut from the
-    // sensors' outputs over the whole record (so the sensors' filters are
-    // running where the block starts).
-    spice::Waveform seed_force;
+    double pilot_wall_s = 0.0;
+  };
+  // The force stage's record, the reading's block cut from it, and the
+  // block's seed force on sensor 1's area.
+  struct ForceStage {
+    dem::ForceWaveform record;
     ReadingBlockResult block;
-    if (need_force) {
-      block = ReadingBlock(force, s.freq_hz, CircuitCycles(rs));
-      seed_force = ScaledForce(block.force, area_scale);
-      p.weight_n = force.weight_n * area_scale;
-      p.sma_bed_g_cm2 = BedSma(p.weight_n, s.sensor_area_cm2);
-      p.mean_force_n = block.force.mean_force_n * area_scale;
-    }
-
-    // --- sensors --------------------------------------------------------------
+    spice::Waveform seed_force;
+  };
+  struct SensorStage {
     sensors::SensorSignals sig;
-    // The block's tray phase, for what re-simulates the sensors on the block (spectra).
-    const sensors::Vibration vib{s.freq_hz, s.amp_mm * 1e-3 * s.direction[2], block.start_s};
-    if (need_sensors) {
-      const auto t0 = Clock::now();
-      sig = BlockSignals(s, force, block);
-      p.stages.push_back({"sensors", "computed", Seconds(t0), ""});
-    } else {
-      p.stages.push_back({"sensors", "skipped", 0.0, ""});
-    }
+    sensors::Vibration vib;  // the block's tray phase, for what re-simulates the sensors on the block (spectra)
+  };
 
-    // --- circuit ----------------------------------------------------------------
-    if (need_circuit) {
-      const auto t0 = Clock::now();
-      if (circuit_blob) {
-        p.stages.push_back({"circuit", "reused", Seconds(t0), circuit_key});
-      } else {
-        circuit_blob = RunCircuit(rs, sig, seed_force, vib);
-        circuit_blob->scalars["force_in_validated_range"] = p.in_validated_range ? 1.0 : 0.0;
-        // The force figures, so a reused circuit result reports them too.
-        circuit_blob->scalars["weight_n"] = p.weight_n;
-        circuit_blob->scalars["mean_force_n"] = p.mean_force_n;
-        circuit_blob->scalars["seed_count"] = p.seed_count;
-        {
-          // Auto: the pilot's estimate (what chose the cycles); fixed: the record's own cycles.
-          const analysis::CycleScatter sc =
-              auto_avg ? pilot_scatter : analysis::EstimateCycleScatter(seed_force, s.freq_hz);
-          if (auto_avg) circuit_blob->scalars["averaged_cycles"] = averaged_cycles;
-          circuit_blob->scalars["scatter_cycles"] = sc.cycles;
-          circuit_blob->scalars["cycle_scatter_rel"] = sc.cycle_rel;
-          circuit_blob->scalars["scatter_lag1"] = sc.lag1_correlation;
-        }
-        // The sensors' margins to the front-end rails, so a reused result reports them too.
-        circuit_blob->scalars["sensor1_min_v"] = sig.clip1.min_v;
-        circuit_blob->scalars["sensor1_max_v"] = sig.clip1.max_v;
-        circuit_blob->scalars["sensor2_min_v"] = sig.clip2.min_v;
-        circuit_blob->scalars["sensor2_max_v"] = sig.clip2.max_v;
-        circuit_blob->scalars["sensor_clipped_samples"] = double(sig.clip1.clipped_samples + sig.clip2.clipped_samples);
-        circuit_blob->strings["force_range_note"] = p.range_note;
-        if (options_.cache_circuit) circuit_cache_.Put("circuit", circuit_key_text, *circuit_blob);
-        p.stages.push_back({"circuit", "computed", Seconds(t0), circuit_key});
-      }
-      const Blob& b = *circuit_blob;
-      if (b.scalars.count("force_in_validated_range")) {
-        p.in_validated_range = b.scalars.at("force_in_validated_range") != 0.0;
-        p.range_note = b.strings.count("force_range_note") ? b.strings.at("force_range_note") : "";
-      }
-      if (b.scalars.count("weight_n")) {
-        p.weight_n = b.scalars.at("weight_n");
-        p.sma_bed_g_cm2 = BedSma(p.weight_n, s.sensor_area_cm2);
-      }
-      if (b.scalars.count("mean_force_n")) p.mean_force_n = b.scalars.at("mean_force_n");
-      if (b.scalars.count("seed_count")) p.seed_count = int(b.scalars.at("seed_count"));
-      for (const char* node : kStageNodes)
-        if (b.scalars.count(std::string("stage_min_v:") + node))
-          p.stage_swing_v[node] = {b.scalars.at(std::string("stage_min_v:") + node),
-                                   b.scalars.at(std::string("stage_max_v:") + node)};
-      if (b.scalars.count("scatter_cycles")) {
-        p.scatter_cycles = int(b.scalars.at("scatter_cycles"));
-        p.cycle_scatter_rel = b.scalars.at("cycle_scatter_rel");
-        p.scatter_lag1 = b.scalars.at("scatter_lag1");
-        analysis::CycleScatter sc;
-        sc.cycles = p.scatter_cycles;
-        sc.cycle_rel = p.cycle_scatter_rel;
-        sc.lag1_correlation = p.scatter_lag1;
-        p.reading_scatter_rel = sc.RelativeScatter(averaged_cycles);
-        p.average_cycles_for_budget = sc.cycles >= 3 ? sc.CyclesForBudget(s.scatter_budget_rel) : 0;
-        p.average_s_for_budget = p.average_cycles_for_budget / s.freq_hz;
-        p.budget_met = sc.cycles >= 3 && p.reading_scatter_rel <= s.scatter_budget_rel;
-        if (auto_avg && !p.budget_met) {
-          const std::string m = Fmt("the reading's scatter %.3g %% of the seed signal", 100 * p.reading_scatter_rel) +
-                                Fmt(" misses the budget of %.3g %%", 100 * s.scatter_budget_rel) + " at the cap of " +
-                                std::to_string(s.max_average_cycles) + " cycles (circuit.max_average_cycles; " +
-                                std::to_string(p.average_cycles_for_budget) + " would meet it)";
-          p.warnings.push_back(m);
-          Warn(s.name + Fmt(" sma %.3g: ", sma) + m);
-        }
-      }
-      if (b.scalars.count("sensor1_min_v")) {
-        p.has_sensor_margins = true;
-        p.sensor_min_v = std::min(b.scalars.at("sensor1_min_v"), b.scalars.at("sensor2_min_v"));
-        p.sensor_max_v = std::max(b.scalars.at("sensor1_max_v"), b.scalars.at("sensor2_max_v"));
-        p.sensor_margin_low_v = p.sensor_min_v - s.rail_low_v;
-        p.sensor_margin_high_v = s.rail_high_v - p.sensor_max_v;
-        p.sensor_clipped_samples = long(b.scalars.at("sensor_clipped_samples"));
-        if (p.sensor_clipped_samples > 0) {
-          char m[256];
-          std::snprintf(m, sizeof m,
-                        "sensor front-end clipped %ld samples (outputs %.3g..%.3g V, rails %.3g..%.3g V): "
-                        "the scene is outside the front-end's linear range",
-                        p.sensor_clipped_samples, p.sensor_min_v, p.sensor_max_v, s.rail_low_v, s.rail_high_v);
-          p.warnings.push_back(m);
-          Warn(s.name + Fmt(" sma %.3g: ", sma) + m);
-        }
-      }
-      if (s.want_spectra) {
-        p.has_spectra = true;
-        p.psi_deg = b.scalars.at("psi_deg");
-        p.residual_inertia_v = b.scalars.at("residual_inertia_v");
-        p.seed_signal_v = b.scalars.at("seed_signal_v");
-        p.residual_inertia_rel = p.residual_inertia_v / p.seed_signal_v;
-      }
-      p.settled = b.scalars.at("settled") != 0.0;
-      p.cycles_simulated = int(b.scalars.at("cycles_simulated"));
-      p.time_points = b.scalars.count("time_points") ? long(b.scalars.at("time_points")) : 0;
-      p.ac_points = b.scalars.count("ac_points") ? long(b.scalars.at("ac_points")) : 0;
-      p.reading_path = b.strings.count("reading_path") ? b.strings.at("reading_path") : "shooting";
-      p.reading_path_note = b.strings.count("reading_path_note") ? b.strings.at("reading_path_note") : "";
-      if (b.scalars.count("guard_margin_v")) p.guard_margin_v = b.scalars.at("guard_margin_v");
-      p.reading_error_estimate_v = b.scalars.count("error_estimate_v") ? b.scalars.at("error_estimate_v") : 0.0;
-    } else {
-      p.stages.push_back({"circuit", "skipped", 0.0, circuit_key});
+  PointPlan Plan(const scene::Scene& scene_in, double sma) {
+    PointPlan plan;
+    plan.s = ForReading(scene_in, sma);
+    plan.sma = sma;
+    const scene::Scene& s = plan.s;
+    plan.need_circuit = NeedsCircuit(s);
+    plan.auto_avg = s.averaging == "auto" && plan.need_circuit;
+    plan.pilot = PilotInputsOf(s, sma);
+    if (plan.auto_avg) plan.pilot_key = ForceKeyFor(s, plan.pilot);
+    plan.record = ForceInputsOf(s, sma, RecordDuration(s), false);
+    if (!plan.auto_avg) plan.force_key = ForceKeyFor(s, plan.record);
+    plan.sensors = SensorInputsOf(s);
+    if (plan.need_circuit) {
+      plan.circuit = CircuitInputsOf(s, plan.auto_avg ? plan.pilot_key : plan.force_key,
+                                     CircuitFilesHash(Bench(s).path, Bench(s).files), plan.auto_avg);
+      plan.circuit_key_text = plan.circuit.KeyText();
+      plan.circuit_key = dem::ContentName(plan.circuit_key_text);
     }
+    return plan;
+  }
 
-    // --- measurement -------------------------------------------------------------
-    if (s.want_reading) {
+  PointResult RunPoint(const scene::Scene& scene_in, double sma, const std::string& suffix) {
+    PointPlan plan = Plan(scene_in, sma);
+    const scene::Scene& s = plan.s;
+    PointResult p;
+    p.sma_g_cm2 = sma;
+    p.averaging = plan.auto_avg ? "auto" : "fixed";
+    p.scatter_budget_rel = s.scatter_budget_rel;
+    std::optional<CircuitResult> circuit = CachedCircuit(plan);
+    const bool need_sensors = (plan.need_circuit && !circuit) || s.want_sensor_csv;
+    const bool need_force = need_sensors || s.want_force_csv;
+    Averaging avg = ChooseAveraging(plan, circuit);
+    p.average_cycles = avg.cycles;
+    p.average_s = avg.cycles / s.freq_hz;
+    const ForceStage force = RunForce(plan, avg, need_force, p);
+    const SensorStage sensors = RunSensors(plan, force, need_sensors, p);
+    if (plan.need_circuit) {
       const auto t0 = Clock::now();
-      p.has_reading = true;
-      p.reading_v = circuit_blob->scalars.at("reading_v");
-      if (!p.settled) {
-        const std::string m = "the chain output did not settle within " + std::to_string(s.settle_max_cycles) + " cycles";
-        p.warnings.push_back(m);
-        Warn(s.name + Fmt(" sma %.3g: ", sma) + m);
+      const bool reused = circuit.has_value();
+      if (!reused) {
+        circuit = RunCircuit(plan, avg, force, sensors, p);
+        if (options_.cache_circuit) circuit_cache_.Put("circuit", plan.circuit_key_text, EncodeCircuitResult(*circuit));
       }
-      p.stages.push_back({"measurement", "computed", Seconds(t0), ""});
+      p.stages.push_back({"circuit", reused ? StageStatus::kReused : StageStatus::kComputed, Seconds(t0), plan.circuit_key});
+      ReportCircuit(plan, avg.cycles, *circuit, p);
     } else {
-      p.stages.push_back({"measurement", "skipped", 0.0, ""});
+      p.stages.push_back({"circuit", StageStatus::kSkipped, 0.0, plan.circuit_key});
     }
-
-    // --- outputs -------------------------------------------------------------------
-    const auto t0 = Clock::now();
-    bool wrote = false;
-    if (s.want_force_csv) {
-      const std::string path = (out_dir / ("force" + suffix + ".csv")).string();
-      std::vector<double> sensor_force(force.force_n.size());
-      for (std::size_t i = 0; i < sensor_force.size(); ++i) sensor_force[i] = force.force_n[i] * area_scale;
-      WriteFileAtomically(path, CsvHeaderAndRows({"t_s", "floor_z_m", "force_n", "sensor_force_n"},
-                                                 {&force.t_s, &force.floor_z_m, &force.force_n, &sensor_force}));
-      p.files.push_back(named(path));
-      wrote = true;
-    }
-    if (s.want_sensor_csv) {
-      const std::string path = (out_dir / ("sensors" + suffix + ".csv")).string();
-      std::vector<double> t(sig.sensor1_v.values.size());
-      for (std::size_t i = 0; i < t.size(); ++i) t[i] = sig.sensor1_v.t0_s + double(i) * sig.sensor1_v.dt_s;
-      WriteFileAtomically(path, CsvHeaderAndRows({"t_s", "sensor1_v", "sensor2_v", "inertia_n", "residual_inertia_v"},
-                                                 {&t, &sig.sensor1_v.values, &sig.sensor2_v.values,
-                                                  &sig.inertia_n.values, &sig.residual_inertia_v.values}));
-      p.files.push_back(named(path));
-      wrote = true;
-    }
-    if (!s.node_waveforms.empty()) {
-      const std::string path = (out_dir / ("nodes" + suffix + ".csv")).string();
-      std::vector<std::string> header = {"t_s"};
-      std::vector<const std::vector<double>*> cols = {&circuit_blob->arrays.at("time")};
-      for (const auto& v : s.node_waveforms) {
-        header.push_back(v + "_v");
-        cols.push_back(&circuit_blob->arrays.at("node:" + v));
-      }
-      WriteFileAtomically(path, CsvHeaderAndRows(header, cols));
-      p.files.push_back(named(path));
-      wrote = true;
-    }
-    if (s.want_spectra) {
-      const std::string path = (out_dir / ("spectra" + suffix + ".csv")).string();
-      const Blob& b = *circuit_blob;
-      std::vector<std::string> header = {"freq_hz"};
-      std::vector<const std::vector<double>*> cols = {&b.arrays.at("spectrum:freq_hz")};
-      for (const auto& [name, v] : b.arrays)
-        if (name.rfind("spectrum:", 0) == 0 && name != "spectrum:freq_hz") {
-          header.push_back(name.substr(9));
-          cols.push_back(&v);
-        }
-      WriteFileAtomically(path, CsvHeaderAndRows(header, cols));
-      p.files.push_back(named(path));
-      wrote = true;
-    }
-    p.stages.push_back({"outputs", wrote ? "computed" : "skipped", Seconds(t0), ""});
+    Measure(plan, circuit ? &*circuit : nullptr, p);
+    WriteOutputs(plan, force, sensors.sig, circuit ? &*circuit : nullptr, suffix, p);
     return p;
   }
 
+  // The circuit result from the cache, if there is a usable one.
+  std::optional<CircuitResult> CachedCircuit(const PointPlan& plan) {
+    if (!plan.need_circuit || !options_.cache_circuit) return std::nullopt;
+    const std::optional<Blob> blob = circuit_cache_.Get("circuit", plan.circuit_key_text);
+    if (!blob) return std::nullopt;
+    std::string why;
+    std::optional<CircuitResult> r = DecodeCircuitResult(*blob, &why);
+    if (!r) Warn("cache entry " + circuit_cache_.PathOf("circuit", plan.circuit_key_text) + " " + why + "; recomputing");
+    if (r && plan.auto_avg && !r->averaged_cycles) r.reset();
+    return r;
+  }
+
+  // Fixed: the scene's cycles. Auto: the cached result's choice, or the
+  // pilot's; then the reading's record: the pilot's first cycles when they
+  // cover what the circuit replays, else a record of its own of that length.
+  Averaging ChooseAveraging(PointPlan& plan, const std::optional<CircuitResult>& cached) {
+    const scene::Scene& s = plan.s;
+    Averaging avg;
+    avg.cycles = s.average_cycles;
+    if (!plan.auto_avg) return avg;
+    if (cached) {
+      avg.cycles = *cached->averaged_cycles;
+    } else {
+      const auto t0 = Clock::now();
+      Progress("  force: pilot record for the scatter estimate");
+      avg.pilot = GetForce(s, plan.pilot.Request(), plan.pilot_key, plan.pilot.model, &avg.pilot_hit,
+                           plan.pilot.model == "full");
+      avg.pilot_scatter = analysis::EstimateCycleScatter(ScaledForce(*avg.pilot, plan.sensors.AreaScale()), s.freq_hz);
+      avg.cycles = Pipeline::AutoAverageCycles(avg.pilot_scatter, s);
+      avg.pilot_wall_s = Seconds(t0);
+    }
+    // An auto-mode reading averages what the bed delivers, as its pilot.
+    plan.record = ForceInputsOf(s, plan.sma, RecordCycles(s, avg.cycles) / s.freq_hz, true);
+    plan.force_key = RecordCycles(s, avg.cycles) <= PilotCycles(s) ? plan.pilot_key : ForceKeyFor(s, plan.record);
+    return avg;
+  }
+
+  ForceStage RunForce(const PointPlan& plan, Averaging& avg, bool need_force, PointResult& p) {
+    const scene::Scene& s = plan.s;
+    ForceStage f;
+    if (!need_force) {
+      p.stages.push_back({"force", StageStatus::kSkipped, 0.0, plan.force_key});
+      return f;
+    }
+    const auto t0 = Clock::now();
+    bool hit = false;
+    if (plan.auto_avg && plan.force_key == plan.pilot_key) {
+      if (!avg.pilot)
+        avg.pilot = GetForce(s, plan.pilot.Request(), plan.pilot_key, plan.pilot.model, &avg.pilot_hit,
+                             plan.pilot.model == "full");
+      f.record = FirstCycles(*avg.pilot, s.freq_hz, RecordCycles(s, avg.cycles));
+      hit = avg.pilot_hit;
+    } else {
+      f.record = GetForce(s, plan.record.Request(), plan.force_key, plan.record.model, &hit);
+    }
+    p.stages.push_back({"force", hit ? StageStatus::kReused : StageStatus::kComputed, Seconds(t0) + avg.pilot_wall_s,
+                        plan.force_key});
+    p.seed_count = f.record.seed_count;
+    p.in_validated_range = f.record.in_validated_range;
+    p.range_note = f.record.range_note;
+    CheckFloorPhase(plan.record.settings, f.record);
+    // Scale the patch force to the tray area carried by sensor 1. The
+    // circuit sees the reading's block (reading_block.h), cut from the
+    // sensors' outputs over the whole record (so the sensors' filters are
+    // running where the block starts).
+    const double area_scale = plan.sensors.AreaScale();
+    f.block = ReadingBlock(f.record, s.freq_hz, CircuitCycles(s, avg.cycles));
+    f.seed_force = ScaledForce(f.block.force, area_scale);
+    p.weight_n = f.record.weight_n * area_scale;
+    p.sma_bed_g_cm2 = BedSma(p.weight_n, s.sensor_area_cm2);
+    p.mean_force_n = f.block.force.mean_force_n * area_scale;
+    return f;
+  }
+
+  // The sensor model puts the floor at z = A sin(2πft) with t from the
+  // start of the written window: check the force generator agrees.
+  static void CheckFloorPhase(const ForceSettings& f, const dem::ForceWaveform& force) {
+    if (force.floor_z_m.empty()) return;
+    const double amp_m = f.amp_mm * 1e-3;
+    const double w = 2 * std::numbers::pi * f.freq_hz;
+    for (std::size_t i : {std::size_t(0), force.floor_z_m.size() / 3}) {
+      const double expected = amp_m * f.direction[2] * std::sin(w * force.t_s[i]);
+      if (std::fabs(force.floor_z_m[i] - expected) > 1e-6 * amp_m)
+        throw std::runtime_error("force waveform's floor phase does not start at z = 0 rising (t = " +
+                                 Fmt("%.9g", force.t_s[i]) + " s)");
+    }
+  }
+
+  SensorStage RunSensors(const PointPlan& plan, const ForceStage& force, bool need_sensors, PointResult& p) {
+    const SensorInputs& in = plan.sensors;
+    SensorStage st;
+    st.vib = {in.freq_hz, in.amp_mm * 1e-3 * in.direction_z, force.block.start_s};
+    if (!need_sensors) {
+      p.stages.push_back({"sensors", StageStatus::kSkipped, 0.0, ""});
+      return st;
+    }
+    const auto t0 = Clock::now();
+    st.sig = BlockSignals(in, force.record, force.block);
+    p.stages.push_back({"sensors", StageStatus::kComputed, Seconds(t0), ""});
+    return st;
+  }
+
+  // The circuit stage: the reading of the block, with the force figures,
+  // the cycle scatter and the sensors' margins, so a reused result reports
+  // them too.
+  CircuitResult RunCircuit(const PointPlan& plan, const Averaging& avg, const ForceStage& force,
+                           const SensorStage& sensors, const PointResult& p) {
+    const circuit::CheckedNetlist& bench = Bench(plan.s);
+    CircuitResult r = ReadCircuit(plan.circuit, avg.cycles, bench, {plan.s.name, plan.s.path}, sensors, force.seed_force);
+    r.force_in_validated_range = p.in_validated_range;
+    r.force_range_note = p.range_note;
+    r.weight_n = p.weight_n;
+    r.mean_force_n = p.mean_force_n;
+    r.seed_count = p.seed_count;
+    // Auto: the pilot's estimate (what chose the cycles); fixed: the record's own cycles.
+    const analysis::CycleScatter sc =
+        plan.auto_avg ? avg.pilot_scatter : analysis::EstimateCycleScatter(force.seed_force, plan.s.freq_hz);
+    if (plan.auto_avg) r.averaged_cycles = avg.cycles;
+    r.scatter_cycles = sc.cycles;
+    r.cycle_scatter_rel = sc.cycle_rel;
+    r.scatter_lag1 = sc.lag1_correlation;
+    const sensors::SensorSignals& sig = sensors.sig;
+    r.sensor1_min_v = sig.clip1.min_v;
+    r.sensor1_max_v = sig.clip1.max_v;
+    r.sensor2_min_v = sig.clip2.min_v;
+    r.sensor2_max_v = sig.clip2.max_v;
+    r.sensor_clipped_samples = long(sig.clip1.clipped_samples + sig.clip2.clipped_samples);
+    return r;
+  }
+
+  // A point's figures from its circuit result (computed or reused).
+  void ReportCircuit(const PointPlan& plan, int averaged_cycles, const CircuitResult& r, PointResult& p) {
+    const scene::Scene& s = plan.s;
+    p.in_validated_range = r.force_in_validated_range;
+    p.range_note = r.force_range_note;
+    p.weight_n = r.weight_n;
+    p.sma_bed_g_cm2 = BedSma(p.weight_n, s.sensor_area_cm2);
+    p.mean_force_n = r.mean_force_n;
+    p.seed_count = r.seed_count;
+    for (const char* node : kStageNodes)
+      if (auto it = r.stage_swing_v.find(node); it != r.stage_swing_v.end()) p.stage_swing_v[node] = it->second;
+    ReportScatter(plan, averaged_cycles, r, p);
+    ReportSensorMargins(plan, r, p);
+    if (r.spectra) {
+      const CircuitSpectra& sp = *r.spectra;
+      p.spectra = SpectraFigures{sp.psi_deg, sp.residual_inertia_v, sp.seed_signal_v,
+                                 sp.residual_inertia_v / sp.seed_signal_v};
+    }
+    p.settled = r.settled;
+    p.cycles_simulated = r.cycles_simulated;
+    p.time_points = r.time_points;
+    p.ac_points = r.ac_points;
+    p.reading_path = r.reading_path;
+    p.reading_path_note = r.reading_path_note;
+    p.guard_margin_v = r.guard_margin_v.value_or(0.0);
+    p.reading_error_estimate_v = r.error_estimate_v;
+  }
+
+  void ReportScatter(const PointPlan& plan, int averaged_cycles, const CircuitResult& r, PointResult& p) {
+    const scene::Scene& s = plan.s;
+    p.scatter_cycles = r.scatter_cycles;
+    p.cycle_scatter_rel = r.cycle_scatter_rel;
+    p.scatter_lag1 = r.scatter_lag1;
+    analysis::CycleScatter sc;
+    sc.cycles = p.scatter_cycles;
+    sc.cycle_rel = p.cycle_scatter_rel;
+    sc.lag1_correlation = p.scatter_lag1;
+    p.reading_scatter_rel = sc.RelativeScatter(averaged_cycles);
+    p.average_cycles_for_budget = sc.cycles >= 3 ? sc.CyclesForBudget(s.scatter_budget_rel) : 0;
+    p.average_s_for_budget = p.average_cycles_for_budget / s.freq_hz;
+    p.budget_met = sc.cycles >= 3 && p.reading_scatter_rel <= s.scatter_budget_rel;
+    if (plan.auto_avg && !p.budget_met)
+      PointWarning(plan, Fmt("the reading's scatter %.3g %% of the seed signal", 100 * p.reading_scatter_rel) +
+                             Fmt(" misses the budget of %.3g %%", 100 * s.scatter_budget_rel) + " at the cap of " +
+                             std::to_string(s.max_average_cycles) + " cycles (circuit.max_average_cycles; " +
+                             std::to_string(p.average_cycles_for_budget) + " would meet it)",
+                   p);
+  }
+
+  void ReportSensorMargins(const PointPlan& plan, const CircuitResult& r, PointResult& p) {
+    const scene::Scene& s = plan.s;
+    SensorMargins m;
+    m.min_v = std::min(r.sensor1_min_v, r.sensor2_min_v);
+    m.max_v = std::max(r.sensor1_max_v, r.sensor2_max_v);
+    m.margin_low_v = m.min_v - s.rail_low_v;
+    m.margin_high_v = s.rail_high_v - m.max_v;
+    m.clipped_samples = r.sensor_clipped_samples;
+    p.sensor_margins = m;
+    if (m.clipped_samples > 0) {
+      char text[256];
+      std::snprintf(text, sizeof text,
+                    "sensor front-end clipped %ld samples (outputs %.3g..%.3g V, rails %.3g..%.3g V): "
+                    "the scene is outside the front-end's linear range",
+                    m.clipped_samples, m.min_v, m.max_v, s.rail_low_v, s.rail_high_v);
+      PointWarning(plan, text, p);
+    }
+  }
+
+  // A condition that makes the point's result doubtful: kept with the point and reported.
+  void PointWarning(const PointPlan& plan, const std::string& m, PointResult& p) {
+    p.warnings.push_back(m);
+    Warn(plan.s.name + Fmt(" sma %.3g: ", plan.sma) + m);
+  }
+
+  void Measure(const PointPlan& plan, const CircuitResult* circuit, PointResult& p) {
+    if (!plan.s.want_reading) {
+      p.stages.push_back({"measurement", StageStatus::kSkipped, 0.0, ""});
+      return;
+    }
+    const auto t0 = Clock::now();
+    p.has_reading = true;
+    p.reading_v = circuit->reading_v;
+    if (!p.settled)
+      PointWarning(plan, "the chain output did not settle within " + std::to_string(plan.s.settle_max_cycles) + " cycles",
+                   p);
+    p.stages.push_back({"measurement", StageStatus::kComputed, Seconds(t0), ""});
+  }
+
+  // The waveform files the scene asks for (outputs.*).
+  void WriteOutputs(const PointPlan& plan, const ForceStage& force, const sensors::SensorSignals& sig,
+                    const CircuitResult* circuit, const std::string& suffix, PointResult& p) {
+    const scene::Scene& s = plan.s;
+    const auto t0 = Clock::now();
+    const fs::path final_dir = fs::path(options_.out_dir) / s.name;
+    const fs::path out_dir = write_dir_.empty() ? final_dir : fs::path(write_dir_);
+    auto write = [&](const std::string& stem, const std::string& text) {
+      const std::string path = (out_dir / (stem + suffix + ".csv")).string();
+      WriteFileAtomically(path, text);
+      p.files.push_back((final_dir / fs::path(path).filename()).string());
+    };
+    if (s.want_force_csv) write("force", ForceCsv(force.record, plan.sensors.AreaScale()));
+    if (s.want_sensor_csv) write("sensors", SensorCsv(sig));
+    if (!s.node_waveforms.empty()) write("nodes", NodeCsv(s.node_waveforms, *circuit));
+    if (s.want_spectra) write("spectra", SpectraCsv(*circuit->spectra));
+    p.stages.push_back({"outputs", p.files.empty() ? StageStatus::kSkipped : StageStatus::kComputed, Seconds(t0), ""});
+  }
+
+  static std::string ForceCsv(const dem::ForceWaveform& force, double area_scale) {
+    std::vector<double> sensor_force(force.force_n.size());
+    for (std::size_t i = 0; i < sensor_force.size(); ++i) sensor_force[i] = force.force_n[i] * area_scale;
+    return CsvHeaderAndRows({"t_s", "floor_z_m", "force_n", "sensor_force_n"},
+                            {&force.t_s, &force.floor_z_m, &force.force_n, &sensor_force});
+  }
+  static std::string SensorCsv(const sensors::SensorSignals& sig) {
+    std::vector<double> t(sig.sensor1_v.values.size());
+    for (std::size_t i = 0; i < t.size(); ++i) t[i] = sig.sensor1_v.t0_s + double(i) * sig.sensor1_v.dt_s;
+    return CsvHeaderAndRows({"t_s", "sensor1_v", "sensor2_v", "inertia_n", "residual_inertia_v"},
+                            {&t, &sig.sensor1_v.values, &sig.sensor2_v.values, &sig.inertia_n.values,
+                             &sig.residual_inertia_v.values});
+  }
+  static std::string NodeCsv(const std::vector<std::string>& vectors, const CircuitResult& r) {
+    std::vector<std::string> header = {"t_s"};
+    std::vector<const std::vector<double>*> cols = {&r.node_time_s};
+    for (const auto& v : vectors) {
+      header.push_back(v + "_v");
+      cols.push_back(&r.node_values.at(v));
+    }
+    return CsvHeaderAndRows(header, cols);
+  }
+  static std::string SpectraCsv(const CircuitSpectra& sp) {
+    std::vector<std::string> header = {"freq_hz"};
+    std::vector<const std::vector<double>*> cols = {&sp.freq_hz};
+    for (const auto& [name, v] : sp.amplitude) {
+      header.push_back(name);
+      cols.push_back(&v);
+    }
+    return CsvHeaderAndRows(header, cols);
+  }
   // The force of an empty tray: zero at every sample of the requested window.
   static dem::ForceWaveform EmptyTray(const dem::ForceRequest& req) {
     dem::ForceWaveform w;
@@ -956,119 +954,66 @@ class Pipeline::Impl {
     return options_.reduced_params_path.empty() ? dem::DefaultReducedParamsPath() : options_.reduced_params_path;
   }
 
-  static void AddSensorKey(KeyBuilder& k, const scene::Scene& s) {
-    const auto& p = s.sensor;
-    k.Add("S", p.sensitivity_v_per_n).Add("m", p.carried_mass_kg).Add("fn", p.natural_freq_hz)
-        .Add("zeta", p.damping_ratio).Add("bias", p.output_bias_v).Add("zout", p.output_impedance_ohm)
-        .Add("noise", p.noise_v_per_sqrt_hz).Add("noise_bw", s.noise_bandwidth_hz)
-        .Add("noise_seed", double(s.noise_seed)).Add("fe_bw", s.frontend_bandwidth_hz)
-        .Add("rail_lo", s.rail_low_v).Add("rail_hi", s.rail_high_v).Add("mm_S", s.mismatch_sensitivity_rel)
-        .Add("mm_m", s.mismatch_mass_rel).Add("mm_fn", s.mismatch_natural_freq_rel)
-        .Add("mm_phase", s.mismatch_phase_deg).Add("dir_z", s.direction[2]).Add("amp_mm", s.amp_mm)
-        .Add("freq_hz", s.freq_hz);
-  }
 
-  static sensors::SensorPairOptions SensorOptions(const scene::Scene& s) {
-    sensors::SensorPairOptions o = sensors::MismatchedPair(s.sensor, s.mismatch_sensitivity_rel, s.mismatch_mass_rel,
-                                                           s.mismatch_natural_freq_rel, s.mismatch_phase_deg, s.freq_hz);
-    o.noise_bandwidth_hz = s.noise_bandwidth_hz;
-    o.noise_seed = s.noise_seed;
-    o.frontend_bandwidth_hz = s.frontend_bandwidth_hz;
-    o.rail_low_v = s.rail_low_v;
-    o.rail_high_v = s.rail_high_v;
-    o.sensor2.noise_v_per_sqrt_hz = s.sensor.noise_v_per_sqrt_hz;
-    o.preroll_s = 1.0 / s.freq_hz;  // the tray has been vibrating before the record
-    return o;
-  }
-
-  circuit::Chain& ChainFor(const scene::Scene& s) {
+  circuit::Chain& ChainFor(const scene::Scene& s) { return ChainFor(Bench(s), ChainSettingsOf(s)); }
+  circuit::Chain& ChainFor(const circuit::CheckedNetlist& bench, const ChainSettings& c) {
     // The bench as loaded (its canonical path): two scenes in different
     // folders may name different files with the same relative path.
-    const std::string id = Bench(s).path + Fmt("|%.9g", s.reltol) + Fmt("|%.9g", s.step_rel_tol) +
-                           Fmt("|%.9g", s.tmax_s) + Fmt("|%.9g", s.limiter_tau_s) + "|" + s.method;
+    const std::string id = bench.path + Fmt("|%.9g", c.reltol) + Fmt("|%.9g", c.step_rel_tol) +
+                           Fmt("|%.9g", c.tmax_s) + Fmt("|%.9g", c.limiter_tau_s) + "|" + c.method;
     if (!chain_ || chain_id_ != id) {
       circuit::Chain::Options o;
-      o.bench_netlist = Bench(s).path;  // absolute: confined and checked
-      o.bench_lines = Bench(s).lines;   // what ngspice gets: read and vetted by seedsim
+      o.bench_netlist = bench.path;  // absolute: confined and checked
+      o.bench_lines = bench.lines;   // what ngspice gets: read and vetted by seedsim
       instances_.clear();
-      o.reltol = s.reltol;
-      o.external_step_rel_tol = s.step_rel_tol;
-      o.max_step_s = s.tmax_s;
-      o.external_filter_tau_s = s.limiter_tau_s;
-      if (s.method != "trap") o.extra_netlist_lines.push_back(".options method=" + s.method);
+      o.reltol = c.reltol;
+      o.external_step_rel_tol = c.step_rel_tol;
+      o.max_step_s = c.tmax_s;
+      o.external_filter_tau_s = c.limiter_tau_s;
+      if (c.method != "trap") o.extra_netlist_lines.push_back(".options method=" + c.method);
       chain_ = std::make_unique<circuit::Chain>(o);
       chain_id_ = id;
     }
     return *chain_;
   }
 
-  Blob RunCircuit(const scene::Scene& s, const sensors::SensorSignals& sig, const spice::Waveform& seed_force,
-                  const sensors::Vibration& vib) {
-    circuit::Chain& chain = ChainFor(s);
-    std::map<std::string, double> params = s.params;
-    params.emplace("rsens1", s.sensor.output_impedance_ohm);
-    params.emplace("rsens2", s.sensor.output_impedance_ohm);
+  // Names a point in warnings and errors (not an input of any result).
+  struct Where {
+    const std::string& scene_name;
+    const std::string& scene_path;
+  };
+
+  static spice::Waveform Debiased(const spice::Waveform& w) {
+    spice::Waveform d = w;
+    for (double& v : d.values) v -= kBenchSensorBiasV;
+    return d;
+  }
+
+  // The reading of the block the sensors give, from `in` and the cycles it
+  // averages only: split when it can, else by shooting (or fixed point)
+  // through the convergence recovery ladder; node waveforms and spectra
+  // when asked for.
+  CircuitResult ReadCircuit(const CircuitInputs& in, int average_cycles, const circuit::CheckedNetlist& bench,
+                            Where where, const SensorStage& sensors, const spice::Waveform& seed_force) {
+    circuit::Chain& chain = ChainFor(bench, in.chain);
+    std::map<std::string, double> params = in.params;
+    params.emplace("rsens1", in.sensors.sensor.output_impedance_ohm);
+    params.emplace("rsens2", in.sensors.sensor.output_impedance_ohm);
     chain.SetParams(params);
-    auto debias = [](const spice::Waveform& w) {
-      spice::Waveform d = w;
-      for (double& v : d.values) v -= kBenchSensorBiasV;
-      return d;
-    };
-    const spice::Waveform s1 = debias(sig.sensor1_v), s2 = debias(sig.sensor2_v);
-    circuit::ReadingOptions ro;
-    ro.freq_hz = s.freq_hz;
-    ro.warm_start = s.warm_start;
-    ro.max_cycles = s.settle_max_cycles;
-    ro.block_cycles = ro.average_cycles = s.average_cycles;
-    ro.settle_tol_v = s.settle_tol_v;
-    ro.method = s.reading_method == "fixed_point" ? circuit::ReadingOptions::Method::kFixedPoint
-                                                   : circuit::ReadingOptions::Method::kShooting;
-    ro.coarse_factor = s.coarse_factor;
-    ro.warm_cycles = s.warm_cycles;
-    ro.fine_tail_cycles = s.fine_tail_cycles;
-    ro.coarse_blocks = s.coarse_blocks;
-    circuit::ReadingResult rr;
+    const spice::Waveform s1 = Debiased(sensors.sig.sensor1_v), s2 = Debiased(sensors.sig.sensor2_v);
+    const circuit::ReadingOptions ro = ReadingOptionsOf(in, average_cycles);
     std::string fallback_note;
-    if (s.reading_method == "split") {
-      if (std::optional<circuit::ReadingResult> split = ReadSplit(s, params, s1, s2, &fallback_note)) {
-        Blob b = CircuitBlob(s, *split, 0);
-        b.strings["reading_path"] = "split";
-        return b;
+    if (in.reading_method == "split") {
+      if (std::optional<circuit::ReadingResult> split =
+              ReadSplit(in, average_cycles, bench, where, params, s1, s2, &fallback_note)) {
+        CircuitResult r = CircuitResultOf(*split, 0);
+        r.reading_path = "split";
+        return r;
       }
-      ro.method = circuit::ReadingOptions::Method::kShooting;
     }
     Progress("  circuit: ngspice transient");
-    // Convergence recovery ladder: the scene's settings; then more gmin and
-    // source stepping and iterations; then also a 10x smaller maximum step;
-    // then a clear error naming every rung tried and what failed last.
-    circuit::Chain* used = &chain;
-    std::unique_ptr<circuit::Chain> rescue;
-    std::string tried = "scene settings";
-    int rung = 0;
-    for (;; ++rung) {
-      try {
-        rr = circuit::MeasureReading(*used, s1, s2, ro);
-        break;
-      } catch (const spice::SpiceError& e) {
-        if (e.kind() != spice::ErrorKind::kConvergence) throw;
-        if (rung == 2)
-          throw spice::SpiceError(spice::ErrorKind::kConvergence,
-                                  "no convergence after the recovery ladder (" + tried + "); last failure: " + e.what(),
-                                  e.context(), e.log());
-        circuit::Chain::Options o = chain.options();
-        o.extra_netlist_lines.push_back(".options gminsteps=100 srcsteps=100 itl1=500 itl4=100");
-        tried += ", gmin/source stepping 100 steps";
-        if (rung == 1) {
-          o.max_step_s /= 10;
-          tried += Fmt(" + tmax %.3g s", o.max_step_s);
-        }
-        const std::string first_line = std::string(e.what()).substr(0, std::string(e.what()).find('\n'));
-        Warn(s.name + ": ngspice did not converge (" + first_line + "); retrying with " + tried.substr(tried.rfind(", ") + 2));
-        rescue = std::make_unique<circuit::Chain>(o);
-        rescue->SetParams(params);
-        used = rescue.get();
-      }
-    }
+    Shooting sh = MeasureWithRecovery(chain, params, s1, s2, ro, where);
+    circuit::ReadingResult& rr = sh.rr;
     // Each stage's swing over the reading's block, for margins to the rails.
     for (const char* node : kStageNodes) {
       const std::string v = std::string("v(") + node + ")";
@@ -1076,43 +1021,98 @@ class Pipeline::Impl {
       const auto [mn, mx] = std::minmax_element(rr.last_tran.at(v).real.begin(), rr.last_tran.at(v).real.end());
       rr.node_swing_v[node] = {*mn, *mx};
     }
-    Blob b = CircuitBlob(s, rr, rung);
-    b.strings["reading_path"] = ro.method == circuit::ReadingOptions::Method::kFixedPoint ? "fixed_point" : "shooting";
-    if (!fallback_note.empty()) b.strings["reading_path_note"] = fallback_note;
-    const auto& time = rr.last_tran.at("time").real;
-    if (!s.node_waveforms.empty()) {
-      b.arrays["time"] = time;
-      for (const auto& v : s.node_waveforms) {
+    CircuitResult r = CircuitResultOf(rr, sh.rung);
+    r.reading_path = ro.method == circuit::ReadingOptions::Method::kFixedPoint ? "fixed_point" : "shooting";
+    r.reading_path_note = fallback_note;
+    if (!in.node_waveforms.empty()) {
+      r.node_time_s = rr.last_tran.at("time").real;
+      for (const auto& v : in.node_waveforms) {
         if (!rr.last_tran.has(v))
-          throw scene::SceneError(s.path, 0, "outputs.node_waveforms", "no vector '" + v + "' in the chain's results");
-        b.arrays["node:" + v] = rr.last_tran.at(v).real;
+          throw scene::SceneError(where.scene_path, 0, "outputs.node_waveforms", "no vector '" + v + "' in the chain's results");
+        r.node_values[v] = rr.last_tran.at(v).real;
       }
     }
-    if (s.want_spectra) AddSpectra(s, sig, seed_force, vib, *used, rr, b);
-    return b;
+    if (in.want_spectra)
+      r.spectra = Spectra(in, average_cycles, sensors, seed_force, sh.rescue ? *sh.rescue : chain, rr);
+    return r;
+  }
+
+  // The shooting (or fixed-point) reading's options; a split reading that
+  // falls back reads by shooting.
+  static circuit::ReadingOptions ReadingOptionsOf(const CircuitInputs& in, int average_cycles) {
+    circuit::ReadingOptions ro;
+    ro.freq_hz = in.sensors.freq_hz;
+    ro.warm_start = in.warm_start;
+    ro.max_cycles = in.settle_max_cycles;
+    ro.block_cycles = ro.average_cycles = average_cycles;
+    ro.settle_tol_v = in.settle_tol_v;
+    ro.method = in.reading_method == "fixed_point" ? circuit::ReadingOptions::Method::kFixedPoint
+                                                   : circuit::ReadingOptions::Method::kShooting;
+    ro.coarse_factor = in.coarse_factor;
+    ro.warm_cycles = in.warm_cycles;
+    ro.fine_tail_cycles = in.fine_tail_cycles;
+    ro.coarse_blocks = in.coarse_blocks;
+    return ro;
+  }
+
+  struct Shooting {
+    circuit::ReadingResult rr;
+    int rung = 0;                             // the recovery rung that succeeded
+    std::unique_ptr<circuit::Chain> rescue;   // the chain of that rung (none: the scene's)
+  };
+  // Convergence recovery ladder: the scene's settings; then more gmin and
+  // source stepping and iterations; then also a 10x smaller maximum step;
+  // then a clear error naming every rung tried and what failed last.
+  Shooting MeasureWithRecovery(circuit::Chain& chain, const std::map<std::string, double>& params,
+                               const spice::Waveform& s1, const spice::Waveform& s2, const circuit::ReadingOptions& ro,
+                               Where where) {
+    Shooting sh;
+    circuit::Chain* used = &chain;
+    std::string tried = "scene settings";
+    for (;; ++sh.rung) {
+      try {
+        sh.rr = circuit::MeasureReading(*used, s1, s2, ro);
+        return sh;
+      } catch (const spice::SpiceError& e) {
+        if (e.kind() != spice::ErrorKind::kConvergence) throw;
+        if (sh.rung == 2)
+          throw spice::SpiceError(spice::ErrorKind::kConvergence,
+                                  "no convergence after the recovery ladder (" + tried + "); last failure: " + e.what(),
+                                  e.context(), e.log());
+        circuit::Chain::Options o = chain.options();
+        o.extra_netlist_lines.push_back(".options gminsteps=100 srcsteps=100 itl1=500 itl4=100");
+        tried += ", gmin/source stepping 100 steps";
+        if (sh.rung == 1) {
+          o.max_step_s /= 10;
+          tried += Fmt(" + tmax %.3g s", o.max_step_s);
+        }
+        const std::string first_line = std::string(e.what()).substr(0, std::string(e.what()).find('\n'));
+        Warn(where.scene_name + ": ngspice did not converge (" + first_line + "); retrying with " +
+             tried.substr(tried.rfind(", ") + 2));
+        sh.rescue = std::make_unique<circuit::Chain>(o);
+        sh.rescue->SetParams(params);
+        used = sh.rescue.get();
+      }
+    }
   }
 
   // The circuit-stage record of a reading, whatever its path.
-  static Blob CircuitBlob(const scene::Scene& s, const circuit::ReadingResult& rr, int rung) {
-    (void)s;
-    Blob b;
-    b.scalars["recovery_rung"] = rung;
-    b.scalars["reading_v"] = rr.reading_v;
-    b.scalars["settled"] = rr.settled ? 1.0 : 0.0;
-    b.scalars["cycles_simulated"] = rr.cycles_simulated;
-    b.scalars["time_points"] = double(rr.time_points);
-    b.scalars["ac_points"] = double(rr.ac_points);
-    b.scalars["circuit_wall_s"] = rr.wall_s;
-    b.scalars["error_estimate_v"] = rr.error_estimate_v;
-    for (const auto& [node, mm] : rr.node_swing_v) {
-      b.scalars["stage_min_v:" + node] = mm.first;
-      b.scalars["stage_max_v:" + node] = mm.second;
-    }
+  static CircuitResult CircuitResultOf(const circuit::ReadingResult& rr, int rung) {
+    CircuitResult r;
+    r.recovery_rung = rung;
+    r.reading_v = rr.reading_v;
+    r.settled = rr.settled;
+    r.cycles_simulated = rr.cycles_simulated;
+    r.time_points = long(rr.time_points);
+    r.ac_points = long(rr.ac_points);
+    r.circuit_wall_s = rr.wall_s;
+    r.error_estimate_v = rr.error_estimate_v;
+    r.stage_swing_v = rr.node_swing_v;
     if (rr.reading_path == "split") {
-      b.scalars["guard_margin_v"] = rr.guard_margin_v;
-      b.scalars["guard_slew_fraction"] = rr.guard_slew_fraction;
+      r.guard_margin_v = rr.guard_margin_v;
+      r.guard_slew_fraction = rr.guard_slew_fraction;
     }
-    return b;
+    return r;
   }
 
   // The split reading of the scene's block (circuit/split_reading.h), or
@@ -1120,31 +1120,33 @@ class Pipeline::Impl {
   // bench, node waveforms, spectra), the front end is outside its linear
   // range, or the back end did not converge: `why` says which, and the caller
   // reads by shooting.
-  std::optional<circuit::ReadingResult> ReadSplit(const scene::Scene& s, const std::map<std::string, double>& params,
+  std::optional<circuit::ReadingResult> ReadSplit(const CircuitInputs& in, int average_cycles,
+                                                  const circuit::CheckedNetlist& bench, Where where,
+                                                  const std::map<std::string, double>& params,
                                                   const spice::Waveform& s1, const spice::Waveform& s2,
                                                   std::string* why) {
-    const circuit::SplitBench bench;
+    const circuit::SplitBench split_bench;
     std::error_code ec;
-    if (fs::weakly_canonical(Bench(s).path, ec) != fs::weakly_canonical(circuit::DataPath(bench.bench_netlist), ec)) {
-      *why = "the split reading has no description of the bench " + s.bench_netlist + "; read by shooting";
+    if (fs::weakly_canonical(bench.path, ec) != fs::weakly_canonical(circuit::DataPath(split_bench.bench_netlist), ec)) {
+      *why = "the split reading has no description of the bench " + in.bench_netlist + "; read by shooting";
       return std::nullopt;
     }
-    if (!s.node_waveforms.empty() || s.want_spectra) {
+    if (!in.node_waveforms.empty() || in.want_spectra) {
       *why = "node waveforms and spectra need the whole chain in one transient; read by shooting";
       return std::nullopt;
     }
     Progress("  circuit: ngspice .ac + transient (split)");
     circuit::SplitOptions so;
-    so.freq_hz = s.freq_hz;
-    so.block_cycles = s.average_cycles;
-    so.reltol = s.reltol;
-    so.fine_max_step_s = s.split_fine_step_s;
-    so.coarse_max_step_s = s.split_coarse_step_s;
-    so.ac_points_per_decade = s.split_ac_points_per_decade;
-    so.rail_margin_v = s.split_rail_margin_v;
-    so.settle_tol_v = s.settle_tol_v;
+    so.freq_hz = in.sensors.freq_hz;
+    so.block_cycles = average_cycles;
+    so.reltol = in.chain.reltol;
+    so.fine_max_step_s = in.split_fine_step_s;
+    so.coarse_max_step_s = in.split_coarse_step_s;
+    so.ac_points_per_decade = in.split_ac_points_per_decade;
+    so.rail_margin_v = in.split_rail_margin_v;
+    so.settle_tol_v = in.settle_tol_v;
     try {
-      circuit::SplitChain& split = SplitFor(s);
+      circuit::SplitChain& split = SplitFor(in.chain.method);
       split.SetParams(params);
       circuit::ReadingResult r = split.Measure(s1, s2, so);
       if (r.reading_path == "split") return r;
@@ -1154,17 +1156,16 @@ class Pipeline::Impl {
       const std::string first = std::string(e.what()).substr(0, std::string(e.what()).find('\n'));
       *why = "the split reading's back end failed (" + first + "); read by shooting";
     }
-    Warn(s.name + ": " + *why);
+    Warn(where.scene_name + ": " + *why);
     return std::nullopt;
   }
 
-  circuit::SplitChain& SplitFor(const scene::Scene& s) {
-    const std::string id = s.method;
-    if (!split_ || split_id_ != id) {
+  circuit::SplitChain& SplitFor(const std::string& method) {
+    if (!split_ || split_id_ != method) {
       circuit::SplitChain::Options o;
-      if (s.method != "trap") o.extra_netlist_lines.push_back(".options method=" + s.method);
+      if (method != "trap") o.extra_netlist_lines.push_back(".options method=" + method);
       split_ = std::make_unique<circuit::SplitChain>(o);
-      split_id_ = id;
+      split_id_ = method;
     }
     return *split_;
   }
@@ -1173,21 +1174,23 @@ class Pipeline::Impl {
   // whole cycles, and the inertia residue after the difference amplifier:
   // the diff-amp output at f for an inertia-only drive (no seeds, no noise)
   // against the seeds' part in the full run.
-  void AddSpectra(const scene::Scene& s, const sensors::SensorSignals& sig, const spice::Waveform& seed_force,
-                  const sensors::Vibration& vib, circuit::Chain& chain, const circuit::ReadingResult& rr, Blob& b) {
-    const double f = s.freq_hz;
-    // The last 4 cycles, or the whole last block when circuit.average_cycles is smaller.
-    const int cycles = std::min(4, s.average_cycles);
+  CircuitSpectra Spectra(const CircuitInputs& in, int average_cycles, const SensorStage& sensors,
+                         const spice::Waveform& seed_force, circuit::Chain& chain, const circuit::ReadingResult& rr) {
+    const double f = in.sensors.freq_hz;
+    // The last 4 cycles, or the whole last block when the reading averages fewer.
+    const int cycles = std::min(4, average_cycles);
     const double dt = seed_force.dt_s;
+    CircuitSpectra out;
+    auto put = [&](const std::string& name, const analysis::Spectrum& sp) {
+      if (out.freq_hz.empty()) out.freq_hz = sp.freq_hz;
+      std::vector<double> mag(sp.amplitude.size());
+      for (std::size_t i = 0; i < mag.size(); ++i) mag[i] = std::abs(sp.amplitude[i]);
+      out.amplitude[name] = std::move(mag);
+    };
     auto spectrum = [&](const std::vector<double>& x) {
       return analysis::AmplitudeSpectrum(analysis::LastWholeCycles(x, dt, f, cycles), dt);
     };
-    auto put = [&](const std::string& name, const analysis::Spectrum& sp) {
-      if (!b.arrays.count("spectrum:freq_hz")) b.arrays["spectrum:freq_hz"] = sp.freq_hz;
-      std::vector<double> mag(sp.amplitude.size());
-      for (std::size_t i = 0; i < mag.size(); ++i) mag[i] = std::abs(sp.amplitude[i]);
-      b.arrays["spectrum:" + name] = std::move(mag);
-    };
+    const sensors::SensorSignals& sig = sensors.sig;
     const analysis::Spectrum sf = spectrum(seed_force.values), si = spectrum(sig.inertia_n.values);
     put("force_n", sf);
     put("inertia_n", si);
@@ -1195,45 +1198,44 @@ class Pipeline::Impl {
     put("sensor2_v", spectrum(sig.sensor2_v.values));
     // Stage outputs: resample ngspice's non-uniform points on the force grid.
     const auto& t = rr.last_tran.at("time").real;
-    const double t_end = t.back();
     const std::size_t n = std::size_t(std::llround(cycles / f / dt));
-    const double t_from = t_end - double(n) * dt;
-    for (const char* node : {"out_diff", "out_lpf", "out_bias", "out_env", "out"}) {
-      const auto y = analysis::Resample(t, rr.last_tran.at(node).real, t_from, dt, n);
-      auto sp = analysis::AmplitudeSpectrum(y, dt);
-      if (!b.arrays.count("spectrum:freq_hz")) b.arrays["spectrum:freq_hz"] = sp.freq_hz;
-      std::vector<double> mag(sp.amplitude.size());
-      for (std::size_t i = 0; i < mag.size(); ++i) mag[i] = std::abs(sp.amplitude[i]);
-      b.arrays["spectrum:" + std::string(node) + "_v"] = std::move(mag);
-    }
+    const double t_from = t.back() - double(n) * dt;
+    for (const char* node : kStageNodes)
+      put(std::string(node) + "_v", analysis::AmplitudeSpectrum(analysis::Resample(t, rr.last_tran.at(node).real, t_from, dt, n), dt));
     // ψ: phase of the seed force's fundamental relative to the inertia force's.
-    double psi = std::arg(sf.At(f) / si.At(f)) * 180.0 / std::numbers::pi;
-    b.scalars["psi_deg"] = psi;
-    // Inertia-only drive: same sensors, zero seed force, no noise.
-    spice::Waveform zero = seed_force;
-    std::fill(zero.values.begin(), zero.values.end(), 0.0);
-    sensors::SensorPairOptions so = SensorOptions(s);
-    so.sensor1.noise_v_per_sqrt_hz = so.sensor2.noise_v_per_sqrt_hz = 0.0;
-    sensors::SensorSignals inertia_only = sensors::SimulateSensors(zero, vib, so);
-    for (double& v : inertia_only.sensor1_v.values) v -= kBenchSensorBiasV;
-    for (double& v : inertia_only.sensor2_v.values) v -= kBenchSensorBiasV;
-    chain.SetInitialConditions({});
-    // The difference amplifier settles within milliseconds; the sensor waveforms cover CircuitCycles.
-    const int diff_cycles = std::min(3, CircuitCycles(s));
-    circuit::Chain::Result io =
-        chain.Run(inertia_only.sensor1_v, inertia_only.sensor2_v, diff_cycles / f, 1.0 / f, {"v(out_diff)"});
-    const std::size_t m = std::size_t(std::llround(2 / f / dt));
-    auto diff_component = [&](const spice::AnalysisResult& tran) {
-      const auto& tt = tran.at("time").real;
-      const auto y = analysis::Resample(tt, tran.at("v(out_diff)").real, tt.back() - double(m) * dt, dt, m);
-      return analysis::AmplitudeSpectrum(y, dt).At(f);
-    };
-    const std::complex<double> residual = diff_component(io.tran);
-    const std::complex<double> total = diff_component(rr.last_tran);
-    b.scalars["residual_inertia_v"] = std::abs(residual);
-    b.scalars["seed_signal_v"] = std::abs(total - residual);
+    out.psi_deg = std::arg(sf.At(f) / si.At(f)) * 180.0 / std::numbers::pi;
+    const std::complex<double> residual = InertiaOnlyDiffAmp(in, average_cycles, sensors, seed_force, chain);
+    const std::complex<double> total = DiffAmpAt(rr.last_tran, f, dt);
+    out.residual_inertia_v = std::abs(residual);
+    out.seed_signal_v = std::abs(total - residual);
+    return out;
   }
 
+  // The diff-amp output's component at f over the last two cycles of `tran`.
+  static std::complex<double> DiffAmpAt(const spice::AnalysisResult& tran, double f, double dt) {
+    const std::size_t m = std::size_t(std::llround(2 / f / dt));
+    const auto& tt = tran.at("time").real;
+    const auto y = analysis::Resample(tt, tran.at("v(out_diff)").real, tt.back() - double(m) * dt, dt, m);
+    return analysis::AmplitudeSpectrum(y, dt).At(f);
+  }
+
+  // Inertia-only drive: the same sensors, zero seed force, no noise; the
+  // diff-amp output's component at f.
+  std::complex<double> InertiaOnlyDiffAmp(const CircuitInputs& in, int average_cycles, const SensorStage& sensors,
+                                          const spice::Waveform& seed_force, circuit::Chain& chain) {
+    const double f = in.sensors.freq_hz;
+    spice::Waveform zero = seed_force;
+    std::fill(zero.values.begin(), zero.values.end(), 0.0);
+    sensors::SensorPairOptions so = in.sensors.PairOptions();
+    so.sensor1.noise_v_per_sqrt_hz = so.sensor2.noise_v_per_sqrt_hz = 0.0;
+    const sensors::SensorSignals inertia_only = sensors::SimulateSensors(zero, sensors.vib, so);
+    chain.SetInitialConditions({});
+    // The difference amplifier settles within milliseconds; the sensor waveforms cover the circuit's cycles.
+    const int diff_cycles = std::min(3, std::max(in.warm_cycles, average_cycles));
+    const circuit::Chain::Result io = chain.Run(Debiased(inertia_only.sensor1_v), Debiased(inertia_only.sensor2_v),
+                                                diff_cycles / f, 1.0 / f, {"v(out_diff)"});
+    return DiffAmpAt(io.tran, f, seed_force.dt_s);
+  }
   Options options_;
   progress::Reporter* reporter_ = nullptr;  // during Run
   dem::ForceCache force_cache_;

@@ -28,15 +28,40 @@
 
 namespace seedsim::pipeline {
 
+// What a stage did for a point. StageStatusName gives the spelling of the
+// JSON outputs: "computed", "reused" or "skipped".
+enum class StageStatus { kComputed, kReused, kSkipped };
+const char* StageStatusName(StageStatus status);
+
 struct StageRecord {
   std::string stage;   // "force", "sensors", "circuit", "measurement", "outputs"
-  std::string status;  // "computed", "reused" or "skipped"
+  StageStatus status = StageStatus::kSkipped;
   double wall_s = 0.0;
   std::string key;     // content hash (cached stages)
 };
 
+// The sensor outputs against the front-end's rails (both sensors, before
+// clipping), V; a clipped sensor makes the reading unreliable and adds a warning.
+struct SensorMargins {
+  double min_v = 0.0, max_v = 0.0;
+  double margin_low_v = 0.0, margin_high_v = 0.0;
+  long clipped_samples = 0;
+};
+
+// Phase of the seed force's fundamental against the inertia force's, and
+// the inertia residue after the difference amplifier.
+struct SpectraFigures {
+  double psi_deg = 0.0;
+  double residual_inertia_v = 0.0;    // amplitude at f in the diff-amp output, inertia-only drive
+  double seed_signal_v = 0.0;         // amplitude at f in the diff-amp output from the seeds
+  double residual_inertia_rel = 0.0;  // residual / seed signal
+};
+
 struct PointResult {
   double sma_g_cm2 = 0.0;
+  // Whether the measurement ran (outputs.reading): reading_v is then the
+  // chain's reading, V. (A flag rather than std::optional: reading_v is read
+  // by calibration, Monte Carlo and the benches as a number.)
   bool has_reading = false;
   double reading_v = 0.0;
   bool settled = false;
@@ -61,12 +86,8 @@ struct PointResult {
   int seed_count = 0;             // seeds in the DEM / reduced-model patch
   bool in_validated_range = true;
   std::string range_note;
-  // The sensor outputs against the front-end's rails (both sensors, before
-  // clipping), V; a clipped sensor makes the reading unreliable and adds a warning.
-  bool has_sensor_margins = false;
-  double sensor_min_v = 0.0, sensor_max_v = 0.0;
-  double sensor_margin_low_v = 0.0, sensor_margin_high_v = 0.0;
-  long sensor_clipped_samples = 0;
+  // With the circuit stage: the sensors against the front-end's rails.
+  std::optional<SensorMargins> sensor_margins;
   // Each stage output's (min, max) over the reading's last block, V, by node
   // name (out_diff, out_lpf, out_bias, out_env, out); filled with a reading.
   std::map<std::string, std::pair<double, double>> stage_swing_v;
@@ -93,13 +114,7 @@ struct PointResult {
   double scatter_budget_rel = 0.0;
   bool budget_met = false;
   std::vector<std::string> warnings;     // conditions that make this point's result doubtful
-  // Spectra (when requested): phase of the seed force's fundamental against
-  // the inertia force's, and the inertia residue after the difference amplifier.
-  bool has_spectra = false;
-  double psi_deg = 0.0;
-  double residual_inertia_v = 0.0;       // amplitude at f in the diff-amp output, inertia-only drive
-  double seed_signal_v = 0.0;            // amplitude at f in the diff-amp output from the seeds
-  double residual_inertia_rel = 0.0;     // residual / seed signal
+  std::optional<SpectraFigures> spectra;  // when outputs.spectra asks for them
   std::vector<StageRecord> stages;
   std::vector<std::string> files;        // outputs written
 };

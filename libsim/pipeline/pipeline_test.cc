@@ -51,7 +51,7 @@ scene::Scene ReadingScene(double f, double a_mm, std::vector<double> sma) {
 
 std::map<std::string, std::string> Statuses(const PointResult& p) {
   std::map<std::string, std::string> m;
-  for (const auto& st : p.stages) m[st.stage] = st.status;
+  for (const auto& st : p.stages) m[st.stage] = StageStatusName(st.status);
   return m;
 }
 
@@ -195,7 +195,9 @@ TEST(Pipeline, ResidualInertiaFollowsSensorMismatch) {
     s.mismatch_sensitivity_rel = mismatch;
     return pipe.Run(s).points.at(0);
   };
-  const PointResult matched = run(0.0), one = run(0.01), two = run(0.02);
+  const PointResult matched_point = run(0.0), one_point = run(0.01), two_point = run(0.02);
+  ASSERT_TRUE(matched_point.spectra && one_point.spectra && two_point.spectra);
+  const SpectraFigures &matched = *matched_point.spectra, &one = *one_point.spectra, &two = *two_point.spectra;
   // Matched: only the amplifier's own common-mode leakage remains.
   EXPECT_LT(matched.residual_inertia_rel, 0.01);
   // A sensitivity mismatch ε on sensor 2 leaves ε S m A ω² at the chain
