@@ -16,6 +16,7 @@
 #include "dem/force_model.h"
 #include "dem/reduced_model.h"
 #include "pipeline/cache_limit.h"
+#include "pipeline/stage_inputs.h"
 #include "exit_codes.h"
 #include "output.h"
 
@@ -36,8 +37,7 @@ struct ForceArgs {
   std::vector<double> direction, sensor;
 };
 
-void Run(const ForceArgs& a) {
-  const auto wall0 = std::chrono::steady_clock::now();
+void CheckArgs(const ForceArgs& a) {
   if (a.seed_type != 1 && a.seed_type != 2) throw UsageError("--seed-type must be 1 or 2");
   if (a.model != "full" && a.model != "reduced") throw UsageError("--model must be 'full' or 'reduced'");
   if (!(a.freq_hz > 0 && a.freq_hz <= 200)) throw UsageError("--freq-hz must be in (0, 200]");
@@ -51,27 +51,31 @@ void Run(const ForceArgs& a) {
   if (!(a.dt_fraction > 0)) throw UsageError("--dt-fraction must be > 0");
   if (a.warmup < -1) throw UsageError("--warmup-cycles must be >= 0, or -1 (until the bed is stationary)");
   if (a.out.empty()) throw UsageError("--out must name a file");
+}
 
-  dem::ForceRequest r;
-  r.seed_type = a.seed_type;
-  r.freq_hz = a.freq_hz;
-  r.amp_m = a.amp_mm * 1e-3;
-  r.sma_g_cm2 = a.sma;
-  r.duration_s = a.duration_s;
-  r.seed = a.seed;
-  r.patch_m = a.patch_mm * 1e-3;
-  r.sample_hz = a.sample_hz;
-  r.spheres_per_seed = a.spheres;
-  r.threads = a.threads;
-  r.dt_fraction = a.dt_fraction;
-  r.warmup_cycles = a.warmup;
+// The request, through the pipeline's builder (the one a scene's force stage uses).
+dem::ForceRequest RequestOf(const ForceArgs& a) {
+  pipeline::ForceSettings f;
+  f.seed_type = a.seed_type;
+  f.freq_hz = a.freq_hz;
+  f.amp_mm = a.amp_mm;
+  f.sma_g_cm2 = a.sma;
+  f.duration_s = a.duration_s;
+  f.seed = a.seed;
+  f.patch_mm = a.patch_mm;
+  f.sample_hz = a.sample_hz;
+  f.spheres_per_seed = a.spheres;
+  f.threads = a.threads;
+  f.dt_fraction = a.dt_fraction;
+  f.warmup_cycles = a.warmup;
   if (!a.direction.empty()) {
     if (a.direction.size() != 3) throw UsageError("--direction needs 3 components");
     const double n = std::sqrt(a.direction[0] * a.direction[0] + a.direction[1] * a.direction[1] +
                                a.direction[2] * a.direction[2]);
     if (!(n > 0)) throw UsageError("--direction must not be zero");
-    for (int k = 0; k < 3; ++k) r.direction[k] = a.direction[k] / n;
+    for (std::size_t k = 0; k < 3; ++k) f.direction[k] = a.direction[k] / n;
   }
+  dem::ForceRequest r = pipeline::BuildForceRequest(f);
   if (!a.sensor.empty()) {
     if (a.model != "full") throw UsageError("--sensor needs --model full");
     if (a.sensor.size() != 4 || !(0 <= a.sensor[0] && a.sensor[0] < a.sensor[1] && a.sensor[1] <= 1 &&
@@ -80,6 +84,53 @@ void Run(const ForceArgs& a) {
     r.sensor = true;
     for (int k = 0; k < 4; ++k) r.sensor_box[k] = a.sensor[k];
   }
+  return r;
+}
+
+nlohmann::ordered_json Summary(const ForceArgs& a, const dem::ForceWaveform& w, double wall, bool hit) {
+  nlohmann::ordered_json j;
+  j["model"] = a.model;
+  j["seed_type"] = a.seed_type;
+  j["freq_hz"] = a.freq_hz;
+  j["amp_mm"] = a.amp_mm;
+  j["sma_g_cm2"] = a.sma;
+  j["gamma"] = dem::Gamma(a.freq_hz, a.amp_mm * 1e-3);
+  j["seed"] = a.seed;
+  j["seed_count"] = w.seed_count;
+  j["seed_mass_kg"] = w.seed_mass_kg;
+  j["patch_area_m2"] = w.patch_area_m2;
+  j["weight_n"] = w.weight_n;
+  j["mean_force_n"] = w.mean_force_n;
+  j["mean_over_weight"] = w.mean_force_n / w.weight_n;
+  j["whole_cycles"] = w.whole_cycles;
+  j["sample_hz"] = w.sample_hz;
+  j["samples"] = w.force_n.size();
+  j["wall_s"] = wall;
+  j["model_wall_s"] = w.wall_s;
+  j["cache_hit"] = hit;
+  if (a.model == "full") {
+    j["sphere_steps_per_s"] = w.sphere_steps_per_s;
+    j["sphere_count"] = w.sphere_count;
+    j["dt_s"] = w.dt_s;
+    j["steps"] = w.steps;
+    j["settle_s"] = w.settle_s;
+    j["warmup_cycles"] = w.warmup_cycles;
+    j["warmup_stationary"] = w.warmup_stationary;
+    j["threads"] = a.threads;
+  } else {
+    j["in_validated_range"] = w.in_validated_range;
+    j["range_note"] = w.range_note;
+    j["balance_factor"] = w.balance_factor;
+  }
+  j["out"] = a.out;
+  AddVersionKeys(j);
+  return j;
+}
+
+void Run(const ForceArgs& a) {
+  const auto wall0 = std::chrono::steady_clock::now();
+  CheckArgs(a);
+  const dem::ForceRequest r = RequestOf(a);
 
   std::string model_id;
   dem::ReducedParams params;
@@ -137,45 +188,7 @@ void Run(const ForceArgs& a) {
   const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
   (a.json ? std::cerr : std::cout) << "seedsim force: " << w.force_n.size() << " samples -> " << a.out << "; mean/weight = "
                                    << w.mean_force_n / w.weight_n << " over " << w.whole_cycles << " cycles\n";
-  if (a.json) {
-    nlohmann::ordered_json j;
-    j["model"] = a.model;
-    j["seed_type"] = a.seed_type;
-    j["freq_hz"] = a.freq_hz;
-    j["amp_mm"] = a.amp_mm;
-    j["sma_g_cm2"] = a.sma;
-    j["gamma"] = dem::Gamma(a.freq_hz, a.amp_mm * 1e-3);
-    j["seed"] = a.seed;
-    j["seed_count"] = w.seed_count;
-    j["seed_mass_kg"] = w.seed_mass_kg;
-    j["patch_area_m2"] = w.patch_area_m2;
-    j["weight_n"] = w.weight_n;
-    j["mean_force_n"] = w.mean_force_n;
-    j["mean_over_weight"] = w.mean_force_n / w.weight_n;
-    j["whole_cycles"] = w.whole_cycles;
-    j["sample_hz"] = w.sample_hz;
-    j["samples"] = w.force_n.size();
-    j["wall_s"] = wall;
-    j["model_wall_s"] = w.wall_s;
-    j["cache_hit"] = hit;
-    if (a.model == "full") {
-      j["sphere_steps_per_s"] = w.sphere_steps_per_s;
-      j["sphere_count"] = w.sphere_count;
-      j["dt_s"] = w.dt_s;
-      j["steps"] = w.steps;
-      j["settle_s"] = w.settle_s;
-      j["warmup_cycles"] = w.warmup_cycles;
-      j["warmup_stationary"] = w.warmup_stationary;
-      j["threads"] = a.threads;
-    } else {
-      j["in_validated_range"] = w.in_validated_range;
-      j["range_note"] = w.range_note;
-      j["balance_factor"] = w.balance_factor;
-    }
-    j["out"] = a.out;
-    AddVersionKeys(j);
-    std::cout << j.dump() << std::endl;
-  }
+  if (a.json) std::cout << Summary(a, w, wall, hit).dump() << std::endl;
   SetExitCode(kOk);
 }
 
