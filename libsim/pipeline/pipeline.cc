@@ -570,7 +570,7 @@ class Pipeline::Impl {
     // the record the reading uses is known only once the pilot's scatter has
     // chosen the cycles (ChooseAveraging).
     bool auto_avg = false;
-    ForceInputs pilot, record;
+    ForceInputs pilot, record;         // pilot: auto averaging only
     std::string pilot_key, force_key;
     SensorInputs sensors;
     CircuitInputs circuit;
@@ -606,8 +606,10 @@ class Pipeline::Impl {
     const scene::Scene& s = plan.s;
     plan.need_circuit = NeedsCircuit(s);
     plan.auto_avg = s.averaging == "auto" && plan.need_circuit;
-    plan.pilot = PilotInputsOf(s, sma);
-    if (plan.auto_avg) plan.pilot_key = ForceKeyFor(s, plan.pilot);
+    if (plan.auto_avg) {
+      plan.pilot = PilotInputsOf(s, sma);
+      plan.pilot_key = ForceKeyFor(s, plan.pilot);
+    }
     plan.record = ForceInputsOf(s, sma, RecordDuration(s), false);
     if (!plan.auto_avg) plan.force_key = ForceKeyFor(s, plan.record);
     plan.sensors = SensorInputsOf(s);
