@@ -182,7 +182,7 @@ class ReadingRunner {
       r.pilot_lag1_correlation = sc.lag1_correlation;
     }
     for (const auto& st : p.stages)
-      if (st.stage == "circuit" && st.status == "reused") ++reused_;
+      if (st.stage == "circuit" && st.status == pipeline::StageStatus::kReused) ++reused_;
   }
 
   const CalibrationPlan& plan_;
