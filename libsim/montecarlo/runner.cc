@@ -345,7 +345,7 @@ RunSummary RunMonteCarlo(const MonteCarloPlan& plan, const RunOptions& opt) {
     if (r.status != "ok") ++sum.failed;
     ++done;
     if (o.progress) o.progress(done, total, sum.failed);
-    if (ci && !gum) {
+    if (ci && !t.gum && !t.check) {
       note_pass(r);
       --block_pending;
       next_block();
