@@ -8,3 +8,6 @@ target_link_libraries(seedsim_dem_stats PRIVATE seedsim_dem CLI11::CLI11)
 # Momentum transfer at the thick-bed nodes, fitted to full-DEM readings.
 add_executable(seedsim_transfer_fit ${CMAKE_CURRENT_LIST_DIR}/transfer_fit.cc)
 target_link_libraries(seedsim_transfer_fit PRIVATE seedsim_pipeline seedsim_calibration CLI11::CLI11)
+# The same sphere bed in seedsim and (if installed) LIGGGHTS, 1 and 2 cores.
+add_executable(dem_vs_liggghts ${CMAKE_CURRENT_LIST_DIR}/dem_vs_liggghts.cc)
+target_link_libraries(dem_vs_liggghts PRIVATE seedsim_dem)
