@@ -11,3 +11,6 @@ target_link_libraries(seedsim_transfer_fit PRIVATE seedsim_pipeline seedsim_cali
 # The same sphere bed in seedsim and (if installed) LIGGGHTS, 1 and 2 cores.
 add_executable(dem_vs_liggghts ${CMAKE_CURRENT_LIST_DIR}/dem_vs_liggghts.cc)
 target_link_libraries(dem_vs_liggghts PRIVATE seedsim_dem)
+# Google Benchmark micro-benchmarks of the DEM step and neighbour search.
+add_executable(dem_micro_bench ${CMAKE_CURRENT_LIST_DIR}/dem_micro_bench.cc)
+target_link_libraries(dem_micro_bench PRIVATE seedsim_dem benchmark::benchmark)

@@ -81,6 +81,10 @@ int World::AddBody(const ClumpTemplate& t, const double pos[3], const double qua
   i2_.push_back(t.inertia[2]);
   first_sphere_.push_back(sphere_count());
   n_spheres_.push_back(t.size());
+  // Sphere fast path: one sub-sphere at the centre and isotropic inertia, so
+  // the arm is zero and the Euler equations have no gyroscopic term.
+  sphere_body_.push_back(t.size() == 1 && t.ox[0] == 0 && t.oy[0] == 0 && t.oz[0] == 0 &&
+                         t.inertia[0] == t.inertia[1] && t.inertia[1] == t.inertia[2]);
   for (int k = 0; k < t.size(); ++k) {
     sb_.push_back(b);
     sox_.push_back(t.ox[k]);
@@ -268,6 +272,14 @@ void World::Rebuild() {
   }
   pi_.swap(tmp_i_);
   pj_.swap(tmp_j_);
+  // Per-pair constants (the same expressions the kernel used per step).
+  prs_.resize(np);
+  pms_.resize(np);
+  for (size_t p = 0; p < np; ++p) {
+    const int i = pi_[p], j = pj_[p], bi = sb_[i], bj = sb_[j];
+    prs_[p] = sr_[i] * sr_[j] / (sr_[i] + sr_[j]);
+    pms_[p] = mass_[bi] * mass_[bj] / (mass_[bi] + mass_[bj]);
+  }
   hx_.swap(tmp_hx_);
   hy_.swap(tmp_hy_);
   hz_.swap(tmp_hz_);
@@ -317,8 +329,8 @@ void World::ChunkForces(int chunk) {
     const double nx = dx * inv, ny = dy * inv, nz = dz * inv;
     const double delta = rs - d;
     const int bi = sb_[i], bj = sb_[j];
-    const double r_star = ri * rj / rs;
-    const double m_star = mass_[bi] * mass_[bj] / (mass_[bi] + mass_[bj]);
+    const double r_star = prs_[p];
+    const double m_star = pms_[p];
     // Contact point arms from the body centres.
     const double li = ri - 0.5 * delta, lj = rj - 0.5 * delta;
     const double aix = ax_[i] - nx * li, aiy = ay_[i] - ny * li, aiz = az_[i] - nz * li;
@@ -429,6 +441,23 @@ void World::IntegrateBodies(int part) {
     bx_[b] = Wrap(bx_[b] + dt * vx_[b], Lx);
     by_[b] = Wrap(by_[b] + dt * vy_[b], Ly);
     bz_[b] += dt * vz_[b];
+    if (sphere_body_[b]) {
+      // Isotropic sphere: ω̇ = T/I in any frame (the orientation is not
+      // tracked: nothing depends on it); the arm stays zero.
+      wx_[b] += dt * f[3] / i0_[b];
+      wy_[b] += dt * f[4] / i0_[b];
+      wz_[b] += dt * f[5] / i0_[b];
+      const int s = first_sphere_[b];
+      px_[s] = bx_[b];
+      py_[s] = by_[b];
+      pz_[s] = bz_[b];
+      double ddx = px_[s] - rx_[s], ddy = py_[s] - ry_[s];
+      const double ddz = pz_[s] - rz_[s];
+      if (ddx > hxp) ddx -= Lx; else if (ddx < -hxp) ddx += Lx;
+      if (ddy > hyp) ddy -= Ly; else if (ddy < -hyp) ddy += Ly;
+      maxd2 = std::max(maxd2, ddx * ddx + ddy * ddy + ddz * ddz);
+      continue;
+    }
     // Rotation: body-frame Euler equations, explicit.
     double R[9];
     RotMat(q0_[b], q1_[b], q2_[b], q3_[b], R);

@@ -90,6 +90,14 @@ class World {
     for (long k = 0; k < n; ++k) Step();
   }
 
+  // Rebuilds the Verlet list now (the tangential springs carry over, the
+  // state is unchanged). For benchmarks of the neighbour search; not while a
+  // Step() runs.
+  void RebuildNeighbours() {
+    if (!prepared_) Prepare();
+    Rebuild();
+  }
+
   double time() const { return time_; }
   double FloorZ(double t) const;
   void FloorVelocity(double t, double v[3]) const;
@@ -153,6 +161,7 @@ class World {
   std::vector<double> q0_, q1_, q2_, q3_;
   std::vector<double> mass_, inv_mass_, i0_, i1_, i2_;
   std::vector<int> first_sphere_, n_spheres_;
+  std::vector<unsigned char> sphere_body_;  // 1: single centred sphere, isotropic (fast path)
   // Spheres.
   std::vector<int> sb_;
   std::vector<double> sox_, soy_, soz_, sr_;
@@ -163,6 +172,7 @@ class World {
   // Verlet pair list (sorted by (i, j)), with tangential springs.
   std::vector<int> pi_, pj_;
   std::vector<double> hx_, hy_, hz_;
+  std::vector<double> prs_, pms_;        // per pair: R* and m*
   std::vector<int> chunk_pair_begin_;    // kChunks + 1
   std::vector<int> chunk_body_begin_;    // kChunks + 1 (for integration parts)
   // Per-chunk force/torque buffers: 6 × bodies each.
