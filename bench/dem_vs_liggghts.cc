@@ -217,7 +217,7 @@ Result RunLiggghts(const Bed& bed, int cycles, int procs) {
   WriteLiggghtsCase(bed, dir, cycles, procs);
   std::string cmd = "cd '" + dir.string() + "' && ";
   if (procs > 1)
-    cmd += "OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1 mpirun --oversubscribe -np " +
+    cmd += "OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1 mpirun --oversubscribe --bind-to none --mca mpi_yield_when_idle 1 -np " +
            std::to_string(procs) + " ";
   cmd += "liggghts -echo none -screen screen.txt -log log.txt -in in.bed > out.txt 2>&1";
   const int rc = std::system(cmd.c_str());

@@ -201,6 +201,67 @@ TEST(Bed, OneAndTwoThreadsBitIdentical) {
   EXPECT_GT(r1, 1);
 }
 
+// The sphere fast path (no quaternion / Euler integration for single centred
+// spheres) integrates the same equations as the rigid-body path, with
+// different rounding: a vibrated, spinning sphere bed stepped both ways must
+// agree to rounding growth (chaotic, so over a short stretch of 3,000 steps,
+// a few hundred contacts).
+TEST(Bed, SphereFastPathFollowsTheRigidBodyPath) {
+  auto run = [](bool fast, std::vector<double>* forces, std::vector<double>* state) {
+    WorldConfig cfg;
+    cfg.patch_x = cfg.patch_y = 0.016;
+    cfg.sphere_fast_path = fast;
+    World w(cfg);
+    const ClumpTemplate t = MakeClump(SeedType(1), 1);
+    Rng rng(21);
+    for (int k = 0; k < 27; ++k) {  // 3 × 3 × 3 lattice, slightly jittered, spinning, falling
+      const double p[3] = {0.0027 + 0.0053 * (k % 3) + 2e-4 * rng.Uniform(),
+                           0.0027 + 0.0053 * ((k / 3) % 3) + 2e-4 * rng.Uniform(), 0.00186 + 0.0038 * (k / 9)};
+      double q[4];
+      rng.Quaternion(q);
+      const double v[3] = {0.1 * (rng.Uniform() - 0.5), 0.1 * (rng.Uniform() - 0.5), -0.2};
+      const double om[3] = {40 * (rng.Uniform() - 0.5), 40 * (rng.Uniform() - 0.5), 40 * (rng.Uniform() - 0.5)};
+      w.AddBody(t, p, q, v, om);
+    }
+    FloorMotion fm;
+    fm.amplitude = 0.004;
+    fm.freq = 13;
+    w.SetFloorMotion(fm);
+    for (int s = 0; s < 3000; ++s) {
+      w.Step();
+      forces->push_back(w.last_floor_force());
+    }
+    for (int b = 0; b < w.body_count(); ++b) {
+      double x[3], v[3], o[3];
+      w.BodyPosition(b, x);
+      w.BodyVelocity(b, v);
+      w.BodyOmega(b, o);
+      state->insert(state->end(), {x[0], x[1], x[2], v[0], v[1], v[2], o[0], o[1], o[2]});
+    }
+  };
+  std::vector<double> f1, f2, s1, s2;
+  run(true, &f1, &s1);
+  run(false, &f2, &s2);
+  ASSERT_EQ(f1.size(), f2.size());
+  double fmax = 0, fdiff = 0;
+  for (size_t k = 0; k < f1.size(); ++k) {
+    fmax = std::max(fmax, std::fabs(f2[k]));
+    fdiff = std::max(fdiff, std::fabs(f1[k] - f2[k]));
+  }
+  // Scales: position 16 mm, speed 1 m/s, spin 100 rad/s.
+  double sdiff = 0;
+  for (size_t k = 0; k < s1.size(); ++k) {
+    const int c = static_cast<int>(k % 9);
+    const double scale = c < 3 ? 0.016 : c < 6 ? 1.0 : 100.0;
+    sdiff = std::max(sdiff, std::fabs(s1[k] - s2[k]) / scale);
+  }
+  std::printf("sphere fast path vs rigid-body path: max tray force difference %.2e of the peak, state %.2e\n",
+              fdiff / fmax, sdiff);
+  EXPECT_GT(fmax, 27 * MakeClump(SeedType(1), 1).mass * 9.81);  // the bed landed
+  EXPECT_LT(fdiff / fmax, 1e-9);
+  EXPECT_LT(sdiff, 1e-9);
+}
+
 TEST(Bed, ASmallPatchUnderAThickBedAtHighGammaGetsANote) {
   // models/reduced/README.md, "Thick beds at high Γ": 20 and 40 mm patches
   // skip landings there (κ >= 1.55 g/cm², Γ >= 2.85); 60 mm ones do not.

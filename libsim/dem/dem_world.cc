@@ -83,7 +83,7 @@ int World::AddBody(const ClumpTemplate& t, const double pos[3], const double qua
   n_spheres_.push_back(t.size());
   // Sphere fast path: one sub-sphere at the centre and isotropic inertia, so
   // the arm is zero and the Euler equations have no gyroscopic term.
-  sphere_body_.push_back(t.size() == 1 && t.ox[0] == 0 && t.oy[0] == 0 && t.oz[0] == 0 &&
+  sphere_body_.push_back(cfg_.sphere_fast_path && t.size() == 1 && t.ox[0] == 0 && t.oy[0] == 0 && t.oz[0] == 0 &&
                          t.inertia[0] == t.inertia[1] && t.inertia[1] == t.inertia[2]);
   for (int k = 0; k < t.size(); ++k) {
     sb_.push_back(b);

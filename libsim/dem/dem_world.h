@@ -3,6 +3,9 @@
 // * Bodies: rigid clumps (clump.h), orientation as unit quaternions, explicit
 //   Euler equations in the body frame; leapfrog (semi-implicit Euler) for the
 //   translation: v(n+½) = v(n−½) + dt F(n)/m, x(n+1) = x(n) + dt v(n+½).
+//   Single centred spheres with isotropic inertia take a fast path (ω += dt
+//   T/I, no orientation; WorldConfig::sphere_fast_path): the same equations,
+//   rounding aside, at about a quarter of the cost per sphere-step.
 // * Contacts: Hertz–Mindlin no slip (contact.h) between sub-spheres of
 //   different bodies and between every sub-sphere and the tray; m* uses the
 //   bodies' masses (clump mass, as multi-sphere codes do); sub-spheres of the
@@ -50,6 +53,11 @@ struct WorldConfig {
   double skin = 0;           // Verlet skin, m; 0: 0.2 × smallest radius
   int threads = 1;           // 1 or 2
   bool clip_tensile = false; // only to demonstrate the alternative in tests
+  // Single centred spheres with isotropic inertia skip the rigid-body
+  // (quaternion, Euler equations) integration: ω += dt T/I, their orientation
+  // is not tracked (BodyQuaternion stays the initial one). Same equations,
+  // different rounding; false only for the test comparing both paths.
+  bool sphere_fast_path = true;
 };
 
 struct FloorMotion {
