@@ -15,3 +15,6 @@ option(SEEDSIM_LONG_TESTS "register the long reduced-vs-full-DEM validation (lab
 if(SEEDSIM_LONG_TESTS)
   seedsim_test(dem_reduced_long_test SOURCES reduced_long_test.cc LIBS seedsim_dem LABELS dem_long)
 endif()
+# The step's square roots never see negative arguments: without errno they
+# compile to bare sqrtsd (IEEE-exact either way, so results do not change).
+set_source_files_properties(dem_world.cc PROPERTIES COMPILE_OPTIONS -fno-math-errno)

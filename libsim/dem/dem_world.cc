@@ -155,10 +155,11 @@ void World::Prepare() {
   hfy_.assign(ns, 0);
   hfz_.assign(ns, 0);
   for (auto& b : buf_) b.assign(6 * static_cast<size_t>(nb), 0.0);
+  rot_.assign(9 * static_cast<size_t>(nb), 0.0);
   for (int b = 0; b < nb; ++b) {
     bx_[b] = Wrap(std::fmod(bx_[b], cfg_.patch_x), cfg_.patch_x);
     by_[b] = Wrap(std::fmod(by_[b], cfg_.patch_y), cfg_.patch_y);
-    double R[9];
+    double* R = &rot_[9 * static_cast<size_t>(b)];
     RotMat(q0_[b], q1_[b], q2_[b], q3_[b], R);
     for (int s = first_sphere_[b]; s < first_sphere_[b] + n_spheres_[b]; ++s) {
       ax_[s] = R[0] * sox_[s] + R[1] * soy_[s] + R[2] * soz_[s];
@@ -458,9 +459,9 @@ void World::IntegrateBodies(int part) {
       maxd2 = std::max(maxd2, ddx * ddx + ddy * ddy + ddz * ddz);
       continue;
     }
-    // Rotation: body-frame Euler equations, explicit.
-    double R[9];
-    RotMat(q0_[b], q1_[b], q2_[b], q3_[b], R);
+    // Rotation: body-frame Euler equations, explicit. R = RotMat(q), kept
+    // from the end of the last step (or Prepare).
+    double* __restrict R = &rot_[9 * static_cast<size_t>(b)];
     double wb0 = R[0] * wx_[b] + R[3] * wy_[b] + R[6] * wz_[b];
     double wb1 = R[1] * wx_[b] + R[4] * wy_[b] + R[7] * wz_[b];
     double wb2 = R[2] * wx_[b] + R[5] * wy_[b] + R[8] * wz_[b];

@@ -169,6 +169,7 @@ class World {
   std::vector<double> q0_, q1_, q2_, q3_;
   std::vector<double> mass_, inv_mass_, i0_, i1_, i2_;
   std::vector<int> first_sphere_, n_spheres_;
+  std::vector<double> rot_;  // per body: RotMat(q), 9 (row-major), kept in step with q
   std::vector<unsigned char> sphere_body_;  // 1: single centred sphere, isotropic (fast path)
   // Spheres.
   std::vector<int> sb_;
