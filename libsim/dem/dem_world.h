@@ -132,6 +132,7 @@ class World {
   void BodyPosition(int b, double p[3]) const;
   void BodyVelocity(int b, double v[3]) const;
   void BodyOmega(int b, double w[3]) const;
+  // Orientation (w,x,y,z); a fast-path sphere keeps its initial one (not tracked).
   void BodyQuaternion(int b, double q[4]) const;
   void SetBodyVelocity(int b, const double v[3]);
   // Zero all translational and angular velocities (used to quench a settling bed).
