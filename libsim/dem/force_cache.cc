@@ -86,6 +86,9 @@ std::string ForceCache::KeyFor(const ForceRequest& r, const std::string& model, 
     k << ";spheres=" << r.spheres_per_seed << ";dtf=" << G17(r.dt_fraction) << ";warmup=" << r.warmup_cycles
       << ";dir=" << G17(r.direction[0]) << "," << G17(r.direction[1]) << "," << G17(r.direction[2])
       << ";sensor=" << r.sensor;
+    // Single spheres take the sphere fast path since it came in (same
+    // physics, other rounding): their earlier entries are not reused.
+    if (r.spheres_per_seed == 1) k << ";sphere_path=1";
     if (r.warmup_cycles == kWarmupUntilStationary)
       k << ";warmup_max=" << r.warmup_max_cycles << ";warmup_com_tol=" << G17(r.warmup_com_tol_rel)
         << ";warmup_impulse_tol=" << G17(r.warmup_impulse_tol_rel);
