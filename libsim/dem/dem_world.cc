@@ -81,6 +81,10 @@ int World::AddBody(const ClumpTemplate& t, const double pos[3], const double qua
   i2_.push_back(t.inertia[2]);
   first_sphere_.push_back(sphere_count());
   n_spheres_.push_back(t.size());
+  // Sphere fast path: one sub-sphere at the centre and isotropic inertia, so
+  // the arm is zero and the Euler equations have no gyroscopic term.
+  sphere_body_.push_back(cfg_.sphere_fast_path && t.size() == 1 && t.ox[0] == 0 && t.oy[0] == 0 && t.oz[0] == 0 &&
+                         t.inertia[0] == t.inertia[1] && t.inertia[1] == t.inertia[2]);
   for (int k = 0; k < t.size(); ++k) {
     sb_.push_back(b);
     sox_.push_back(t.ox[k]);
@@ -151,10 +155,11 @@ void World::Prepare() {
   hfy_.assign(ns, 0);
   hfz_.assign(ns, 0);
   for (auto& b : buf_) b.assign(6 * static_cast<size_t>(nb), 0.0);
+  rot_.assign(9 * static_cast<size_t>(nb), 0.0);
   for (int b = 0; b < nb; ++b) {
     bx_[b] = Wrap(std::fmod(bx_[b], cfg_.patch_x), cfg_.patch_x);
     by_[b] = Wrap(std::fmod(by_[b], cfg_.patch_y), cfg_.patch_y);
-    double R[9];
+    double* R = &rot_[9 * static_cast<size_t>(b)];
     RotMat(q0_[b], q1_[b], q2_[b], q3_[b], R);
     for (int s = first_sphere_[b]; s < first_sphere_[b] + n_spheres_[b]; ++s) {
       ax_[s] = R[0] * sox_[s] + R[1] * soy_[s] + R[2] * soz_[s];
@@ -268,6 +273,14 @@ void World::Rebuild() {
   }
   pi_.swap(tmp_i_);
   pj_.swap(tmp_j_);
+  // Per-pair constants (the same expressions the kernel used per step).
+  prs_.resize(np);
+  pms_.resize(np);
+  for (size_t p = 0; p < np; ++p) {
+    const int i = pi_[p], j = pj_[p], bi = sb_[i], bj = sb_[j];
+    prs_[p] = sr_[i] * sr_[j] / (sr_[i] + sr_[j]);
+    pms_[p] = mass_[bi] * mass_[bj] / (mass_[bi] + mass_[bj]);
+  }
   hx_.swap(tmp_hx_);
   hy_.swap(tmp_hy_);
   hz_.swap(tmp_hz_);
@@ -317,8 +330,8 @@ void World::ChunkForces(int chunk) {
     const double nx = dx * inv, ny = dy * inv, nz = dz * inv;
     const double delta = rs - d;
     const int bi = sb_[i], bj = sb_[j];
-    const double r_star = ri * rj / rs;
-    const double m_star = mass_[bi] * mass_[bj] / (mass_[bi] + mass_[bj]);
+    const double r_star = prs_[p];
+    const double m_star = pms_[p];
     // Contact point arms from the body centres.
     const double li = ri - 0.5 * delta, lj = rj - 0.5 * delta;
     const double aix = ax_[i] - nx * li, aiy = ay_[i] - ny * li, aiz = az_[i] - nz * li;
@@ -429,9 +442,26 @@ void World::IntegrateBodies(int part) {
     bx_[b] = Wrap(bx_[b] + dt * vx_[b], Lx);
     by_[b] = Wrap(by_[b] + dt * vy_[b], Ly);
     bz_[b] += dt * vz_[b];
-    // Rotation: body-frame Euler equations, explicit.
-    double R[9];
-    RotMat(q0_[b], q1_[b], q2_[b], q3_[b], R);
+    if (sphere_body_[b]) {
+      // Isotropic sphere: ω̇ = T/I in any frame (the orientation is not
+      // tracked: nothing depends on it); the arm stays zero.
+      wx_[b] += dt * f[3] / i0_[b];
+      wy_[b] += dt * f[4] / i0_[b];
+      wz_[b] += dt * f[5] / i0_[b];
+      const int s = first_sphere_[b];
+      px_[s] = bx_[b];
+      py_[s] = by_[b];
+      pz_[s] = bz_[b];
+      double ddx = px_[s] - rx_[s], ddy = py_[s] - ry_[s];
+      const double ddz = pz_[s] - rz_[s];
+      if (ddx > hxp) ddx -= Lx; else if (ddx < -hxp) ddx += Lx;
+      if (ddy > hyp) ddy -= Ly; else if (ddy < -hyp) ddy += Ly;
+      maxd2 = std::max(maxd2, ddx * ddx + ddy * ddy + ddz * ddz);
+      continue;
+    }
+    // Rotation: body-frame Euler equations, explicit. R = RotMat(q), kept
+    // from the end of the last step (or Prepare).
+    double* __restrict R = &rot_[9 * static_cast<size_t>(b)];
     double wb0 = R[0] * wx_[b] + R[3] * wy_[b] + R[6] * wz_[b];
     double wb1 = R[1] * wx_[b] + R[4] * wy_[b] + R[7] * wz_[b];
     double wb2 = R[2] * wx_[b] + R[5] * wy_[b] + R[8] * wz_[b];

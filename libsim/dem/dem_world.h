@@ -3,6 +3,9 @@
 // * Bodies: rigid clumps (clump.h), orientation as unit quaternions, explicit
 //   Euler equations in the body frame; leapfrog (semi-implicit Euler) for the
 //   translation: v(n+½) = v(n−½) + dt F(n)/m, x(n+1) = x(n) + dt v(n+½).
+//   Single centred spheres with isotropic inertia take a fast path (ω += dt
+//   T/I, no orientation; WorldConfig::sphere_fast_path): the same equations,
+//   rounding aside, at about a quarter of the cost per sphere-step.
 // * Contacts: Hertz–Mindlin no slip (contact.h) between sub-spheres of
 //   different bodies and between every sub-sphere and the tray; m* uses the
 //   bodies' masses (clump mass, as multi-sphere codes do); sub-spheres of the
@@ -50,6 +53,11 @@ struct WorldConfig {
   double skin = 0;           // Verlet skin, m; 0: 0.2 × smallest radius
   int threads = 1;           // 1 or 2
   bool clip_tensile = false; // only to demonstrate the alternative in tests
+  // Single centred spheres with isotropic inertia skip the rigid-body
+  // (quaternion, Euler equations) integration: ω += dt T/I, their orientation
+  // is not tracked (BodyQuaternion stays the initial one). Same equations,
+  // different rounding; false only for the test comparing both paths.
+  bool sphere_fast_path = true;
 };
 
 struct FloorMotion {
@@ -90,6 +98,14 @@ class World {
     for (long k = 0; k < n; ++k) Step();
   }
 
+  // Rebuilds the Verlet list now (the tangential springs carry over, the
+  // state is unchanged). For benchmarks of the neighbour search; not while a
+  // Step() runs.
+  void RebuildNeighbours() {
+    if (!prepared_) Prepare();
+    Rebuild();
+  }
+
   double time() const { return time_; }
   double FloorZ(double t) const;
   void FloorVelocity(double t, double v[3]) const;
@@ -116,6 +132,7 @@ class World {
   void BodyPosition(int b, double p[3]) const;
   void BodyVelocity(int b, double v[3]) const;
   void BodyOmega(int b, double w[3]) const;
+  // Orientation (w,x,y,z); a fast-path sphere keeps its initial one (not tracked).
   void BodyQuaternion(int b, double q[4]) const;
   void SetBodyVelocity(int b, const double v[3]);
   // Zero all translational and angular velocities (used to quench a settling bed).
@@ -153,6 +170,8 @@ class World {
   std::vector<double> q0_, q1_, q2_, q3_;
   std::vector<double> mass_, inv_mass_, i0_, i1_, i2_;
   std::vector<int> first_sphere_, n_spheres_;
+  std::vector<double> rot_;  // per body: RotMat(q), 9 (row-major), kept in step with q
+  std::vector<unsigned char> sphere_body_;  // 1: single centred sphere, isotropic (fast path)
   // Spheres.
   std::vector<int> sb_;
   std::vector<double> sox_, soy_, soz_, sr_;
@@ -163,6 +182,7 @@ class World {
   // Verlet pair list (sorted by (i, j)), with tangential springs.
   std::vector<int> pi_, pj_;
   std::vector<double> hx_, hy_, hz_;
+  std::vector<double> prs_, pms_;        // per pair: R* and m*
   std::vector<int> chunk_pair_begin_;    // kChunks + 1
   std::vector<int> chunk_body_begin_;    // kChunks + 1 (for integration parts)
   // Per-chunk force/torque buffers: 6 × bodies each.
