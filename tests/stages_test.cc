@@ -404,6 +404,50 @@ TEST(Bias, DcLevelIsTheDividerAndAcGainIsMinusRfOverRin) {
 }
 
 // ---------------------------------------------------------------------------
+// Bias circuit, design variant (bias_ref.cir): the reference from a shunt
+// reference (models/shuntref.lib): vz behind rz, vz drifting by tcz.
+// ---------------------------------------------------------------------------
+constexpr double kVz = 3.0, kRzRef = 0.6, kTcz = 100e-6, kTcrThick = 100e-6;
+
+TEST(BiasRef, ReferenceIsTheShuntNotTheSupplyAndAcGainIsMinusRfOverRin) {
+  for (double t_c : {27.0, 77.0}) {
+    Engine e;
+    std::vector<std::string> body = {Include("models/shuntref.lib"), "vdd vdd 0 dc 5", "vin in 0 dc 2.5 ac 1",
+                                     "x1 in out vdd vref bias_ref"};
+    if (t_c != 27.0) body.push_back(".temp 77");
+    e.LoadCircuit(StageBench("bias_ref test", "bias_ref.cir", body));
+    const double dt = t_c - 27.0;
+    const double vz = kVz * (1.0 + kTcz * dt), rb1 = kRb1 * (1.0 + kTcrThick * dt);
+    // vref = vz + rz i, i = (VDD - vref)/rb1 (the op-amp input draws 1 pA).
+    auto vref_at = [&](double vdd) { return (vz * rb1 + vdd * kRzRef) / (rb1 + kRzRef); };
+    EXPECT_NEAR(OpValue(e, "v(vref)"), vref_at(kVdd), 1e-7) << t_c;
+    // The shunt's current stays above the LM4040's ~60 uA minimum from 4.5 V up.
+    EXPECT_GT((4.5 - vref_at(4.5)) / rb1, 60e-6);
+    // DC output: a follower of vref plus the op-amp's common-mode error.
+    auto out_dc = [&](double vref, double vos) { return vref + vos + (vref - kVdd / 2) / (kOpCmrr - 0.5); };
+    EXPECT_NEAR(OpValue(e, "v(out)"), out_dc(vref_at(kVdd), 0.0), 3e-6) << t_c;
+    // 10 % on the supply moves the reference by rz/(rb1 + rz) of it only
+    // (the divider of bias.cir: rb2/(rb1 + rb2) = 0.6 of it).
+    e.Alter("vdd", 5.5);
+    EXPECT_NEAR(OpValue(e, "v(vref)"), vref_at(5.5), 1e-7) << t_c;
+    EXPECT_LT(std::fabs(OpValue(e, "v(vref)") - vref_at(kVdd)), 1e-4);
+    e.Alter("vdd", 5.0);
+    // The 0.1 % initial accuracy as the Monte Carlo varies it: Rset = vz/1 mA, keeping its tempco.
+    e.Alter("r.x1.xref.rset", 1.001 * kVz / 1e-3);
+    EXPECT_NEAR(OpValue(e, "v(vref)"), (1.001 * vz * rb1 + kVdd * kRzRef) / (rb1 + kRzRef), 1e-7) << t_c;
+    e.Alter("r.x1.xref.rset", kVz / 1e-3);
+    // AC: as bias.cir, -(rf/rin) s rin cc/(1 + s rin cc), with the resistors at temperature.
+    const double rin = kRin * (1.0 + kTcrThick * dt), rf = kRf * (1.0 + kTcrThick * dt);
+    for (double f : {1.0 / (2 * kPi * rin * kCc), 11.0}) {
+      const cd s(0.0, 2 * kPi * f);
+      const cd expected = -(rf / rin) * s * rin * kCc / (1.0 + s * rin * kCc);
+      const cd h = AcAt(e, f, "v(out)");
+      EXPECT_LT(std::abs(h - expected), 1e-3 * std::abs(expected)) << "f=" << f << " T=" << t_c;
+    }
+  }
+}
+
+// ---------------------------------------------------------------------------
 // Envelope detector: peak hold with RC discharge towards ref.
 // ---------------------------------------------------------------------------
 // Ideal precision peak detector (voltages relative to ref) fed a sin(2 pi f t).
