@@ -2,6 +2,8 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
+
 #include "testing/private_temp.h"
 
 #include <cmath>
@@ -122,6 +124,12 @@ TEST(Tolerance, TheDefaultSceneLoads) {
   int vos = 0;
   for (const auto& t : p.tolerances) vos += t.target.find(".vos") != std::string::npos;
   EXPECT_EQ(vos, 5);  // every op-amp instance
+  // The supply is toleranced (1 %, relative, on the bench's Vdd).
+  const auto vdd = std::find_if(p.tolerances.begin(), p.tolerances.end(), [](const Tolerance& t) { return t.target == "vdd"; });
+  ASSERT_NE(vdd, p.tolerances.end());
+  EXPECT_EQ(vdd->nominal, 5.0);
+  EXPECT_TRUE(vdd->relative);
+  EXPECT_EQ(vdd->instance.tol, 0.01);
   EXPECT_TRUE(p.HasMode("nominal") && p.HasMode("factory"));
 }
 

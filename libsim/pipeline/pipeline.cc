@@ -968,10 +968,13 @@ class Pipeline::Impl {
         .Add("mm_m", s.mismatch_mass_rel).Add("mm_fn", s.mismatch_natural_freq_rel)
         .Add("mm_phase", s.mismatch_phase_deg).Add("dir_z", s.direction[2]).Add("amp_mm", s.amp_mm)
         .Add("freq_hz", s.freq_hz);
+    if (s.temperature_c != 27.0) k.Add("S_tc", s.sensitivity_tc_per_k);  // at 27 °C it has no effect: old keys
   }
 
   static sensors::SensorPairOptions SensorOptions(const scene::Scene& s) {
-    sensors::SensorPairOptions o = sensors::MismatchedPair(s.sensor, s.mismatch_sensitivity_rel, s.mismatch_mass_rel,
+    // The sensors at the circuit temperature (unchanged at 27 °C).
+    const sensors::SensorParams at_t = sensors::AtTemperature(s.sensor, s.sensitivity_tc_per_k, s.temperature_c);
+    sensors::SensorPairOptions o = sensors::MismatchedPair(at_t, s.mismatch_sensitivity_rel, s.mismatch_mass_rel,
                                                            s.mismatch_natural_freq_rel, s.mismatch_phase_deg, s.freq_hz);
     o.noise_bandwidth_hz = s.noise_bandwidth_hz;
     o.noise_seed = s.noise_seed;

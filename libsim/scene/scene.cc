@@ -56,6 +56,7 @@ const std::map<std::string, std::string> kKeys = {
     {"sensors.damping_ratio", "number; 0.001..2; default 0.05"},
     {"sensors.output_bias_v", "number, V; -10..10; default 2.5"},
     {"sensors.output_impedance_ohm", "number, Ω; 0..1e6; default 1000"},
+    {"sensors.sensitivity_tc_per_k", "number, 1/K; -0.01..0.01; default 5e-5 (0.05 %/10 K: a compensated strain-gauge force transducer's temperature coefficient of sensitivity, TKC; applied at circuit.temperature_c against 27 °C)"},
     {"sensors.noise_v_per_sqrt_hz", "number, V/√Hz; 0..1e-3; default 0"},
     {"sensors.noise_bandwidth_hz", "number, Hz; 10..20000; default 2000"},
     {"sensors.noise_seed", "integer >= 0; default 1"},
@@ -244,7 +245,7 @@ class Reader {
 
   // Top-level tables read by other loaders, which check their own keys:
   // [montecarlo] and [[tolerance]] (libsim/montecarlo/tolerance.h).
-  static bool OtherLoaderTable(const std::string& key) { return key == "montecarlo" || key == "tolerance"; }
+  static bool OtherLoaderTable(const std::string& key) { return key == "montecarlo" || key == "tolerance" || key == "variant"; }
 
   // Every key in the file must be one the schema knows.
   void RejectUnknown() {
@@ -387,6 +388,7 @@ Scene ParseScene(const std::string& text, const std::string& path) {
   s.sensor.damping_ratio = r.Number("sensors.damping_ratio", s.sensor.damping_ratio, 0.001, 2);
   s.sensor.output_bias_v = r.Number("sensors.output_bias_v", s.sensor.output_bias_v, -10, 10);
   s.sensor.output_impedance_ohm = r.Number("sensors.output_impedance_ohm", s.sensor.output_impedance_ohm, 0, 1e6);
+  s.sensitivity_tc_per_k = r.Number("sensors.sensitivity_tc_per_k", s.sensitivity_tc_per_k, -0.01, 0.01);
   s.sensor.noise_v_per_sqrt_hz = r.Number("sensors.noise_v_per_sqrt_hz", 0.0, 0.0, 1e-3);
   s.noise_bandwidth_hz = r.Number("sensors.noise_bandwidth_hz", 2000.0, 10, 20000);
   s.noise_seed = std::uint64_t(r.Integer("sensors.noise_seed", 1, 0, INT64_MAX));

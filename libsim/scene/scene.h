@@ -81,6 +81,9 @@ struct Scene {
   // Circuit temperature, °C (ngspice's .temp; circuit/temperature.h): at the
   // default, ngspice's nominal 27 °C, no card is written.
   double temperature_c = 27.0;
+  // The sensors' sensitivity tempco, 1/K (sensors::AtTemperature): applied
+  // to the simulated sensors only, the instrument does not know the temperature.
+  double sensitivity_tc_per_k = 5e-5;
   double step_rel_tol = 1e-4;
   double tmax_s = 0.25e-3;                     // ngspice's largest time step, s
   double limiter_tau_s = 0.0;                  // step limiter: 0 peak mode, > 0 filtered mode (s)

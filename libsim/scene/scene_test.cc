@@ -161,6 +161,7 @@ TEST(Scene, DocumentedDefaultsAreTheCodesDefaults) {
       {"sensors.noise_bandwidth_hz", s.noise_bandwidth_hz},
       {"circuit.reltol", s.reltol},
       {"circuit.temperature_c", s.temperature_c},
+      {"sensors.sensitivity_tc_per_k", s.sensitivity_tc_per_k},
       {"circuit.step_rel_tol", s.step_rel_tol},
       {"circuit.settle_tol_v", s.settle_tol_v},
       {"circuit.skipping_bed_average_cycles", double(s.skipping_bed_average_cycles)},

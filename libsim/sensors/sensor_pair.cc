@@ -161,6 +161,13 @@ void SecondOrderLowPass(std::vector<double>& x, double dt_s, double f0_hz, doubl
   for (double& v : x) v = s.Step(c, v);
 }
 
+SensorParams AtTemperature(const SensorParams& nominal, double sensitivity_tc_per_k, double temperature_c,
+                           double reference_c) {
+  SensorParams p = nominal;
+  if (temperature_c != reference_c) p.sensitivity_v_per_n *= 1.0 + sensitivity_tc_per_k * (temperature_c - reference_c);
+  return p;
+}
+
 SensorPairOptions MismatchedPair(const SensorParams& nominal, double sensitivity_rel, double mass_rel,
                                  double natural_freq_rel, double phase_deg, double freq_hz) {
   SensorPairOptions o;

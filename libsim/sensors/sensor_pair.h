@@ -67,6 +67,13 @@ struct SensorPairOptions {
   double preroll_s = 0.0;
 };
 
+// The sensor at `temperature_c` (°C): its sensitivity scaled by
+// 1 + sensitivity_tc_per_k · (temperature_c − reference_c) (1/K; the bridge's
+// gauge factor and the spring's modulus, after the front end's compensation).
+// At reference_c the parameters are returned unchanged (bit for bit).
+SensorParams AtTemperature(const SensorParams& nominal, double sensitivity_tc_per_k, double temperature_c,
+                           double reference_c = 27.0);
+
 // Applies `mismatch` (relative, e.g. 0.01 = 1 %) to sensor 2 relative to
 // sensor 1: sensitivity, carried mass, natural frequency, and a phase delay
 // of `phase_deg` at `freq_hz`.

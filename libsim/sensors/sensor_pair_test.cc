@@ -76,6 +76,25 @@ TEST(SensorPair, MatchedSensorsCancelInertiaExactly) {
   EXPECT_NEAR(Amplitude(s.inertia_n.values, 2e-5, 13.0, 0.2), p.carried_mass_kg * 5e-3 * w * w, 1e-3);
 }
 
+TEST(SensorPair, SensitivityDriftsByItsTempco) {
+  SensorParams p;
+  const SensorParams same = AtTemperature(p, 5e-5, 27.0);
+  EXPECT_EQ(same.sensitivity_v_per_n, p.sensitivity_v_per_n);
+  const SensorParams hot = AtTemperature(p, 5e-5, 67.0);
+  EXPECT_DOUBLE_EQ(hot.sensitivity_v_per_n, p.sensitivity_v_per_n * (1.0 + 5e-5 * 40.0));
+  EXPECT_EQ(hot.carried_mass_kg, p.carried_mass_kg);
+  // Through the simulation: the seed part of the difference scales with S.
+  auto seed_mean = [](const SensorParams& s) {
+    SensorPairOptions o;
+    o.sensor1 = o.sensor2 = s;
+    const SensorSignals sig = SimulateSensors(SeedForce(13.0, 2e-5, 50001, 0.5), Vibration{13.0, 5e-3}, o);
+    double mean = 0;
+    for (std::size_t i = 0; i < sig.sensor1_v.values.size(); ++i) mean += sig.sensor1_v.values[i] - sig.sensor2_v.values[i];
+    return mean / double(sig.sensor1_v.values.size());
+  };
+  EXPECT_NEAR(seed_mean(hot) / seed_mean(p), 1.0 + 5e-5 * 40.0, 1e-9);
+}
+
 TEST(SensorPair, MismatchResidueFollowsAnalysis) {
   SensorParams p;
   const double f = 11.0, amp = 4e-3, w = 2 * std::numbers::pi * f;
