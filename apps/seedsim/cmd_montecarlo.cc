@@ -5,6 +5,7 @@
 
 #include <cstdio>
 #include <filesystem>
+#include <set>
 #include <thread>
 
 #include <nlohmann/json.hpp>
@@ -20,6 +21,7 @@
 #include "montecarlo/sample.h"
 #include "montecarlo/store.h"
 #include "montecarlo/tolerance.h"
+#include "montecarlo/variants.h"
 #include "pipeline/cache_limit.h"
 #include "seedsim/commands.h"
 #include "seedsim/exit_codes.h"
@@ -177,9 +179,74 @@ void Replay(const mc::MonteCarloPlan& plan, const McArgs& a) {
   if (have && !identical) SetExitCode(kFailure);  // non-reproducible samples are our bug
 }
 
+// Design variants (scene [[variant]]): one run per variant into OUT/<name>/,
+// sharing OUT/cache, then OUT/variants.md and OUT/variants.json side by side.
+void RunVariants(const mc::MonteCarloPlan& plan, const McArgs& a) {
+  if (a.mpi || a.shard != "0/1" || a.replay_given)
+    throw UsageError("--mpi, --shard and --replay work on one bench: run a variant's own scene for them");
+  std::vector<std::string> names = {"variants.md", "variants.json", "cache"};
+  for (const auto& v : plan.variants) names.push_back(v.name);
+  ClaimOut(a.out_dir, names);
+  // Each variant's instances; a circuit target must name a part of at least one bench.
+  std::vector<std::set<std::string>> instances;
+  std::set<std::string> any;
+  for (const auto& v : plan.variants) {
+    mc::MonteCarloPlan vp = plan;
+    vp.base.bench_netlist = v.bench_netlist;
+    try {
+      instances.push_back(mc::BenchInstances(vp));
+    } catch (const std::runtime_error& e) {
+      throw InputError(a.scene_path + ":" + std::to_string(v.line) + ": variant '" + v.name + "': " + e.what());
+    }
+    any.insert(instances.back().begin(), instances.back().end());
+  }
+  try {
+    mc::CheckCircuitTargets(plan, any);
+  } catch (const scene::SceneError& e) {
+    throw InputError(e.what());
+  }
+  std::vector<mc::VariantResult> results;
+  for (std::size_t i = 0; i < plan.variants.size(); ++i) {
+    const mc::Variant& v = plan.variants[i];
+    mc::VariantResult r{v.name, v.bench_netlist, v.tables_label, {}, {}};
+    const mc::MonteCarloPlan vp = mc::VariantPlan(plan, v, instances[i], &r.skipped);
+    mc::RunOptions o;
+    o.scene_path = a.scene_path;
+    o.seed = std::uint64_t(a.seed);
+    o.samples = std::uint64_t(a.samples);
+    o.jobs = int(a.jobs);
+    o.cache_dir = a.cache.dir.empty() ? (fs::path(a.out_dir) / "cache").string() : a.cache.dir;
+    o.out_dir = (fs::path(a.out_dir) / v.name).string();
+    ClaimOut(o.out_dir);
+    const std::string label = "montecarlo " + v.name;
+    McProgress bar("seedsim " + label, ::isatty(2));
+    if (!Quiet()) o.progress = [&](std::uint64_t d, std::uint64_t t, std::uint64_t f) { bar.Update(d, t, f); };
+    o.log = [&](const std::string& s) {
+      bar.Break();
+      std::fprintf(stderr, "seedsim %s: %s\n", label.c_str(), s.c_str());
+    };
+    std::fprintf(stderr, "seedsim %s: bench %s, %zu tolerances (%zu without a part in this bench)\n", label.c_str(),
+                 v.bench_netlist.c_str(), vp.tolerances.size(), r.skipped.size());
+    mc::RunSummary s;
+    try {
+      s = mc::RunMonteCarlo(vp, o);
+    } catch (const std::invalid_argument& e) {
+      throw UsageError(e.what());
+    } catch (const mc::StoreError& e) {
+      throw InputError(e.what());
+    }
+    r.summary = Export(vp, o.out_dir, o.seed, o.samples, s.wall_s);
+    results.push_back(std::move(r));
+  }
+  const nlohmann::json j = mc::WriteVariantComparison(results, a.out_dir);
+  std::fprintf(stderr, "seedsim montecarlo: variants compared in %s\n", (fs::path(a.out_dir) / "variants.md").c_str());
+  if (a.json) std::printf("%s\n", j.dump().c_str());
+}
+
 void RunMc(const McArgs& a) {
   CheckBounds(a);
   const mc::MonteCarloPlan plan = LoadPlan(a.scene_path);
+  if (!plan.variants.empty()) return RunVariants(plan, a);
   CheckTargets(plan);
   if (a.replay_given) return Replay(plan, a);
   mc::RunOptions o;

@@ -5,7 +5,7 @@ pkg_check_modules(SQLITE3 QUIET IMPORTED_TARGET sqlite3)
 seedsim_require(SQLITE3_FOUND "SQLite 3" "libsqlite3-dev")
 
 add_library(seedsim_montecarlo counter_rng.cc tolerance.cc sample.cc store.cc runner.cc results.cc sensitivity.cc
-            decorrelated_lhs.cc gum_repeatability.cc surrogate.cc order_stats.cc)
+            decorrelated_lhs.cc gum_repeatability.cc surrogate.cc order_stats.cc variants.cc)
 seedsim_component(seedsim_montecarlo)
 target_link_libraries(seedsim_montecarlo PUBLIC seedsim_scene seedsim_circuit seedsim_pipeline seedsim_calibration
                       nlohmann_json::nlohmann_json PRIVATE PkgConfig::SQLITE3 GSL::gsl Eigen3::Eigen tomlplusplus::tomlplusplus)
@@ -19,4 +19,6 @@ seedsim_test(results_test SOURCES results_test.cc LIBS seedsim_montecarlo LABELS
 target_compile_definitions(results_test PRIVATE SEEDSIM_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
 seedsim_test(surrogate_test SOURCES surrogate_test.cc LIBS seedsim_montecarlo LABELS montecarlo)
 target_compile_definitions(surrogate_test PRIVATE SEEDSIM_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
+seedsim_test(variants_test SOURCES variants_test.cc LIBS seedsim_montecarlo LABELS montecarlo)
+target_compile_definitions(variants_test PRIVATE SEEDSIM_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
 seedsim_test(order_stats_test SOURCES order_stats_test.cc LIBS seedsim_montecarlo LABELS montecarlo)

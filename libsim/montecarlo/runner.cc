@@ -143,6 +143,11 @@ void CheckTargetsAgainstBench(const MonteCarloPlan& plan) {
   for (const auto& t : plan.tolerances)
     any = any || std::find(SpecialTargets().begin(), SpecialTargets().end(), t.target) == SpecialTargets().end();
   if (!any || plan.points.empty()) return;
+  CheckCircuitTargets(plan, BenchInstances(plan));
+}
+
+std::set<std::string> BenchInstances(const MonteCarloPlan& plan) {
+  if (plan.points.empty()) return {};
   // The circuit is loaded in a child process: this one stays free of ngspice (it forks the workers).
   int p[2];
   if (::pipe2(p, O_CLOEXEC) != 0) throw std::runtime_error("pipe failed");
@@ -186,7 +191,7 @@ void CheckTargetsAgainstBench(const MonteCarloPlan& plan) {
   std::stringstream ss(in.substr(1));
   for (std::string line; std::getline(ss, line);)
     if (!line.empty()) names.insert(line);
-  CheckCircuitTargets(plan, names);
+  return names;
 }
 
 std::map<std::string, std::string> RunMeta(const MonteCarloPlan& plan, const RunOptions& o) {

@@ -26,6 +26,7 @@
 #include <cstdint>
 #include <functional>
 #include <map>
+#include <set>
 #include <string>
 #include <vector>
 
@@ -70,6 +71,10 @@ constexpr int kMaxJobs = 1024;
 // for a circuit tolerance target that names no alterable instance of it;
 // std::runtime_error when the bench itself cannot be loaded.
 void CheckTargetsAgainstBench(const MonteCarloPlan& plan);
+// The lower-case names of the alterable instances of plan.base's bench (loaded
+// in a child process, so this one stays free of ngspice). Throws
+// std::runtime_error when the bench cannot be loaded.
+std::set<std::string> BenchInstances(const MonteCarloPlan& plan);
 
 // The meta record a run writes (and a resume or merge must match).
 std::map<std::string, std::string> RunMeta(const MonteCarloPlan& plan, const RunOptions& options);

@@ -322,6 +322,43 @@ MonteCarloPlan LoadMonteCarloPlan(const std::string& path) {
     }
   if (p.tolerances.empty()) throw SceneError(path, 0, "tolerance", "no [[tolerance]] entries: nothing varies");
 
+  // [[variant]]: benches compared side by side (two or more, or none).
+  const toml::node* vn = root.get("variant");
+  const toml::array* varr = vn ? vn->as_array() : nullptr;
+  if (vn && !varr) r.Fail(vn, "variant", "expected [[variant]] entries (an array of tables)");
+  if (varr) {
+    std::set<std::string> names;
+    for (const toml::node& e : *varr) {
+      const toml::table* t = e.as_table();
+      if (!t) r.Fail(&e, "variant", "expected a table");
+      Variant v;
+      v.line = r.Line(t);
+      r.Allow(*t, "variant.", {"name", "bench", "tables"});
+      v.name = r.String(*t, "variant.", "name", "");
+      const bool name_ok = !v.name.empty() && v.name.size() <= 40 &&
+                           std::all_of(v.name.begin(), v.name.end(), [](char c) {
+                             return std::isalnum(static_cast<unsigned char>(c)) || c == '_' || c == '-';
+                           });
+      if (!name_ok)
+        r.Fail(t->get("name") ? t->get("name") : t, "variant.name",
+               "needs a name of 1..40 letters, digits, '_' or '-' (it names the variant's results folder)");
+      if (!names.insert(v.name).second) r.Fail(t->get("name"), "variant.name", "duplicate variant '" + v.name + "'");
+      v.bench_netlist = r.String(*t, "variant.", "bench", "");
+      if (v.bench_netlist.empty())
+        r.Fail(t->get("bench") ? t->get("bench") : t, "variant.bench",
+               "needs a bench netlist (as circuit.bench_netlist, e.g. \"netlists/chain_bench_ref.cir\")");
+      v.tables_label = r.String(*t, "variant.", "tables", p.tables_label);
+      v.tables_dir = v.tables_label == p.tables_label ? p.tables_dir
+                     : v.tables_label[0] == '/'        ? v.tables_label
+                                                       : circuit::DataPath(v.tables_label);
+      if (p.HasMode("nominal") && !std::filesystem::exists(std::filesystem::path(v.tables_dir) / "calibration.csv"))
+        r.Fail(t->get("tables"), "variant.tables", "no calibration.csv in " + v.tables_dir + " (the nominal calibration tables)");
+      p.variants.push_back(v);
+    }
+    if (p.variants.size() < 2)
+      r.Fail(vn, "variant", "name two or more [[variant]] benches to compare (or none)");
+  }
+
   // The readings of one sample.
   int setting = 0;
   for (int type : p.seed_types)
@@ -451,6 +488,24 @@ std::string NonPhysicalDraw(const MonteCarloPlan& plan, const std::vector<double
     if (!need.empty()) return "non-physical draw: " + g + " = " + fmt(x) + " (" + need + ")";
   }
   return "";
+}
+
+MonteCarloPlan VariantPlan(const MonteCarloPlan& plan, const Variant& v, const std::set<std::string>& instances,
+                           std::vector<std::string>* skipped) {
+  MonteCarloPlan p = plan;
+  p.variants.clear();
+  p.base.bench_netlist = v.bench_netlist;
+  p.tables_dir = v.tables_dir;
+  p.tables_label = v.tables_label;
+  p.tolerances.clear();
+  for (const Tolerance& t : plan.tolerances) {
+    std::string lower = t.target;
+    for (char& c : lower) c = char(std::tolower(static_cast<unsigned char>(c)));
+    const bool special = std::find(kSpecial.begin(), kSpecial.end(), t.target) != kSpecial.end();
+    if (special || instances.count(lower)) p.tolerances.push_back(t);
+    else if (skipped) skipped->push_back(t.target);
+  }
+  return p;
 }
 
 void CheckCircuitTargets(const MonteCarloPlan& plan, const std::set<std::string>& instances) {

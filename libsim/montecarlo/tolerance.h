@@ -67,6 +67,16 @@ struct ValidationPoint {
   int setting;                 // index of its (seed type, f, A) setting
 };
 
+// A design variant ([[variant]] in the scene; scenes/README.md, "Design
+// variants"): the same instrument and tolerances on another bench netlist.
+struct Variant {
+  std::string name;           // letters, digits, '_' and '-' (its results' folder name)
+  std::string bench_netlist;  // as circuit.bench_netlist
+  std::string tables_dir;     // nominal calibration tables, resolved (default: the scene's)
+  std::string tables_label;   // as written
+  int line = 0;               // in the scene file, for messages
+};
+
 struct MonteCarloPlan {
   scene::Scene base;                       // the nominal instrument
   std::string scene_text_hash;             // of the scene file's bytes: a resumed run must use the same scene
@@ -92,6 +102,7 @@ struct MonteCarloPlan {
   std::uint64_t force_seed = 20261215;          // force seeds of the validation points derive from it
 
   std::vector<ValidationPoint> points;          // readings of one sample (validation + references)
+  std::vector<Variant> variants;                // [[variant]]: none, or two or more benches compared
   bool HasMode(const std::string& m) const;
 };
 
@@ -119,5 +130,12 @@ std::string NonPhysicalDraw(const MonteCarloPlan& plan, const std::vector<double
 // tolerance.target) for a circuit target that is not one of `instances`
 // (lower-case instance names of the loaded bench circuit).
 void CheckCircuitTargets(const MonteCarloPlan& plan, const std::set<std::string>& instances);
+
+// The plan of variant `v`: its bench and tables, no variants, and only the
+// tolerances whose circuit target is one of `instances` (lower-case instance
+// names of v's bench; special targets always stay). The targets left out
+// are appended to `skipped` (may be null).
+MonteCarloPlan VariantPlan(const MonteCarloPlan& plan, const Variant& v, const std::set<std::string>& instances,
+                           std::vector<std::string>* skipped);
 
 }  // namespace seedsim::montecarlo
