@@ -40,6 +40,19 @@ nlohmann::json Dominant(const nlohmann::json& mode, int top) {
   return out;
 }
 
+// The `top` largest terms of a GUM budget (rows {input, u_y_pct}).
+nlohmann::json DominantGum(const nlohmann::json& gum_mode, int top) {
+  std::vector<std::pair<double, std::string>> c;
+  if (gum_mode.contains("budget"))
+    for (const auto& e : gum_mode.at("budget"))
+      if (e.contains("u_y_pct") && e.at("u_y_pct").is_number())
+        c.push_back({std::fabs(e.at("u_y_pct").get<double>()), e.at("input").get<std::string>()});
+  std::stable_sort(c.begin(), c.end(), [](const auto& a, const auto& b) { return a.first > b.first; });
+  nlohmann::json out = nlohmann::json::array();
+  for (std::size_t i = 0; i < c.size() && int(i) < top; ++i) out.push_back({{"input", c[i].second}, {"u_y_pct", c[i].first}});
+  return out;
+}
+
 }  // namespace
 
 nlohmann::json WriteVariantComparison(const std::vector<VariantResult>& results, const std::string& dir, int top) {
@@ -58,8 +71,13 @@ nlohmann::json WriteVariantComparison(const std::vector<VariantResult>& results,
     for (const auto& m : modes) {
       if (!r.summary.contains("modes") || !r.summary.at("modes").contains(m)) continue;
       const nlohmann::json& mj = r.summary.at("modes").at(m);
-      nlohmann::json e = {{"dominant", Dominant(mj, top)}};
+      nlohmann::json e = {{"dominant", Dominant(mj, top)}, {"dominant_from", "share_of_variance"}};
       if (mj.contains("contribution_method")) e["contribution_method"] = mj.at("contribution_method");
+      if (e["dominant"].empty() && r.summary.contains("gum") && r.summary.at("gum").contains(m)) {
+        // Too few samples for the shares: the GUM budget's largest terms u_i = |c_i| u(x_i).
+        e["dominant"] = DominantGum(r.summary.at("gum").at(m), top);
+        e["dominant_from"] = "gum_u_y_pct";
+      }
       for (const char* k : {"yield_pct", "yield_ci95_pct", "error_p50_pct", "error_p95_pct", "error_max_pct", "evaluated"})
         if (mj.contains(k)) e[k] = mj.at(k);
       v["modes"][m] = e;
@@ -74,7 +92,7 @@ nlohmann::json WriteVariantComparison(const std::vector<VariantResult>& results,
         "run (report.md, summary.json) is in its folder. Yield: the share of instruments whose worst error over the "
         "validation points is within the specification ("
      << Pct(spec, "%.3g") << " %).\n\n";
-  md << "| variant | bench | mode | samples | yield | 95 % interval | error p50 | error p95 | error max | dominant inputs (share of variance) |\n"
+  md << "| variant | bench | mode | samples | yield | 95 % interval | error p50 | error p95 | error max | dominant inputs (share of variance, or GUM term u_i when too few samples) |\n"
      << "|---|---|---|---|---|---|---|---|---|---|\n";
   for (const auto& v : j["variants"])
     for (const auto& m : modes) {
@@ -88,7 +106,9 @@ nlohmann::json WriteVariantComparison(const std::vector<VariantResult>& results,
       std::string dom;
       for (const auto& d : e["dominant"])
         dom += (dom.empty() ? "" : ", ") + d["input"].get<std::string>() + " (" +
-               Pct(100 * d["share_of_variance"].get<double>(), "%.0f") + " %)";
+               (d.contains("u_y_pct") ? "GUM u " + Pct(d["u_y_pct"].get<double>(), "%.2g")
+                                      : Pct(100 * d["share_of_variance"].get<double>(), "%.0f")) +
+               " %)";
       md << "| " << v["name"].get<std::string>() << " | `" << v["bench"].get<std::string>() << "` | " << m << " | "
          << e.value("evaluated", 0) << " | " << Pct(Num(e, "yield_pct"), "%.1f") << " % | " << ci << " | "
          << Pct(Num(e, "error_p50_pct"), "%.3g") << " % | " << Pct(Num(e, "error_p95_pct"), "%.3g") << " % | "

@@ -141,6 +141,20 @@ TEST(Variants, ComparisonPutsYieldAndDominantInputsSideBySide) {
   std::vector<VariantResult> small = r;
   small[0].summary["modes"]["nominal"]["contribution_supported"] = false;
   EXPECT_TRUE(WriteVariantComparison(small, (PrivateTemp() / "small").string())["variants"][0]["modes"]["nominal"]["dominant"].empty());
+  // ... unless the run has a GUM budget: then its largest terms.
+  small[0].summary["gum"]["nominal"]["budget"] = {{{"input", "r.a"}, {"u_y_pct", 0.5}}, {{"input", "vdd"}, {"u_y_pct", -11.6}},
+                                                  {{"input", "r.b"}, {"u_y_pct", 3.5}}, {{"input", "r.c"}, {"u_y_pct", 0.1}}};
+  const nlohmann::json g = WriteVariantComparison(small, (PrivateTemp() / "gum").string());
+  const auto& gd = g["variants"][0]["modes"]["nominal"]["dominant"];
+  ASSERT_EQ(gd.size(), 3u);
+  EXPECT_EQ(gd[0]["input"], "vdd");
+  EXPECT_EQ(gd[0]["u_y_pct"], 11.6);
+  EXPECT_EQ(gd[1]["input"], "r.b");
+  EXPECT_EQ(g["variants"][0]["modes"]["nominal"]["dominant_from"], "gum_u_y_pct");
+  std::ifstream gin(PrivateTemp() / "gum" / "variants.md");
+  std::stringstream gmd;
+  gmd << gin.rdbuf();
+  EXPECT_NE(gmd.str().find("vdd (GUM u 12 %), r.b (GUM u 3.5 %), r.a (GUM u 0.5 %)"), std::string::npos) << gmd.str();
   std::ifstream in(dir / "variants.md");
   std::stringstream md;
   md << in.rdbuf();
