@@ -27,6 +27,7 @@
 #include "montecarlo/surrogate_method.h"
 #include "montecarlo/tolerance.h"
 #include "montecarlo/worst_case.h"
+#include "montecarlo/variants.h"
 #include "pipeline/cache_limit.h"
 #include "progress/progress.h"
 #include "seedsim/commands.h"
@@ -208,6 +209,38 @@ void Replay(const mc::MonteCarloPlan& plan, const McArgs& a) {
   if (have && !identical) SetExitCode(kFailure);  // non-reproducible samples are our bug
 }
 
+// Progress through libsim/progress (a bar on a terminal, plain lines in logs
+// and under MPI), from the runner's first report: the tasks found in the store
+// (a resumed run) and the total, before any reading. Outlives the run it is
+// attached to.
+class McProgress {
+ public:
+  McProgress(std::string label, bool mpi) : label_(std::move(label)) {
+    progress::TextRenderer::Options ro;
+    if (mpi) ro.terminal = 0;
+    renderer_ = std::make_shared<progress::TextRenderer>(ro);
+  }
+  void Attach(mc::RunOptions& o) {
+    if (!Quiet())
+      o.progress = [this](std::uint64_t d, std::uint64_t t, std::uint64_t f) {
+        const std::string note = f ? std::to_string(f) + " failed" : "";
+        if (rep_) return rep_->Set(double(d), note);
+        progress::Reporter::Options po;
+        po.done_before = double(d);
+        rep_.emplace(progress::TextRenderer::AsCallback(renderer_), label_, double(t), "instruments", po);
+      };
+    o.log = [this](const std::string& s) { renderer_->Message("seedsim " + label_ + ": " + s); };
+  }
+  void Finish() {
+    if (rep_) rep_->Finish();
+  }
+
+ private:
+  std::string label_;
+  std::shared_ptr<progress::TextRenderer> renderer_;
+  std::optional<progress::Reporter> rep_;
+};
+
 // --method surrogate, after the design (the direct samples) is stored: fit and
 // draw on the surrogates, read the check draws as real instruments (resumable
 // like the samples: store kind "check"), then write the results with the
@@ -273,9 +306,71 @@ nlohmann::json SurrogateMethod(const mc::MonteCarloPlan& plan, const McArgs& a, 
                           o.out_dir);
 }
 
+// Design variants (scene [[variant]]): one run per variant into OUT/<name>/,
+// sharing OUT/cache, then OUT/variants.md and OUT/variants.json side by side.
+void RunVariants(const mc::MonteCarloPlan& plan, const McArgs& a) {
+  if (a.mpi || a.shard != "0/1" || a.replay_given)
+    throw UsageError("--mpi, --shard and --replay work on one bench: run a variant's own scene for them");
+  std::vector<std::string> names = {"variants.md", "variants.json", "cache"};
+  for (const auto& v : plan.variants) names.push_back(v.name);
+  ClaimOut(a.out_dir, names);
+  // Each variant's instances; a circuit target must name a part of at least one bench.
+  std::vector<std::set<std::string>> instances;
+  std::set<std::string> any;
+  for (const auto& v : plan.variants) {
+    mc::MonteCarloPlan vp = plan;
+    vp.base.bench_netlist = v.bench_netlist;
+    try {
+      instances.push_back(mc::BenchInstances(vp));
+    } catch (const std::runtime_error& e) {
+      throw InputError(a.scene_path + ":" + std::to_string(v.line) + ": variant '" + v.name + "': " + e.what());
+    }
+    any.insert(instances.back().begin(), instances.back().end());
+  }
+  try {
+    mc::CheckCircuitTargets(plan, any);
+  } catch (const scene::SceneError& e) {
+    throw InputError(e.what());
+  }
+  std::vector<mc::VariantResult> results;
+  for (std::size_t i = 0; i < plan.variants.size(); ++i) {
+    const mc::Variant& v = plan.variants[i];
+    mc::VariantResult r{v.name, v.bench_netlist, v.tables_label, {}, {}};
+    const mc::MonteCarloPlan vp = mc::VariantPlan(plan, v, instances[i], &r.skipped);
+    mc::RunOptions o;
+    o.scene_path = a.scene_path;
+    o.seed = std::uint64_t(a.seed);
+    o.samples = std::uint64_t(a.samples);
+    o.jobs = int(a.jobs);
+    o.cache_dir = a.cache.dir.empty() ? (fs::path(a.out_dir) / "cache").string() : a.cache.dir;
+    o.out_dir = (fs::path(a.out_dir) / v.name).string();
+    ClaimOut(o.out_dir);
+    const std::string label = "montecarlo " + v.name;
+    McProgress progress_hooks(label, false);
+    progress_hooks.Attach(o);
+    std::fprintf(stderr, "seedsim %s: bench %s, %zu tolerances (%zu without a part in this bench)\n", label.c_str(),
+                 v.bench_netlist.c_str(), vp.tolerances.size(), r.skipped.size());
+    mc::RunSummary s;
+    try {
+      s = mc::RunMonteCarlo(vp, o);
+    } catch (const std::invalid_argument& e) {
+      throw UsageError(e.what());
+    } catch (const mc::StoreError& e) {
+      throw InputError(e.what());
+    }
+    progress_hooks.Finish();
+    r.summary = Export(vp, o.out_dir, o.seed, o.samples, s.computed ? s.wall_s : 0.0, int(o.jobs), o.cache_dir);
+    results.push_back(std::move(r));
+  }
+  const nlohmann::json j = mc::WriteVariantComparison(results, a.out_dir);
+  std::fprintf(stderr, "seedsim montecarlo: variants compared in %s\n", (fs::path(a.out_dir) / "variants.md").c_str());
+  if (a.json) std::printf("%s\n", j.dump().c_str());
+}
+
 void RunMc(const McArgs& a) {
   CheckBounds(a);
   const mc::MonteCarloPlan plan = LoadPlan(a.scene_path);
+  if (!plan.variants.empty()) return RunVariants(plan, a);
   CheckTargets(plan);
   if (a.replay_given) return Replay(plan, a);
   mc::RunOptions o;
@@ -315,21 +410,8 @@ void RunMc(const McArgs& a) {
                a.scene_path.c_str(), Plural(a.samples, "sample").c_str(), o.shard_index, o.shard_count,
                static_cast<unsigned long long>(a.seed), Plural(std::size_t(o.jobs), "worker").c_str(),
                Plural(plan.points.size(), "reading").c_str());
-  // Progress through libsim/progress (a bar on a terminal, plain lines in logs and under MPI), from the
-  // runner's first report: the tasks found in the store (a resumed run) and the total, before any reading.
-  progress::TextRenderer::Options ro;
-  if (a.mpi) ro.terminal = 0;
-  const auto renderer = std::make_shared<progress::TextRenderer>(ro);
-  std::optional<progress::Reporter> rep;
-  if (!Quiet())
-    o.progress = [&](std::uint64_t d, std::uint64_t t, std::uint64_t f) {
-      const std::string note = f ? std::to_string(f) + " failed" : "";
-      if (rep) return rep->Set(double(d), note);
-      progress::Reporter::Options po;
-      po.done_before = double(d);
-      rep.emplace(progress::TextRenderer::AsCallback(renderer), label, double(t), "instruments", po);
-    };
-  o.log = [&](const std::string& s) { renderer->Message("seedsim " + label + ": " + s); };
+  McProgress progress_hooks(label, a.mpi);
+  progress_hooks.Attach(o);
   mc::RunSummary s;
   try {
     s = mc::RunMonteCarlo(plan, o);
@@ -338,7 +420,7 @@ void RunMc(const McArgs& a) {
   } catch (const mc::StoreError& e) {
     throw InputError(e.what());
   }
-  if (rep) rep->Finish();
+  progress_hooks.Finish();
   std::fprintf(stderr, "seedsim %s: %llu computed (%llu failed), %llu already stored, %.1f s, %.3f samples/s\n", label.c_str(),
                static_cast<unsigned long long>(s.computed), static_cast<unsigned long long>(s.failed),
                static_cast<unsigned long long>(s.already_done), s.wall_s, s.wall_s > 0 ? double(s.computed) / s.wall_s : 0.0);

@@ -28,6 +28,7 @@
 #include "circuit/netlist_check.h"
 #include "circuit/reading.h"
 #include "circuit/split_reading.h"
+#include "circuit/temperature.h"
 #include "dem/cache_auth.h"
 #include "dem/force_cache.h"
 #include "dem/force_model.h"
@@ -963,7 +964,8 @@ class Pipeline::Impl {
     // The bench as loaded (its canonical path): two scenes in different
     // folders may name different files with the same relative path.
     const std::string id = bench.path + Fmt("|%.9g", c.reltol) + Fmt("|%.9g", c.step_rel_tol) +
-                           Fmt("|%.9g", c.tmax_s) + Fmt("|%.9g", c.limiter_tau_s) + "|" + c.method;
+                           Fmt("|%.9g", c.tmax_s) + Fmt("|%.9g", c.limiter_tau_s) + "|" + c.method +
+                           Fmt("|%.9g", c.temperature_c);
     if (!chain_ || chain_id_ != id) {
       circuit::Chain::Options o;
       o.bench_netlist = bench.path;  // absolute: confined and checked
@@ -974,6 +976,7 @@ class Pipeline::Impl {
       o.max_step_s = c.tmax_s;
       o.external_filter_tau_s = c.limiter_tau_s;
       if (c.method != "trap") o.extra_netlist_lines.push_back(".options method=" + c.method);
+      for (const std::string& l : circuit::TemperatureLines(c.temperature_c)) o.extra_netlist_lines.push_back(l);
       chain_ = std::make_unique<circuit::Chain>(o);
       chain_id_ = id;
     }
@@ -1149,7 +1152,7 @@ class Pipeline::Impl {
     so.rail_margin_v = in.split_rail_margin_v;
     so.settle_tol_v = in.settle_tol_v;
     try {
-      circuit::SplitChain& split = SplitFor(in.chain.method);
+      circuit::SplitChain& split = SplitFor(in.chain);
       split.SetParams(params);
       circuit::ReadingResult r = split.Measure(s1, s2, so);
       if (r.reading_path == "split") return r;
@@ -1163,12 +1166,14 @@ class Pipeline::Impl {
     return std::nullopt;
   }
 
-  circuit::SplitChain& SplitFor(const std::string& method) {
-    if (!split_ || split_id_ != method) {
+  circuit::SplitChain& SplitFor(const ChainSettings& c) {
+    const std::string id = c.method + Fmt("|%.9g", c.temperature_c);
+    if (!split_ || split_id_ != id) {
       circuit::SplitChain::Options o;
-      if (method != "trap") o.extra_netlist_lines.push_back(".options method=" + method);
+      if (c.method != "trap") o.extra_netlist_lines.push_back(".options method=" + c.method);
+      for (const std::string& l : circuit::TemperatureLines(c.temperature_c)) o.extra_netlist_lines.push_back(l);
       split_ = std::make_unique<circuit::SplitChain>(o);
-      split_id_ = method;
+      split_id_ = id;
     }
     return *split_;
   }

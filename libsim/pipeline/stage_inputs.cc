@@ -56,7 +56,9 @@ dem::ForceRequest ForceInputs::Request() const {
 std::string ForceInputs::Key() const { return dem::ForceCache::KeyFor(Request(), model, model_id); }
 
 sensors::SensorPairOptions SensorInputs::PairOptions() const {
-  sensors::SensorPairOptions o = sensors::MismatchedPair(sensor, mismatch_sensitivity_rel, mismatch_mass_rel,
+  // The sensors at the circuit temperature (unchanged at 27 °C).
+  const sensors::SensorParams at_t = sensors::AtTemperature(sensor, sensitivity_tc_per_k, temperature_c);
+  sensors::SensorPairOptions o = sensors::MismatchedPair(at_t, mismatch_sensitivity_rel, mismatch_mass_rel,
                                                          mismatch_natural_freq_rel, mismatch_phase_deg, freq_hz);
   o.noise_bandwidth_hz = noise_bandwidth_hz;
   o.noise_seed = noise_seed;
@@ -108,11 +110,13 @@ SensorInputs SensorInputsOf(const scene::Scene& s) {
   in.direction_z = s.direction[2];
   in.sensor_area_cm2 = s.sensor_area_cm2;
   in.patch_mm = s.patch_mm;
+  in.sensitivity_tc_per_k = s.sensitivity_tc_per_k;
+  in.temperature_c = s.temperature_c;
   return in;
 }
 
 ChainSettings ChainSettingsOf(const scene::Scene& s) {
-  return {s.reltol, s.step_rel_tol, s.tmax_s, s.limiter_tau_s, s.method};
+  return {s.reltol, s.step_rel_tol, s.tmax_s, s.limiter_tau_s, s.method, s.temperature_c};
 }
 
 CircuitInputs CircuitInputsOf(const scene::Scene& s, std::string force_key, std::string files_digest,

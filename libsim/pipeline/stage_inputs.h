@@ -123,6 +123,10 @@ struct SensorInputs {
   double direction_z = 1.0;      // the tray motion's component along the sensing axis
   double sensor_area_cm2 = 100.0;
   double patch_mm = 20.0;
+  // The sensors at the circuit temperature: sensitivity drift per kelvin
+  // from 27 °C (sensors.sensitivity_tc_per_k, circuit.temperature_c).
+  double sensitivity_tc_per_k = 5e-5;
+  double temperature_c = 27.0;
 
   template <class V>
   void Fields(V& v) const {
@@ -141,6 +145,8 @@ struct SensorInputs {
     v.Field("vibration.direction", direction_z);
     v.Field("bed.sensor_area_cm2", sensor_area_cm2);
     v.Field("bed.patch_mm", patch_mm);
+    v.Field("sensors.sensitivity_tc_per_k", sensitivity_tc_per_k);
+    v.Field("circuit.temperature_c", temperature_c);
   }
   // Patch force -> force on the tray area carried by sensor 1.
   double AreaScale() const { return (sensor_area_cm2 * 1e-4) / (patch_mm * patch_mm * 1e-6); }
@@ -171,6 +177,7 @@ struct ChainSettings {
   double tmax_s = 0.25e-3;
   double limiter_tau_s = 0.0;
   std::string method = "trap";
+  double temperature_c = 27.0;  // ngspice's circuit temperature, °C (circuit/temperature.h)
 
   template <class V>
   void Fields(V& v) const {
@@ -179,6 +186,7 @@ struct ChainSettings {
     v.Field("circuit.tmax_s", tmax_s);
     v.Field("circuit.limiter_tau_s", limiter_tau_s);
     v.Field("circuit.method", method);
+    v.Field("circuit.temperature_c", temperature_c);
   }
 };
 
