@@ -10,8 +10,9 @@ target_compile_definitions(seedsim_datadir PRIVATE SEEDSIM_SOURCE_DATA_DIR="${SE
 seedsim_test(data_dir_test SOURCES data_dir_test.cc LIBS seedsim_datadir LABELS circuit)
 target_compile_definitions(data_dir_test PRIVATE SEEDSIM_TEST_SOURCE_DIR="${SEEDSIM_DATA_DIR}")
 
-add_library(seedsim_circuit chain.cc reading.cc split_reading.cc test_signals.cc netlist_check.cc)
+add_library(seedsim_circuit chain.cc reading.cc split_reading.cc test_signals.cc netlist_check.cc temperature.cc)
 seedsim_component(seedsim_circuit)
 target_link_libraries(seedsim_circuit PUBLIC seedsim_spice seedsim_datadir PRIVATE seedsim_analysis)
 seedsim_test(chain_test SOURCES chain_test.cc LIBS seedsim_circuit LABELS circuit)
+seedsim_test(temperature_test SOURCES temperature_test.cc LIBS seedsim_circuit LABELS circuit)
 seedsim_test(netlist_check_test SOURCES netlist_check_test.cc LIBS seedsim_circuit LABELS security)

@@ -27,6 +27,7 @@
 #include "circuit/netlist_check.h"
 #include "circuit/reading.h"
 #include "circuit/split_reading.h"
+#include "circuit/temperature.h"
 #include "dem/force_cache.h"
 #include "dem/force_model.h"
 #include "dem/materials.h"
@@ -642,6 +643,7 @@ class Pipeline::Impl {
     // coarse accuracy (circuit/reading.cc): such entries get new keys, every
     // other entry keeps its own.
     if (s.coarse_blocks == 0 && s.coarse_factor > 1.0) ck.Add("no_coarse_runs", 1.0);
+    if (s.temperature_c != circuit::kNominalTemperatureC) ck.Add("temperature_c", s.temperature_c);  // 27: old keys
     if (auto_avg)  // only in auto mode, so fixed-mode entries keep their keys
       ck.Add("averaging", s.averaging)
           .Add("version_auto", kAutoAveragingVersion)
@@ -985,7 +987,8 @@ class Pipeline::Impl {
     // The bench as loaded (its canonical path): two scenes in different
     // folders may name different files with the same relative path.
     const std::string id = Bench(s).path + Fmt("|%.9g", s.reltol) + Fmt("|%.9g", s.step_rel_tol) +
-                           Fmt("|%.9g", s.tmax_s) + Fmt("|%.9g", s.limiter_tau_s) + "|" + s.method;
+                           Fmt("|%.9g", s.tmax_s) + Fmt("|%.9g", s.limiter_tau_s) + "|" + s.method +
+                           Fmt("|%.9g", s.temperature_c);
     if (!chain_ || chain_id_ != id) {
       circuit::Chain::Options o;
       o.bench_netlist = Bench(s).path;  // absolute: confined and checked
@@ -996,6 +999,7 @@ class Pipeline::Impl {
       o.max_step_s = s.tmax_s;
       o.external_filter_tau_s = s.limiter_tau_s;
       if (s.method != "trap") o.extra_netlist_lines.push_back(".options method=" + s.method);
+      for (const std::string& l : circuit::TemperatureLines(s.temperature_c)) o.extra_netlist_lines.push_back(l);
       chain_ = std::make_unique<circuit::Chain>(o);
       chain_id_ = id;
     }
@@ -1159,10 +1163,11 @@ class Pipeline::Impl {
   }
 
   circuit::SplitChain& SplitFor(const scene::Scene& s) {
-    const std::string id = s.method;
+    const std::string id = s.method + Fmt("|%.9g", s.temperature_c);
     if (!split_ || split_id_ != id) {
       circuit::SplitChain::Options o;
       if (s.method != "trap") o.extra_netlist_lines.push_back(".options method=" + s.method);
+      for (const std::string& l : circuit::TemperatureLines(s.temperature_c)) o.extra_netlist_lines.push_back(l);
       split_ = std::make_unique<circuit::SplitChain>(o);
       split_id_ = id;
     }

@@ -68,6 +68,7 @@ const std::map<std::string, std::string> kKeys = {
     {"sensors.mismatch.phase_deg", "number, degrees; -45..45; default 0"},
     {"circuit.bench_netlist", "string, path relative to the data dir; default \"netlists/chain_bench.cir\""},
     {"circuit.reltol", "number; 1e-8..1e-2; default 1e-4"},
+    {"circuit.temperature_c", "number, °C; -40..125; default 27 (ngspice's nominal; the circuit temperature every model's tempco is evaluated at, set by seedsim with a .temp card)"},
     {"circuit.step_rel_tol", "number; 1e-8..1e-1; default 1e-4"},
     {"circuit.limiter_tau_s", "number, s; 0 or 1e-5..1; default 0 (step limiter: 0 bounds each step's chord deviation; > 0 the chord error seen through a low-pass of this time constant)"},
     {"circuit.tmax_s", "number, s; 1e-7..0.01; default 2.5e-4 (ngspice's largest time step)"},
@@ -424,6 +425,7 @@ Scene ParseScene(const std::string& text, const std::string& path) {
   }
   s.bench_netlist = r.String("circuit.bench_netlist", s.bench_netlist);
   s.reltol = r.Number("circuit.reltol", 1e-4, 1e-8, 1e-2);
+  s.temperature_c = r.Number("circuit.temperature_c", 27.0, -40.0, 125.0);  // circuit/temperature.h's range
   s.step_rel_tol = r.Number("circuit.step_rel_tol", 1e-4, 1e-8, 1e-1);
   s.tmax_s = r.Number("circuit.tmax_s", 0.25e-3, 1e-7, 0.01);
   s.limiter_tau_s = r.Number("circuit.limiter_tau_s", 0.0, 0.0, 1.0);

@@ -78,6 +78,9 @@ struct Scene {
   // [circuit]
   std::string bench_netlist = "netlists/chain_bench.cir";
   double reltol = 1e-4;
+  // Circuit temperature, °C (ngspice's .temp; circuit/temperature.h): at the
+  // default, ngspice's nominal 27 °C, no card is written.
+  double temperature_c = 27.0;
   double step_rel_tol = 1e-4;
   double tmax_s = 0.25e-3;                     // ngspice's largest time step, s
   double limiter_tau_s = 0.0;                  // step limiter: 0 peak mode, > 0 filtered mode (s)

@@ -87,6 +87,10 @@ TEST(Scene, OutOfRange) {
   ExpectError("[vibration]\namp_mm = 40\n", 2, "vibration.amp_mm", {"out of range [0, 10]", "mm"});
   ExpectError("[bed]\nsma_g_cm2 = [0.2,\n 9.0]\n", 3, "bed.sma_g_cm2", {"out of range [0, 3]"});
   ExpectError("[seed]\ntype = 3\n", 2, "seed.type", {"out of range [1, 2]"});
+  ExpectError("[circuit]\nreltol = 1e-4\ntemperature_c = 150\n", 3, "circuit.temperature_c",
+              {"out of range [-40, 125]", "°C"});
+  ExpectError("[circuit]\ntemperature_c = \"hot\"\n", 2, "circuit.temperature_c", {"wrong type string"});
+  EXPECT_EQ(LoadScene(Write("t.toml", "[circuit]\ntemperature_c = -20\n")).temperature_c, -20.0);
 }
 
 TEST(Scene, AveragingKeys) {
@@ -156,6 +160,7 @@ TEST(Scene, DocumentedDefaultsAreTheCodesDefaults) {
       {"sensors.noise_v_per_sqrt_hz", s.sensor.noise_v_per_sqrt_hz},
       {"sensors.noise_bandwidth_hz", s.noise_bandwidth_hz},
       {"circuit.reltol", s.reltol},
+      {"circuit.temperature_c", s.temperature_c},
       {"circuit.step_rel_tol", s.step_rel_tol},
       {"circuit.settle_tol_v", s.settle_tol_v},
       {"circuit.skipping_bed_average_cycles", double(s.skipping_bed_average_cycles)},
