@@ -51,6 +51,16 @@ bool SameSetting(const Reading& r, int type, double f, double a) {
 
 }  // namespace
 
+ModelChoice FitSetting(const std::vector<Reading>& readings, int seed_type, double f_hz, double amp_mm, int fit_repeats) {
+  std::vector<double> x, y;
+  for (const Reading& r : readings)
+    if (SameSetting(r, seed_type, f_hz, amp_mm) && r.repeat < fit_repeats) {
+      x.push_back(r.TrueKappa());
+      y.push_back(r.reading_v);
+    }
+  return ChooseModel(x, y);
+}
+
 double SettingAveraging::RelativeScatter(int n_cycles) const {
   analysis::CycleScatter sc;
   sc.cycles = pilot_cycles * pilot_records;
@@ -202,14 +212,10 @@ CalibrationResult Calibrate(const CalibrationPlan& plan, const CalibrateOptions&
     std::vector<Sample> global_samples;
     for (double f : plan.freqs_hz)
       for (double a : plan.amps_mm) {
-        std::vector<double> x, y;
         for (const Reading& r : res.readings)
-          if (SameSetting(r, type, f, a) && r.repeat < plan.fit_repeats) {
-            x.push_back(r.TrueKappa());
-            y.push_back(r.reading_v);
+          if (SameSetting(r, type, f, a) && r.repeat < plan.fit_repeats)
             global_samples.push_back({f, a, r.TrueKappa(), r.reading_v});
-          }
-        SettingFit sf{type, f, a, ChooseModel(x, y), 0, 0, 0};
+        SettingFit sf{type, f, a, FitSetting(res.readings, type, f, a, plan.fit_repeats), 0, 0, 0};
         double ss = 0;
         int n = 0;
         for (const Reading& r : res.readings) {

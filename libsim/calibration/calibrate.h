@@ -199,6 +199,19 @@ CommittedCalibration ParseCommittedCalibration(const std::string& calibration_cs
                                                const std::string& interpolation_csv = "",
                                                const std::string& interpolation_name = "interpolation.csv");
 
+// The fit of one calibrated setting as Calibrate makes it: ChooseModel on the
+// readings of (seed_type, f_hz, amp_mm) on grid with repeat < fit_repeats,
+// reading against Reading::TrueKappa() (the caller checks there are enough).
+ModelChoice FitSetting(const std::vector<Reading>& readings, int seed_type, double f_hz, double amp_mm, int fit_repeats);
+
+// A calibration report's readings.csv and averaging.csv read back (the
+// columns WriteCalibrationOutputs writes; `name` is used in errors). Throw
+// TableError naming the file, line and column.
+std::vector<Reading> ParseReadingsCsv(const std::string& text, const std::string& name = "readings.csv");
+std::vector<SettingAveraging> ParseAveragingCsv(const std::string& text, const std::string& name = "averaging.csv");
+// A table file's text (a regular file of at most 16 MiB); throws TableError.
+std::string ReadTableFile(const std::string& path);
+
 // A missing or malformed calibration table: the message names the file, the
 // line (1-based; 0 when the whole file is at fault) and the column.
 class TableError : public std::runtime_error {

@@ -90,6 +90,8 @@ CsvTable ParseCsv(const std::string& path, const std::string& text, const std::v
   return t;
 }
 
+}  // namespace
+
 std::string ReadTableFile(const std::string& path) {
   std::error_code ec;
   if (!fs::is_regular_file(path, ec)) throw TableError(path, 0, "", "not found or not a regular file");
@@ -98,7 +100,6 @@ std::string ReadTableFile(const std::string& path) {
   if (!in) throw TableError(path, 0, "", "cannot read the file");
   return std::string((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
 }
-}  // namespace
 
 TableError::TableError(const std::string& file, int line, const std::string& column, const std::string& message)
     : std::runtime_error(file + (line > 0 ? ":" + std::to_string(line) : std::string()) + ": " +
@@ -225,6 +226,61 @@ double CommittedCalibration::Estimate(int seed_type, double f, double a, double 
       return m.Invert(reading, f, a, kappa_min, kappa_max);
     }
   throw std::runtime_error("no calibration for seed type " + std::to_string(seed_type));
+}
+
+std::vector<Reading> ParseReadingsCsv(const std::string& text, const std::string& name) {
+  const CsvTable t = ParseCsv(name, text,
+                              {"seed_type", "freq_hz", "amp_mm", "sma_g_cm2", "repeat", "offgrid", "force_seed",
+                               "noise_seed", "reading_v", "settled", "adversarial", "sma_bed_g_cm2"});
+  std::vector<Reading> out;
+  for (std::size_t r = 0; r < t.rows.size(); ++r) {
+    Reading x{};
+    x.seed_type = t.Int(r, 0, 1, 2);
+    x.f_hz = t.Num(r, 1);
+    x.amp_mm = t.Num(r, 2);
+    x.kappa = t.Num(r, 3);
+    x.repeat = t.Int(r, 4, 0, 1 << 20);
+    x.offgrid = t.Int(r, 5, 0, 1) == 1;
+    x.reading_v = t.Num(r, 8);
+    x.settled = t.Int(r, 9, 0, 1) == 1;
+    x.adversarial = t.Int(r, 10, 0, 1) == 1;
+    x.kappa_bed = t.Num(r, 11);
+    if (!(x.f_hz > 0) || !(x.amp_mm > 0) || !(x.kappa > 0) || !(x.kappa_bed > 0))
+      throw TableError(t.path, t.lines[r], "freq_hz", "frequency, amplitude and both kappas must be > 0");
+    if (t.header.size() > 12 && t.header[12] == "reading_path") x.reading_path = t.Cell(r, 12);
+    out.push_back(x);
+  }
+  return out;
+}
+
+std::vector<SettingAveraging> ParseAveragingCsv(const std::string& text, const std::string& name) {
+  const CsvTable t = ParseCsv(name, text,
+                              {"seed_type", "freq_hz", "amp_mm", "gamma", "sma_g_cm2", "pilot_records", "pilot_cycles",
+                               "cycle_scatter_rel", "lag1_correlation", "fixed_average_cycles", "fixed_scatter_rel",
+                               "scatter_budget_rel", "cycles_for_budget", "average_s_for_budget",
+                               "min_cycles_for_budget"});
+  std::vector<SettingAveraging> out;
+  for (std::size_t r = 0; r < t.rows.size(); ++r) {
+    SettingAveraging a;
+    a.seed_type = t.Int(r, 0, 1, 2);
+    a.f_hz = t.Num(r, 1);
+    a.amp_mm = t.Num(r, 2);
+    a.gamma = t.Num(r, 3);
+    a.kappa_g_cm2 = t.Num(r, 4);
+    a.pilot_records = t.Int(r, 5, 0, 1 << 20);
+    a.pilot_cycles = t.Int(r, 6, 0, 1 << 20);
+    a.cycle_scatter_rel = t.Num(r, 7);
+    if (a.cycle_scatter_rel < 0) throw TableError(t.path, t.lines[r], "cycle_scatter_rel", "must be >= 0");
+    a.lag1_correlation = t.Num(r, 8);
+    if (a.lag1_correlation < -1 || a.lag1_correlation > 1)
+      throw TableError(t.path, t.lines[r], "lag1_correlation", "must be in [-1, 1]");
+    a.fixed_scatter_rel = t.Num(r, 10);
+    a.cycles_for_budget = t.Int(r, 12, 0, 1 << 20);
+    a.seconds_for_budget = t.Num(r, 13);
+    a.min_cycles_for_budget = t.Int(r, 14, 0, 1 << 20);
+    out.push_back(a);
+  }
+  return out;
 }
 
 }  // namespace seedsim::calibration
