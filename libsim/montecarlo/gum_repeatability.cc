@@ -37,10 +37,19 @@ TypeA RepeatabilityFromOutputs(const std::vector<double>& y) {
   return a;
 }
 
+double WelchSatterthwaite(double uc, const std::vector<std::pair<double, double>>& u_and_dof) {
+  double sum = 0;
+  for (const auto& [u, nu] : u_and_dof)
+    if (u > 0 && nu > 0 && std::isfinite(nu)) {
+      const double r = u / uc;
+      sum += r * r * r * r / nu;
+    }
+  return sum > 0 ? 1.0 / sum : std::numeric_limits<double>::infinity();
+}
+
 double EffectiveDof(double uc, double u_a, int dof_a) {
   if (!(u_a > 0) || dof_a <= 0) return std::numeric_limits<double>::infinity();
-  const double r = uc / u_a;
-  return double(dof_a) * r * r * r * r;
+  return WelchSatterthwaite(uc, {{u_a, double(dof_a)}});
 }
 
 double CoverageFactor95(double dof) {

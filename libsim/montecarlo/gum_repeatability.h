@@ -26,6 +26,7 @@
 
 #include <cmath>
 #include <cstdint>
+#include <utility>
 #include <vector>
 
 #include "montecarlo/tolerance.h"
@@ -57,6 +58,10 @@ TypeA RepeatabilityFromOutputs(const std::vector<double>& y);
 // Welch–Satterthwaite ν_eff for u_c with one finite-ν component (u_a, ν_a);
 // infinity when u_a or ν_a is 0.
 double EffectiveDof(double uc, double u_a, int dof_a);
+// Welch–Satterthwaite ν_eff = u_c⁴ / Σ u_i⁴/ν_i (JCGM 100 G.4.1) over the
+// components with finite degrees of freedom, given as (u_i, ν_i); components
+// with ν_i infinite, or u_i = 0, add nothing. Infinity when none remains.
+double WelchSatterthwaite(double uc, const std::vector<std::pair<double, double>>& u_and_dof);
 // Two-sided 95 % coverage factor t_0.975(ν) (1.96 for ν = ∞).
 double CoverageFactor95(double dof);
 
