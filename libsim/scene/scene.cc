@@ -243,8 +243,10 @@ class Reader {
   }
 
   // Top-level tables read by other loaders, which check their own keys:
-  // [montecarlo] and [[tolerance]] (libsim/montecarlo/tolerance.h).
-  static bool OtherLoaderTable(const std::string& key) { return key == "montecarlo" || key == "tolerance"; }
+  // [montecarlo] and [[tolerance]] (libsim/montecarlo/tolerance.h), [budget] (libsim/budget/budget.h).
+  static bool OtherLoaderTable(const std::string& key) {
+    return key == "montecarlo" || key == "tolerance" || key == "budget";
+  }
 
   // Every key in the file must be one the schema knows.
   void RejectUnknown() {
