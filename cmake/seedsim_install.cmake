@@ -110,7 +110,7 @@ function(seedsim_finish_install)
 
   # seedsim.pc: static libraries, listed dependents first.
   set(libs "")
-  foreach(t seedsim_montecarlo seedsim_calibration seedsim_calfit seedsim_pipeline seedsim_plot seedsim_analysis
+  foreach(t seedsim_budget seedsim_montecarlo seedsim_calibration seedsim_calfit seedsim_pipeline seedsim_plot seedsim_analysis
             seedsim_scene seedsim_dem seedsim_sensors seedsim_circuit seedsim_spice seedsim_datadir seedsim_progress)
     if(t IN_LIST components)
       string(APPEND libs " -l${t}")

@@ -23,5 +23,6 @@ void AddBenchCommand(CLI::App& app);   // apps/seedsim/cmd_bench.cc: run time ag
 void AddCacheCommand(CLI::App& app);      // apps/seedsim/cmd_cache.cc: `cache info` and `cache clear`
 void AddMonteCarloCommand(CLI::App& app);  // apps/seedsim/cmd_montecarlo.cc: Monte Carlo tolerance analysis
 void AddMergeCommand(CLI::App& app);       // apps/seedsim/cmd_merge.cc: merge Monte Carlo shards
+void AddBudgetCommand(CLI::App& app);      // apps/seedsim/cmd_budget.cc: uncertainty budget of the measured kappa
 
 }  // namespace seedsim::app

@@ -68,6 +68,7 @@ int main(int argc, char** argv) {
   AddCacheCommand(app);
   AddMonteCarloCommand(app);
   AddMergeCommand(app);
+  AddBudgetCommand(app);
   // After the commands: subcommands would inherit it.
   app.footer("See 'seedsim <command> --help' for the options of a command.");
   // Every error is one line on stderr: "seedsim <command>: error: ...", for
