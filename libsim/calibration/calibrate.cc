@@ -39,6 +39,16 @@ bool SameSetting(const Reading& r, int type, double f, double a) {
 
 }  // namespace
 
+ModelChoice FitSetting(const std::vector<Reading>& readings, int seed_type, double f_hz, double amp_mm, int fit_repeats) {
+  std::vector<double> x, y;
+  for (const Reading& r : readings)
+    if (SameSetting(r, seed_type, f_hz, amp_mm) && r.repeat < fit_repeats) {
+      x.push_back(r.TrueKappa());
+      y.push_back(r.reading_v);
+    }
+  return ChooseModel(x, y);
+}
+
 double SettingAveraging::RelativeScatter(int n_cycles) const {
   analysis::CycleScatter sc;
   sc.cycles = pilot_cycles * pilot_records;
@@ -211,17 +221,13 @@ struct ErrorSums {
 
 // The setting's fit on its fitting repeats (and its samples added to
 // `global_samples`), its held-out errors appended to res.errors.
-SettingFit FitSetting(const CalibrationPlan& plan, CalibrationResult& res, int type, double f, double a,
-                      std::vector<Sample>& global_samples, ErrorSums& sums, const CalibrateOptions& options) {
+SettingFit FitAndScoreSetting(const CalibrationPlan& plan, CalibrationResult& res, int type, double f, double a,
+                              std::vector<Sample>& global_samples, ErrorSums& sums, const CalibrateOptions& options) {
   const KappaRange kr(plan.base.sma_g_cm2);
-  std::vector<double> x, y;
   for (const Reading& r : res.readings)
-    if (SameSetting(r, type, f, a) && r.repeat < plan.fit_repeats) {
-      x.push_back(r.TrueKappa());
-      y.push_back(r.reading_v);
+    if (SameSetting(r, type, f, a) && r.repeat < plan.fit_repeats)
       global_samples.push_back({f, a, r.TrueKappa(), r.reading_v});
-    }
-  SettingFit sf{type, f, a, ChooseModel(x, y), 0, 0, 0};
+  SettingFit sf{type, f, a, FitSetting(res.readings, type, f, a, plan.fit_repeats), 0, 0, 0};
   double ss = 0;
   int n = 0;
   for (const Reading& r : res.readings) {
@@ -259,7 +265,7 @@ void FitSettings(const CalibrationPlan& plan, CalibrationResult& res, const Cali
   for (int type : plan.seed_types) {
     std::vector<Sample> global_samples;
     for (double f : plan.freqs_hz)
-      for (double a : plan.amps_mm) res.fits.push_back(FitSetting(plan, res, type, f, a, global_samples, sums, options));
+      for (double a : plan.amps_mm) res.fits.push_back(FitAndScoreSetting(plan, res, type, f, a, global_samples, sums, options));
     res.global.push_back(FitGlobal(global_samples));
   }
   res.rms_error_pct = sums.count ? std::sqrt(sums.sq / sums.count) : 0.0;
