@@ -367,7 +367,7 @@ std::vector<Row> RowsAt(const PointInputs& in, int cycles, int mode) {
 }
 
 ToleranceFigure ToleranceFromSummary(const std::string& text, const std::string& name, const std::string& mode,
-                                     const std::string& source) {
+                                     const std::string& source, const std::vector<std::string>& counted_elsewhere) {
   nlohmann::json j;
   try {
     j = nlohmann::json::parse(text);
@@ -394,28 +394,46 @@ ToleranceFigure ToleranceFromSummary(const std::string& text, const std::string&
     return t;
   }
   const double u_a = number(j, g + ".type_a.u_pct");
+  // The GUM rows of inputs the budget counts in rows of its own.
+  auto elsewhere = [&](const nlohmann::json& row) {
+    if (!row.is_object() || !row.contains("input") || !row["input"].is_string()) return false;
+    const std::string in = row["input"].get<std::string>();
+    return std::find(counted_elsewhere.begin(), counted_elsewhere.end(), in) != counted_elsewhere.end();
+  };
+  const nlohmann::json rows = j["gum"][mode].contains("budget") ? j["gum"][mode]["budget"] : nlohmann::json::array();
+  if (!rows.is_array()) throw calibration::TableError(name, 0, g + ".budget", "expected an array");
+  double ss_elsewhere = 0;
+  std::string names_elsewhere;
+  for (const auto& row : rows)
+    if (elsewhere(row)) {
+      const double u = number(row, "u_y_pct");
+      ss_elsewhere += u * u;
+      names_elsewhere += (names_elsewhere.empty() ? "" : ", ") + row["input"].get<std::string>();
+    }
+  const std::string less_elsewhere =
+      names_elsewhere.empty() ? "" : "; less the GUM rows of " + names_elsewhere + " (rows of their own here)";
   if (source == "gum") {
-    const nlohmann::json& rows = j["gum"][mode]["budget"];
-    if (!rows.is_array()) throw calibration::TableError(name, 0, g + ".budget", "expected an array");
     double ss = 0;
     int n = 0;
     for (const auto& row : rows) {
+      if (elsewhere(row)) continue;
       const double u = number(row, "u_y_pct");
       ss += u * u;
       ++n;
     }
     t.u_pct = std::sqrt(ss);
     t.dof = std::numeric_limits<double>::infinity();
-    t.note = "GUM Type B rows of the Monte Carlo's GUM point (" + std::to_string(n) + " inputs, root sum of squares)";
+    t.note = "GUM Type B rows of the Monte Carlo's GUM point (" + std::to_string(n) + " inputs, root sum of squares" +
+             less_elsewhere + ")";
   } else {
     const double sd = number(j, g + ".mc_sd_pct");
     const double samples = number(j, "modes." + mode + ".evaluated");
     // Every Monte Carlo sample reads with its own noise seed: its sensor-noise
     // repeatability (the GUM's Type A row) is taken out, the noise row counts it.
-    t.u_pct = std::sqrt(std::max(0.0, sd * sd - u_a * u_a));
+    t.u_pct = std::sqrt(std::max(0.0, sd * sd - u_a * u_a - ss_elsewhere));
     t.dof = std::max(1.0, samples - 1);
     t.note = "Monte Carlo sd of the signed error at its GUM point (" + Num(sd) + " %, " + Num(samples) +
-             " samples) less its noise repeatability (" + Num(u_a) + " %) in quadrature";
+             " samples) less its noise repeatability (" + Num(u_a) + " %) in quadrature" + less_elsewhere;
   }
   t.evaluated = true;
   return t;
@@ -438,7 +456,8 @@ BudgetResult ComputeBudget(const BudgetPlan& plan, const BudgetOptions& options)
       continue;
     }
     tol[m] = ToleranceFromSummary(calibration::ReadTableFile(plan.montecarlo_summary), plan.montecarlo_summary,
-                                  kModeNames[m], plan.tolerance_source);
+                                  kModeNames[m], plan.tolerance_source,
+                                  plan.supply.given ? std::vector<std::string>{plan.supply.element} : std::vector<std::string>{});
   }
   const std::vector<Setting> settings = plan.Settings(cal);
 

@@ -221,7 +221,12 @@ struct ToleranceFigure {
   double u_pct = 0, dof = 0;
   std::string note;
 };
+//
+// `counted_elsewhere`: inputs the budget has rows of its own for (the
+// supply): with source "gum" their rows are left out; with "monte_carlo"
+// their GUM rows (the linear estimate of what they add to the sample sd) are
+// taken out of the sd in quadrature, so no input is counted twice.
 ToleranceFigure ToleranceFromSummary(const std::string& json_text, const std::string& name, const std::string& mode,
-                                     const std::string& source);
+                                     const std::string& source, const std::vector<std::string>& counted_elsewhere = {});
 
 }  // namespace seedsim::budget

@@ -73,6 +73,14 @@ TEST(BudgetTolerance, FromMonteCarloSummary) {
   const ToleranceFigure gum = ToleranceFromSummary(j, "s.json", "factory", "gum");
   EXPECT_NEAR(gum.u_pct, 0.5, 1e-12);
   EXPECT_TRUE(std::isinf(gum.dof));
+  // An input with a row of its own in the budget (the supply) is not counted twice:
+  // left out of the GUM rows, its GUM row taken out of the Monte Carlo sd.
+  const std::string with_supply = R"({"gum": {"factory": {"mc_sd_pct": 0.5, "type_a": {"u_pct": 0.3},
+                              "budget": [{"input": "r1", "u_y_pct": 0.3}, {"input": "vdd", "u_y_pct": 0.4}]}},
+                            "modes": {"factory": {"evaluated": 101}}})";
+  EXPECT_NEAR(ToleranceFromSummary(with_supply, "s.json", "factory", "gum", {"vdd"}).u_pct, 0.3, 1e-12);
+  EXPECT_NEAR(ToleranceFromSummary(with_supply, "s.json", "factory", "monte_carlo", {"vdd"}).u_pct, 0.0, 1e-12);
+  EXPECT_NE(ToleranceFromSummary(with_supply, "s.json", "factory", "gum", {"vdd"}).note.find("vdd"), std::string::npos);
   // No figures for the mode: not evaluated, said so.
   EXPECT_FALSE(ToleranceFromSummary(j, "s.json", "nominal", "monte_carlo").evaluated);
   // A missing figure names the file and the key.

@@ -267,7 +267,13 @@ namespace seedsim::montecarlo {
 // The split writers write what WriteResults wrote before statistics and
 // writers were split: the goldens in testdata/results_golden/ came from the
 // old code on the same records (testdata/golden_records.h). Deliberate
-// changes: report.md links yield_vs_spec.svg; the SVGs are new (not compared).
+// changes: report.md links yield_vs_spec.svg; the SVGs are new (not compared);
+// the capped linear corner (infeasible with lots) left the report (edited in
+// the goldens: "## Worst sampled instruments" keeps the sampled table); the
+// worst case by optimisation and yield against spec (worst_case.h, tested in
+// worst_case_test) are new sections before "Files:", cut here; nu_eff's last
+// digit moved when EffectiveDof became budget's WelchSatterthwaite (edited in
+// the goldens).
 TEST(Results, SplitWritersReproduceThePreSplitFiles) {
   const std::string src = SEEDSIM_SOURCE_DIR;
   const auto dir = PrivateDir();
@@ -284,6 +290,12 @@ TEST(Results, SplitWritersReproduceThePreSplitFiles) {
     const std::string added = "![yield against spec](yield_vs_spec.svg)\n\n";
     ASSERT_NE(md.find(added), std::string::npos);
     md.erase(md.find(added), added.size());
+    const std::size_t wc = std::min(md.find("\n## Worst case by optimisation\n"), md.find("\n## Yield against spec\n")),
+                      files = md.find("\nFiles: ");
+    ASSERT_NE(wc, std::string::npos);
+    ASSERT_NE(files, std::string::npos);
+    ASSERT_LT(wc, files);
+    md.erase(wc, files - wc);
     EXPECT_EQ(md, Slurp(want / "report.md"));
     nlohmann::json now = nlohmann::json::parse(Slurp(out / "summary.json"));
     nlohmann::json then = nlohmann::json::parse(Slurp(want / "summary.json"));
