@@ -4,7 +4,9 @@
 set(FUZZ_FLAGS -fsanitize=fuzzer,address,undefined -fno-sanitize-recover=undefined -g -O1)
 function(seedsim_fuzzer name)
   cmake_parse_arguments(F "" "" "SOURCES;LIBS" ${ARGN})
-  add_executable(${name} ${F_SOURCES})
+  # libsim/base (log sink, number formatter, documented environment): every layer uses it.
+  set(base ${PROJECT_SOURCE_DIR}/libsim/base)
+  add_executable(${name} ${F_SOURCES} ${base}/log.cc ${base}/number_format.cc ${base}/user_env.cc)
   target_include_directories(${name} PRIVATE ${PROJECT_SOURCE_DIR}/libsim ${SEEDSIM_BUILD_INCLUDE_DIR})
   target_compile_options(${name} PRIVATE ${FUZZ_FLAGS})
   target_link_options(${name} PRIVATE ${FUZZ_FLAGS})
