@@ -22,6 +22,7 @@
 #include <sstream>
 #include <stdexcept>
 
+#include "montecarlo/fd_io.h"
 #include "montecarlo/sample.h"
 #include "montecarlo/store.h"
 #include "montecarlo/worst_case.h"
@@ -42,30 +43,6 @@ struct Task {
   std::string last_reason;
   bool check = false;  // a surrogate check draw (surrogate_method.h)
 };
-
-bool WriteAll(int fd, const void* data, std::size_t n) {
-  const char* p = static_cast<const char*>(data);
-  while (n > 0) {
-    const ssize_t w = ::write(fd, p, n);
-    if (w < 0 && errno == EINTR) continue;
-    if (w <= 0) return false;
-    p += w;
-    n -= std::size_t(w);
-  }
-  return true;
-}
-
-bool ReadAll(int fd, void* data, std::size_t n) {
-  char* p = static_cast<char*>(data);
-  while (n > 0) {
-    const ssize_t r = ::read(fd, p, n);
-    if (r < 0 && errno == EINTR) continue;
-    if (r <= 0) return false;
-    p += r;
-    n -= std::size_t(r);
-  }
-  return true;
-}
 
 // To a worker's request socket: a worker that died gives EPIPE, never a
 // SIGPIPE (so this library leaves the process's signal dispositions alone).

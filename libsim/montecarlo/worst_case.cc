@@ -17,6 +17,7 @@
 #include <stdexcept>
 
 #include "montecarlo/counter_rng.h"
+#include "montecarlo/fd_io.h"
 #include "montecarlo/sample.h"
 #include "montecarlo/store.h"
 #include "montecarlo/surrogate.h"
@@ -46,29 +47,6 @@ double ModeError(const SampleRecord& r, const std::string& mode, std::size_t v) 
 }
 double ModeWorst(const SampleRecord& r, const std::string& mode) {
   return mode == "nominal" ? r.worst_nominal_pct : r.worst_factory_pct;
-}
-
-bool WriteAll(int fd, const void* data, std::size_t n) {
-  const char* p = static_cast<const char*>(data);
-  while (n > 0) {
-    const ssize_t w = ::write(fd, p, n);
-    if (w < 0 && errno == EINTR) continue;
-    if (w <= 0) return false;
-    p += w;
-    n -= std::size_t(w);
-  }
-  return true;
-}
-bool ReadAll(int fd, void* data, std::size_t n) {
-  char* p = static_cast<char*>(data);
-  while (n > 0) {
-    const ssize_t r = ::read(fd, p, n);
-    if (r < 0 && errno == EINTR) continue;
-    if (r <= 0) return false;
-    p += r;
-    n -= std::size_t(r);
-  }
-  return true;
 }
 
 }  // namespace
