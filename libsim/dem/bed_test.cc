@@ -255,8 +255,12 @@ TEST(Bed, SphereFastPathFollowsTheRigidBodyPath) {
     const double scale = c < 3 ? 0.016 : c < 6 ? 1.0 : 100.0;
     sdiff = std::max(sdiff, std::fabs(s1[k] - s2[k]) / scale);
   }
-  std::printf("sphere fast path vs rigid-body path: max tray force difference %.2e of the peak, state %.2e\n",
-              fdiff / fmax, sdiff);
+  // The figures, as test properties (ctest's XML), not printed.
+  char figures[2][32];
+  std::snprintf(figures[0], sizeof figures[0], "%.2e", fdiff / fmax);
+  std::snprintf(figures[1], sizeof figures[1], "%.2e", sdiff);
+  RecordProperty("force_difference_of_peak", figures[0]);
+  RecordProperty("state_difference", figures[1]);
   EXPECT_GT(fmax, 27 * MakeClump(SeedType(1), 1).mass * 9.81);  // the bed landed
   EXPECT_LT(fdiff / fmax, 1e-9);
   EXPECT_LT(sdiff, 1e-9);
